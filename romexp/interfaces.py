@@ -1,0 +1,123 @@
+"""The small typed interfaces of romexp's roles, and the records they exchange.
+
+A run composes one of each role:
+- ``FlowSource`` (romexp.data): ``load() -> FlowData`` (train and test datasets).
+- ``FlowModel`` (romexp.rom): ``fit(train)`` builds a modal basis and the reduced dynamics
+  da/dt = b + L a + Q(a, a); then ``step``/``step_jacobian``/``forecast`` over a step dt (s).
+- ``Estimator`` (romexp.estimators): ``reset(model, a0, P0, dt)`` then ``step(obs) -> a_hat``.
+- ``Planner`` (romexp.planners): ``setup(context)`` once per run, then
+  ``plan(x0, t, coeffs) -> PlanResult`` at every sampling instant.
+Units are SI (``romexp.conventions``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import numpy as np
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from romexp.rom.basis import ModalBasis
+
+
+@runtime_checkable
+class FlowModel(Protocol):
+    """A reduced-order wind model on a modal basis (coefficients ``a`` in m/s)."""
+
+    basis_: "ModalBasis"
+
+    def fit(self, train: "xr.Dataset") -> "FlowModel": ...
+
+    def rhs(self, a: np.ndarray) -> np.ndarray:
+        """da/dt (m s-2) at ``a`` (r,)."""
+
+    def rhs_jacobian(self, a: np.ndarray) -> np.ndarray:
+        """d rhs / d a (1/s), (r, r)."""
+
+    def step(self, a: np.ndarray, dt: float) -> np.ndarray:
+        """The discrete map f_d: a(t + dt) from a(t)."""
+
+    def step_jacobian(self, a: np.ndarray, dt: float) -> np.ndarray:
+        """d f_d / d a, (r, r)."""
+
+    def forecast(self, a0: np.ndarray, dt: float, n: int) -> np.ndarray:
+        """(n + 1, r): a0 and n steps of f_d."""
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Sensor data at one sampling instant.
+
+    ``y`` (2p,) is the measured horizontal wind minus the basis mean at the p sensor
+    positions (rows u1, v1, u2, v2, ...), ``C`` (2p, r) the modes there, so y = C a + noise.
+    ``truth_coeffs`` is the projection of the true field on the modes, given only to
+    estimators that declare ``uses_truth = True`` (the oracle ceiling).
+    """
+
+    t: float
+    positions: np.ndarray
+    y: np.ndarray
+    C: np.ndarray
+    noise_std: float
+    truth_coeffs: np.ndarray | None = None
+
+
+@runtime_checkable
+class Estimator(Protocol):
+    """Recursive estimate of the modal coefficients from sensor data."""
+
+    uses_truth: bool
+
+    def reset(self, model: FlowModel, a0: np.ndarray, P0: np.ndarray, dt: float) -> None: ...
+
+    def step(self, obs: Observation) -> np.ndarray:
+        """Propagate one step dt with the model, assimilate ``obs``, return a_hat (r,)."""
+
+
+@dataclass(frozen=True)
+class PlanningContext:
+    """What a planner may build on, once per run.
+
+    ``dt`` is the sampling step (s) and ``n_steps`` the horizon N; positions are (x, y, z) in
+    m; ``truth`` is the held-out test dataset (only oracle planners may read it).
+    """
+
+    basis: "ModalBasis"
+    dt: float
+    n_steps: int
+    target: np.ndarray
+    z_min: float
+    z_max: float
+    u_max: float
+    radius: float
+    truth: Any = None
+    t0: float = 0.0
+
+
+@dataclass
+class PlanResult:
+    """A plan: inputs u (N,) in m/s, predicted positions x (N + 1, 3) in m."""
+
+    u: np.ndarray
+    x: np.ndarray
+    success: bool = True
+    solve_time_s: float = 0.0
+    iterations: int = 0
+    cost: float = float("nan")
+    message: str = ""
+    info: dict = field(default_factory=dict)
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """Receding-horizon planner of the vertical speed."""
+
+    horizon_h: float
+
+    def setup(self, context: PlanningContext) -> None: ...
+
+    def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
+        """Plan from position ``x0`` at time ``t`` (s) given forecast ``coeffs`` (N + 1, r)."""

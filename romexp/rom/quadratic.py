@@ -1,0 +1,129 @@
+"""Quadratic reduced-order dynamics and their RK4 discretization.
+
+    da/dt = b + L a + Q(a, a),    Q(a, a)_k = sum_ij Q[k, i, j] a_i a_j
+with b (r,) in m s-2, L (r, r) in 1/s, Q (r, r, r) in 1/m. Every flow model of romexp
+(Galerkin, calibrated Galerkin, operator inference, DMD, persistence) produces these three
+operators; this module integrates them.
+
+The discrete map f_d is classical RK4 over ``dt`` split into ``ceil(dt / max_substep_s)``
+equal substeps; its Jacobian is the exact derivative of that integrator (the chain rule
+through the RK4 stages with the analytic right-hand-side Jacobian), not a finite difference.
+
+A state whose norm exceeds ``bound`` (set at fit time from the training coefficients) or is
+not finite is scaled back onto the bound (or reset to 0) and counted in ``n_blowups_``:
+an unstable model then gives bounded forecasts and no NaN reaches the estimator or planner.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def quadratic_rhs(b: np.ndarray, L: np.ndarray, Q: np.ndarray, a: np.ndarray) -> np.ndarray:
+    return b + L @ a + np.einsum("kij,i,j->k", Q, a, a)
+
+
+def quadratic_jacobian(L: np.ndarray, Q: np.ndarray, a: np.ndarray) -> np.ndarray:
+    return L + np.einsum("kmj,j->km", Q, a) + np.einsum("kim,i->km", Q, a)
+
+
+class QuadraticROM:
+    """Base of the flow models: holds fitted ``b_``, ``L_``, ``Q_``, ``basis_``; integrates them.
+
+    Subclasses implement ``fit(train)`` and set the fitted attributes, then call
+    ``_set_bound(train_coeffs)``.
+    """
+
+    max_substep_s: float = 600.0
+    bound_factor: float = 3.0
+
+    b_: np.ndarray
+    L_: np.ndarray
+    Q_: np.ndarray
+
+    def _set_bound(self, coeffs: np.ndarray) -> None:
+        norms = np.linalg.norm(np.atleast_2d(coeffs), axis=1)
+        self.bound_ = float(self.bound_factor * max(norms.max(), 1e-12))
+        self.n_blowups_ = 0
+        self._Qsym = 0.5 * (self.Q_ + np.transpose(self.Q_, (0, 2, 1)))
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.b_.shape[0])
+
+    def rhs(self, a: np.ndarray) -> np.ndarray:
+        return self.b_ + self.L_ @ a + np.einsum("kij,i,j->k", self._Qsym, a, a)
+
+    def rhs_jacobian(self, a: np.ndarray) -> np.ndarray:
+        return self.L_ + 2.0 * np.einsum("kmj,j->km", self._Qsym, a)
+
+    def _guard(self, a: np.ndarray) -> np.ndarray:
+        if not np.all(np.isfinite(a)):
+            self.n_blowups_ += 1
+            return np.zeros_like(a)
+        n = float(np.linalg.norm(a))
+        if n > self.bound_:
+            self.n_blowups_ += 1
+            return a * (self.bound_ / n)
+        return a
+
+    def _substeps(self, dt: float) -> tuple[int, float]:
+        n = max(1, math.ceil(abs(dt) / self.max_substep_s - 1e-9))
+        return n, dt / n
+
+    def _rk4(self, a: np.ndarray, h: float) -> np.ndarray:
+        k1 = self.rhs(a)
+        k2 = self.rhs(a + 0.5 * h * k1)
+        k3 = self.rhs(a + 0.5 * h * k2)
+        k4 = self.rhs(a + h * k3)
+        return a + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    def _rk4_jac(self, a: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        eye = np.eye(a.size)
+        k1, J1 = self.rhs(a), self.rhs_jacobian(a)
+        a2 = a + 0.5 * h * k1
+        k2 = self.rhs(a2)
+        J2 = self.rhs_jacobian(a2) @ (eye + 0.5 * h * J1)
+        a3 = a + 0.5 * h * k2
+        k3 = self.rhs(a3)
+        J3 = self.rhs_jacobian(a3) @ (eye + 0.5 * h * J2)
+        a4 = a + h * k3
+        k4 = self.rhs(a4)
+        J4 = self.rhs_jacobian(a4) @ (eye + h * J3)
+        a_next = a + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        return a_next, eye + (h / 6.0) * (J1 + 2 * J2 + 2 * J3 + J4)
+
+    def step(self, a: np.ndarray, dt: float) -> np.ndarray:
+        n, h = self._substeps(dt)
+        a = np.asarray(a, dtype=float)
+        for _ in range(n):
+            a = self._rk4(a, h)
+        return self._guard(a)
+
+    def step_jacobian(self, a: np.ndarray, dt: float) -> np.ndarray:
+        n, h = self._substeps(dt)
+        a = np.asarray(a, dtype=float)
+        J = np.eye(a.size)
+        for _ in range(n):
+            a, Js = self._rk4_jac(a, h)
+            J = Js @ J
+        return J
+
+    def step_with_jacobian(self, a: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """f_d(a) and its Jacobian in one pass (what the EKF needs)."""
+        n, h = self._substeps(dt)
+        a = np.asarray(a, dtype=float)
+        J = np.eye(a.size)
+        for _ in range(n):
+            a, Js = self._rk4_jac(a, h)
+            J = Js @ J
+        return self._guard(a), J
+
+    def forecast(self, a0: np.ndarray, dt: float, n: int) -> np.ndarray:
+        out = np.empty((n + 1, np.size(a0)))
+        out[0] = a0
+        for i in range(n):
+            out[i + 1] = self.step(out[i], dt)
+        return out
