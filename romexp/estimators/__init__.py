@@ -1,0 +1,7 @@
+"""Estimators of the modal coefficients: EKF (filterpy), UKF, open-loop, oracle."""
+
+from romexp.estimators.ekf import EKFEstimator
+from romexp.estimators.open_loop import OpenLoopEstimator
+from romexp.estimators.oracle import OracleEstimator
+
+__all__ = ["EKFEstimator", "OpenLoopEstimator", "OracleEstimator"]

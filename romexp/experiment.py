@@ -1,0 +1,96 @@
+"""One experiment job, from a composed config to logged metrics (no Hydra needed here).
+
+    run_experiment(cfg, run_dir) instantiates every component (cheap; constructors validate
+    their parameters), opens the tracking run (checking the store), loads and validates the
+    data, fits the flow model, runs the closed loop, writes metrics.json, trajectory.nc and
+    config.yaml into ``run_dir`` and logs them. Any failure ends the tracking run as FAILED.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from romexp.data.contract import validate_dataset
+from romexp.metrics import compute_metrics, format_table
+from romexp.sim import run_closed_loop
+
+GROUPS = ("data", "flow_model", "estimator", "planner", "scenario", "tracking")
+
+
+def component_name(cfg: DictConfig, group: str) -> str:
+    """The option name of a group (the yaml's stem) as Hydra recorded it, else its class."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        choice = HydraConfig.get().runtime.choices.get(group)
+        if choice:
+            return str(choice)
+    except Exception:
+        pass
+    target = str(cfg[group].get("_target_", "?"))
+    return target.rsplit(".", 1)[-1]
+
+
+def build(cfg: DictConfig) -> dict[str, Any]:
+    """Instantiate every group; errors name the group before any heavy work."""
+    parts = {}
+    for g in GROUPS:
+        if g not in cfg:
+            raise KeyError(f"config group '{g}' is missing from the composed config")
+        try:
+            parts[g] = instantiate(cfg[g], _convert_="all")
+        except Exception as exc:
+            cause = exc.__cause__ or exc
+            raise type(cause)(f"{cause}") if isinstance(cause, ValueError) else exc
+    parts["scenario"].horizon_steps(parts["planner"].horizon_h)
+    return parts
+
+
+def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) -> dict[str, float]:
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    parts = build(cfg)
+    tracker = parts["tracking"]
+    container = OmegaConf.to_container(cfg, resolve=True)
+    tags = {f"romexp.{g}": component_name(cfg, g) for g in GROUPS if g != "tracking"}
+    tags["romexp.horizon_h"] = str(parts["planner"].horizon_h)
+    tags["romexp.seed"] = str(cfg.get("seed", 0))
+    tracker.start(params=container, tags=tags)
+    status = "FAILED"
+    try:
+        t0 = time.perf_counter()
+        data = parts["data"].load()
+        validate_dataset(data.train, "data (train span)")
+        validate_dataset(data.test, "data (test span)")
+        t_data = time.perf_counter() - t0
+        model = parts["flow_model"]
+        t1 = time.perf_counter()
+        model.fit(data.train)
+        t_fit = time.perf_counter() - t1
+        result = run_closed_loop(data, model, parts["estimator"], parts["planner"], parts["scenario"],
+                                 seed=int(cfg.get("seed", 0)), progress=bool(cfg.get("progress", False)))
+        metrics = compute_metrics(result)
+        metrics.update({"data_time_s": t_data, "fit_time_s": t_fit, "n_modes": int(model.basis_.n_modes),
+                        "horizon_steps": int(result.plans[0].size) if result.plans else 0})
+        (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        result.to_dataset().to_netcdf(run_dir / "trajectory.nc")
+        tracker.log_metrics(metrics)
+        d = np.linalg.norm(result.x[:, :2] - result.target[None], axis=1) / 1e3
+        tracker.log_series({"distance_km": d[1:], "altitude_km": result.x[1:, 2] / 1e3, "u_z_mps": result.u,
+                            "field_rmse_mps": result.field_rmse, "solve_time_ms": result.solve_time * 1e3})
+        for name in ("metrics.json", "config.yaml", "trajectory.nc"):
+            tracker.log_artifact(run_dir / name)
+        if not quiet:
+            print(format_table(metrics, title=f"romexp metrics ({run_dir})"))
+        status = "FINISHED"
+        return metrics
+    finally:
+        tracker.end(status)

@@ -1,0 +1,74 @@
+"""Metrics of one closed loop, read from a ``ClosedLoopResult``.
+
+How the paper's metrics are read here (all time averages are over the K sampling steps,
+rectangle rule, which is exact for the piecewise-constant inputs):
+- d_f (km): horizontal distance ||x_h(T_f) - x_ref|| of the final state (the target is a
+  point of the horizontal plane, as in the paper's [x_ref, y_ref]).
+- gamma_bar: mean over steps of cos(xdot, v_pred) with xdot = v_true(x_k, t_k) + u_k e_z the
+  agent's actual velocity and v_pred the estimated wind at the agent (3-D; w included when the
+  basis has it); steps where either vector vanishes are skipped.
+- u_rms (m/s): sqrt(mean_k u_k^2).
+- runtime_s: wall time of the closed loop (estimation + forecast + planning + simulation),
+  the paper's tic-toc; ROM fitting and data loading are reported separately.
+- twr50: fraction of states x_1..x_K (after each applied step) within ``radius`` of the
+  target, as in the Balloon Learning Environment's TWR50 (radius_km = 50 by default).
+- mean_dist_km over x_1..x_K; solve_p50/p95/max_ms per planner call; solver_failures: steps
+  whose plan failed and fell back; field_rmse_mps: mean over steps of the volume-weighted RMS
+  of the estimated minus true horizontal wind; out_of_domain_frac: states outside the grid box.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+REQUIRED_KEYS = ("d_f_km", "gamma_bar", "u_rms_mps", "runtime_s", "twr50", "mean_dist_km",
+                 "solve_p50_ms", "solve_p95_ms", "solver_failures", "field_rmse_mps")
+
+
+def distances(result) -> np.ndarray:
+    """Horizontal distance to the target (m) of every state x_0..x_K."""
+    return np.linalg.norm(result.x[:, :2] - result.target[None, :], axis=1)
+
+
+def alignment(result) -> np.ndarray:
+    """cos(xdot, v_pred) per step (NaN where undefined)."""
+    xdot = result.v_true.copy()
+    xdot[:, 2] += result.u
+    num = np.sum(xdot * result.v_pred, axis=1)
+    den = np.linalg.norm(xdot, axis=1) * np.linalg.norm(result.v_pred, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 1e-12, num / np.where(den > 0, den, 1.0), np.nan)
+
+
+def compute_metrics(result) -> dict[str, float]:
+    d = distances(result)
+    after = d[1:]
+    cos = alignment(result)
+    st = np.asarray(result.solve_time, float) * 1e3
+    return {
+        "d_f_km": float(d[-1] / 1e3),
+        "gamma_bar": float(np.nanmean(cos)) if np.any(np.isfinite(cos)) else float("nan"),
+        "u_rms_mps": float(np.sqrt(np.mean(np.square(result.u)))),
+        "runtime_s": float(result.wall_time_s),
+        "twr50": float(np.mean(after <= result.radius)),
+        "mean_dist_km": float(np.mean(after) / 1e3),
+        "min_dist_km": float(np.min(d) / 1e3),
+        "solve_p50_ms": float(np.percentile(st, 50)),
+        "solve_p95_ms": float(np.percentile(st, 95)),
+        "solve_max_ms": float(np.max(st)),
+        "solver_failures": int(np.count_nonzero(~np.asarray(result.success, bool))),
+        "field_rmse_mps": float(np.mean(result.field_rmse)),
+        "out_of_domain_frac": float(np.mean(~np.asarray(result.in_domain, bool))),
+        "rom_blowups": int(result.rom_blowups),
+        "n_steps": int(result.u.size),
+    }
+
+
+def format_table(metrics: dict[str, float], title: str = "romexp metrics") -> str:
+    """A two-column plain-text table of the metrics."""
+    width = max(len(k) for k in metrics)
+    lines = [title, "-" * (width + 16)]
+    for k, v in metrics.items():
+        val = f"{v:d}" if isinstance(v, (int, np.integer)) else f"{v:.4g}"
+        lines.append(f"{k:<{width}}  {val:>12}")
+    return "\n".join(lines)

@@ -1,0 +1,138 @@
+"""The station-keeping scenario: times, start, target, bounds, sensors (config units -> SI).
+
+Horizontal positions are (x, y) in km in the data's frame (x east, y north, origin at the
+domain centre for built-in and ERA5 data); altitudes in km. ``None`` altitude bounds mean the
+data's altitude range. ``advect_vertical``: whether the true vertical wind moves the agent
+(default False: an altitude-controlled balloon holds its commanded altitude, so only u_z
+changes z). ``sensors_km``: explicit fixed sensor positions [[x, y, alt], ...] in km;
+when ``None``, ``n_sensors`` are laid out deterministically: one at the domain centre and
+the rest on a ring at half the horizontal half-extent, altitudes evenly spread over the bounds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from romexp.conventions import HOUR, KM, MINUTE
+from romexp.data.grid import Grid
+
+
+class ScenarioError(ValueError):
+    """A scenario value is not allowed; the message names the key, the value and the fix."""
+
+
+@dataclass
+class Scenario:
+    duration_h: float = 24.0
+    dt_min: float = 10.0
+    radius_km: float = 50.0
+    u_max_mps: float = 1.0
+    start_km: tuple[float, float] = (-150.0, 100.0)
+    start_alt_km: float = 22.0
+    target_km: tuple[float, float] = (0.0, 0.0)
+    alt_min_km: float | None = None
+    alt_max_km: float | None = None
+    n_sensors: int = 7
+    sensors_km: list | None = None
+    agent_is_sensor: bool = True
+    noise_mps: float = 0.5
+    substeps: int = 2
+    advect_vertical: bool = False
+
+    def __post_init__(self) -> None:
+        def need(cond: bool, key: str, allowed: str) -> None:
+            if not cond:
+                raise ScenarioError(f"scenario.{key}={getattr(self, key)!r}: {allowed}")
+
+        for key in ("duration_h", "dt_min", "radius_km", "u_max_mps"):
+            v = getattr(self, key)
+            need(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > 0,
+                 key, "must be a positive number")
+        need(self.noise_mps >= 0, "noise_mps", "must be >= 0")
+        need(isinstance(self.n_sensors, int) and self.n_sensors >= 0, "n_sensors", "must be an integer >= 0")
+        need(isinstance(self.substeps, int) and self.substeps >= 1, "substeps", "must be an integer >= 1")
+        need(len(self.start_km) == 2, "start_km", "must be [x_km, y_km]")
+        need(len(self.target_km) == 2, "target_km", "must be [x_km, y_km]")
+        steps = self.duration_h * 60.0 / self.dt_min
+        need(abs(steps - round(steps)) < 1e-6 and round(steps) >= 1, "duration_h",
+             f"must be a whole multiple of dt_min={self.dt_min} min")
+        if self.alt_min_km is not None and self.alt_max_km is not None:
+            need(self.alt_max_km > self.alt_min_km, "alt_max_km", f"must be > alt_min_km={self.alt_min_km}")
+        if self.sensors_km is not None:
+            arr = np.asarray(self.sensors_km, dtype=float)
+            need(arr.ndim == 2 and arr.shape[1] == 3, "sensors_km", "must be a list of [x_km, y_km, alt_km]")
+
+    @property
+    def dt(self) -> float:
+        return self.dt_min * MINUTE
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration_h * 60.0 / self.dt_min))
+
+    def horizon_steps(self, horizon_h: float) -> int:
+        """N for a planner horizon; it must be a positive whole multiple of dt."""
+        n = horizon_h * HOUR / self.dt
+        if not (horizon_h > 0 and abs(n - round(n)) < 1e-6):
+            raise ScenarioError(f"planner.horizon_h={horizon_h!r}: must be a positive whole multiple of "
+                                f"scenario.dt_min={self.dt_min} min ({self.dt_min / 60:g} h)")
+        return int(round(n))
+
+    def altitude_bounds(self, grid: Grid) -> tuple[float, float]:
+        """(z_min, z_max) in m, checked against the data's altitude range."""
+        lo = grid.z[0] if self.alt_min_km is None else self.alt_min_km * KM
+        hi = grid.z[-1] if self.alt_max_km is None else self.alt_max_km * KM
+        for key, v in (("alt_min_km", lo), ("alt_max_km", hi)):
+            if not grid.z[0] - 1e-6 <= v <= grid.z[-1] + 1e-6:
+                raise ScenarioError(f"scenario.{key}={v / KM:g}: outside the data's altitude range "
+                                    f"[{grid.z[0] / KM:g}, {grid.z[-1] / KM:g}] km")
+        return float(lo), float(hi)
+
+    def start(self) -> np.ndarray:
+        return np.array([self.start_km[0] * KM, self.start_km[1] * KM, self.start_alt_km * KM])
+
+    def target(self) -> np.ndarray:
+        return np.array([self.target_km[0] * KM, self.target_km[1] * KM])
+
+    def sensor_positions(self, grid: Grid) -> np.ndarray:
+        """Fixed sensor positions (n, 3) in m."""
+        z_lo, z_hi = self.altitude_bounds(grid)
+        if self.sensors_km is not None:
+            pos = np.asarray(self.sensors_km, dtype=float).reshape(-1, 3) * KM
+        else:
+            n = self.n_sensors
+            cx, cy = (grid.x[0] + grid.x[-1]) / 2, (grid.y[0] + grid.y[-1]) / 2
+            rx, ry = (grid.x[-1] - grid.x[0]) / 4, (grid.y[-1] - grid.y[0]) / 4
+            ang = 2 * np.pi * np.arange(max(n - 1, 0)) / max(n - 1, 1)
+            xy = np.vstack([[cx, cy], np.column_stack([cx + rx * np.cos(ang), cy + ry * np.sin(ang)])])[:n]
+            z = np.linspace(z_lo, z_hi, n + 2)[1:-1] if n else np.zeros(0)
+            pos = np.column_stack([xy, z]) if n else np.zeros((0, 3))
+        self._check_inside(grid, pos, "sensors_km")
+        return pos
+
+    def check_domain(self, grid: Grid) -> None:
+        """Start, target, sensors and bounds lie in the data domain (raises ScenarioError)."""
+        z_lo, z_hi = self.altitude_bounds(grid)
+        s = self.start()
+        self._check_inside(grid, s[None], "start_km")
+        if not z_lo <= s[2] <= z_hi:
+            raise ScenarioError(f"scenario.start_alt_km={self.start_alt_km}: outside the altitude bounds "
+                                f"[{z_lo / KM:g}, {z_hi / KM:g}] km")
+        t = self.target()
+        self._check_inside(grid, np.array([[t[0], t[1], z_lo]]), "target_km")
+        half = min(grid.x[-1] - grid.x[0], grid.y[-1] - grid.y[0]) / 2
+        if self.radius_km * KM >= half:
+            raise ScenarioError(f"scenario.radius_km={self.radius_km}: not smaller than the data domain's "
+                                f"horizontal half-extent {half / KM:.0f} km")
+        self.sensor_positions(grid)
+
+    @staticmethod
+    def _check_inside(grid: Grid, pos: np.ndarray, key: str) -> None:
+        if pos.size and not np.all(grid.contains(pos)):
+            bad = pos[~grid.contains(pos)][0] / KM
+            raise ScenarioError(
+                f"scenario.{key}: position {np.round(bad, 1).tolist()} km is outside the data domain "
+                f"x [{grid.x[0] / KM:g}, {grid.x[-1] / KM:g}], y [{grid.y[0] / KM:g}, {grid.y[-1] / KM:g}], "
+                f"alt [{grid.z[0] / KM:g}, {grid.z[-1] / KM:g}] km")

@@ -1,0 +1,163 @@
+"""One MLflow run per job: params, final metrics, per-step series, artifacts.
+
+The default store is an embedded SQLite database ``outputs/mlflow.db`` (artifacts under
+``outputs/mlartifacts``), relative to the directory romexp is started from; ``uri`` may name
+any MLflow tracking URI (``http://host:5000`` for a shared server). The store is checked when
+the run starts, so an unreachable server is reported before any work is done.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import time
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+MAX_PARAM_LEN = 500  # the smallest limit across MLflow versions and stores
+
+
+def flatten_config(cfg: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    """Nested mapping -> {'a.b.c': 'value'}; values longer than MLflow's limit are shortened
+    with a trailing '...[N chars]' marker so nothing is dropped silently."""
+    out: dict[str, str] = {}
+    for k, v in cfg.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten_config(v, key + "."))
+        else:
+            s = json.dumps(v) if isinstance(v, (list, tuple)) else str(v)
+            if len(s) > MAX_PARAM_LEN:
+                tail = f"...[{len(s)} chars]"
+                s = s[: MAX_PARAM_LEN - len(tail)] + tail
+            out[key] = s
+    return out
+
+
+def git_commit(path: Path | None = None) -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=path or Path(__file__).parent,
+                              capture_output=True, text=True, timeout=5).stdout.strip() or "unknown"
+    except Exception:
+        return "unknown"
+
+
+def default_uri(root: str | os.PathLike = "outputs") -> str:
+    return f"sqlite:///{Path(root).resolve() / 'mlflow.db'}"
+
+
+class MLflowTracker:
+    """Logs one job to MLflow. ``enabled=False`` turns tracking off (nothing is imported)."""
+
+    def __init__(self, uri: str | None = None, experiment: str = "romexp", run_name: str | None = None,
+                 enabled: bool = True, root: str = "outputs", series_batch: int = 900,
+                 retries: int = 8):
+        self.uri = uri
+        self.experiment = experiment
+        self.run_name = run_name
+        self.enabled = enabled
+        self.root = root
+        self.series_batch = series_batch
+        self.retries = retries
+
+    # -- lifecycle -----------------------------------------------------------------------
+    def start(self, params: Mapping[str, Any], tags: Mapping[str, str] | None = None) -> str | None:
+        """Open the run (checking the store first); returns its id."""
+        if not self.enabled:
+            return None
+        import mlflow
+        from mlflow.tracking import MlflowClient
+
+        os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
+        os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
+        uri = self.uri or default_uri(self.root)
+        if uri.startswith("sqlite:///"):
+            Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+        self.uri_ = uri
+        self.client_ = MlflowClient(tracking_uri=uri)
+        try:
+            exp = self._retry(self.client_.get_experiment_by_name, self.experiment)
+        except Exception as exc:
+            raise ConnectionError(f"tracking.uri={uri!r}: cannot reach the MLflow store ({type(exc).__name__}: "
+                                  f"{exc}); start the server, fix the URI, or set tracking.enabled=false") from exc
+        if exp is None:
+            loc = None
+            if uri.startswith("sqlite:"):
+                loc = (Path(self.root).resolve() / "mlartifacts" / self.experiment).as_uri()
+            try:
+                exp_id = self._retry(self.client_.create_experiment, self.experiment, artifact_location=loc)
+            except Exception:  # created concurrently by another job
+                exp_id = self._retry(self.client_.get_experiment_by_name, self.experiment).experiment_id
+        else:
+            exp_id = exp.experiment_id
+        all_tags = {"romexp.git_commit": git_commit(), **(tags or {})}
+        parent = os.environ.get("ROMEXP_PARENT_RUN_ID")
+        if parent:
+            all_tags["mlflow.parentRunId"] = parent
+        run = self._retry(self.client_.create_run, exp_id, run_name=self.run_name, tags=all_tags)
+        self.run_id_ = run.info.run_id
+        self.log_params(params)
+        self._mlflow = mlflow
+        return self.run_id_
+
+    def end(self, status: str = "FINISHED") -> None:
+        if self.enabled and getattr(self, "run_id_", None):
+            self._retry(self.client_.set_terminated, self.run_id_, status=status)
+
+    def _retry(self, fn, *args, **kwargs):
+        """SQLite raises 'database is locked' under concurrent writers: back off and retry."""
+        delay = 0.2
+        for attempt in range(self.retries + 1):
+            try:
+                return fn(*args, **kwargs)
+            except Exception as exc:
+                msg = str(exc).lower()
+                if attempt == self.retries or not ("locked" in msg or "busy" in msg or "unique constraint" in msg):
+                    raise
+                time.sleep(delay * (1 + np.random.default_rng().random()))
+                delay = min(delay * 2, 5.0)
+
+    # -- logging -------------------------------------------------------------------------
+    def log_params(self, params: Mapping[str, Any]) -> None:
+        if not self.enabled:
+            return
+        from mlflow.entities import Param
+
+        flat = flatten_config(params)
+        items = [Param(k, v) for k, v in flat.items()]
+        for i in range(0, len(items), 90):
+            self._retry(self.client_.log_batch, self.run_id_, params=items[i:i + 90])
+
+    def log_metrics(self, metrics: Mapping[str, float]) -> None:
+        if not self.enabled:
+            return
+        from mlflow.entities import Metric
+
+        ts = int(time.time() * 1000)
+        items = [Metric(k, float(v), ts, 0) for k, v in metrics.items() if np.isfinite(float(v))]
+        for i in range(0, len(items), self.series_batch):
+            self._retry(self.client_.log_batch, self.run_id_, metrics=items[i:i + self.series_batch])
+
+    def log_series(self, series: Mapping[str, np.ndarray]) -> None:
+        """Per-step series, logged in batches (step = sampling index)."""
+        if not self.enabled:
+            return
+        from mlflow.entities import Metric
+
+        ts = int(time.time() * 1000)
+        items = [Metric(f"series.{k}", float(v), ts, int(i))
+                 for k, vals in series.items() for i, v in enumerate(np.asarray(vals, float)) if np.isfinite(v)]
+        for i in range(0, len(items), self.series_batch):
+            self._retry(self.client_.log_batch, self.run_id_, metrics=items[i:i + self.series_batch])
+
+    def log_artifact(self, path: str | os.PathLike, subdir: str | None = None) -> None:
+        if self.enabled:
+            self._retry(self.client_.log_artifact, self.run_id_, str(path), subdir)
+
+    def set_tags(self, tags: Mapping[str, str]) -> None:
+        if self.enabled:
+            for k, v in tags.items():
+                self._retry(self.client_.set_tag, self.run_id_, k, str(v))
