@@ -24,6 +24,10 @@ from romexp.sim import run_closed_loop
 GROUPS = ("data", "flow_model", "estimator", "planner", "scenario", "tracking")
 
 
+class ConfigError(ValueError):
+    """A component could not be built from its config group; the message names the group."""
+
+
 def component_name(cfg: DictConfig, group: str) -> str:
     """The option name of a group (the yaml's stem) as Hydra recorded it, else its class."""
     try:
@@ -48,7 +52,7 @@ def build(cfg: DictConfig) -> dict[str, Any]:
             parts[g] = instantiate(cfg[g], _convert_="all")
         except Exception as exc:
             cause = exc.__cause__ or exc
-            raise type(cause)(f"{cause}") if isinstance(cause, ValueError) else exc
+            raise ConfigError(f"{g} ({cfg[g].get('_target_', '?')}): {cause}") from exc
     parts["scenario"].horizon_steps(parts["planner"].horizon_h)
     return parts
 
