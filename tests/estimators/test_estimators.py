@@ -1,0 +1,92 @@
+import numpy as np
+
+from conftest import rotating_rom
+from romexp.estimators import EKFEstimator, OpenLoopEstimator, OracleEstimator
+from romexp.estimators.noise import initial_covariance
+from romexp.interfaces import Observation
+
+
+def _sensors(grid, n, seed=3):
+    rng = np.random.default_rng(seed)
+    lo = np.array([grid.x[0], grid.y[0], grid.z[0]])
+    hi = np.array([grid.x[-1], grid.y[-1], grid.z[-1]])
+    return lo + (hi - lo) * rng.uniform(0.1, 0.9, size=(n, 3))
+
+
+def _truth_run(model, a0, dt, n):
+    return model.forecast(a0, dt, n)
+
+
+def test_ekf_converges_from_wrong_guess(basis):
+    """Two fixed sensors (4 measurements for 6 modes): only the dynamics make the state
+    observable, so convergence proves that predict (f_d and its Jacobian) and update work together."""
+    model = rotating_rom(basis, period_h=6.0)
+    dt, n = 600.0, 150
+    rng = np.random.default_rng(0)
+    a_true = _truth_run(model, 3.0 * np.sqrt(basis.energies) * rng.standard_normal(basis.n_modes), dt, n)
+    pos = _sensors(basis.grid, 2)
+    ybar, C = basis.measurement_matrix(pos)
+    assert np.linalg.matrix_rank(C) < basis.n_modes
+    sigma = 0.1
+    ekf = EKFEstimator(process_std_frac=0.02, representation_std_mps=0.0)
+    ekf.reset(model, np.zeros(basis.n_modes), initial_covariance(basis), dt)
+    errs = []
+    for k in range(n + 1):
+        y = C @ a_true[k] + sigma * rng.standard_normal(C.shape[0])
+        a_hat = ekf.step(Observation(t=k * dt, positions=pos, y=y, C=C, noise_std=sigma))
+        errs.append(np.linalg.norm(a_hat - a_true[k]))
+    e_initial = np.linalg.norm(a_true[0])
+    assert errs[0] > 0.3 * e_initial          # one update cannot resolve the unobserved directions
+    assert np.mean(errs[-20:]) < 0.05 * e_initial
+    assert np.trace(ekf.covariance) < 0.01 * np.trace(initial_covariance(basis))
+
+
+def test_ekf_without_dynamics_cannot_converge_on_unobserved_modes(basis):
+    """The same setting with the open-loop estimator stays wrong: the test above is not trivial."""
+    model = rotating_rom(basis, period_h=6.0)
+    a_true = model.forecast(3.0 * np.sqrt(basis.energies), 600.0, 150)
+    est = OpenLoopEstimator()
+    est.reset(model, np.zeros(basis.n_modes), initial_covariance(basis), 600.0)
+    C = np.zeros((2, basis.n_modes))
+    errs = [np.linalg.norm(est.step(Observation(k * 600.0, np.zeros((1, 3)), np.zeros(2), C, 1.0)) - a_true[k])
+            for k in range(151)]
+    assert np.mean(errs[-20:]) > 0.3 * np.linalg.norm(a_true[0])
+
+
+def test_ekf_mobile_sensor_changes_C(basis):
+    """With one sensor that moves, C(t) varies; the EKF must still converge (observability over time)."""
+    model = rotating_rom(basis, quad=0.0)
+    dt, n = 600.0, 120
+    rng = np.random.default_rng(4)
+    a_true = _truth_run(model, 2.0 * np.sqrt(basis.energies), dt, n)
+    g = basis.grid
+    ekf = EKFEstimator(process_std_frac=0.02, representation_std_mps=0.0)
+    ekf.reset(model, np.zeros(basis.n_modes), initial_covariance(basis), dt)
+    errs = []
+    for k in range(n + 1):
+        s = k / n
+        pos = np.array([[g.x[0] + (g.x[-1] - g.x[0]) * s, g.y[0] + (g.y[-1] - g.y[0]) * (0.5 + 0.4 * np.sin(7 * s)),
+                         g.z[0] + (g.z[-1] - g.z[0]) * (0.5 + 0.45 * np.cos(5 * s))]])
+        _, C = basis.measurement_matrix(pos)
+        y = C @ a_true[k] + 0.1 * rng.standard_normal(2)
+        errs.append(np.linalg.norm(ekf.step(Observation(k * dt, pos, y, C, 0.1)) - a_true[k]))
+    assert np.mean(errs[-10:]) < 0.25 * errs[0]
+
+
+def test_open_loop_follows_model_forecast(basis):
+    model = rotating_rom(basis)
+    a0 = np.sqrt(basis.energies)
+    est = OpenLoopEstimator()
+    est.reset(model, a0, initial_covariance(basis), 600.0)
+    C = np.zeros((2, basis.n_modes))
+    got = [est.step(Observation(k * 600.0, np.zeros((1, 3)), np.ones(2) * 1e3, C, 1.0)) for k in range(5)]
+    np.testing.assert_allclose(got, model.forecast(a0, 600.0, 4), rtol=1e-12)
+
+
+def test_oracle_returns_truth(basis):
+    model = rotating_rom(basis)
+    est = OracleEstimator()
+    est.reset(model, np.zeros(basis.n_modes), initial_covariance(basis), 600.0)
+    a = np.arange(basis.n_modes, dtype=float)
+    got = est.step(Observation(0.0, np.zeros((1, 3)), np.zeros(2), np.zeros((2, basis.n_modes)), 1.0, truth_coeffs=a))
+    np.testing.assert_array_equal(got, a)

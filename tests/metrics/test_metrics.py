@@ -1,0 +1,37 @@
+import numpy as np
+import pytest
+
+from romexp.metrics import REQUIRED_KEYS, compute_metrics, format_table
+from romexp.sim.loop import ClosedLoopResult
+
+
+def _result(v_true, v_pred, u, x):
+    K = len(u)
+    return ClosedLoopResult(t=np.arange(K + 1) * 600.0, x=np.asarray(x, float), u=np.asarray(u, float),
+                            v_true=np.asarray(v_true, float), v_pred=np.asarray(v_pred, float),
+                            field_rmse=np.linspace(1, 2, K), solve_time=np.array([0.001, 0.002, 0.010, 0.003]),
+                            success=np.array([True, False, True, True]), in_domain=np.ones(K + 1, bool),
+                            a_hat=np.zeros((K, 1)), a_true=np.zeros((K, 1)), target=np.zeros(2),
+                            radius=50e3, u_max=1.0, wall_time_s=1.5)
+
+
+def test_metrics_by_hand():
+    x = [[100e3, 0, 2e4], [60e3, 0, 2e4], [40e3, 30e3, 2e4], [0, 49e3, 2e4], [0, 0, 2e4]]
+    v_true = [[10, 0, 0], [0, 10, 0], [10, 0, 0], [3, 4, 0]]
+    v_pred = [[10, 0, 0], [10, 0, 0], [-10, 0, 0], [3, 4, 0]]
+    u = [0.0, 1.0, -1.0, 0.5]
+    m = compute_metrics(_result(v_true, v_pred, u, x))
+    assert set(REQUIRED_KEYS) <= set(m)
+    assert m["d_f_km"] == 0.0
+    # distances after each step: 60, 50, 49, 0 km -> 3 of 4 within 50 km
+    assert m["twr50"] == 0.75
+    assert m["mean_dist_km"] == pytest.approx((60 + 50 + 49 + 0) / 4)
+    assert m["u_rms_mps"] == pytest.approx(np.sqrt((0 + 1 + 1 + 0.25) / 4))
+    # cos: 1; xdot=(0,10,1) vs (10,0,0) -> 0; xdot=(10,0,-1) vs (-10,0,0) -> -10/sqrt(101); (3,4,.5)·(3,4,0)
+    c3 = -10 / np.sqrt(101)
+    c4 = 25 / (np.sqrt(25.25) * 5)
+    assert m["gamma_bar"] == pytest.approx((1 + 0 + c3 + c4) / 4)
+    assert m["solve_p50_ms"] == pytest.approx(2.5)
+    assert m["solver_failures"] == 1
+    assert m["field_rmse_mps"] == pytest.approx(1.5)
+    assert "twr50" in format_table(m)
