@@ -3,5 +3,6 @@
 from romexp.estimators.ekf import EKFEstimator
 from romexp.estimators.open_loop import OpenLoopEstimator
 from romexp.estimators.oracle import OracleEstimator
+from romexp.estimators.ukf import UKFEstimator
 
-__all__ = ["EKFEstimator", "OpenLoopEstimator", "OracleEstimator"]
+__all__ = ["EKFEstimator", "OpenLoopEstimator", "OracleEstimator", "UKFEstimator"]

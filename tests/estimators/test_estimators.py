@@ -90,3 +90,28 @@ def test_oracle_returns_truth(basis):
     a = np.arange(basis.n_modes, dtype=float)
     got = est.step(Observation(0.0, np.zeros((1, 3)), np.zeros(2), np.zeros((2, basis.n_modes)), 1.0, truth_coeffs=a))
     np.testing.assert_array_equal(got, a)
+
+
+def test_ukf_and_ekf_agree_on_nearly_linear_case(basis):
+    from romexp.estimators import UKFEstimator
+
+    model = rotating_rom(basis, period_h=6.0, quad=1e-9)
+    dt, n = 600.0, 40
+    rng = np.random.default_rng(5)
+    a_true = model.forecast(2.0 * np.sqrt(basis.energies), dt, n)
+    pos = _sensors(basis.grid, 2)
+    _, C = basis.measurement_matrix(pos)
+    ekf, ukf = EKFEstimator(process_std_frac=0.05, representation_std_mps=0.0), UKFEstimator(
+        process_std_frac=0.05, representation_std_mps=0.0)
+    for est in (ekf, ukf):
+        est.reset(model, np.zeros(basis.n_modes), initial_covariance(basis), dt)
+    diffs, errs = [], []
+    for k in range(n + 1):
+        y = C @ a_true[k] + 0.1 * rng.standard_normal(C.shape[0])
+        obs = Observation(k * dt, pos, y, C, 0.1)
+        ae, au = ekf.step(obs), ukf.step(obs)
+        diffs.append(np.linalg.norm(ae - au))
+        errs.append(np.linalg.norm(ae - a_true[k]))
+    assert max(diffs) < 1e-3 * np.linalg.norm(a_true[0])
+    np.testing.assert_allclose(ukf.covariance, ekf.covariance, rtol=1e-3, atol=1e-6 * np.trace(ekf.covariance))
+    assert errs[-1] < 0.1 * errs[0]
