@@ -1,0 +1,64 @@
+"""Forecast skill: RMSE of the forecast wind field against the truth as a function of lead time.
+
+From each start time s on the test span, the model forecasts from the true field's projection
+a(s) = <v_true(s) - ubar, phi>, stepping at ``dt_s``; at each lead L the error is the
+volume-weighted RMS of the horizontal wind difference between ubar + Phi a_hat(s + L) and the
+full true field v_true(s + L) (so the basis truncation error is included). Persistence (a(s)
+frozen) is scored beside it. Start times are spread evenly over the part of the span that
+leaves room for the longest lead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from romexp.conventions import HOUR
+from romexp.data.contract import segments
+from romexp.sim.loop import horizontal_rmse
+from romexp.sim.truth import TrueWind
+
+
+def forecast_skill(model, test: xr.Dataset, max_lead_h: float = 12.0, lead_step_h: float = 1.0,
+                   n_starts: int = 8, dt_s: float = 600.0) -> pd.DataFrame:
+    """DataFrame with columns lead_h, model_rmse_mps, persistence_rmse_mps (mean over starts), n_starts."""
+    basis = model.basis_
+    truth = TrueWind(test, basis.components)
+    t = truth.times
+    leads = np.arange(0.0, max_lead_h + 1e-9, lead_step_h) * HOUR
+    starts = []
+    for seg in segments(test):
+        ts = t[seg]
+        last = ts[-1] - leads[-1]
+        if last >= ts[0]:
+            starts.extend(np.linspace(ts[0], last, max(1, n_starts)).tolist())
+    if not starts:
+        raise ValueError(f"forecast skill: the test span ({(t[-1] - t[0]) / HOUR:g} h) is shorter than "
+                         f"max_lead_h={max_lead_h}; lower max_lead_h")
+    if len(starts) > n_starts:
+        starts = list(np.asarray(starts)[np.linspace(0, len(starts) - 1, n_starts).round().astype(int)])
+    steps_per_lead = leads / dt_s
+    n_steps = int(np.ceil(steps_per_lead[-1] - 1e-9))
+    err_m = np.zeros((len(starts), leads.size))
+    err_p = np.zeros_like(err_m)
+    for i, s in enumerate(starts):
+        a0 = basis.project(truth.field(s))
+        traj = model.forecast(a0, dt_s, n_steps)
+        for j, L in enumerate(leads):
+            idx = int(round(L / dt_s))
+            true_field = truth.field(s + L)
+            err_m[i, j] = horizontal_rmse(basis, traj[idx], true_field)
+            err_p[i, j] = horizontal_rmse(basis, a0, true_field)
+    return pd.DataFrame({"lead_h": leads / HOUR, "model_rmse_mps": err_m.mean(0),
+                         "persistence_rmse_mps": err_p.mean(0), "n_starts": len(starts)})
+
+
+def skill_metrics(df: pd.DataFrame) -> dict[str, float]:
+    """forecast_rmse_<L>h and persistence_rmse_<L>h metrics for each lead."""
+    out = {}
+    for _, row in df.iterrows():
+        tag = f"{row.lead_h:g}h".replace(".", "p")
+        out[f"forecast_rmse_{tag}"] = float(row.model_rmse_mps)
+        out[f"persistence_rmse_{tag}"] = float(row.persistence_rmse_mps)
+    return out
