@@ -12,6 +12,27 @@ seed: 0          # sensor noise (and nothing else): same config + seed -> same n
 progress: false  # tqdm bar over the closed loop
 
 hydra:
+  callbacks:
+    sweep:
+      _target_: romexp.tracking.sweep.SweepCallback
+  help:
+    app_name: romexp
+    header: |
+      romexp: flow-aware path planning with POD reduced-order wind models and MPC.
+      Usage: romexp [group=option ...] [key=value ...]     (sweeps: romexp -m key=a,b,c)
+    footer: |
+      Examples:
+        romexp planner.horizon_h=6 estimator=open_loop seed=3
+        romexp -m planner=sqp,rti,greedy,hold seed=0,1,2
+        romexp --cfg job          # print the composed config
+      Docs: README.md. Runs are logged to MLflow (make ui).
+    template: |
+      ${hydra.help.header}
+      == Options (choose one per group with group=option) ==
+      $APP_CONFIG_GROUPS
+      == Default configuration (override any key with key=value) ==
+      $CONFIG
+      ${hydra.help.footer}
   run:
     dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 import subprocess
 import time
 from pathlib import Path
@@ -93,7 +94,9 @@ class MLflowTracker:
                 exp_id = self._retry(self.client_.get_experiment_by_name, self.experiment).experiment_id
         else:
             exp_id = exp.experiment_id
-        all_tags = {"romexp.git_commit": git_commit(), **(tags or {})}
+        self._mark_dead_runs(exp_id)
+        all_tags = {"romexp.git_commit": git_commit(), "romexp.host": socket.gethostname(),
+                    "romexp.pid": str(os.getpid()), **(tags or {})}
         parent = os.environ.get("ROMEXP_PARENT_RUN_ID")
         if parent:
             all_tags["mlflow.parentRunId"] = parent
@@ -102,6 +105,28 @@ class MLflowTracker:
         self.log_params(params)
         self._mlflow = mlflow
         return self.run_id_
+
+    def _mark_dead_runs(self, exp_id: str) -> None:
+        """Runs of this host left RUNNING by a process that no longer exists (a killed job) -> FAILED."""
+        host = socket.gethostname()
+        try:
+            stale = self.client_.search_runs([exp_id], filter_string="attributes.status = 'RUNNING'", max_results=500)
+        except Exception:
+            return
+        for run in stale:
+            tags = run.data.tags
+            if tags.get("romexp.host") != host or not tags.get("romexp.pid", "").isdigit():
+                continue
+            pid = int(tags["romexp.pid"])
+            try:
+                os.kill(pid, 0)
+                continue
+            except ProcessLookupError:
+                pass
+            except PermissionError:
+                continue
+            self._retry(self.client_.set_tag, run.info.run_id, "romexp.failure", f"process {pid} ended without closing the run")
+            self._retry(self.client_.set_terminated, run.info.run_id, status="FAILED")
 
     def end(self, status: str = "FINISHED") -> None:
         if self.enabled and getattr(self, "run_id_", None):

@@ -1,0 +1,73 @@
+"""``romexp-report``: the paper's Table I from the runs in a tracking store.
+
+    romexp-report [--experiment romexp] [--uri sqlite:///.../mlflow.db | http://host:5000]
+                  [--by planner.horizon_h ...] [--sweep latest|RUN_ID] [--filter MLFLOW_FILTER]
+                  [--out table.csv]
+
+Reads the finished runs (by default the child runs of the latest sweep of the experiment, or
+all runs with ``--sweep all``) into pandas, groups them by the given config keys and prints
+mean ± std of d_f (km), gamma_bar, u_rms (m/s), RT (s) and TWR50 as markdown; writes CSV.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from romexp.tracking.mlflow_tracker import default_uri
+from romexp.tracking.summary import TABLE_METRICS, aggregate, markdown_table, runs_frame
+
+
+def load_runs(uri: str, experiment: str, sweep: str = "latest", extra_filter: str | None = None):
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=uri)
+    exp = client.get_experiment_by_name(experiment)
+    if exp is None:
+        names = [e.name for e in client.search_experiments()]
+        raise SystemExit(f"romexp-report: experiment {experiment!r} not found at {uri}; available: {names}")
+    filters = ["attributes.status = 'FINISHED'"]
+    if sweep == "latest":
+        parents = client.search_runs([exp.experiment_id], filter_string="tags.`romexp.kind` = 'sweep'",
+                                     order_by=["attributes.start_time DESC"], max_results=1)
+        if parents:
+            filters.append(f"tags.mlflow.parentRunId = '{parents[0].info.run_id}'")
+        else:
+            filters.append("tags.`romexp.kind` != 'sweep'")
+    elif sweep != "all":
+        filters.append(f"tags.mlflow.parentRunId = '{sweep}'")
+    if extra_filter:
+        filters.append(extra_filter)
+    runs = client.search_runs([exp.experiment_id], filter_string=" and ".join(filters), max_results=50000)
+    df = runs_frame(runs)
+    if "romexp.kind" in df.columns:
+        df = df[df["romexp.kind"] != "sweep"]
+    return df
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="romexp-report", description=__doc__.split("\n\n")[0])
+    p.add_argument("--uri", default=None, help="tracking URI (default: sqlite store outputs/mlflow.db)")
+    p.add_argument("--experiment", default="romexp")
+    p.add_argument("--by", nargs="+", default=["planner.horizon_h"], help="config keys to group by")
+    p.add_argument("--sweep", default="latest", help="'latest' (default), 'all', or a parent run id")
+    p.add_argument("--filter", default=None, help="extra MLflow filter, e.g. \"tags.`romexp.planner` = 'sqp'\"")
+    p.add_argument("--metrics", nargs="+", default=list(TABLE_METRICS))
+    p.add_argument("--out", default="outputs/report.csv")
+    a = p.parse_args(argv)
+    uri = a.uri or default_uri("outputs")
+    df = load_runs(uri, a.experiment, a.sweep, a.filter)
+    if df.empty:
+        print(f"romexp-report: no finished runs match in experiment {a.experiment!r} at {uri}", file=sys.stderr)
+        return 1
+    agg = aggregate(df, a.by, a.metrics)
+    print(markdown_table(agg, a.by, a.metrics))
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    agg.to_csv(a.out, index=False)
+    print(f"\n({len(df)} runs; table written to {a.out})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
