@@ -4,7 +4,8 @@ duration_h: 24.0
 dt_min: 10.0
 radius_km: 50.0
 u_max_mps: 1.0
-start_km: [-150.0, 100.0]   # (x east, y north) from the domain centre
+start_km: null              # [x_km, y_km] east/north of the domain centre; null = (-0.3 hx, +0.2 hy)
+                            # with hx, hy the data's half-widths: (-150, 100) km on the built-in +-500 km box
 start_alt_km: 22.0
 target_km: [0.0, 0.0]
 alt_min_km: null            # null = the data's altitude range

@@ -118,7 +118,7 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
     blowups0 = getattr(model, "n_blowups_", 0)
 
     x = np.empty((K + 1, 3))
-    x[0] = scenario.start()
+    x[0] = scenario.start(grid)
     rec = {k: [] for k in ("u", "vt", "vp", "rmse", "st", "ok", "ah", "at")}
     prev: PlanResult | None = None
     plans = []

@@ -2,7 +2,8 @@
 
 Horizontal positions are (x, y) in km in the data's frame (x east, y north, origin at the
 domain centre for built-in and ERA5 data); altitudes in km. ``None`` altitude bounds mean the
-data's altitude range. ``advect_vertical``: whether the true vertical wind moves the agent
+data's altitude range. ``start_km=None`` starts at (-0.3 hx, +0.2 hy) from the domain centre,
+hx and hy the data's horizontal half-widths (so it scales with the box). ``advect_vertical``: whether the true vertical wind moves the agent
 (default False: an altitude-controlled balloon holds its commanded altitude, so only u_z
 changes z). ``sensors_km``: explicit fixed sensor positions [[x, y, alt], ...] in km;
 when ``None``, ``n_sensors`` are laid out deterministically: one at the domain centre and
@@ -29,7 +30,7 @@ class Scenario:
     dt_min: float = 10.0
     radius_km: float = 50.0
     u_max_mps: float = 1.0
-    start_km: tuple[float, float] = (-150.0, 100.0)
+    start_km: tuple[float, float] | None = None
     start_alt_km: float = 22.0
     target_km: tuple[float, float] = (0.0, 0.0)
     alt_min_km: float | None = None
@@ -53,7 +54,7 @@ class Scenario:
         need(self.noise_mps >= 0, "noise_mps", "must be >= 0")
         need(isinstance(self.n_sensors, int) and self.n_sensors >= 0, "n_sensors", "must be an integer >= 0")
         need(isinstance(self.substeps, int) and self.substeps >= 1, "substeps", "must be an integer >= 1")
-        need(len(self.start_km) == 2, "start_km", "must be [x_km, y_km]")
+        need(self.start_km is None or len(self.start_km) == 2, "start_km", "must be [x_km, y_km] or None")
         need(len(self.target_km) == 2, "target_km", "must be [x_km, y_km]")
         steps = self.duration_h * 60.0 / self.dt_min
         need(abs(steps - round(steps)) < 1e-6 and round(steps) >= 1, "duration_h",
@@ -90,7 +91,13 @@ class Scenario:
                                     f"[{grid.z[0] / KM:g}, {grid.z[-1] / KM:g}] km")
         return float(lo), float(hi)
 
-    def start(self) -> np.ndarray:
+    def start(self, grid: Grid) -> np.ndarray:
+        """Start position (x, y, z) in m; ``start_km=None`` means (-0.3 hx, +0.2 hy) from the domain
+        centre, hx and hy the grid's horizontal half-widths ((-150, 100) km on a +-500 km box)."""
+        if self.start_km is None:
+            cx, cy = (grid.x[0] + grid.x[-1]) / 2, (grid.y[0] + grid.y[-1]) / 2
+            hx, hy = (grid.x[-1] - grid.x[0]) / 2, (grid.y[-1] - grid.y[0]) / 2
+            return np.array([cx - 0.3 * hx, cy + 0.2 * hy, self.start_alt_km * KM])
         return np.array([self.start_km[0] * KM, self.start_km[1] * KM, self.start_alt_km * KM])
 
     def target(self) -> np.ndarray:
@@ -115,7 +122,7 @@ class Scenario:
     def check_domain(self, grid: Grid) -> None:
         """Start, target, sensors and bounds lie in the data domain (raises ScenarioError)."""
         z_lo, z_hi = self.altitude_bounds(grid)
-        s = self.start()
+        s = self.start(grid)
         self._check_inside(grid, s[None], "start_km")
         if not z_lo <= s[2] <= z_hi:
             raise ScenarioError(f"scenario.start_alt_km={self.start_alt_km}: outside the altitude bounds "
