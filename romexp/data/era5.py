@@ -367,7 +367,8 @@ def _read_file(path: Path, sel: _Selection) -> xr.Dataset | None:
         ds.close()
         return None
     ds = ds.isel(time=np.flatnonzero(keep))
-    return ds.transpose("time", "level", "latitude", "longitude").assign_attrs(file=where)
+    return ds.transpose("time", "level", "latitude", "longitude").assign_attrs(
+        file=where, time_name=names["time"], level_name=names["level"])
 
 
 def _load_checked(ds: xr.Dataset) -> xr.Dataset:
@@ -386,7 +387,7 @@ def _load_checked(ds: xr.Dataset) -> xr.Dataset:
                               f"({first}); crop the area, levels or times, or fill them")
         out[var] = (("time", "level", "latitude", "longitude"), a)
     res = xr.Dataset(out, coords={c: ds[c].values for c in ("time", "level", "latitude", "longitude")},
-                     attrs={"file": where})
+                     attrs={k: ds.attrs[k] for k in ("file", "time_name", "level_name")})
     ds.close()
     return res
 
@@ -426,6 +427,7 @@ def _combine(parts: list[xr.Dataset]) -> xr.Dataset:
         where = a if a == b else f"{a} and {b}"
         _fail(where, "time", f"{np.datetime_as_string(t[i], unit='m')} appears twice; give each time once")
     ds.attrs["files"] = [p.attrs["file"] for p in parts]
+    ds.attrs["time_name"], ds.attrs["level_name"] = ref.attrs["time_name"], ref.attrs["level_name"]
     return ds
 
 
@@ -508,7 +510,7 @@ class ERA5Source:
         self._check_extent(ref, names)
         ds = _combine([_load_checked(p) for p in lazy])
         if ds.sizes["time"] < 2:
-            _fail(names, "time", f"a single time step ({np.datetime_as_string(ds['time'].values[0], unit='m')}); "
+            _fail(names, ds.attrs["time_name"], f"a single time step ({np.datetime_as_string(ds['time'].values[0], unit='m')}); "
                                  "at least 2 are needed (hourly snapshots over several days)")
         return ds
 
@@ -550,7 +552,7 @@ class ERA5Source:
             lo, hi = alt[0] / 1e3, alt[-1] / 1e3
             for a in self.check_altitudes_km:
                 if a is not None and not lo - 1e-6 <= float(a) <= hi + 1e-6:
-                    _fail(names, "level", f"the levels {np.round(ds['level'].values / 100, 3).tolist()} hPa span "
+                    _fail(names, ds.attrs["level_name"], f"the levels {np.round(ds['level'].values / 100, 3).tolist()} hPa span "
                                           f"{lo:.2f} to {hi:.2f} km ({alt_src.replace('_', ' ')}); the scenario's "
                                           f"altitude {float(a):g} km is outside it: add levels (data.levels_hpa) "
                                           "or change the scenario's altitudes")

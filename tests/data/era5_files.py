@@ -9,8 +9,9 @@ legacy: dims time (int32 hours since 1900-01-01), level (int32 millibars, increa
 Variable attributes copy those of real files (units 'm s**-1', long_name, standard_name).
 
 The fields are smooth and realistic for the stratosphere over 49 N: a wind that weakens and
-turns with height (westerlies below, weaker southerlies/easterlies aloft), plus travelling waves
-whose phase changes from day to day; temperature and geopotential follow the standard
+turns with height (westerlies below, weaker southerlies/easterlies aloft), two non-divergent
+plane waves carried by the mean wind of their level (frozen turbulence), whose phases change
+from day to day, and a diurnal oscillation; temperature and geopotential follow the standard
 atmosphere with a known offset ``Z_OFFSET_M`` (so geopotential altitude = ISA + 120 m), omega
 of a few hundredths of Pa/s.
 """
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from romexp.data.era5 import G0, standard_atmosphere_altitude
+from romexp.data.era5 import G0, R_EARTH, standard_atmosphere_altitude
 
 Z_OFFSET_M = 120.0          # geopotential height of each level = ISA altitude + this
 LAT = (50.0, 49.5, 49.0, 48.5, 48.0)            # descending, as ERA5 stores it
@@ -61,12 +62,23 @@ def fields(dates=DATES, hours=HOURS, levels=LEVELS, lat=LAT, lon=LON, seed: int 
     ph = [phase[:, i][:, None, None, None] for i in range(3)]
     speed = 25.0 - 15.0 * S_
     turn = np.pi * 0.9 * S_                                     # direction turns ~160 deg over the column
-    k = 2 * np.pi / np.deg2rad(3.0)
-    wave1 = 4.0 * np.sin(k * X_ + 0.5 * k * Y_ - 2 * np.pi * T_ / 9.0 + ph[0])
-    wave2 = 2.5 * np.cos(0.7 * k * Y_ - 2 * np.pi * T_ / 14.0 + ph[1]) * (1 + S_)
+    ubar, vbar = speed * np.cos(turn), speed * np.sin(turn)
+    # two non-divergent plane waves (streamfunctions) carried by the mean wind of their level
+    # (Taylor's frozen turbulence: d/dt + ubar . grad = 0), plus a uniform diurnal oscillation
+    cos0 = np.cos(np.deg2rad(np.mean(lat)))
+    xa = R_EARTH * cos0 * X_ - ubar * T_ * 3600.0              # m, in the frame moving with the mean wind
+    ya = R_EARTH * Y_ - vbar * T_ * 3600.0
+    kappa = 2 * np.pi / 300e3                                   # 300 km waves
+    waves_u = np.zeros_like(xa)
+    waves_v = np.zeros_like(xa)
+    for (kx, ky, amp, p_) in ((kappa, 0.5 * kappa, 4.0, ph[0]), (0.3 * kappa, 0.7 * kappa, 2.5 * (1 + S_), ph[1])):
+        c = amp * np.cos(kx * xa + ky * ya + p_) / np.hypot(kx, ky)
+        waves_u += -ky * c                                      # u = -d psi / dy
+        waves_v += kx * c                                       # v = +d psi / dx: non-divergent
+    k = 2 * np.pi / np.deg2rad(3.0)                             # for t, z, omega (radians of lat/lon)
     tide = 1.5 * np.sin(2 * np.pi * T_ / 24.0 + ph[2] + 2 * np.pi * S_)
-    u = speed * np.cos(turn) + wave1 + tide
-    v = speed * np.sin(turn) + wave2 - 0.5 * tide
+    u = ubar + waves_u + tide
+    v = vbar + waves_v - 0.5 * tide
     t = isa_temperature(H)[None, :, None, None] + 3.0 * np.sin(k * X_ + ph[1]) * np.cos(k * Y_)
     # zero-mean geopotential perturbation over (time, lat, lon): the altitude comes out exact
     dz = 40.0 * np.sin(k * X_ + ph[2]) * np.cos(k * Y_) * (1 + S_)

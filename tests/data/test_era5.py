@@ -207,7 +207,7 @@ def _units(var, units):
                                         r"domain \(first at time 2023-01-10T02:00, 70 hPa, lat 48\.5, lon -82\)"),
     (dict(mutate=_nan, pack=True), {}, r"bad\.nc: variable 'u': has 1 NaN"),
     (dict(mutate=_swap_lat), {}, r"bad\.nc: variable 'latitude': coordinate is not monotonic \(index 1: 49\.0 then 49\.5\)"),
-    (dict(dates=("2023-01-10",), hours=(5,)), {}, r"bad\.nc: variable 'time': a single time step \(2023-01-10T05:00\)"),
+    (dict(dates=("2023-01-10",), hours=(5,)), {}, r"bad\.nc: variable 'valid_time': a single time step \(2023-01-10T05:00\)"),
     ({}, dict(check_radius_km=80.0), r"bad\.nc: variable 'longitude': the domain .* is 146 km x 222 km: its half-width "
                                      r"73 km is not larger than scenario\.radius_km=80"),
     (dict(mutate=_units("pressure_level", "K")), {}, r"bad\.nc: variable 'pressure_level': pressure coordinate has "
@@ -215,7 +215,7 @@ def _units(var, units):
     (dict(mutate=_units("u", "km h**-1")), {}, r"bad\.nc: variable 'u': has units 'km h\*\*-1'; expected"),
     ({}, dict(levels_hpa=[10, 20]), r"bad\.nc: variable 'pressure_level': pressure level 20 hPa requested by "
                                     r"data\.levels_hpa is not in the file"),
-    ({}, dict(check_altitudes_km=[None, 34.0]), r"bad\.nc: variable 'level': .* the scenario's altitude 34 km is outside"),
+    ({}, dict(check_altitudes_km=[None, 34.0]), r"bad\.nc: variable 'pressure_level': .* the scenario's altitude 34 km is outside"),
     ({}, dict(test_dates=["2023-05-01"]), r"bad\.nc: variable 'time': data\.test_dates \['2023-05-01'\] not in the files"),
 ])
 def test_bad_data_gives_a_clear_error(tmp_path, kw, src_kw, pattern):
@@ -248,3 +248,26 @@ def test_files_errors(tmp_path):
         ERA5Source(str(z)).load()
     with pytest.raises(ERA5Error, match="data.area"):
         ERA5Source(str(a), area=[48, -82, 50, -80])
+
+
+# -- the whole pipeline on an ERA5-format file -------------------------------------------------
+
+def test_closed_loop_on_an_era5_file(files):
+    from romexp.estimators.ekf import EKFEstimator
+    from romexp.planners.mpc import SQPPlanner
+    from romexp.rom.galerkin import PODGalerkin
+    from romexp.sim import Scenario, run_closed_loop
+
+    data = ERA5Source(str(files["current"]), check_radius_km=30.0, check_altitudes_km=[22.0]).load()
+    model = PODGalerkin(n_modes=4).fit(data.train)
+    assert model.basis_.components == ("u", "v", "w")
+    np.testing.assert_array_equal(model.viscosity_, [5e3, 5e3, 1.0])         # from the source's attributes
+    sc = Scenario(duration_h=1.0, dt_min=10.0, radius_km=30.0, start_alt_km=22.0, n_sensors=3)
+    res = run_closed_loop(data, model, EKFEstimator(), SQPPlanner(horizon_h=1.0, n_starts=1, max_iter=10), sc)
+    assert res.x.shape == (7, 3) and np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.field_rmse))
+    assert res.success.all()
+    np.testing.assert_allclose(res.x[0, :2], [-0.3 * 72_950.44, 0.2 * 111_194.93], atol=1.0)  # default start
+    z_lo, z_hi = data.train["z"].values[[0, -1]]
+    assert np.all((res.x[:, 2] >= z_lo - 1e-6) & (res.x[:, 2] <= z_hi + 1e-6))
+    drift = np.linalg.norm(res.x[-1, :2] - res.x[0, :2])
+    assert 10e3 < drift < 150e3                  # one hour in a 10-30 m/s stratospheric wind
