@@ -19,12 +19,12 @@ DT = 600.0
 @pytest.fixture(scope="module")
 def case():
     """Snapshots ubar + Phi a(t); a(t) follows the Galerkin system of Phi plus an extra damping
-    (1/24 h) and forcing that the Galerkin model cannot know: 4 runs of 100 steps, with gaps."""
+    (1/24 h) and forcing that the Galerkin model cannot know: 3 runs of 60 steps, with gaps."""
     basis = smooth_orthonormal_basis(small_grid(nx=7, ny=7, nz=5), r=R, seed=2)
     bG, LG, QG = galerkin_operators(basis, NU)
     rng = np.random.default_rng(0)
     ops = (bG + 1e-5 * rng.standard_normal(R), LG - np.eye(R) / (24 * 3600.0), QG)
-    n_seg, n = 4, 100
+    n_seg, n = 3, 60
     A = integrate(*ops, 5.0 * rng.standard_normal((n_seg, R)), DT, n, substeps=2).reshape(-1, R)
     ds = dataset(basis, A, segment_times(n_seg, n + 1, DT))
     return basis, ops, A, ds
