@@ -3,8 +3,8 @@
 Equations (SI units, anisotropic viscosity as the built-in generator uses):
     dv/dt = -(v . grad) v + D v + f - G grad p,     D = nu_x d2/dx2 + nu_y d2/dy2 + nu_z d2/dz2
 with a steady body force f (m s-2, the dataset's ``force_*`` variables, zero when absent) and
-G a constant diagonal metric (identity for physical data; diag(1, 1, (Lz/Lx)^2) for the
-built-in generator's vertically rescaled fields, see ``romexp.data.synthetic``).
+G a constant diagonal metric (identity for physical data; diag(1, (Ly/Lx)^2, (Lz/Lx)^2) for
+the built-in generator's anisotropically rescaled fields, see ``romexp.data.synthetic``).
 
 Substituting v = ubar + sum_i a_i phi_i and projecting on phi_k with the basis inner product
 <., .> (``romexp.rom.basis``; modes orthonormal) gives da/dt = b + L a + Q(a, a) with
@@ -20,15 +20,17 @@ the domain is periodic (or phi_k . n = 0 on the boundary) and the modes are dive
 in the sense the component weights make the integration by parts work: sum_c w_c G_cc phi_c
 d_c p must integrate to -p div(phi) = 0, i.e. the weights are w_c = 1 / G_cc up to a
 common factor. The built-in generator is periodic in x, y, z and sets
-``inner_product_weights`` = (1, 1, (Lx/Lz)^2) for that reason, so dropping it is exact there
-(up to the discretization). On a non-periodic domain (ERA5 boxes, open top/bottom) the
-boundary flux integral of p phi_k . n does not vanish in general: the ROM then assumes it is
-negligible (the paper's closed-domain assumption phi_k = 0 on the boundary), which is an
-approximation a calibrated model can correct.
+``inner_product_weights`` = (Lx/L_i)^2 = 1/G_ii for that reason, so dropping it is exact
+there up to the discretization (with unit weights instead, the Galerkin RHS of that data is
+off by more than 100 %; see tests/rom/test_galerkin.py). On a non-periodic domain (ERA5
+boxes, open lateral and top/bottom boundaries) the boundary flux integral of p phi_k . n does
+not vanish in general: the ROM then assumes it is negligible (the paper's closed-domain
+assumption phi_k = 0 on the boundary), an approximation a calibrated model can correct.
 
 Layerwise data. If the basis has no 'w' component, the advecting velocity has w = 0: the
 advection is horizontal, (v . grad) = u d/dx + v d/dy, applied to u and v; the vertical
-viscous term nu_z d2/dz2 is kept.
+viscous term nu_z d2/dz2 is kept. The dropped pressure term then also assumes the horizontal
+modes are (nearly) divergence free layer by layer, which real layered winds only approximate.
 
 Derivatives come from ``Grid.diff``: spectral on periodic uniform axes, second-order
 non-uniform finite differences otherwise; the projections use the basis quadrature.

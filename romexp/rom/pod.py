@@ -35,7 +35,7 @@ import numpy as np
 import scipy.linalg
 import xarray as xr
 
-from romexp.data.contract import stack_velocity, velocity_components
+from romexp.data.contract import stack_velocity, validate_dataset, velocity_components
 from romexp.data.grid import Grid
 from romexp.rom.basis import ModalBasis
 
@@ -171,6 +171,7 @@ def dataset_component_weights(ds: xr.Dataset, components: tuple[str, ...] | None
 def pod_from_dataset(ds: xr.Dataset, n_modes: int | None = None,
                      energy: float | None = None) -> ModalBasis:
     """POD basis of the velocity snapshots of a contract dataset (see ``fit_pod``)."""
+    validate_dataset(ds, name="training dataset")
     comps = velocity_components(ds)
     X = stack_velocity(ds, comps)
     grid = Grid.from_dataset(ds)

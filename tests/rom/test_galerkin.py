@@ -253,3 +253,69 @@ def test_persistence_freezes_coefficients():
     np.testing.assert_array_equal(model.forecast(a0, 3600.0, 4), np.tile(a0, (5, 1)))
     np.testing.assert_array_equal(model.step_jacobian(a0, 3600.0), np.eye(5))
     assert Persistence(energy=1.0).fit(ds).n_modes == 8
+
+
+# ---------------------------------------------------------------------------------------------
+# The built-in Navier–Stokes data (romexp.data.synthetic): tiny grid, short spans, 10-min snapshots.
+# The physical fields satisfy dv/dt = -(v.grad)v + D v + f - G grad p exactly (periodic, with
+# inner_product_weights = 1/G), so the Galerkin RHS at the projected coefficients must equal the
+# projected time derivative up to POD truncation and the O(dt^2) central difference.
+# ---------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def ns_data():
+    from romexp.data.synthetic import NavierStokesSource
+
+    src = NavierStokesSource(nx=12, ny=12, nz=8, spinup_h=72.0, train_days=1.0, test_hours=6.0,
+                             gap_h=0.0, snapshot_dt_min=10.0, use_cache=False, progress=False)
+    return src.load()
+
+
+def _rhs_vs_central_difference(model: PODGalerkin, dt: float) -> float:
+    a = model.train_coeffs_
+    adot = (a[2:] - a[:-2]) / (2 * dt)
+    rhs = np.array([model.rhs(x) for x in a[1:-1]])
+    return float(np.linalg.norm(rhs - adot) / np.linalg.norm(adot))
+
+
+def test_galerkin_rhs_matches_projected_time_derivative_of_ns_data(ns_data):
+    dt = ns_data.dt_s
+    model = PODGalerkin(n_modes=10).fit(ns_data.train)
+    err = _rhs_vs_central_difference(model, dt)
+    assert err < 1e-3, f"relative error of the Galerkin RHS vs d a/dt: {err:.2e}"   # measured 2.8e-4
+    # the component weights are what makes the dropped pressure term vanish: with unit
+    # weights the same comparison fails completely (measured relative error ~1.6)
+    ds = ns_data.train.copy()
+    ds.attrs = {k: v for k, v in ds.attrs.items() if k != "inner_product_weights"}
+    assert _rhs_vs_central_difference(PODGalerkin(n_modes=10).fit(ds), dt) > 0.3
+
+
+def test_galerkin_forecast_beats_persistence_on_ns_data(ns_data):
+    from romexp.data.contract import stack_velocity
+
+    dt = ns_data.dt_s
+    model = PODGalerkin(n_modes=10).fit(ns_data.train)
+    pers = Persistence(n_modes=10).fit(ns_data.train)
+    X = stack_velocity(ns_data.test)
+    a_true = model.basis_.project(X)
+    np.testing.assert_allclose(a_true, pers.basis_.project(X), atol=1e-10)   # same basis
+    leads = (1, 3, 6)   # 10, 30, 60 min
+    starts = range(0, a_true.shape[0] - max(leads), 2)
+    err_m, err_p, fld_m, fld_p, floor = ({lead: [] for lead in leads} for _ in range(5))
+    for s in starts:
+        fm = model.forecast(a_true[s], dt, max(leads))
+        fp = pers.forecast(a_true[s], dt, max(leads))
+        for lead in leads:
+            err_m[lead].append(np.sum((fm[lead] - a_true[s + lead]) ** 2))
+            err_p[lead].append(np.sum((fp[lead] - a_true[s + lead]) ** 2))
+            fld_m[lead].append(np.mean((model.basis_.reconstruct(fm[lead])[:2] - X[s + lead, :2]) ** 2))
+            fld_p[lead].append(np.mean((model.basis_.reconstruct(fp[lead])[:2] - X[s + lead, :2]) ** 2))
+            floor[lead].append(np.mean((model.basis_.reconstruct(a_true[s + lead])[:2] - X[s + lead, :2]) ** 2))
+    assert model.n_blowups_ == 0
+    for lead in leads:
+        rm, rp = np.sqrt(np.mean(err_m[lead])), np.sqrt(np.mean(err_p[lead]))
+        assert rm < 0.25 * rp, (lead, rm, rp)   # measured 0.011/0.135, 0.034/0.405, 0.073/0.806 m/s
+        # (u, v) field RMSE (m/s), which includes the truncation error of the 10 modes (the
+        # floor: the RMSE of the projected truth) shared by both models
+        fm_, fp_, fl_ = (np.sqrt(np.mean(e[lead])) for e in (fld_m, fld_p, floor))
+        assert fm_ < fp_, (lead, fm_, fp_)
+        assert fm_**2 - fl_**2 < 0.25 * (fp_**2 - fl_**2), (lead, fm_, fp_, fl_)   # measured <= 0.05
