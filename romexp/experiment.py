@@ -19,7 +19,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from romexp.data.contract import validate_dataset
 from romexp.metrics import compute_metrics, format_table
+from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
 from romexp.sim import run_closed_loop
+from romexp.sim.truth import TrueWind
 
 GROUPS = ("data", "flow_model", "estimator", "planner", "scenario", "tracking")
 
@@ -83,6 +85,10 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         metrics = compute_metrics(result)
         metrics.update({"data_time_s": t_data, "fit_time_s": t_fit, "n_modes": int(model.basis_.n_modes),
                         "horizon_steps": int(result.plans[0].size) if result.plans else 0})
+        skill = _forecast_skill(cfg, model, data, parts["scenario"].dt)
+        if skill is not None:
+            metrics.update(skill_metrics(skill))
+            skill.to_csv(run_dir / "forecast_skill.csv", index=False)
         (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
         (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
         result.to_dataset().to_netcdf(run_dir / "trajectory.nc")
@@ -90,11 +96,29 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         d = np.linalg.norm(result.x[:, :2] - result.target[None], axis=1) / 1e3
         tracker.log_series({"distance_km": d[1:], "altitude_km": result.x[1:, 2] / 1e3, "u_z_mps": result.u,
                             "field_rmse_mps": result.field_rmse, "solve_time_ms": result.solve_time * 1e3})
-        for name in ("metrics.json", "config.yaml", "trajectory.nc"):
-            tracker.log_artifact(run_dir / name)
+        for name in ("metrics.json", "config.yaml", "trajectory.nc", "forecast_skill.csv"):
+            if (run_dir / name).exists():
+                tracker.log_artifact(run_dir / name)
+        if cfg.get("figures", True):
+            from romexp.plots import figures_for_run
+
+            for fig in figures_for_run(result, model.basis_, TrueWind(data.test, model.basis_.components),
+                                       run_dir / "figures", skill_df=skill):
+                tracker.log_artifact(fig, "figures")
         if not quiet:
             print(format_table(metrics, title=f"romexp metrics ({run_dir})"))
         status = "FINISHED"
         return metrics
     finally:
         tracker.end(status)
+
+
+def _forecast_skill(cfg: DictConfig, model, data, dt: float):
+    """Forecast RMSE vs lead on the test span (config key ``skill``; None when switched off)."""
+    sk = cfg.get("skill", {}) or {}
+    if not sk.get("enabled", True):
+        return None
+    span_h = float(data.test["time"].values[-1] - data.test["time"].values[0]) / 3600.0
+    max_lead = min(float(sk.get("max_lead_h", 12.0)), span_h)
+    return forecast_skill(model, data.test, max_lead_h=max_lead, lead_step_h=float(sk.get("lead_step_h", 1.0)),
+                          n_starts=int(sk.get("n_starts", 8)), dt_s=dt)

@@ -1,0 +1,95 @@
+"""The Hydra application: every option composes, bad config fails fast, a tiny run end to end."""
+
+import itertools
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from romexp.app import CONF_DIR
+from romexp.experiment import GROUPS, ConfigError, build
+
+CONF = Path(CONF_DIR)
+EXTRA = {("data", "era5"): ["data.paths=[/nonexistent/file.nc]"]}
+TINY = ["data.nx=8", "data.ny=8", "data.nz=8", "data.spinup_h=12", "data.train_days=0.5", "data.test_hours=4",
+        "data.gap_h=1", "data.progress=false", "scenario.duration_h=1", "planner.horizon_h=0.5",
+        "flow_model.n_modes=4"]
+
+
+def options(group):
+    return sorted(p.stem for p in (CONF / group).glob("*.yaml"))
+
+
+def compose_cfg(overrides):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose("config", overrides=overrides, return_hydra_config=False)
+
+
+@pytest.mark.parametrize("group,option", [(g, o) for g in GROUPS for o in options(g)])
+def test_every_option_composes_and_builds(group, option):
+    cfg = compose_cfg([f"{group}={option}", *EXTRA.get((group, option), [])])
+    parts = build(cfg)
+    assert set(parts) == set(GROUPS)
+
+
+def test_every_model_estimator_planner_combination_builds():
+    combos = list(itertools.product(options("flow_model"), options("estimator"), options("planner")))
+    assert len(combos) >= 5 * 4 * 2
+    for fm, est, pl in combos:
+        build(compose_cfg([f"flow_model={fm}", f"estimator={est}", f"planner={pl}"]))
+
+
+def test_experiment_presets_compose():
+    for preset in options("experiment"):
+        cfg = compose_cfg([f"+experiment={preset}", "data.paths=[/x.nc]"])
+        build(cfg)
+
+
+@pytest.mark.parametrize("override,match", [
+    ("planner.horizon_h=-1", "horizon_h"),
+    ("planner.horizon_h=0.25", "horizon_h"),
+    ("scenario.u_max_mps=0", "u_max_mps"),
+    ("scenario.dt_min=0", "dt_min"),
+])
+def test_bad_values_fail_before_work(override, match):
+    with pytest.raises((ConfigError, ValueError), match=match):
+        build(compose_cfg([override]))
+
+
+def _run_cli(args, tmp_path, timeout=600):
+    env = dict(os.environ, ROMEXP_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg")
+    env.pop("MLFLOW_TRACKING_URI", None)
+    exe = Path(sys.executable).parent / "romexp"
+    return subprocess.run([str(exe), *args, f"tracking.root={tmp_path}", f"hydra.run.dir={tmp_path}/run",
+                           f"hydra.sweep.dir={tmp_path}/multi"],
+                          capture_output=True, text=True, timeout=timeout, cwd=tmp_path, env=env)
+
+
+def test_unknown_option_lists_valid_ones(tmp_path):
+    r = _run_cli(["planner=nope"], tmp_path, timeout=120)
+    assert r.returncode != 0
+    assert "nope" in r.stderr and "sqp" in r.stderr
+
+
+def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
+    r = _run_cli(TINY + ["seed=3"], tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    for key in ("d_f_km", "gamma_bar", "u_rms_mps", "runtime_s", "twr50", "mean_dist_km", "solve_p50_ms",
+                "solve_p95_ms", "solver_failures", "field_rmse_mps"):
+        assert key in metrics
+    assert metrics["n_steps"] == 6
+    assert "twr50" in r.stdout  # the table is printed
+    assert (tmp_path / "run" / "trajectory.nc").exists()
+    from mlflow.tracking import MlflowClient
+
+    c = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
+    runs = c.search_runs([c.get_experiment_by_name("romexp").experiment_id])
+    assert len(runs) == 1 and runs[0].info.status == "FINISHED"
+    assert runs[0].data.metrics["d_f_km"] == pytest.approx(metrics["d_f_km"])
+    assert runs[0].data.params["seed"] == "3"
+    assert len(c.get_metric_history(runs[0].info.run_id, "series.distance_km")) == 6
