@@ -594,7 +594,8 @@ class ERA5Source:
         if self.check_duration_h is not None:
             span_h = float(spans["test"]["time"].values[-1]) / 3600.0
             if span_h + 1e-6 < float(self.check_duration_h):
-                log.warning("ERA5: the test span covers %.1f h, less than scenario.duration_h=%g: the truth is "
+                short = span_h + dt / 3600.0 + 1e-6 < float(self.check_duration_h)
+                log.log(logging.WARNING if short else logging.INFO, "ERA5: the test span covers %.1f h, less than scenario.duration_h=%g: the truth is "
                             "held at its last snapshot for the rest", span_h, float(self.check_duration_h))
         log.info("ERA5: %d file(s), %d x %d x %d grid (lat x lon x levels %s hPa), train %d dates / %d snapshots, "
                  "test %s, w %s, altitude from %s", len(ds.attrs["files"]), lat.size, lon.size, alt.size,

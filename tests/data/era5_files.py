@@ -9,7 +9,8 @@ legacy: dims time (int32 hours since 1900-01-01), level (int32 millibars, increa
 Variable attributes copy those of real files (units 'm s**-1', long_name, standard_name).
 
 The fields are smooth and realistic for the stratosphere over 49 N: a wind that weakens and
-turns with height (westerlies below, weaker southerlies/easterlies aloft), two non-divergent
+turns with height (westerlies at 15 km, southerlies, easterlies, then northerlies aloft, so that
+a balloon can find most directions), two non-divergent
 plane waves carried by the mean wind of their level (frozen turbulence), whose phases change
 from day to day, and a diurnal oscillation; temperature and geopotential follow the standard
 atmosphere with a known offset ``Z_OFFSET_M`` (so geopotential altitude = ISA + 120 m), omega
@@ -60,8 +61,8 @@ def fields(dates=DATES, hours=HOURS, levels=LEVELS, lat=LAT, lon=LON, seed: int 
     phase = rng.uniform(0, 2 * np.pi, size=(day.max() + 1, 3))[day]          # per day
     T_, S_, Y_, X_ = np.meshgrid(hours_abs, s, la - la.mean(), lo - lo.mean(), indexing="ij")
     ph = [phase[:, i][:, None, None, None] for i in range(3)]
-    speed = 25.0 - 15.0 * S_
-    turn = np.pi * 0.9 * S_                                     # direction turns ~160 deg over the column
+    speed = 20.0 - 12.0 * S_
+    turn = 1.6 * np.pi * S_                                     # direction turns ~290 deg over the column
     ubar, vbar = speed * np.cos(turn), speed * np.sin(turn)
     # two non-divergent plane waves (streamfunctions) carried by the mean wind of their level
     # (Taylor's frozen turbulence: d/dt + ubar . grad = 0), plus a uniform diurnal oscillation
