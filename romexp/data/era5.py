@@ -357,6 +357,10 @@ def _read_file(path: Path, sel: _Selection) -> xr.Dataset | None:
                                              f"not in the file (it has {np.round(have, 3).tolist()} hPa)")
             idx.append(int(hit[0]))
         ds = ds.isel(level=sorted(set(idx)))
+    for canon, what in (("level", "pressure level"), ("latitude", "latitude"), ("longitude", "longitude")):
+        if ds.sizes[canon] < 2:
+            _fail(where, names[canon], f"{ds.sizes[canon]} {what}(s) selected; at least 2 are needed "
+                                       "(the model is 3-D)")
     tt = ds["time"].values
     keep = np.ones(tt.size, bool)
     if sel.hours is not None:

@@ -7,6 +7,7 @@ import logging
 import netCDF4
 import numpy as np
 import pytest
+import xarray as xr
 
 from era5_files import DATES, HOURS, LAT, LEVELS, LON, Z_OFFSET_M, fields, write_days, write_era5
 from romexp.data.contract import DatasetError, segments, validate_dataset
@@ -271,3 +272,63 @@ def test_closed_loop_on_an_era5_file(files):
     assert np.all((res.x[:, 2] >= z_lo - 1e-6) & (res.x[:, 2] <= z_hi + 1e-6))
     drift = np.linalg.norm(res.x[-1, :2] - res.x[0, :2])
     assert 10e3 < drift < 150e3                  # one hour in a 10-30 m/s stratospheric wind
+
+
+def _compose(overrides):
+    from pathlib import Path
+
+    from hydra import compose, initialize_config_dir
+
+    conf = str(Path(__file__).resolve().parents[2] / "conf")
+    with initialize_config_dir(config_dir=conf, version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+def test_data_era5_without_paths_is_a_clear_config_error():
+    from romexp.experiment import ConfigError, build
+
+    cfg = _compose(["data=era5", "~planner", "tracking=none"])   # data is built first
+    with pytest.raises(ConfigError, match=r"^data \(romexp\.data\.era5\.ERA5Source\): Missing mandatory value: data\.paths"):
+        build(cfg)
+
+
+def test_paper_preset(tmp_path):
+    from hydra.utils import instantiate
+
+    from romexp.data.era5 import PAPER_AREA, PAPER_LEVELS_HPA
+
+    f = write_era5(tmp_path / "paper.nc", levels=PAPER_LEVELS_HPA, lat=tuple(np.arange(50.0, 47.99, -0.25)),
+                   lon=tuple(np.arange(-82.0, -79.99, 0.25)), hours=tuple(range(4)))
+    cfg = _compose(["+experiment=paper_era5", f"data.paths={f}", "~planner", "tracking=none"])
+    src = instantiate(cfg.data, _convert_="all")
+    sc = instantiate(cfg.scenario, _convert_="all")
+    assert isinstance(src, ERA5Source) and src.area == PAPER_AREA and src.levels_hpa == PAPER_LEVELS_HPA
+    assert src.check_radius_km == 50.0 and src.check_altitudes_km == [None, None, 22.0]
+    assert (sc.radius_km, sc.duration_h, sc.dt_min, sc.n_sensors, sc.agent_is_sensor) == (50.0, 24.0, 10.0, 7, True)
+    data = src.load()
+    assert data.train.sizes == {"time": 8, "z": 7, "y": 9, "x": 9}
+    g = Grid.from_dataset(data.train)
+    sc.check_domain(g)                                   # start, target, sensors inside the 146 km x 222 km box
+    assert np.ptp(g.x) / 1e3 == pytest.approx(145.9, abs=0.1) and np.ptp(g.y) / 1e3 == pytest.approx(222.4, abs=0.1)
+    assert np.linalg.norm(sc.start(g)[:2] - sc.target()) > sc.radius_km * 1e3
+    assert len(sc.sensor_positions(g)) + 1 == 8
+
+
+def test_legacy_expver_dimension_is_merged(tmp_path, files):
+    def split_expver(ds):
+        late = ds["time"] >= ds["time"].values[9]           # ERA5T (expver 5) for the last times
+        era5 = ds.where(~late)
+        era5t = ds.where(late)
+        return xr.concat([era5, era5t], dim=xr.DataArray([1, 5], dims="expver", name="expver"))
+    f = write_era5(tmp_path / "expver.nc", "legacy", mutate=split_expver)
+    with netCDF4.Dataset(f) as nc:
+        assert "expver" in nc.dimensions
+    d = ERA5Source(str(f)).load()
+    ref = ERA5Source(str(files["legacy"])).load()
+    np.testing.assert_allclose(d.train["u"].values, ref.train["u"].values, atol=1e-3)
+    np.testing.assert_allclose(d.test["v"].values, ref.test["v"].values, atol=1e-3)
+
+
+def test_one_level_is_refused(tmp_path):
+    with pytest.raises(ERA5Error, match=r"one\.nc: variable 'level': 1 pressure level\(s\) selected"):
+        ERA5Source(str(write_era5(tmp_path / "one.nc", "legacy", levels=(50,)))).load()
