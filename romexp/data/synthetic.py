@@ -414,6 +414,9 @@ def _write_atomic(path: Path, data: FlowData) -> None:
         enc = {v: {"dtype": "float64"} for v in ("u", "v", "w", "force_u", "force_v", "force_w")}
         data.train.to_netcdf(tmp, mode="w", group="train", engine="netcdf4", encoding=enc)
         data.test.to_netcdf(tmp, mode="a", group="test", engine="netcdf4", encoding=enc)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; a cache is meant to be shared
         os.replace(tmp, path)
     except BaseException:
         try:

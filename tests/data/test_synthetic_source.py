@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -255,6 +256,9 @@ def test_cache_hit_miss_and_determinism(tmp_path, monkeypatch, tiny_data):
     first = src.load()
     assert gen.calls == 1 and src.cache_path().exists()
     assert [p.name for p in tmp_path.iterdir()] == [src.cache_path().name]   # no temp files left
+    umask = os.umask(0)
+    os.umask(umask)
+    assert src.cache_path().stat().st_mode & 0o777 == 0o666 & ~umask
     assert_same_data(first, tiny_data)             # same parameters + seed -> identical numbers
     second = NavierStokesSource(**TINY, cache_dir=str(tmp_path)).load()
     assert gen.calls == 1                           # cache hit
