@@ -64,8 +64,14 @@ def compute_metrics(result) -> dict[str, float]:
     }
 
 
-def format_table(metrics: dict[str, float], title: str = "romexp metrics") -> str:
-    """A two-column plain-text table of the metrics."""
+SUMMARY_KEYS = REQUIRED_KEYS + ("solve_max_ms", "min_dist_km", "out_of_domain_frac", "rom_blowups",
+                                 "forecast_rmse_1h", "persistence_rmse_1h", "forecast_rmse_6h",
+                                 "persistence_rmse_6h", "data_time_s", "fit_time_s")
+
+
+def format_table(metrics: dict[str, float], title: str = "romexp metrics", keys=SUMMARY_KEYS) -> str:
+    """A two-column plain-text table of the summary metrics (all of them are in metrics.json)."""
+    metrics = {k: metrics[k] for k in keys if k in metrics} if keys else metrics
     width = max(len(k) for k in metrics)
     lines = [title, "-" * (width + 16)]
     for k, v in metrics.items():
