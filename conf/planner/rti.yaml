@@ -1,0 +1,17 @@
+# Real-time iteration (Diehl et al. 2005): one Gauss-Newton QP per sampling instant around the
+# shifted previous solution; a converged multistart SQP at the first call. Same problem,
+# weights and scaling as planner/sqp.yaml (horizon 6 h, see there).
+_target_: romexp.planners.mpc.RTIPlanner
+horizon_h: 6.0
+w_p: 1.0
+w_u: 0.05
+w_terminal: 2.0
+rti_iter: 1          # Gauss-Newton QP steps per call
+n_starts: 3          # profiles whose rollout cost is compared each call (and the first call's multistart)
+max_iter: 30         # iterations of the converged solve at the first call (and after a failure)
+tol: 1.0e-3
+tol_cost: 1.0e-4
+hessian: gauss-newton
+qpsol: qpoases
+length_scale_km: 100.0
+spline_degree: 3

@@ -1,0 +1,13 @@
+"""Receding-horizon altitude planners (role ``Planner`` of ``romexp.interfaces``).
+
+- ``SQPPlanner``: converged condensed SQP of the paper's MPC problem, warm start + multistart.
+- ``RTIPlanner``: real-time iteration (one Gauss-Newton QP per step) on the same problem.
+- ``HoldPlanner``: u = 0 (floor). ``GreedyPlanner``: one-step greedy StationSeeker-like rule.
+- ``WindInterpolant``: the smooth CasADi interpolant of the basis' horizontal wind they share.
+"""
+
+from romexp.planners.baselines import GreedyPlanner, HoldPlanner
+from romexp.planners.mpc import RTIPlanner, SQPPlanner
+from romexp.planners.wind import WindInterpolant
+
+__all__ = ["SQPPlanner", "RTIPlanner", "HoldPlanner", "GreedyPlanner", "WindInterpolant"]

@@ -1,0 +1,163 @@
+"""Baseline planners: the floor (hold altitude) and a greedy station seeker.
+
+``HoldPlanner``: u = 0 over the horizon, predicted positions by Euler with the forecast wind.
+
+``GreedyPlanner`` (the Balloon Learning Environment's StationSeeker idea, one-step greedy):
+at each step of the horizon, among ``n_levels`` altitudes evenly spread over the band
+reachable within one step, [z - u_max dt, z + u_max dt] clipped to [z_min, z_max], it goes to
+the one whose forecast wind (coefficients of that step; row 0 = the current time) has the
+largest velocity made good toward the target,
+    score(z') = v_h(x, y, z') . d,      d = (x_ref - x_h) / ||x_ref - x_h||
+(= speed x cosine of the angle between wind and target direction: a fast wind pointing
+roughly at the target beats a slow one pointing straight at it; this is the rate at which
+the distance shrinks). Inside the target radius, if ``calm_inside`` (default True), the
+score is -speed instead (stay where the wind is weakest, as station keeping wants).
+Ties (within ``tie_mps``) go to the smallest |u|. The command is u = (z' - z) / dt, within
+|u| <= u_max and the altitude band. ``search="column"`` samples the whole band instead
+and heads for the best altitude at up to full rate (closer to BLE's StationSeeker, which
+looks at the whole forecast column; the one-step ``"step"`` search is the default asked
+for, and it stays in a local optimum of the score over altitude). The rest of the horizon repeats the rule along the
+predicted path, so the plan is the greedy closed loop under the forecast.
+
+Both planners never raise from ``plan``: on non-finite inputs they return ``success=False``
+with u = 0 and a rollout using the mean wind.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from romexp.interfaces import PlanningContext, PlanResult
+from romexp.planners.wind import WindInterpolant
+
+
+class _BaselineBase:
+    horizon_h: float
+
+    def __init__(self, horizon_h: float = 6.0, spline_degree: int = 3) -> None:
+        if not float(horizon_h) > 0:
+            raise ValueError(f"horizon_h must be > 0, got {horizon_h!r}")
+        self.horizon_h = float(horizon_h)
+        self.spline_degree = int(spline_degree)
+
+    def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
+        self.context = context
+        self.N = int(context.n_steps)
+        self.dt = float(context.dt)
+        self.z_min, self.z_max, self.u_max = float(context.z_min), float(context.z_max), float(context.u_max)
+        self.target = np.asarray(context.target, float)[:2]
+        self.radius = float(context.radius)
+        self.wind = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
+        self.r = self.wind.n_modes
+        self._roll = self.wind.rollout_function(self.N, self.dt)
+
+    def _coeffs(self, coeffs) -> np.ndarray:
+        C = np.asarray(coeffs, float)
+        if C.ndim != 2 or C.shape[1] != self.r:
+            raise ValueError(f"coeffs must be (N + 1, {self.r}), got {C.shape}")
+        if C.shape[0] < self.N:
+            C = np.vstack([C, np.repeat(C[-1:], self.N - C.shape[0], axis=0)])
+        return C[: self.N]
+
+    def _positions(self, x0, u, C) -> np.ndarray:
+        X = np.asarray(self._roll(x0, u[None, :], np.ascontiguousarray(C.T)))
+        return np.vstack([x0.reshape(1, 3), X.T])
+
+    def _final_km(self, x: np.ndarray) -> float:
+        """Predicted horizontal distance to the target at the horizon end (km), for information."""
+        return float(np.hypot(*(x[-1, :2] - self.target)) / 1e3)
+
+    def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
+        t0 = time.perf_counter()
+        try:
+            x0 = np.asarray(x0, float).reshape(3)
+            C = self._coeffs(coeffs)
+            if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(C))):
+                raise FloatingPointError("non-finite x0 or coeffs")
+            u, x = self._plan(x0, C)
+            # cost stays NaN: the baselines optimise nothing comparable to the MPC cost
+            return PlanResult(u=u, x=x, success=True, solve_time_s=time.perf_counter() - t0, iterations=0,
+                              message="ok", info={"final_distance_km": self._final_km(x)})
+        except Exception as exc:  # never raise into the closed loop
+            try:
+                x0f = np.nan_to_num(np.asarray(x0, float).reshape(3))
+                u = np.zeros(self.N)
+                x = self._positions(x0f, u, np.zeros((self.N, self.r)))
+            except Exception:
+                u = np.zeros(self.N)
+                x = np.repeat(np.nan_to_num(np.asarray(x0, float)).reshape(1, 3), self.N + 1, axis=0)
+            return PlanResult(u=u, x=x, success=False, solve_time_s=time.perf_counter() - t0,
+                              message=f"{type(exc).__name__}: {exc}", info={"fallback": True})
+
+    def _plan(self, x0: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+        raise NotImplementedError
+
+
+class HoldPlanner(_BaselineBase):
+    """Hold the altitude: u = 0 (the floor every planner must beat)."""
+
+    def _plan(self, x0, C):
+        u = np.zeros(self.N)
+        return u, self._positions(x0, u, C)
+
+
+class GreedyPlanner(_BaselineBase):
+    """One-step greedy altitude choice by velocity made good toward the target (module docstring)."""
+
+    def __init__(self, horizon_h: float = 6.0, n_levels: int = 11, calm_inside: bool = True,
+                 tie_mps: float = 1e-3, search: str = "step", spline_degree: int = 3) -> None:
+        super().__init__(horizon_h=horizon_h, spline_degree=spline_degree)
+        self.n_levels = int(n_levels)
+        if self.n_levels < 2:
+            raise ValueError("n_levels must be >= 2")
+        if search not in ("step", "column"):
+            raise ValueError(f"search must be 'step' or 'column', got {search!r}")
+        self.search = search
+        self.calm_inside = bool(calm_inside)
+        self.tie_mps = float(tie_mps)
+
+    def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
+        super().setup(context, wind)
+        self._levels = self.wind.function.map(self.n_levels)
+
+    def choose(self, x: np.ndarray, a: np.ndarray) -> float:
+        """The greedy input u (m/s) at position x (3,) for coefficients a (r,)."""
+        step = self.u_max * self.dt
+        if self.search == "column":
+            lo, hi = self.z_min, self.z_max
+        else:
+            lo, hi = max(self.z_min, x[2] - step), min(self.z_max, x[2] + step)
+        if hi < lo:  # outside the band: head back into it
+            lo = hi = min(max(x[2], self.z_min), self.z_max)
+        zs = np.linspace(lo, hi, self.n_levels)
+        if lo <= x[2] <= hi:
+            zs = np.unique(np.append(zs, x[2]))
+        n = zs.size
+        P = np.vstack([np.full(n, x[0]), np.full(n, x[1]), zs])
+        if n == self.n_levels:
+            W = np.asarray(self._levels(P, np.repeat(a[:, None], n, axis=1)))
+        else:
+            W = np.asarray(self.wind.function.map(n)(P, np.repeat(a[:, None], n, axis=1)))
+        d = self.target - x[:2]
+        dist = math.hypot(d[0], d[1])
+        if self.calm_inside and dist <= self.radius:
+            score = -np.hypot(W[0], W[1])
+        else:
+            score = (d / max(dist, 1e-9)) @ W
+        u = (zs - x[2]) / self.dt
+        good = score >= score.max() - self.tie_mps
+        k = np.flatnonzero(good)[np.argmin(np.abs(u[good]))]
+        return float(np.clip(u[k], -self.u_max, self.u_max))
+
+    def _plan(self, x0, C):
+        u = np.zeros(self.N)
+        x = np.empty((self.N + 1, 3))
+        x[0] = x0
+        for i in range(self.N):
+            u[i] = self.choose(x[i], C[i])
+            v = np.asarray(self.wind.function(x[i], C[i])).ravel()
+            x[i + 1] = x[i] + self.dt * np.array([v[0], v[1], u[i]])
+        return u, x

@@ -1,0 +1,130 @@
+"""Hold and greedy baselines (romexp.planners.baselines)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from romexp.data.grid import Grid
+from romexp.interfaces import PlanningContext, Planner
+from romexp.planners.baselines import GreedyPlanner, HoldPlanner
+from romexp.rom.basis import ModalBasis
+
+DT, N = 600.0, 8
+Z_MIN, Z_MAX, U_MAX = 16e3, 29e3, 1.0
+
+
+def basis_two_layer() -> ModalBasis:
+    g = Grid(x=np.linspace(-5e5, 5e5, 9), y=np.linspace(-5e5, 5e5, 9), z=np.linspace(15e3, 30e3, 9))
+    Z, Y, X = np.meshgrid(g.z, g.y, g.x, indexing="ij")
+    layer = 10.0 * np.tanh((Z - 22.5e3) / 2e3)
+    zero = np.zeros_like(Z)
+    mean = np.stack([layer, 0.3 * np.sin(X / 3e5)])
+    modes = np.stack([np.stack([layer, zero])])  # the mode can flip the layers
+    return ModalBasis(g, ("u", "v"), np.ones(2), mean, modes, np.ones(1))
+
+
+def setup(cls, target_x=2e5, **kw):
+    p = cls(horizon_h=N * DT / 3600.0, **kw)
+    p.setup(PlanningContext(basis=basis_two_layer(), dt=DT, n_steps=N, target=np.array([target_x, 0.0]),
+                            z_min=Z_MIN, z_max=Z_MAX, u_max=U_MAX, radius=5e4))
+    return p
+
+
+def C(a=0.0):
+    return np.full((N + 1, 1), a)
+
+
+def euler(p, x0, u, coeffs):
+    x = [np.asarray(x0, float)]
+    for i in range(u.size):
+        v = p.wind(x[-1][None], coeffs[i])[0]
+        x.append(x[-1] + DT * np.array([v[0], v[1], u[i]]))
+    return np.array(x)
+
+
+def test_protocol():
+    assert isinstance(HoldPlanner(), Planner) and isinstance(GreedyPlanner(), Planner)
+    assert HoldPlanner().horizon_h == 6.0
+
+
+def test_hold_returns_zeros_and_the_euler_path():
+    p = setup(HoldPlanner)
+    x0 = np.array([1e4, 2e4, 24e3])
+    res = p.plan(x0, 0.0, C())
+    assert res.success and res.u.shape == (N,) and np.all(res.u == 0.0)
+    assert res.x.shape == (N + 1, 3) and np.all(res.x[:, 2] == 24e3)
+    np.testing.assert_allclose(res.x, euler(p, x0, res.u, C()), atol=1e-6)
+    assert res.x[-1, 0] > x0[0]  # eastward layer carries it east
+
+
+@pytest.mark.parametrize("target_x, sign", [(2e5, +1), (-2e5, -1)])
+def test_greedy_picks_the_layer_toward_the_target(target_x, sign):
+    p = setup(GreedyPlanner, target_x=target_x)
+    x0 = np.array([0.0, 0.0, 21.5e3])
+    res = p.plan(x0, 0.0, C())
+    assert res.success
+    assert sign * res.u[0] == pytest.approx(U_MAX)  # full rate toward the better layer
+    assert sign * (res.x[-1, 2] - 22.5e3) > 1e3 and sign * res.x[-1, 0] > 1e4
+    assert np.all(np.abs(res.u) <= U_MAX + 1e-12)
+    assert np.all((res.x[:, 2] >= Z_MIN - 1e-9) & (res.x[:, 2] <= Z_MAX + 1e-9))
+    np.testing.assert_allclose(res.x, euler(p, x0, res.u, C()), atol=1e-6)
+
+
+def test_greedy_uses_the_forecast_coefficients():
+    p = setup(GreedyPlanner, target_x=2e5)
+    x0 = np.array([0.0, 0.0, 21.5e3])
+    # coefficient -2 flips the layers (mean + a * mode = -layer): east is now below
+    assert p.plan(x0, 0.0, C(-2.0)).u[0] == pytest.approx(-U_MAX)
+
+
+def test_greedy_respects_the_ceiling():
+    p = setup(GreedyPlanner, target_x=2e5)
+    res = p.plan(np.array([0.0, 0.0, Z_MAX - 100.0]), 0.0, C())
+    assert res.u[0] == pytest.approx(100.0 / DT)
+    assert np.all(res.x[:, 2] <= Z_MAX + 1e-9)
+
+
+def test_greedy_inside_the_radius_prefers_calm_air():
+    p = setup(GreedyPlanner, target_x=0.0)
+    res = p.plan(np.array([0.0, 0.0, 22.0e3]), 0.0, C())
+    assert res.u[0] > 0.5  # toward the calm interface at 22.5 km
+    p2 = setup(GreedyPlanner, target_x=0.0, calm_inside=False)
+    assert p2.plan(np.array([0.0, 0.0, 22.0e3]), 0.0, C()).success
+
+
+@pytest.mark.parametrize("cls", [HoldPlanner, GreedyPlanner])
+def test_non_finite_inputs_do_not_raise(cls):
+    p = setup(cls)
+    bad = C()
+    bad[0, 0] = np.nan
+    res = p.plan(np.array([0.0, 0.0, 21e3]), 0.0, bad)
+    assert not res.success and np.all(res.u == 0.0) and np.all(np.isfinite(res.x))
+    res = p.plan(np.array([0.0, 0.0, 21e3]), 0.0, np.zeros((N + 1, 4)))
+    assert not res.success
+
+
+def test_planner_configs_instantiate_with_all_parameters():
+    import inspect
+    from pathlib import Path
+
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    conf = Path(__file__).resolve().parents[2] / "conf" / "planner"
+    names = {f.stem for f in conf.glob("*.yaml")}
+    assert {"sqp", "rti", "hold", "greedy"} <= names
+    for name in ("sqp", "rti", "hold", "greedy"):
+        cfg = OmegaConf.load(conf / f"{name}.yaml")
+        assert "horizon_h" in cfg
+        planner = instantiate(cfg)
+        assert isinstance(planner, Planner) and planner.horizon_h == cfg.horizon_h
+        params = set(inspect.signature(type(planner).__init__).parameters) - {"self"}
+        assert params == set(cfg) - {"_target_"}, name  # every parameter is in the yaml
+
+
+def test_greedy_column_search_heads_for_the_best_layer_beyond_one_step():
+    p = setup(GreedyPlanner, target_x=2e5, search="column", n_levels=27)
+    res = p.plan(np.array([0.0, 0.0, 17.0e3]), 0.0, C())  # deep in the westward layer
+    assert res.u[0] == pytest.approx(U_MAX)
+    assert np.all(res.u >= -1e-12) and res.x[-1, 2] > 17.0e3 + 0.9 * N * DT * U_MAX
