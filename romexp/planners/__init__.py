@@ -2,12 +2,14 @@
 
 - ``SQPPlanner``: converged condensed SQP of the paper's MPC problem, warm start + multistart.
 - ``RTIPlanner``: real-time iteration (one Gauss-Newton QP per step) on the same problem.
+- ``OraclePlanner``: the SQP MPC planning in the true wind of the test span (ceiling).
 - ``HoldPlanner``: u = 0 (floor). ``GreedyPlanner``: one-step greedy StationSeeker-like rule.
 - ``WindInterpolant``: the smooth CasADi interpolant of the basis' horizontal wind they share.
 """
 
 from romexp.planners.baselines import GreedyPlanner, HoldPlanner
 from romexp.planners.mpc import RTIPlanner, SQPPlanner
+from romexp.planners.oracle import OraclePlanner
 from romexp.planners.wind import WindInterpolant
 
-__all__ = ["SQPPlanner", "RTIPlanner", "HoldPlanner", "GreedyPlanner", "WindInterpolant"]
+__all__ = ["SQPPlanner", "RTIPlanner", "OraclePlanner", "HoldPlanner", "GreedyPlanner", "WindInterpolant"]

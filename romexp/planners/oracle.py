@@ -1,0 +1,46 @@
+"""Oracle planner: the same MPC, planning in the TRUE wind of the test span (the ceiling).
+
+At setup the horizontal wind of the held-out span (``PlanningContext.truth``) is written
+exactly as ubar_T + sum_j c_j(t) psi_j(x) with a POD of all its snapshots (every mode of
+non-zero energy, so each snapshot is reproduced to round-off); at each plan the coefficients
+c_j(t + i dt) are interpolated linearly in time between snapshots, which is exactly how the
+closed loop's true wind varies in time (``romexp.sim.truth``). The ROM forecast passed to
+``plan`` is ignored. The spatial interpolation is the planner's B-spline, so what remains
+between this planner and perfect knowledge is the Euler discretization and local minima.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from romexp.data.contract import stack_velocity
+from romexp.data.grid import Grid
+from romexp.interfaces import PlanningContext, PlanResult
+from romexp.planners.mpc import SQPPlanner
+from romexp.planners.wind import WindInterpolant
+from romexp.rom.pod import fit_pod
+
+
+class OraclePlanner(SQPPlanner):
+    def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
+        truth = context.truth
+        if truth is None:
+            raise ValueError("planner=oracle plans in the true wind and needs the test span "
+                             "(PlanningContext.truth); the closed loop provides it")
+        comps = ("u", "v")
+        snaps = stack_velocity(truth, comps)
+        basis = fit_pod(snaps, Grid.from_dataset(truth), comps, np.ones(2))
+        self.truth_times_ = np.asarray(truth["time"].values, float)
+        self.truth_coeffs_ = basis.project(snaps)
+        self.truth_basis_ = basis
+        super().setup(dataclasses.replace(context, basis=basis), wind)
+
+    def true_coeffs(self, t: float) -> np.ndarray:
+        """(N + 1, r) coefficients of the true wind at t + i dt, i = 0..N."""
+        times = t + self.dt * np.arange(self.N + 1)
+        return np.column_stack([np.interp(times, self.truth_times_, c) for c in self.truth_coeffs_.T])
+
+    def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
+        return super().plan(x0, t, self.true_coeffs(t))
