@@ -1,0 +1,44 @@
+"""A user's own component: a class in their module plus a yaml in their config directory."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+from test_app import TINY
+
+PLANNER = '''
+import numpy as np
+from romexp.interfaces import PlanResult
+
+
+class ClimbPlanner:
+    """Always climb at a fixed rate (a user's planner, outside romexp)."""
+
+    def __init__(self, horizon_h: float = 0.5, rate_mps: float = 0.5):
+        self.horizon_h, self.rate_mps = horizon_h, rate_mps
+
+    def setup(self, context):
+        self.n = context.n_steps
+
+    def plan(self, x0, t, coeffs):
+        u = np.full(self.n, self.rate_mps)
+        return PlanResult(u=u, x=np.repeat(np.asarray(x0, float)[None], self.n + 1, axis=0))
+'''
+
+
+def test_user_planner_runs_through_searchpath(tmp_path):
+    (tmp_path / "my_planners.py").write_text(textwrap.dedent(PLANNER))
+    conf = tmp_path / "myconf" / "planner"
+    conf.mkdir(parents=True)
+    (conf / "climb.yaml").write_text("_target_: my_planners.ClimbPlanner\nhorizon_h: 0.5\nrate_mps: 0.5\n")
+    env = dict(os.environ, PYTHONPATH=str(tmp_path), ROMEXP_CACHE_DIR=str(tmp_path / "cache"))
+    exe = Path(sys.executable).parent / "romexp"
+    r = subprocess.run([str(exe), f"hydra.searchpath=[file://{tmp_path / 'myconf'}]", "planner=climb", *TINY,
+                        "figures=false", "skill.enabled=false", "tracking=none", f"hydra.run.dir={tmp_path}/run"],
+                       capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert abs(m["u_rms_mps"] - 0.5) < 1e-12  # the user's planner drove the loop
