@@ -1,0 +1,92 @@
+"""Typed configs for every group, read from the component's own constructor.
+
+Each group's yaml names a class (``_target_``); its constructor's parameters and their type
+annotations are the schema. ``check_node`` rejects, before anything is built, a key the
+class does not take (listing the valid ones) and a value whose type does not fit the
+annotation (``float`` takes ints, ``int`` no floats, ``bool`` only booleans, ``X | None``
+also null, ``tuple``/``list`` sequences). A user's component gets the same checks for free.
+Range checks (``horizon_h > 0``, ...) stay in the constructors, which name key and value.
+"""
+
+from __future__ import annotations
+
+import inspect
+import types
+import typing
+from typing import Any
+
+from hydra.utils import get_class
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+
+class ConfigTypeError(ValueError):
+    """A config value has the wrong type or a key is unknown; the message says what is allowed."""
+
+
+_NAMES = {float: "a number", int: "an integer", bool: "true or false", str: "a string",
+          tuple: "a list", list: "a list", dict: "a mapping"}
+
+
+def _fits(value: Any, hint: Any) -> bool | None:
+    """True/False when the hint is understood, None when it is not (then no check)."""
+    if hint is Any or hint is inspect.Parameter.empty:
+        return None
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        results = [_fits(value, h) for h in typing.get_args(hint)]
+        if any(r is True for r in results):
+            return True
+        return None if any(r is None for r in results) else False
+    if hint is type(None):
+        return value is None
+    if hint is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is str:
+        return isinstance(value, str)
+    if origin in (tuple, list, typing.Sequence) or hint in (tuple, list):
+        return isinstance(value, (list, tuple, ListConfig))
+    if origin is dict or hint is dict:
+        return isinstance(value, (dict, DictConfig))
+    return None
+
+
+def _describe(hint: Any) -> str:
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join("null" if h is type(None) else _describe(h) for h in typing.get_args(hint))
+    return _NAMES.get(origin or hint, getattr(hint, "__name__", str(hint)))
+
+
+def check_node(group: str, node: DictConfig) -> None:
+    """Check the keys and value types of one group's config against its ``_target_`` class."""
+    target = node.get("_target_")
+    if target is None:
+        return
+    try:
+        cls = get_class(str(target))
+    except Exception as exc:
+        raise ConfigTypeError(f"{group}._target_={target!r}: cannot be imported ({exc})") from exc
+    sig = inspect.signature(cls.__init__ if inspect.isclass(cls) else cls)
+    try:
+        hints = typing.get_type_hints(cls.__init__ if inspect.isclass(cls) else cls)
+    except Exception:
+        hints = {}
+    params = {k: p for k, p in sig.parameters.items() if k != "self" and p.kind not in (p.VAR_POSITIONAL,)}
+    takes_kwargs = any(p.kind == p.VAR_KEYWORD for p in params.values())
+    valid = [k for k, p in params.items() if p.kind != p.VAR_KEYWORD]
+    values = OmegaConf.to_container(node, resolve=True)
+    for key, value in values.items():
+        if key.startswith("_") and key.endswith("_"):
+            continue
+        if key not in params:
+            if takes_kwargs:
+                continue
+            raise ConfigTypeError(f"{group}.{key}: not a parameter of {cls.__name__}; valid keys: {', '.join(valid)}")
+        hint = hints.get(key, params[key].annotation)
+        if _fits(value, hint) is False:
+            raise ConfigTypeError(f"{group}.{key}={value!r}: expected {_describe(hint)} "
+                                  f"(got {type(value).__name__})")
