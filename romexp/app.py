@@ -7,6 +7,7 @@ other jobs go on; the sweep's summary names the failures and the command exits n
 
 from __future__ import annotations
 
+import os
 import traceback
 from pathlib import Path
 
@@ -14,6 +15,9 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
+
+from romexp.tracking.mlflow_tracker import TrackingStoreError
+from romexp.tracking.sweep import KEYS_ENV, job_name
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
@@ -23,16 +27,24 @@ def main(cfg: DictConfig) -> float:
     from romexp.experiment import run_experiment
 
     hc = HydraConfig.get()
+    multirun = hc.mode == RunMode.MULTIRUN
+    # a sweep's job is named by what the sweep varies ('planner.horizon_h=0.5,seed=2')
+    name = (job_name(hc.overrides.task, os.environ.get(KEYS_ENV, "").split(",")) if multirun else None) \
+        or hc.job.override_dirname or "default"
     if "run_name" in cfg.tracking and cfg.tracking.get("run_name") is None:
-        cfg.tracking.run_name = hc.job.override_dirname or "default"
+        cfg.tracking.run_name = name
     out = Path(hc.runtime.output_dir)
-    if hc.mode != RunMode.MULTIRUN:
-        return float(run_experiment(cfg, out)["d_f_km"])
+    if not multirun:
+        try:
+            return float(run_experiment(cfg, out)["d_f_km"])
+        except TrackingStoreError as exc:  # a message, not a traceback through urllib3
+            raise SystemExit(f"romexp: {exc}") from exc
+    (out / "error.txt").unlink(missing_ok=True)  # a re-used sweep dir: no stale failure
     try:
         return float(run_experiment(cfg, out)["d_f_km"])
     except Exception as exc:
         (out / "error.txt").write_text(traceback.format_exc())
-        print(f"[romexp] job {hc.job.num} ({hc.job.override_dirname}) failed: {type(exc).__name__}: {exc}")
+        print(f"[romexp] job {hc.job.num} ({name}) failed: {type(exc).__name__}: {exc}")
         return float("nan")
 
 

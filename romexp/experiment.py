@@ -68,6 +68,7 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
     tags = {f"romexp.{g}": component_name(cfg, g) for g in GROUPS if g != "tracking"}
     tags["romexp.horizon_h"] = str(parts["planner"].horizon_h)
     tags["romexp.seed"] = str(cfg.get("seed", 0))
+    tags["romexp.run_dir"] = str(run_dir.resolve())
     tracker.start(params=container, tags=tags)
     status = "FAILED"
     try:
@@ -109,6 +110,12 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
             print(format_table(metrics, title=f"romexp metrics ({run_dir})"))
         status = "FINISHED"
         return metrics
+    except BaseException as exc:
+        try:  # the reason, visible in the run (and the sweep summary)
+            tracker.set_tags({"romexp.error": f"{type(exc).__name__}: {exc}"[:5000]})
+        except Exception:
+            pass
+        raise
     finally:
         tracker.end(status)
 

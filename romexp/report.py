@@ -7,21 +7,27 @@
 Reads the finished runs (by default the child runs of the latest sweep of the experiment, or
 all runs with ``--sweep all``) into pandas, groups them by the given config keys and prints
 mean ± std of d_f (km), gamma_bar, u_rms (m/s), RT (s) and TWR50 as markdown; writes CSV.
+``--uri`` takes any MLflow tracking URI: the embedded store (default ``$MLFLOW_TRACKING_URI``,
+else ``sqlite:///<cwd>/outputs/mlflow.db``) or a server, ``--uri http://host:5000``.
+A config group given to ``--by`` (``--by planner``) groups by its component name.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
 from romexp.tracking.mlflow_tracker import default_uri
-from romexp.tracking.summary import TABLE_METRICS, aggregate, markdown_table, runs_frame
+from romexp.tracking.summary import TABLE_METRICS, aggregate, markdown_table, resolve_keys, runs_frame
 
 
 def load_runs(uri: str, experiment: str, sweep: str = "latest", extra_filter: str | None = None):
     from mlflow.tracking import MlflowClient
 
+    if uri.startswith("sqlite:///") and not Path(uri[len("sqlite:///"):]).is_file():
+        raise SystemExit(f"romexp-report: no tracking store at {uri} (run romexp first, or give --uri)")
     client = MlflowClient(tracking_uri=uri)
     exp = client.get_experiment_by_name(experiment)
     if exp is None:
@@ -48,7 +54,8 @@ def load_runs(uri: str, experiment: str, sweep: str = "latest", extra_filter: st
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="romexp-report", description=__doc__.split("\n\n")[0])
-    p.add_argument("--uri", default=None, help="tracking URI (default: sqlite store outputs/mlflow.db)")
+    p.add_argument("--uri", default=None, help="tracking URI: sqlite:///path/mlflow.db or a server http://host:5000 "
+                                               "(default: $MLFLOW_TRACKING_URI, else sqlite store outputs/mlflow.db)")
     p.add_argument("--experiment", default="romexp")
     p.add_argument("--by", nargs="+", default=["planner.horizon_h"], help="config keys to group by")
     p.add_argument("--sweep", default="latest", help="'latest' (default), 'all', or a parent run id")
@@ -56,13 +63,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--metrics", nargs="+", default=list(TABLE_METRICS))
     p.add_argument("--out", default="outputs/report.csv")
     a = p.parse_args(argv)
-    uri = a.uri or default_uri("outputs")
+    uri = a.uri or os.environ.get("MLFLOW_TRACKING_URI") or default_uri("outputs")
     df = load_runs(uri, a.experiment, a.sweep, a.filter)
     if df.empty:
         print(f"romexp-report: no finished runs match in experiment {a.experiment!r} at {uri}", file=sys.stderr)
         return 1
-    agg = aggregate(df, a.by, a.metrics)
-    print(markdown_table(agg, a.by, a.metrics))
+    by = resolve_keys(df, a.by)
+    agg = aggregate(df, by, a.metrics)
+    print(markdown_table(agg, by, a.metrics))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     agg.to_csv(a.out, index=False)
     print(f"\n({len(df)} runs; table written to {a.out})")

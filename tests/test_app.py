@@ -45,8 +45,8 @@ def test_every_model_estimator_planner_combination_builds():
 
 def test_experiment_presets_compose():
     for preset in options("experiment"):
-        cfg = compose_cfg([f"+experiment={preset}", "data.paths=[/x.nc]"])
-        build(cfg)
+        paths = ["data.paths=[/x.nc]"] if "paths" in compose_cfg([f"+experiment={preset}"]).data.keys() else []
+        build(compose_cfg([f"+experiment={preset}", *paths]))   # ERA5 presets need files
 
 
 @pytest.mark.parametrize("override,match", [

@@ -112,14 +112,28 @@ class QuadraticROM:
         return J
 
     def step_with_jacobian(self, a: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """f_d(a) and its Jacobian in one pass (what the EKF needs)."""
+        """f_d(a) and its Jacobian in one pass (what the EKF needs).
+
+        When the guard acts, the Jacobian is that of the guarded map, so it stays finite too:
+        (bound / |a|) (I - a a^T / |a|^2) J for a state scaled back onto the bound, 0 for a
+        non-finite state reset to 0 (and 0 for any Jacobian that overflowed)."""
         n, h = self._substeps(dt)
         a = np.asarray(a, dtype=float)
         J = np.eye(a.size)
-        for _ in range(n):
-            a, Js = self._rk4_jac(a, h)
-            J = Js @ J
-        return self._guard(a), J
+        with np.errstate(over="ignore", invalid="ignore"):
+            for _ in range(n):
+                a, Js = self._rk4_jac(a, h)
+                J = Js @ J
+            before = self.n_blowups_
+            out = self._guard(a)
+            if self.n_blowups_ != before and np.all(np.isfinite(a)):  # scaled back onto the bound
+                e = a / np.linalg.norm(a)
+                J = (self.bound_ / np.linalg.norm(a)) * (J - np.outer(e, e @ J))
+            elif self.n_blowups_ != before:                               # reset to 0: a constant map
+                J = np.zeros_like(J)
+        if not np.all(np.isfinite(J)):
+            J = np.zeros_like(J)
+        return out, J
 
     def forecast(self, a0: np.ndarray, dt: float, n: int) -> np.ndarray:
         out = np.empty((n + 1, np.size(a0)))

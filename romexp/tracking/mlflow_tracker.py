@@ -8,6 +8,7 @@ the run starts, so an unreachable server is reported before any work is done.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import socket
@@ -50,6 +51,51 @@ def default_uri(root: str | os.PathLike = "outputs") -> str:
     return f"sqlite:///{Path(root).resolve() / 'mlflow.db'}"
 
 
+@contextlib.contextmanager
+def _store_init_lock(uri: str):
+    """For a SQLite store: create its folder and lock ``<db>.lock`` while MLflow opens it.
+
+    MLflow's SqlAlchemyStore runs its schema migrations when it first opens an empty database
+    and does not serialize that between processes: parallel first jobs fail with 'table ...
+    already exists' / 'duplicate column name'. A store without tables is opened under an
+    exclusive lock; an initialized one under a shared lock (no waiting, except for a process
+    that is still creating the tables). Other URIs (a server) need no lock.
+    """
+    if not uri.startswith("sqlite:///"):
+        yield
+        return
+    db = Path(uri[len("sqlite:///"):])
+    db.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # Windows: no flock; MLflow's own behaviour
+        yield
+        return
+    with open(db.with_name(db.name + ".lock"), "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_SH if _has_tables(db) else fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _has_tables(db: Path) -> bool:
+    """True when the SQLite file exists and holds MLflow's schema-version table."""
+    import sqlite3
+
+    if not db.is_file() or db.stat().st_size == 0:
+        return False
+    try:
+        with contextlib.closing(sqlite3.connect(f"{db.as_uri()}?mode=ro", uri=True, timeout=30)) as con:
+            return con.execute("SELECT count(*) FROM sqlite_master WHERE name = 'alembic_version'").fetchone()[0] > 0
+    except sqlite3.Error:
+        return False
+
+
+class TrackingStoreError(ConnectionError):
+    """The tracking store cannot be reached or opened (reported when a run starts)."""
+
+
 class MLflowTracker:
     """Logs one job to MLflow. ``enabled=False`` turns tracking off (nothing is imported)."""
 
@@ -75,15 +121,16 @@ class MLflowTracker:
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
         uri = self.uri or default_uri(self.root)
-        if uri.startswith("sqlite:///"):
-            Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
         self.uri_ = uri
-        self.client_ = MlflowClient(tracking_uri=uri)
         try:
+            with _store_init_lock(uri):
+                # for a SQLite store this creates the tables (MLflow's migrations) on first use:
+                # serialized, or concurrent first jobs break each other's migrations
+                self.client_ = MlflowClient(tracking_uri=uri)
             exp = self._retry(self.client_.get_experiment_by_name, self.experiment)
         except Exception as exc:
-            raise ConnectionError(f"tracking.uri={uri!r}: cannot reach the MLflow store ({type(exc).__name__}: "
-                                  f"{exc}); start the server, fix the URI, or set tracking.enabled=false") from exc
+            raise TrackingStoreError(f"tracking.uri={uri!r}: cannot reach the MLflow store ({type(exc).__name__}: "
+                                     f"{exc}); start the server, fix the URI, or set tracking.enabled=false") from exc
         if exp is None:
             loc = None
             if uri.startswith("sqlite:"):

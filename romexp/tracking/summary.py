@@ -2,7 +2,8 @@
 
 ``runs_frame`` turns MLflow runs into one row per run with columns ``run_id``, ``run_name``,
 ``status``, the params (config keys, e.g. ``planner.horizon_h``), the metrics and the
-``romexp.*`` tags. ``aggregate`` groups rows by config keys and gives mean and std per metric.
+``romexp.*`` tags. ``aggregate`` groups rows by config keys and gives mean and std per metric
+(``resolve_keys`` maps a config group such as ``planner`` to its tag ``romexp.planner``).
 """
 
 from __future__ import annotations
@@ -29,6 +30,13 @@ def runs_frame(runs: Iterable) -> pd.DataFrame:
 def _as_number(s: pd.Series) -> pd.Series:
     num = pd.to_numeric(s, errors="coerce")
     return num if num.notna().all() else s
+
+
+def resolve_keys(df: pd.DataFrame, by: Sequence[str]) -> list[str]:
+    """Group-by keys as columns of ``df``: a config key (param) as is; a config group
+    (``planner``, ``flow_model``, ...; its params are ``planner._target_`` etc.) as its
+    component-name tag ``romexp.planner``."""
+    return [k if k in df.columns or f"romexp.{k}" not in df.columns else f"romexp.{k}" for k in by]
 
 
 def aggregate(df: pd.DataFrame, by: Sequence[str], metrics: Sequence[str] = TABLE_METRICS) -> pd.DataFrame:

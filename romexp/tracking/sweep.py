@@ -1,12 +1,19 @@
 """Hydra callback: one MLflow parent run per multirun sweep, its jobs as nested child runs.
 
-``on_multirun_start`` (in the launching process, before any job) opens the parent run and puts
-its id in the environment (``ROMEXP_PARENT_RUN_ID``), which every job process inherits, also
-under the joblib launcher; each job's tracker then tags its run ``mlflow.parentRunId``.
+``on_multirun_start`` (in the launching process, before any job) opens the parent run (which
+also creates an embedded SQLite store before any job touches it) and hands every job its id
+(``ROMEXP_PARENT_RUN_ID``) and the swept keys (``ROMEXP_SWEEP_KEYS``) as environment variables,
+through ``hydra.job.env_set`` of the jobs' configs: Hydra composes each job's config from the
+sweep's hydra overrides wherever the job runs, so the ids reach joblib/loky workers (also
+reused ones from an earlier sweep in the same process), SLURM jobs and Ray workers on other
+hosts alike. Each job's tracker tags its run ``mlflow.parentRunId``; the app names it by the
+swept values (``planner.horizon_h=0.5,seed=2``).
 ``on_multirun_end`` reads the children back, logs the sweep's summary table (CSV and markdown)
-and comparison plots to the parent, says which jobs failed, and ends the parent run.
-Jobs of a sweep do not raise out of the task (``romexp.app``), so one failure never stops the
-others; the command still exits non-zero when any job failed.
+and comparison plots to the parent, says which jobs failed (runs not FINISHED, and jobs that
+failed before their run existed, found by the ``error.txt`` the app writes into their
+directory), and ends the parent run. Jobs of a sweep do not raise out of the task
+(``romexp.app``), so one failure never stops the others; the command still exits non-zero
+when any job failed.
 """
 
 from __future__ import annotations
@@ -20,19 +27,65 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 PARENT_ENV = "ROMEXP_PARENT_RUN_ID"
+KEYS_ENV = "ROMEXP_SWEEP_KEYS"
 
 
 def _swept_keys(config: DictConfig) -> list[str]:
-    """Config keys varied by the sweep's command-line overrides (``key=a,b``)."""
-    keys = []
-    for o in OmegaConf.to_container(config.hydra.overrides.task, resolve=False):
-        k, _, v = str(o).lstrip("+~").partition("=")
-        if "," in v or v.startswith(("range(", "choice(", "interval(", "glob(")):
-            keys.append(k)
-    return keys
+    """Config keys the sweep varies: sweep overrides (``key=a,b``, ``range(..)``, ...) of the
+    command line and of ``hydra.sweeper.params`` (a preset's grid); the command line wins."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    lines = []
+    params = OmegaConf.select(config, "hydra.sweeper.params", default=None)
+    if params:
+        lines += [f"{k}={v}" for k, v in params.items()]
+    lines += [str(o) for o in OmegaConf.to_container(config.hydra.overrides.task, resolve=False)]
+    swept: dict[str, bool] = {}
+    try:
+        parsed = OverridesParser.create().parse_overrides(lines)
+    except Exception:  # a sweeper plugin's own syntax: the keys only name the runs and the table
+        return []
+    for o in parsed:
+        swept[o.key_or_group] = o.is_sweep_override()
+    return [k for k, v in swept.items() if v]
+
+
+def job_name(task_overrides, keys) -> str | None:
+    """'planner.horizon_h=0.5,seed=2': a job's values of the swept ``keys`` (None if none)."""
+    keys = set(keys)
+    picked = sorted(str(o) for o in task_overrides if str(o).lstrip("+~").partition("=")[0] in keys)
+    return ",".join(picked) or None
+
+
+def _pass_env_to_jobs(config: DictConfig, env: dict[str, str]) -> None:
+    """Append ``++hydra.job.env_set.K='v'`` to the sweep's hydra overrides: every job config is
+    composed from them (by any launcher, in any process), and Hydra sets env_set around the job."""
+    from omegaconf import open_dict, read_write
+
+    with read_write(config.hydra), open_dict(config.hydra):
+        for k, v in env.items():
+            config.hydra.overrides.hydra.append(f"++hydra.job.env_set.{k}='{v}'")
+
+
+def _failed_before_tracking(config: DictConfig, run_dirs: set[str], keys) -> list[tuple[str, str]]:
+    """(name, error) of the jobs whose directory holds an error.txt but that have no run."""
+    out = []
+    root = Path(str(config.hydra.sweep.dir))
+    for err in sorted(root.rglob("error.txt")) if root.is_dir() else []:
+        job_dir = err.parent
+        if str(job_dir.resolve()) in run_dirs:
+            continue
+        ov = job_dir / ".hydra" / "overrides.yaml"
+        name = job_name(OmegaConf.load(ov), keys) if ov.exists() else None
+        lines = err.read_text().strip().splitlines()
+        out.append((name or job_dir.name, lines[-1] if lines else "?"))
+    return out
 
 
 class SweepCallback(Callback):
+    """Hydra swallows exceptions raised by callbacks (a warning, exit code 0), so what must stop
+    the command (an unreachable store at the start, failed jobs at the end) raises SystemExit."""
+
     def __init__(self, fail_exit: bool = True):
         self.fail_exit = fail_exit
 
@@ -43,33 +96,82 @@ class SweepCallback(Callback):
         return t if getattr(t, "enabled", False) else None
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        tracker = self._tracker(config)
-        if tracker is None:
+        self.tracker_ = None
+        for k in (PARENT_ENV, KEYS_ENV):
+            os.environ.pop(k, None)
+        try:
+            tracker = self._tracker(config)
+        except Exception as exc:
+            raise SystemExit(f"romexp: tracking ({type(exc).__name__}): {exc}") from exc
+        keys = _swept_keys(config)
+        if tracker is None:  # the jobs are still named by the swept values
+            os.environ[KEYS_ENV] = ",".join(keys)
+            _pass_env_to_jobs(config, {KEYS_ENV: ",".join(keys)})
             return
-        tracker.run_name = f"sweep:{','.join(_swept_keys(config)) or 'multirun'}"
-        os.environ.pop(PARENT_ENV, None)
-        params = {"sweep.overrides": " ".join(OmegaConf.to_container(config.hydra.overrides.task, resolve=False))}
-        run_id = tracker.start(params, tags={"romexp.kind": "sweep"})
-        os.environ[PARENT_ENV] = run_id
+        tracker.run_name = f"sweep:{','.join(keys) or 'multirun'}"
+        grid = OmegaConf.select(config, "hydra.sweeper.params", default=None)
+        params = {"sweep.overrides": " ".join(OmegaConf.to_container(config.hydra.overrides.task, resolve=False)),
+                  "sweep.keys": ",".join(keys),
+                  "sweep.params": " ".join(f"{k}={v}" for k, v in (grid or {}).items()),
+                  "sweep.launcher": str(OmegaConf.select(config, "hydra.launcher._target_", default="?"))}
+        try:
+            run_id = tracker.start(params, tags={"romexp.kind": "sweep",
+                                                 "romexp.sweep_dir": str(config.hydra.sweep.dir)})
+        except Exception as exc:  # e.g. an unreachable server: stop before any job is launched
+            raise SystemExit(f"romexp: {exc}") from exc
+        env = {PARENT_ENV: run_id, KEYS_ENV: ",".join(keys)}
+        os.environ.update(env)          # the basic launcher runs the jobs in this process
+        _pass_env_to_jobs(config, env)  # any launcher, any process
         self.tracker_ = tracker
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         tracker = getattr(self, "tracker_", None)
-        if tracker is None:
-            return
-        from romexp.tracking.summary import aggregate, markdown_table, runs_frame
+        try:
+            if tracker is None:  # no tracking: the jobs' error.txt files still say what failed
+                failed = [(n, "failed", e) for n, e in _failed_before_tracking(config, set(), _swept_keys(config))]
+                root = Path(str(config.hydra.sweep.dir))
+                n_jobs = max(len(list(root.rglob(".hydra"))) if root.is_dir() else 0, len(failed))
+                if failed:
+                    print("\n".join(["## Failed jobs", ""] + [f"- {n}: {e}" for n, _, e in failed]))
+            else:
+                failed, n_jobs = self._summarize(config, tracker)
+        except Exception as exc:
+            if tracker is not None:
+                try:
+                    tracker.end("FAILED")
+                except Exception:
+                    pass
+            raise SystemExit(f"romexp: the sweep's summary failed ({type(exc).__name__}: {exc})") from exc
+        finally:
+            for k in (PARENT_ENV, KEYS_ENV):
+                os.environ.pop(k, None)
+        if failed and self.fail_exit:
+            raise SystemExit(f"{len(failed)} of {n_jobs} sweep jobs failed: " + ", ".join(str(f[0]) for f in failed))
+
+    def _summarize(self, config: DictConfig, tracker) -> tuple[list[tuple[str, str, str]], int]:
+        """Log the summary to the parent run, end it; the failed jobs (name, status, error) and the job count."""
+        from romexp.tracking.summary import aggregate, markdown_table, resolve_keys, runs_frame
 
         parent = tracker.run_id_
-        runs = tracker.client_.search_runs([tracker.client_.get_run(parent).info.experiment_id],
-                                           filter_string=f"tags.mlflow.parentRunId = '{parent}'", max_results=5000)
+        runs = tracker._retry(tracker.client_.search_runs, [tracker.client_.get_run(parent).info.experiment_id],
+                              filter_string=f"tags.mlflow.parentRunId = '{parent}'", max_results=5000)
         df = runs_frame(runs)
-        failed = df[df.status != "FINISHED"] if len(df) else df
-        keys = [k for k in _swept_keys(config) if k in df.columns and k != "seed"] or ["run_name"]
+        swept = _swept_keys(config)
+        bad = df[df.status != "FINISHED"] if len(df) else df
+        errors = bad["romexp.error"] if "romexp.error" in bad.columns else [""] * len(bad)
+        failed = [(n, st, e if isinstance(e, str) else "") for n, st, e in zip(bad.get("run_name", []),
+                                                                               bad.get("status", []), errors)]
+        run_dirs = set(df["romexp.run_dir"].dropna()) if "romexp.run_dir" in df.columns else set()
+        failed += [(n, "no run", e) for n, e in _failed_before_tracking(config, run_dirs, swept)]
+        n_jobs = len(df) + sum(1 for f in failed if f[1] == "no run")
+        ok = df[df.status == "FINISHED"] if len(df) else df
+        keys = [k for k in resolve_keys(ok, [k for k in swept if k != "seed"]) if k in ok.columns]
+        if not keys:
+            keys = ["romexp.planner"] if "romexp.planner" in ok.columns else ["run_name"]
         with tempfile.TemporaryDirectory() as tmp:
             tmp = Path(tmp)
             df.to_csv(tmp / "sweep_runs.csv", index=False)
-            ok = df[df.status == "FINISHED"]
-            lines = [f"# Sweep {parent}", "", f"{len(df)} jobs, {len(failed)} failed", ""]
+            lines = [f"# Sweep {parent}", "", f"{n_jobs} jobs, {len(failed)} failed", ""]
             if len(ok):
                 agg = aggregate(ok, keys)
                 agg.to_csv(tmp / "sweep_summary.csv", index=False)
@@ -80,15 +182,12 @@ class SweepCallback(Callback):
                     plot_sweep(ok, x=keys[0], path=tmp / "sweep_metrics.png")
                 except Exception as exc:  # a plot never loses the summary
                     lines.append(f"(sweep plot not drawn: {type(exc).__name__}: {exc})")
-            if len(failed):
-                lines += ["## Failed jobs", ""] + [f"- {r.run_name} ({r.status})" for r in failed.itertuples()]
+            if failed:
+                lines += ["## Failed jobs", ""] + [f"- {n} ({st})" + (f": {e}" if e else "") for n, st, e in failed]
             (tmp / "sweep_summary.md").write_text("\n".join(lines) + "\n")
             for f in sorted(tmp.iterdir()):
                 tracker.log_artifact(f)
-        tracker.log_metrics({"jobs": len(df), "jobs_failed": len(failed)})
+        tracker.log_metrics({"jobs": n_jobs, "jobs_failed": len(failed)})
         print("\n".join(lines))
-        tracker.end("FINISHED" if not len(failed) else "FAILED")
-        os.environ.pop(PARENT_ENV, None)
-        if len(failed) and self.fail_exit:
-            raise SystemExit(f"{len(failed)} of {len(df)} sweep jobs failed: "
-                             + ", ".join(str(r) for r in failed.run_name))
+        tracker.end("FINISHED" if not failed else "FAILED")
+        return failed, n_jobs
