@@ -31,7 +31,7 @@ Cache
     not match, or that fails ``validate_dataset`` is regenerated. Data are stored as
     float64: the fields are divergence-free and satisfy the equations above to round-off,
     and float32 would inject ~1e-7 relative non-solenoidal noise into the Galerkin terms
-    for a saving (~30 MB at the defaults) that does not matter.
+    for a saving (~40 MB at the defaults) that does not matter.
 """
 
 from __future__ import annotations
@@ -162,29 +162,44 @@ class NavierStokesSource:
     ``test_hours`` sampled, every ``snapshot_dt_min``. ``cache_dir``: where generated data
     are kept (``use_cache=False`` neither reads nor writes). ``progress`` shows a tqdm bar.
 
-    The defaults (Re = 8.3, laminar wind 2 U = 30 m/s) give, after 10 days of spin-up, an
-    unsteady flow of meandering jets: a layered mean wind of ≈ 13 m/s whose direction turns
-    twice over the column, quasi-steady eddies (≈ 7 m/s RMS) and temporal fluctuations
-    (≈ 3.5 m/s RMS over the train span, decorrelating in about a day), speeds ≈ 5–35 m/s,
-    w ≈ 0.2 m/s RMS (measured on the 32×32×16 grid, seeds 0 and 1). At Re ≈ 6 the
-    unsteadiness slowly dies out over weeks and at Re ≈ 4 the eddies are steady; from
-    Re ≈ 10 on the layered mean weakens to about a third of the laminar wind and the eddies
-    become as strong as it.
+    The defaults (Re = 6.49, laminar wind 2 U = 30 m/s, 24×24×12 grid) give, after 20 days
+    of spin-up, a time-periodic flow: a layered mean wind of ≈ 15.5 m/s at every level whose
+    direction turns twice over the column, and eddies (≈ 8 m/s RMS about the layer mean; ~40 %
+    of their energy in columnar kz = 0 structures, the rest at kz = 2; w ≈ 0.17 m/s RMS)
+    whose pattern drifts through the box with a period of ≈ 11.4 days (274 h), i.e. changes
+    of ≈ 0.15 m/s RMS over 1 h and ≈ 3 m/s over 24 h; speeds ≈ 5–33 m/s (measured on seed 0).
+    The 20 training days hold ≈ 1.75 cycles, so the test span lies inside the POD subspace:
+    10 modes leave a lead-0 error of ≈ 0.3 m/s, and POD–Galerkin forecasts stay at that floor
+    for hours while persistence grows to ≈ 0.5 m/s at 3 h and ≈ 1.5 m/s at 12 h.
+
+    Why this regime (measured with ``forecast_skill``, 10 and 20 modes, train spans of 5–60
+    days). Where the flow is irregular (on the default grid from Re ≈ 6.75; on 32×32×16 at
+    Re 7.25–12, including the former default Re = 8.3) it wanders slowly between eddy patterns
+    (1-h changes of only 0.04–0.5 m/s, 24-h changes comparable to the eddies) that the
+    training snapshots do not span: the lead-0 error is 0.6–6 m/s, several times the 1–3 h
+    change, and no POD model improves on persistence at 1–3 h by more than a few per cent.
+    On 32×32×16 the flow is steady at Re ≤ 6.5 and relaxes over weeks at Re ≈ 7 (no regular
+    unsteady regime among Re = 6, 6.5, 7, 7.25, 7.5, 8). The regular drift needs the coarse
+    vertical grid: the flow settles into fields of period Lz/2 in z (odd kz decay), of which
+    nz = 12 keeps kz = 0 and 2; with nz = 16 (kz = 4 kept) the default physics relaxes to
+    steady eddies. On the default grid the drift is periodic at Re ≈ 6–6.5 (at 6.25 seeds 1
+    and 2 settle to steady eddies instead; at 6.5 seeds 0–3 all drift, seed 1 with a slow
+    modulation that doubles the lead-0 error). forcing_k = 1 stayed laminar at Re = 15–45.
     """
 
-    nx: int = 32
-    ny: int = 32
-    nz: int = 16
+    nx: int = 24
+    ny: int = 24
+    nz: int = 12
     half_width_km: float = 500.0
     alt_min_km: float = 15.0
     alt_max_km: float = 30.0
     speed_scale_mps: float = 15.0
     forcing_k: int = 2
-    forcing_amplitude: float = 0.96
-    viscosity: float = 0.12
+    forcing_amplitude: float = 1.232
+    viscosity: float = 0.154
     perturbation: float = 0.02
-    spinup_h: float = 240.0
-    train_days: float = 5.0
+    spinup_h: float = 480.0
+    train_days: float = 20.0
     test_hours: float = 36.0
     gap_h: float = 24.0
     snapshot_dt_min: float = 60.0
