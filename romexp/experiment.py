@@ -17,6 +17,7 @@ import numpy as np
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from romexp.configcheck import check_node
 from romexp.data.contract import validate_dataset
 from romexp.metrics import compute_metrics, format_table
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
@@ -45,11 +46,12 @@ def component_name(cfg: DictConfig, group: str) -> str:
 
 
 def build(cfg: DictConfig) -> dict[str, Any]:
-    """Instantiate every group; errors name the group before any heavy work."""
+    """Check keys and types of every group, then instantiate it; errors name the key first."""
     parts = {}
     for g in GROUPS:
         if g not in cfg:
             raise KeyError(f"config group '{g}' is missing from the composed config")
+        check_node(g, cfg[g])
         try:
             parts[g] = instantiate(cfg[g], _convert_="all")
         except Exception as exc:

@@ -54,6 +54,9 @@ def test_experiment_presets_compose():
     ("planner.horizon_h=0.25", "horizon_h"),
     ("scenario.u_max_mps=0", "u_max_mps"),
     ("scenario.dt_min=0", "dt_min"),
+    ("planner.horizon_h=abc", r"planner.horizon_h='abc': expected a number"),
+    ("+planner.horizon=6", r"planner.horizon: not a parameter of SQPPlanner; valid keys: horizon_h"),
+    ("flow_model.n_modes=2.5", r"flow_model.n_modes=2.5"),
 ])
 def test_bad_values_fail_before_work(override, match):
     with pytest.raises((ConfigError, ValueError), match=match):
