@@ -13,3 +13,6 @@ hessian: exact
 qpsol: qpoases
 length_scale_km: 100.0
 spline_degree: 3
+n_levels: 0
+n_screen: 0
+warm_max_iter: null

@@ -15,3 +15,5 @@ hessian: gauss-newton
 qpsol: qpoases
 length_scale_km: 100.0
 spline_degree: 3
+n_levels: 0          # extra level profiles compared each call (and cold starts of the first call)
+first_hessian: exact # Hessian of the converged first call

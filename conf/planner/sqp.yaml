@@ -17,4 +17,7 @@ tol_cost: 1.0e-4     # ... or the relative cost decrease < tol_cost
 hessian: exact       # exact | vertical (only d2v/dz2 curvature) | gauss-newton
 qpsol: qpoases       # CasADi conic plugin for the dense QPs (daqp is the automatic fallback)
 length_scale_km: 100.0
-spline_degree: 3     # the wind interpolant (B-spline degree per axis)
+spline_degree: 3
+n_levels: 0          # extra cold starts: full rate to the altitude k/(n_levels+1) of the band, then hold
+n_screen: 0          # >0: of the cold starts only the n_screen of lowest rollout cost are solved
+warm_max_iter: null  # SQP iterations of the warm-only plans between multistarts (null = max_iter)     # the wind interpolant (B-spline degree per axis)

@@ -15,6 +15,11 @@ rectangle rule, which is exact for the piecewise-constant inputs):
 - mean_dist_km over x_1..x_K; solve_p50/p95/max_ms per planner call; solver_failures: steps
   whose plan failed and fell back; field_rmse_mps: mean over steps of the volume-weighted RMS
   of the estimated minus true horizontal wind; out_of_domain_frac: states outside the grid box.
+- j_cl: the closed-loop cost actually incurred, the planners' normalised stage cost averaged
+  over the loop (``closed_loop_cost``; default planner weights w_p = 1, w_u = 0.05, L = 100 km):
+      J_cl = (1/K) sum_{k=0}^{K-1} [ w_p ||x_h,k+1 - x_ref||^2 / L^2 + w_u (u_k / u_max)^2 ],
+  states after each applied step as for TWR50. It is what an MPC planner minimises, so it
+  compares planner configurations (converged vs capped iterations, starts) on one scale.
 """
 
 from __future__ import annotations
@@ -40,6 +45,14 @@ def alignment(result) -> np.ndarray:
         return np.where(den > 1e-12, num / np.where(den > 0, den, 1.0), np.nan)
 
 
+def closed_loop_cost(result, w_p: float = 1.0, w_u: float = 0.05, length_scale_km: float = 100.0) -> float:
+    """J_cl (module docstring): mean over the K steps of w_p ||x_h,k+1 - x_ref||^2 / L^2 + w_u (u_k/u_max)^2."""
+    L = length_scale_km * 1e3
+    d = distances(result)[1:] / L
+    un = np.asarray(result.u, float) / float(result.u_max)
+    return float(np.mean(w_p * d**2 + w_u * un**2))
+
+
 def compute_metrics(result) -> dict[str, float]:
     d = distances(result)
     after = d[1:]
@@ -61,6 +74,7 @@ def compute_metrics(result) -> dict[str, float]:
         "out_of_domain_frac": float(np.mean(~np.asarray(result.in_domain, bool))),
         "rom_blowups": int(result.rom_blowups),
         "n_steps": int(result.u.size),
+        "j_cl": closed_loop_cost(result),
     }
 
 

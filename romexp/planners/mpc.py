@@ -26,36 +26,55 @@ Method, shared by both planners (a condensed SQP, written here rather than casad
 z~_i = z~_0 + c sum_{j<i} u~_j with c = dt u_max / (z_max - z_min), so the problem is
 condensed onto the N inputs. Built ONCE in ``setup`` (x0, target and coefficients are plain
 inputs, i.e. parameters; nothing is rebuilt per step): the Euler rollout (CasADi
-``mapaccum`` over SX with the spline as one call node), the mapped stage Jacobian of the
-wind, the mapped curvature lambda . d2v/dx2, and a dense CasADi ``conic`` QP solver
-(qpOASES; daqp as automatic fallback). Per iteration: rollout -> stage Jacobians ->
-sensitivities dx_i/du by forward recursion and the adjoint by backward recursion (NumPy) ->
-gradient and Hessian; ``hessian="exact"`` adds the wind curvature to the Gauss-Newton part
-and clips eigenvalues to keep the QP convex (``"vertical"``: only d2v/dz2;
-``"gauss-newton"``: none) -> QP in du (box |u~ + du| <= 1, the altitude bounds as N
-triangular rows) -> Armijo backtracking on J (every iterate is feasible: the constraints are
-linear). Converged when the QP step is < ``tol`` (inf-norm in u / u_max) or the relative cost
-decrease < ``tol_cost``.
+``mapaccum`` over SX with the spline as one call node), the wind's B-spline coefficients for
+its NumPy/compiled derivatives, and the QP solvers. Per iteration: rollout -> the wind's
+Jacobian (and, for the exact Hessian, its second derivatives) at all N stages in one
+vectorised pass (``WindInterpolant.derivatives``; the same spline, equal to CasADi's
+derivatives to round-off) -> sensitivities dx_i/du as one banded triangular solve (the
+forward recursion Sh_{i+1} = (I + D_h,i) Sh_i + D_z,i S_z,i is a unit lower block-bidiagonal
+system) and the adjoint as the transposed solve -> gradient and Hessian;
+``hessian="exact"`` adds the wind curvature to the Gauss-Newton part and clips eigenvalues
+to keep the QP convex (skipped when a Cholesky test shows clipping would change nothing;
+``"vertical"``: only d2v/dz2; ``"gauss-newton"``: none) -> QP in du (box |u~ + du| <= 1, the
+altitude bounds as N cumulative-sum rows) -> Armijo backtracking on J (every iterate is
+feasible: the constraints are linear). Converged when the QP step is < ``tol`` (inf-norm in
+u / u_max) or the relative cost decrease < ``tol_cost``.
+
+QP solvers (``qpsol``): "ipm" (default), a primal-dual interior-point method written for
+this QP's structure (``_CumsumIPM``: the constraint matrix is a cumulative sum, never
+formed), compiled when a C compiler is available (``romexp._native``), else NumPy; or a
+CasADi conic plugin ("qpoases", "daqp", "proxqp", "osqp"), one solver instance per start
+so that qpOASES hot-starts from the same start's previous working set. A failed QP is
+retried once with daqp. Measured on the QPs of a 12 h closed loop (N = 72, recorded and
+replayed, CPU per QP): qpOASES 4.2 ms (~80 working-set changes per QP: the horizon shifts
+every plan, so the previous working set is a poor guess), daqp 1.9 ms, the NumPy IPM 1.8 ms
+(~13 iterations), the compiled IPM 0.5 ms; optimal values agree to 1e-6 (relative).
 
 Why not casadi ``nlpsol``: on the multiple-shooting form of the same NLP (N = 72, r = 10,
 random smooth modes, cold start) sqpmethod took 80-250 ms per solve with the exact Hessian
 (eigen-clip) and hpipm or qrqp, 0.2-4 s with qrqp/qpOASES on the raw indefinite Hessian,
 failed with daqp/osqp; Gauss-Newton via ``hess_lag`` hit its iteration limit; IPOPT took
 60-120 ms. The condensed SQP solves those problems in tens of ms, the warm-started ones
-of a closed loop in ~30 ms (N = 36) and ~100 ms (N = 72) of CPU.
+of a closed loop in ~30 ms (N = 36) and ~100 ms (N = 72) of CPU (before the derivative, banded
+and QP speed-ups above: ~2-3 ms per exact-Hessian iteration at N = 72 now).
 
 Local minima: the problem chooses a wind layer, so it is nonconvex. ``SQPPlanner`` solves
 from the shifted previous plan (warm start) and, at the first plan and every
 ``multistart_every``-th plan, also from ``n_starts`` altitude profiles (hold, climb to the
-top, descend to the bottom, each at full rate) solved to convergence, keeping the lowest
-cost; ``planner.stats`` counts how often a cold start won (``multistart_changed`` of
-``multistart_runs``). ``RTIPlanner``: see its docstring.
+top, descend to the bottom, each at full rate) and ``n_levels`` level profiles (full rate to
+the altitude k / (n_levels + 1) of the band, then hold), solved to convergence (or, with
+``n_screen`` > 0, only the n_screen cold starts whose rollout cost is lowest), keeping the
+lowest cost; ``planner.stats`` counts how often a cold start won (``multistart_changed`` of
+``multistart_runs``). Between multistarts the warm start alone is solved, with at most
+``warm_max_iter`` iterations (None: ``max_iter``): the next plans continue from it, so
+iterations are spread over the sampling instants as in RTI. ``RTIPlanner``: see its docstring.
 
 ``plan`` never raises: on any failure (non-finite forecast, QP failure, wrong shapes) it
 returns ``success=False`` with the shifted previous plan (or u = 0), rolled out with the
 non-finite coefficients replaced by 0 (the mean wind), so the closed loop can continue.
 BLAS is limited to one thread inside ``plan`` (threadpoolctl): multi-threaded OpenBLAS on
-these small matrices was 100x slower on shared cores.
+these small matrices was 100x slower on shared cores. (Entering the limit costs ~0.5 ms; the
+closed loop holds it for the whole run, and a nested ``plan`` then skips it.)
 """
 
 from __future__ import annotations
@@ -71,6 +90,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dpotrs as _dpotrs
+from scipy.linalg.lapack import dtbtrs as _lapack_dtbtrs
 
 from romexp.conventions import HOUR, KM
 from romexp.interfaces import PlanningContext, PlanResult
@@ -81,20 +103,66 @@ _HESSIANS = ("exact", "vertical", "gauss-newton")
 _BLAS_CONTROLLER = None
 
 
+_BLAS_DEPTH = 0
+
+
+@contextlib.contextmanager
 def _single_thread_blas():
     """Context limiting BLAS to one thread (multi-threaded OpenBLAS on these 72x72 matrices is
-    100x slower than serial when cores are shared: eigh took 150 ms instead of 0.5 ms)."""
-    global _BLAS_CONTROLLER
+    100x slower than serial when cores are shared: eigh took 150 ms instead of 0.5 ms).
+
+    Re-entrant and cheap when nested: entering threadpoolctl's limit costs ~0.5 ms, so the
+    closed loop holds it once for the whole run and each ``plan`` inside it skips it.
+    """
+    global _BLAS_CONTROLLER, _BLAS_DEPTH
+    if _BLAS_DEPTH > 0:
+        _BLAS_DEPTH += 1
+        try:
+            yield
+        finally:
+            _BLAS_DEPTH -= 1
+        return
+    ctx = contextlib.nullcontext()
     try:
         if _BLAS_CONTROLLER is None:
             from threadpoolctl import ThreadpoolController
 
             _BLAS_CONTROLLER = ThreadpoolController()
-        return _BLAS_CONTROLLER.limit(limits=1, user_api="blas")
+        ctx = _BLAS_CONTROLLER.limit(limits=1, user_api="blas")
     except Exception:  # threadpoolctl missing: run as is
-        import contextlib
+        pass
+    with ctx:
+        _BLAS_DEPTH += 1
+        try:
+            yield
+        finally:
+            _BLAS_DEPTH -= 1
 
-        return contextlib.nullcontext()
+
+def _convexify(H: np.ndarray) -> np.ndarray:
+    """Clip the eigenvalues of the symmetric H at max(1e-8 max|w|, 1e-12) (keeps the QP convex).
+
+    When H - f I is already positive definite for f = max(1e-8 ||H||_F, 1e-12) >= the floor,
+    the clipping would change nothing, so a Cholesky test (~20x cheaper than ``eigh``) returns
+    H as it is.
+    (Tried instead of clipping: reflection, floors at the input weight: more iterations.)
+    """
+    f = max(1e-8 * float(np.linalg.norm(H)), 1e-12)
+    try:
+        np.linalg.cholesky(H - f * np.eye(H.shape[0]))
+        return H
+    except np.linalg.LinAlgError:
+        pass
+    w, V = np.linalg.eigh(H)
+    floor = max(1e-8 * float(np.max(np.abs(w))), 1e-12)
+    H = (V * np.maximum(w, floor)) @ V.T
+    return 0.5 * (H + H.T)
+
+
+def _dtbtrs(ab, b, lower, trans, unitdiag):
+    x, info = _lapack_dtbtrs(ab, b, uplo="L" if lower else "U", trans="T" if trans else "N",
+                             diag="U" if unitdiag else "N")
+    return x, info
 
 
 @dataclass
@@ -140,7 +208,121 @@ def _quiet_stdout():
         os.close(devnull)
 
 
-def _make_qp(solver: str, N: int, Az: np.ndarray) -> ca.Function:
+class _CumsumIPM:
+    """Dense primal-dual interior-point QP solver (Mehrotra predictor-corrector) for the
+    condensed problem's own structure (``qpsol="ipm"``):
+
+        min 1/2 d'Hd + g'd   s.t.   lbx <= d <= ubx,   lba <= c cumsum(d) <= uba
+
+    i.e. G d <= h with G = [I; -I; A; -A], A = c x (lower-triangular ones). A is never formed:
+    A d is a cumulative sum, A'y a reversed one, and A' diag(w) A = c^2 W[max(i, j)] with W the
+    reversed cumulative sum of w, so each iteration is one N x N matrix assembly, one Cholesky
+    (LAPACK dpotrf) and two solves: ~12 iterations from a cold start whatever the active set,
+    where qpOASES' active-set hot start took ~80 working-set changes per QP in the closed loop
+    (the horizon shifts by one step per plan, so the old working set is a poor guess).
+    Converged when the primal residual is below ``tol`` (relative to 1 + |h|) and either
+    mu <= 1e-2 tol with the dual residual below tol (relative to 1 + |g|), or mu <= 1e-4 tol with
+    the dual residual below 100 tol (clipped Hessians have condition numbers up to 1e8, which
+    limits the attainable dual residual). Same call convention as a CasADi conic Function
+    (keywords h, g, a, lba, uba, lbx, ubx; ``a`` is ignored: it is c x tril(ones)) and
+    ``stats()``, so it drops in for the conic plugins. The same algorithm runs compiled
+    (``romexp._native``, ~0.5 ms per QP at N = 72) when a C compiler is available, else in
+    NumPy (``solve``, ~1.8 ms; the reference the tests compare the compiled one with).
+    """
+
+    def __init__(self, N: int, c: float, tol: float = 1e-8, max_iter: int = 50, native: bool = True):
+        from romexp import _native
+
+        self.N, self.c, self.tol, self.max_iter = int(N), float(c), float(tol), int(max_iter)
+        self._lib = _native.lib() if native else None
+        self._work = _native.ipm_workspace(self.N) if self._lib is not None else None
+        i = np.arange(self.N)
+        self._imax = np.maximum.outer(i, i)
+        self._diag = np.diag_indices(self.N)
+        self._sign = np.array([1.0, -1.0, 1.0, -1.0])[:, None]
+        self._stats: dict = {}
+
+    def stats(self) -> dict:
+        return self._stats
+
+    def __call__(self, h, g, lba, uba, lbx, ubx, a=None) -> dict:
+        args = [np.ascontiguousarray(h, dtype=float)] + [np.ascontiguousarray(np.ravel(v), dtype=float)
+                                                         for v in (g, lbx, ubx, lba, uba)]
+        if self._lib is not None:
+            x = np.empty(self.N)
+            ret = self._lib.cumsum_ipm(self.N, self.c, *args, self.tol, self.max_iter, x, self._work)
+            it, ok = abs(int(ret)), ret > 0
+        else:
+            x, it, ok = self.solve(*args)
+        self._stats = {"success": bool(ok), "iter_count": it,
+                       "return_status": "converged" if ok else "not converged"}
+        return {"x": x}
+
+    def solve(self, H, g, lx, ux, la, ua) -> tuple[np.ndarray, int, bool]:
+        N, c, sign, tol = self.N, self.c, self._sign, self.tol
+        hv = np.stack([ux, -lx, ua, -la])  # (4, N)
+        m = 4 * N
+
+        def Gx(x):
+            ax = c * np.cumsum(x)
+            return sign * np.stack([x, x, ax, ax])
+
+        def Gt(v):
+            y = v[2] - v[3]
+            return v[0] - v[1] + c * np.cumsum(y[::-1])[::-1]
+
+        def alpha(v, dv):  # largest step in (0, 1] keeping v + alpha dv >= 0 (v > 0)
+            r = float((-dv / v).max())
+            return 1.0 if r <= 1.0 else 1.0 / r
+
+        x = np.zeros(N)
+        s = np.maximum(hv, 1.0)  # infeasible start, s, z > 0
+        z = np.ones((4, N))
+        hn = tol * (1.0 + float(np.abs(hv).max()))
+        gn = tol * (1.0 + float(np.abs(g).max()))
+        if not (np.all(np.isfinite(hv)) and np.all(np.isfinite(g)) and np.all(np.isfinite(H))):
+            return x, 0, False
+        for it in range(1, self.max_iter + 1):
+            rd = H @ x + g + Gt(z)
+            rp = Gx(x) + s - hv
+            mu = float(np.vdot(s, z)) / m
+            erd, erp = float(np.abs(rd).max()), float(np.abs(rp).max())
+            if erp <= hn and ((mu <= 1e-2 * tol and erd <= gn) or (mu <= 1e-4 * tol and erd <= 100 * gn)):
+                return x, it, True
+            d = z / s
+            w = d[2] + d[3]
+            M = H + (c * c) * np.cumsum(w[::-1])[::-1][self._imax]
+            M[self._diag] += d[0] + d[1]
+            L, info = _dpotrf(M, lower=1, clean=0, overwrite_a=0)
+            if info != 0:  # ill-conditioned near the solution: regularise once
+                M[self._diag] += 1e-10 * float(np.max(np.diag(M)))
+                L, info = _dpotrf(M, lower=1, clean=0, overwrite_a=1)
+                if info != 0:
+                    return x, it, bool(mu <= 1e3 * tol and erd <= 1e3 * gn and erp <= 1e3 * hn)
+            zrp = z * rp
+            sz = s * z
+
+            def newton(r3):
+                t = (r3 + zrp) / s
+                dx = _dpotrs(L, -rd - Gt(t), lower=1)[0]
+                gdx = Gx(dx)
+                return dx, -rp - gdx, t + d * gdx
+
+            dx, ds, dz = newton(-sz)  # affine scaling (predictor)
+            ap, ad = alpha(s, ds), alpha(z, dz)
+            mu_aff = float(np.vdot(s + ap * ds, z + ad * dz)) / m
+            sigma = (mu_aff / mu) ** 3
+            dx, ds, dz = newton(sigma * mu - sz - ds * dz)  # centring + Mehrotra corrector
+            ap, ad = 0.99 * alpha(s, ds), 0.99 * alpha(z, dz)
+            x = x + ap * dx
+            s = s + ap * ds
+            z = z + ad * dz
+        return x, self.max_iter, False
+
+
+def _make_qp(solver: str, N: int, Az: np.ndarray):
+    if solver == "ipm":
+        return _CumsumIPM(N, float(Az[0, 0]))
     opts: dict = {"error_on_fail": False}
     if solver == "qpoases":
         opts["printLevel"] = "none"
@@ -172,6 +354,9 @@ class _MPCBase:
         spline_degree: int = 3,
         multistart_every: int = 6,
         tol_cost: float = 1e-4,
+        n_levels: int = 0,
+        n_screen: int = 0,
+        warm_max_iter: int | None = None,
     ) -> None:
         if not float(horizon_h) > 0:
             raise ValueError(f"horizon_h must be > 0, got {horizon_h!r}")
@@ -188,6 +373,14 @@ class _MPCBase:
         self.spline_degree = int(spline_degree)
         self.multistart_every = int(multistart_every)
         self.tol_cost = float(tol_cost)
+        self.n_levels = int(n_levels)
+        self.n_screen = int(n_screen)
+        self.warm_max_iter = None if warm_max_iter is None else int(warm_max_iter)
+        for key in ("n_levels", "n_screen"):
+            if getattr(self, key) < 0:
+                raise ValueError(f"{key} must be >= 0, got {getattr(self, key)}")
+        if self.warm_max_iter is not None and self.warm_max_iter < 1:
+            raise ValueError(f"warm_max_iter must be >= 1 or None, got {warm_max_iter!r}")
         if self.hessian not in _HESSIANS:
             raise ValueError(f"hessian must be one of {_HESSIANS}, got {hessian!r}")
 
@@ -217,17 +410,22 @@ class _MPCBase:
         dv = (dt / L) * self.wind.function(pos, a)  # normalised horizontal displacement per step
         step = ca.Function("step", [xs, us, a], [xs + ca.vertcat(dv, self.c * us)])
         self._roll = step.mapaccum("roll", N)  # (x0, U 1xN, A rxN) -> X 3xN (x_1..x_N)
-        D = ca.jacobian(dv, xs)  # 2x3
-        self._jac = ca.Function("wind_jac", [xs, a], [D]).map(N)  # (3xN, rxN) -> 2x3N
         self._sym = (xs, a, dv)
-        self._curv_fns: dict[str, ca.Function] = {}  # built on first use (0.4 s on 32x32x16, r = 10)
+        self._casadi_fns: dict[str, ca.Function] = {}  # CasADi derivative references, built on demand
+        self._scale = np.array([L, L, Hz])  # d pos / d x~
+        self._dm_cache: tuple | None = None
         # stage weights q_i on ||x~_h,i - x~_ref||^2, i = 0..N
         self.q = np.full(N + 1, self.w_p / N)
         self.q[N] = self.w_terminal
         self.ru = self.w_u / N
+        self._Hu = 2.0 * self.ru * np.eye(N)
+        self._Sz = self.c * np.tri(N + 1, N, -1)  # S_z[i, j] = d z~_i / d u~_j = c [j < i]
         Az = self.c * np.tril(np.ones((N, N)))
         self.Az = Az
         self._qp = _make_qp(self.qpsol, N, Az)
+        # one QP solver per start: qpOASES hot-starts from its previous working set, which is a
+        # good guess only for the same start's next iteration (or next plan), not another's
+        self._qps: dict[str, ca.Function] = {"warm": self._qp}
         # a QP failure (e.g. qpOASES cycling) is retried once with daqp before giving up
         self._qp_backup = _make_qp("daqp", N, Az) if self.qpsol != "daqp" else None
         self._prev: np.ndarray | None = None  # normalised u of the last plan
@@ -236,17 +434,54 @@ class _MPCBase:
                       "winner": {}, "iterations": []}
 
     # ------------------------------------------------------------- primitives
+    def _casadi_jacobian(self) -> ca.Function:
+        """Mapped CasADi stage Jacobian d(dv)/dx~ (2x3 per stage): the reference the NumPy path
+        (``_stage_derivatives``) is tested against; not used when planning."""
+        if "jac" not in self._casadi_fns:
+            xs, a, dv = self._sym
+            self._casadi_fns["jac"] = ca.Function("wind_jac", [xs, a], [ca.jacobian(dv, xs)]).map(self.N)
+        return self._casadi_fns["jac"]
+
     def _curvature(self, kind: str) -> ca.Function:
-        """Mapped lambda . d2(dv)/dx2 (3x3 per stage, ``kind="exact"``) or only d2/dz2 ("vertical")."""
-        if kind not in self._curv_fns:
+        """Mapped CasADi lambda . d2(dv)/dx2 (3x3 per stage, ``kind="exact"``) or only d2/dz2
+        ("vertical"): the reference of ``_stage_derivatives``; not used when planning."""
+        if kind not in self._casadi_fns:
             xs, a, dv = self._sym
             lam = ca.SX.sym("lam", 2)
             if kind == "exact":
                 out = ca.hessian(ca.dot(lam, dv), xs)[0]
             else:
                 out = ca.jacobian(ca.jacobian(ca.dot(lam, dv), xs[2]), xs[2])
-            self._curv_fns[kind] = ca.Function(f"curv_{kind}", [xs, a, lam], [out]).map(self.N)
-        return self._curv_fns[kind]
+            self._casadi_fns[kind] = ca.Function(f"curv_{kind}", [xs, a, lam], [out]).map(self.N)
+        return self._casadi_fns[kind]
+
+    def _stage_derivatives(self, X: np.ndarray, A: np.ndarray, order: int):
+        """D (N, 2, 3) = d(dv)/dx~ at the stages X[:, :N], and (order 2) the second derivatives
+        W (N, 2, 3, 3) = d2(dv)/dx~2, from the NumPy B-spline evaluation (``WindInterpolant.
+        derivatives``; the same spline as the CasADi rollout, agreeing to round-off)."""
+        N = self.N
+        pos = np.empty((N, 3))
+        pos[:, 0] = self.L * X[0, :N]
+        pos[:, 1] = self.L * X[1, :N]
+        pos[:, 2] = self.z_min + self.Hz * X[2, :N]
+        ext = np.empty((N, self.r + 1))
+        ext[:, 0] = 1.0
+        ext[:, 1:] = A.T
+        _, J, H = self.wind.derivatives(pos, ext, order)
+        g = self.dt / self.L
+        sc = self._scale
+        D = (g * sc) * J
+        W = None if H is None else (g * sc[:, None] * sc[None, :]) * H
+        return D, W
+
+    def _dm(self, A: np.ndarray) -> ca.DM:
+        """CasADi copy of the coefficient matrix, converted once per plan (the conversion costs
+        as much as a short rollout)."""
+        c = self._dm_cache
+        if c is None or c[0] is not A:
+            c = (A, ca.DM(A))
+            self._dm_cache = c
+        return c[1]
 
     def _zbounds(self, z0: float) -> tuple[np.ndarray, np.ndarray]:
         """Bounds of z~_1..z~_N, relaxed (only if x0 is outside the band) to stay reachable."""
@@ -260,7 +495,8 @@ class _MPCBase:
         lb, ub = self._zbounds(z0)
         out = np.clip(np.asarray(u, float), -1.0, 1.0)
         zc = z0 + self.c * np.cumsum(out)
-        if np.all(zc >= lb) and np.all(zc <= ub):  # the usual case: nothing to clip
+        if zc.min() >= lb.min() - 1e-12 and zc.max() <= ub.max() + 1e-12 and np.all(zc >= lb - 1e-12) \
+                and np.all(zc <= ub + 1e-12):  # the usual case: nothing to clip (round-off tolerated)
             return out
         out = out.copy()
         z = z0
@@ -273,14 +509,28 @@ class _MPCBase:
     def _rollout(self, x0n: np.ndarray, u: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, float]:
         X = np.empty((3, self.N + 1))
         X[:, 0] = x0n
-        X[:, 1:] = np.asarray(self._roll(x0n, u[None, :], A))
+        X[:, 1:] = np.asarray(self._roll(x0n, u[None, :], self._dm(A)))
         e = X[:2] - self.target_n[:, None]
         cost = float(self.q @ np.sum(e * e, axis=0) + self.ru * (u @ u))
         return X, cost
 
     def _profile(self, name: str, z0: float) -> np.ndarray:
-        val = {"hold": 0.0, "climb": 1.0, "descend": -1.0}[name]
-        return self._feasible(np.full(self.N, val), z0)
+        """Cold start ``name``: hold; climb / descend at full rate (to the band's edge, then hold);
+        ``levelk``: full rate to the altitude k / (n_levels + 1) of the band, then hold."""
+        if name == "hold":
+            return self._feasible(np.zeros(self.N), z0)
+        zl = {"climb": 1.0, "descend": 0.0}.get(name)
+        if zl is None:
+            zl = int(name[5:]) / (self.n_levels + 1)
+        # closed form of the sequentially clipped full-rate profile (from outside the band it
+        # returns into it at full rate, which the relaxed bounds allow)
+        steps = np.clip(abs(zl - z0) / self.c - np.arange(self.N), 0.0, 1.0)
+        return self._feasible(np.sign(zl - z0) * steps, z0)
+
+    def _cold_names(self) -> list[str]:
+        """The cold starts: the first ``n_starts`` of hold, climb, descend, then ``n_levels``
+        level profiles (full rate to the altitude k / (n_levels + 1) of the band, then hold)."""
+        return list(_PROFILES[: max(self.n_starts, 0)]) + [f"level{k}" for k in range(1, self.n_levels + 1)]
 
     def _shifted(self, z0: float) -> np.ndarray | None:
         if self._prev is None:
@@ -291,44 +541,60 @@ class _MPCBase:
     def _qp_data(self, X: np.ndarray, u: np.ndarray, A: np.ndarray, hess: str):
         """Gradient and (convexified) Hessian of the condensed cost at (u, X)."""
         N, c = self.N, self.c
-        D = np.asarray(self._jac(X[:, :N], A)).reshape(2, N, 3).transpose(1, 0, 2)  # (N, 2, 3)
-        # sensitivities S[i] = d x~_i / d u~ (3, N), i = 0..N
-        S = np.zeros((N + 1, 3, N))
-        for i in range(N):
-            S[i + 1, :2] = S[i, :2] + D[i] @ S[i]
-            S[i + 1, 2] = S[i, 2]
-            S[i + 1, 2, i] = c
+        D, Wc = self._stage_derivatives(X, A, 1 if hess == "gauss-newton" else 2)
+        # sensitivities S[i] = d x~_i / d u~ (3, N), i = 0..N. Vertical: S_z[i, j] = c [j < i].
+        # Horizontal: Sh[i+1] = Phi_i Sh[i] + D_z[i] S_z[i]^T, Phi_i = I + D_h[i], Sh[0] = 0: a
+        # unit lower block-bidiagonal system in (Sh[1]; ..; Sh[N]), solved in one banded
+        # triangular solve (LAPACK dtbtrs: forward substitution, the same arithmetic as a loop).
+        band = self._band(D)
+        Sz = self._Sz
+        rhs = (D[:, :, 2:3] * Sz[:N, None, :]).reshape(2 * N, N)
+        Sh, info = _dtbtrs(band, rhs, lower=1, trans=0, unitdiag=1)
+        Sh = np.concatenate([np.zeros((1, 2, N)), Sh.reshape(N, 2, N)], axis=0)  # (N+1, 2, N)
         e = X[:2] - self.target_n[:, None]  # (2, N+1)
-        Sh = S[:, :2, :]  # (N+1, 2, N)
-        qs = np.sqrt(self.q)[:, None, None] * Sh
-        grad = 2.0 * np.einsum("ikn,ik->n", Sh, (self.q[:, None] * e.T)) + 2.0 * self.ru * u
-        Q2 = qs.reshape(2 * (N + 1), N)
-        H = 2.0 * (Q2.T @ Q2) + 2.0 * self.ru * np.eye(N)
+        ge = 2.0 * (self.q[:, None] * e.T)  # dJ/dx~_h,i  (N+1, 2)
+        grad = np.einsum("ikn,ik->n", Sh, ge) + 2.0 * self.ru * u
+        Q2 = (np.sqrt(self.q)[:, None, None] * Sh).reshape(2 * (N + 1), N)
+        H = 2.0 * (Q2.T @ Q2) + self._Hu
         if hess != "gauss-newton":
-            # adjoint lambda_i = dJ/dx_i (3,), then the curvature of the dynamics
-            lam = np.zeros((N + 1, 3))
-            lam[N, :2] = 2.0 * self.q[N] * e[:, N]
-            for i in range(N - 1, 0, -1):
-                lam[i] = lam[i + 1]
-                lam[i] += D[i].T @ lam[i + 1, :2]
-                lam[i, :2] += 2.0 * self.q[i] * e[:, i]
+            # adjoint lambda_h,i = dJ/dx~_h,i (i = 1..N): lambda_i = ge_i + Phi_i^T lambda_{i+1},
+            # the transposed system (only the horizontal part enters the curvature)
+            lam, info2 = _dtbtrs(band, ge[1:].reshape(2 * N, 1), lower=1, trans=1, unitdiag=1)
+            lam = lam.reshape(N, 2)  # lambda_1..lambda_N
+            S = np.empty((N - 1, 3, N))
+            S[:, :2] = Sh[1:N]
+            S[:, 2] = Sz[1:N]
             if hess == "exact":
-                M = np.asarray(self._curvature("exact")(X[:, :N], A, lam[1:, :2].T)).reshape(3, N, 3).transpose(1, 0, 2)
-                T = M[1:] @ S[1:N]  # (N-1, 3, N)
-                H = H + S[1:N].reshape(-1, N).T @ T.reshape(-1, N)
-            else:  # only d2v/dz2 (the layer structure); z-sensitivities are c * [j < i]
-                m = np.asarray(self._curvature("vertical")(X[:, :N], A, lam[1:, :2].T)).ravel()
-                Sz = S[1:N, 2, :]  # (N-1, N)
-                H = H + Sz.T @ (m[1:, None] * Sz)
+                M = np.einsum("nc,ncpq->npq", lam[1:], Wc[1:])  # M_i = lambda_{i+1} . d2 dv_i / dx~2, i >= 1
+                T = M @ S  # (N-1, 3, N)
+                H = H + S.reshape(-1, N).T @ T.reshape(-1, N)
+            else:  # only d2v/dz2 (the layer structure)
+                m = np.einsum("nc,nc->n", lam[1:], Wc[1:, :, 2, 2])
+                H = H + Sz[1:N].T @ (m[:, None] * Sz[1:N])
             H = 0.5 * (H + H.T)
-            w, V = np.linalg.eigh(H)
-            # eigenvalue clipping (tried: reflection, floors at the input weight: more iterations)
-            floor = max(1e-8 * float(np.max(np.abs(w))), 1e-12)
-            H = (V * np.maximum(w, floor)) @ V.T
-            H = 0.5 * (H + H.T)
+            H = _convexify(H)
         return grad, H
 
-    def _qp_step(self, X, u, A, z0, hess) -> tuple[np.ndarray | None, float, str]:
+    def _band(self, D: np.ndarray) -> np.ndarray:
+        """LAPACK lower band storage (kd = 3) of the unit lower block-bidiagonal matrix with
+        blocks -Phi_i = -(I + D_h[i]) below the diagonal (rows of block i+1, columns of block i)."""
+        N = self.N
+        band = np.zeros((4, 2 * N))
+        band[0] = 1.0
+        Ph = D[1:, :, :2]  # Phi_i - I for i = 1..N-1 (Phi_0 multiplies Sh[0] = 0)
+        band[2, 0:2 * N - 2:2] = -(1.0 + Ph[:, 0, 0])
+        band[2, 1:2 * N - 2:2] = -(1.0 + Ph[:, 1, 1])
+        band[3, 0:2 * N - 2:2] = -Ph[:, 1, 0]
+        band[1, 1:2 * N - 2:2] = -Ph[:, 0, 1]
+        return band
+
+    def _qp_for(self, slot: str) -> ca.Function:
+        qp = self._qps.get(slot)
+        if qp is None:
+            qp = self._qps[slot] = _make_qp(self.qpsol, self.N, self.Az)
+        return qp
+
+    def _qp_step(self, X, u, A, z0, hess, slot: str = "warm") -> tuple[np.ndarray | None, float, str]:
         grad, H = self._qp_data(X, u, A, hess)
         if not (np.all(np.isfinite(grad)) and np.all(np.isfinite(H))):
             return None, 0.0, "non-finite derivatives"
@@ -336,7 +602,7 @@ class _MPCBase:
         zc = z0 + self.Az @ u
         args = dict(h=H, g=grad, a=self.Az, lba=lb - zc, uba=ub - zc, lbx=-1.0 - u, ubx=1.0 - u)
         status = "?"
-        for qp in (self._qp, self._qp_backup):
+        for qp in (self._qp_for(slot), self._qp_backup):
             if qp is None:
                 continue
             sol = qp(**args)
@@ -348,7 +614,7 @@ class _MPCBase:
             self.stats["qp_failures"] = self.stats.get("qp_failures", 0) + 1
         return None, 0.0, f"QP failed ({status})"
 
-    def _iterate(self, u0, x0n, A, max_iter, hess) -> _Solution:
+    def _iterate(self, u0, x0n, A, max_iter, hess, slot: str = "warm") -> _Solution:
         """Condensed SQP from u0 (made feasible); at most ``max_iter`` QP steps.
 
         Converged when the QP step is below ``tol`` (inf-norm, in u / u_max) or the cost stalls
@@ -362,7 +628,7 @@ class _MPCBase:
             return _Solution(u, X, f, 0, "non-finite rollout", False, hist)
         it, status = 0, "max_iter"
         for it in range(1, max_iter + 1):
-            du, slope, msg = self._qp_step(X, u, A, z0, hess)
+            du, slope, msg = self._qp_step(X, u, A, z0, hess, slot)
             if du is None:
                 return _Solution(u, X, f, it, msg, False, hist)
             step = float(np.max(np.abs(du)))
@@ -439,15 +705,23 @@ class _MPCBase:
         sols: dict[str, _Solution] = {}
         if warm is not None:
             sols["warm"] = self._iterate(warm, x0n, A, max_iter, hess)
-        names = list(_PROFILES[: max(self.n_starts, 0)]) or (["hold"] if warm is None else [])
-        for name in names:
-            sols[name] = self._iterate(self._profile(name, z0), x0n, A, max_iter, hess)
+        names = self._cold_names() or (["hold"] if warm is None else [])
+        starts = {name: self._profile(name, z0) for name in names}
+        screened = {}
+        if 0 < self.n_screen < len(starts):  # keep the n_screen cold starts of lowest rollout cost
+            screened = {name: self._rollout(x0n, u0, A)[1] for name, u0 in starts.items()}
+            keep = sorted(screened, key=lambda k: screened[k] if math.isfinite(screened[k]) else math.inf)
+            starts = {name: starts[name] for name in keep[: self.n_screen]}
+        for name, u0 in starts.items():
+            sols[name] = self._iterate(u0, x0n, A, max_iter, hess, name)
         ok = {k: s for k, s in sols.items() if s.ok and math.isfinite(s.cost)}
         info = {"iterations_per_start": {k: s.iterations for k, s in sols.items()},
                 "cost_per_start": {k: s.cost for k, s in sols.items()},
                 "status_per_start": {k: s.status for k, s in sols.items()},
                 "history_per_start": {k: s.history for k, s in sols.items()},
                 "total_iterations": int(sum(s.iterations for s in sols.values()))}
+        if screened:
+            info["screened_cost"] = screened
         if not ok:
             return next(iter(sols.values())), info
         best = min(ok, key=lambda k: ok[k].cost)
@@ -508,15 +782,16 @@ class SQPPlanner(_MPCBase):
         cold = warm is None or self._fresh or self.multistart_every <= 1 or k % self.multistart_every == 0
         if cold:
             return self._multistart(x0n, A, warm, self.max_iter, self.hessian)
-        sol = self._iterate(warm, x0n, A, self.max_iter, self.hessian)
+        it = self.max_iter if self.warm_max_iter is None else self.warm_max_iter
+        sol = self._iterate(warm, x0n, A, it, self.hessian)
         return sol, {"iterations_per_start": {"warm": sol.iterations}, "winner": "warm"}
 
 
 class RTIPlanner(_MPCBase):
     """Real-time iteration (Diehl et al. 2005) on the condensed problem.
 
-    First call (and after ``reset`` or a failed plan): a converged multistart SQP with the
-    exact Hessian, as ``SQPPlanner``.
+    First call (and after ``reset`` or a failed plan): a converged multistart SQP (at most
+    ``max_iter`` iterations per start, Hessian ``first_hessian``, default exact), as ``SQPPlanner``.
     Later calls: ONE Gauss-Newton QP step around the shifted previous solution, rolled out
     from the current x0 (in the condensed form the linearisation must include the new x0,
     so there is no separate preparation phase). The full step is taken when it lowers the
@@ -541,11 +816,16 @@ class RTIPlanner(_MPCBase):
         qpsol: str = "qpoases",
         length_scale_km: float = 100.0,
         spline_degree: int = 3,
+        n_levels: int = 0,
+        first_hessian: str = "exact",
     ) -> None:
         super().__init__(horizon_h=horizon_h, w_p=w_p, w_u=w_u, w_terminal=w_terminal, n_starts=n_starts,
                          max_iter=max_iter, tol=tol, hessian=hessian, qpsol=qpsol, length_scale_km=length_scale_km,
-                         spline_degree=spline_degree, tol_cost=tol_cost)
+                         spline_degree=spline_degree, tol_cost=tol_cost, n_levels=n_levels)
         self.rti_iter = int(rti_iter)
+        self.first_hessian = str(first_hessian)
+        if self.first_hessian not in _HESSIANS:
+            raise ValueError(f"first_hessian must be one of {_HESSIANS}, got {first_hessian!r}")
 
     def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
         super().setup(context, wind)
@@ -555,14 +835,14 @@ class RTIPlanner(_MPCBase):
         z0 = float(x0n[2])
         warm = self._shifted(z0)
         if warm is None or self._fresh:  # first call, after reset or a failure: converge
-            return self._multistart(x0n, A, warm, self.max_iter, "exact")
+            return self._multistart(x0n, A, warm, self.max_iter, self.first_hessian)
         sol = self._iterate(warm, x0n, A, self.rti_iter, self.hessian)
         winner = "warm"
-        for name in _PROFILES[: max(self.n_starts, 0)]:
+        for name in self._cold_names():
             u0 = self._profile(name, z0)
             _, f0 = self._rollout(x0n, u0, A)
             if math.isfinite(f0) and (not sol.ok or f0 < sol.cost):
-                cand = self._iterate(u0, x0n, A, self.rti_iter, self.hessian)
+                cand = self._iterate(u0, x0n, A, self.rti_iter, self.hessian, name)
                 if cand.ok and (not sol.ok or cand.cost < sol.cost):
                     sol, winner = cand, name
         if winner != "warm":

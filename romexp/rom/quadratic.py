@@ -12,12 +12,24 @@ through the RK4 stages with the analytic right-hand-side Jacobian), not a finite
 A state whose norm exceeds ``bound`` (set at fit time from the training coefficients) or is
 not finite is scaled back onto the bound (or reset to 0) and counted in ``n_blowups_``:
 an unstable model then gives bounded forecasts and no NaN reaches the estimator or planner.
+
+Speed. ``forecast`` (the closed loop asks for an N-step forecast at every sampling instant)
+runs compiled (``romexp._native``: ~0.02 ms for 72 steps at r = 10) when a C compiler is
+available, else as a CasADi SX function built once per model, dt and n: the RK4 map with the symmetric quadratic term on its r (r + 1) / 2 distinct
+products, ``mapaccum`` over the n steps; ~0.9 ms for 72 steps at r = 10 against ~2.5 ms for
+the NumPy loop, whose Python overhead dominates at this size. The forecast is checked
+afterwards: if any state is non-finite or beyond ``bound`` (the guard would have acted), it
+is recomputed by the NumPy loop, so guard semantics and ``n_blowups_`` are unchanged.
+Subclasses that override ``rhs``, ``_rk4``, ``step`` or ``_guard`` always take the NumPy loop.
+The two paths agree to round-off (tests). (``step_with_jacobian`` stays NumPy: as an SX
+function with its Jacobian it was slower, 0.19 against 0.08 ms.)
 """
 
 from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 
 
@@ -136,8 +148,93 @@ class QuadraticROM:
         return out, J
 
     def forecast(self, a0: np.ndarray, dt: float, n: int) -> np.ndarray:
+        if n >= 1 and self._compiled_ok():
+            a0 = np.asarray(a0, dtype=float).reshape(-1)
+            if np.all(np.isfinite(a0)) and float(np.linalg.norm(a0)) <= self.bound_:
+                traj = self._forecast_native(a0, dt, n)
+                if traj is None:
+                    traj = np.asarray(self._forecast_fn(dt, n)(a0)).T  # (n, r): a_1..a_n
+                if np.all(np.isfinite(traj)) and float(np.max(np.linalg.norm(traj, axis=1))) <= self.bound_:
+                    out = np.empty((n + 1, a0.size))
+                    out[0] = a0
+                    out[1:] = traj
+                    return out
+        return self._forecast_loop(a0, dt, n)
+
+    def _forecast_loop(self, a0: np.ndarray, dt: float, n: int) -> np.ndarray:
+        """The reference forecast: n calls of ``step`` (guard after each)."""
         out = np.empty((n + 1, np.size(a0)))
         out[0] = a0
         for i in range(n):
             out[i + 1] = self.step(out[i], dt)
         return out
+
+    # ------------------------------------------------------------ compiled path
+    def _compiled_ok(self) -> bool:
+        cls = type(self)
+        return (cls.rhs is QuadraticROM.rhs and cls._rk4 is QuadraticROM._rk4 and cls.step is QuadraticROM.step
+                and cls._guard is QuadraticROM._guard and hasattr(self, "_Qsym") and hasattr(self, "bound_"))
+
+    def _casadi_cache(self) -> dict:
+        """Per-model cache of CasADi functions, invalidated when the operators are replaced."""
+        key = (self.b_, self.L_, self._Qsym, float(self.max_substep_s))
+        c = self.__dict__.get("_ca_cache")
+        if c is None or any(x is not y for x, y in zip(c["key"][:3], key[:3])) or c["key"][3] != key[3]:
+            c = {"key": key, "step": {}, "forecast": {}}
+            self.__dict__["_ca_cache"] = c
+        return c
+
+    def _casadi_step(self, dt: float) -> ca.Function:
+        """a -> f_d(a) as a CasADi SX function (built once per dt)."""
+        cache = self._casadi_cache()
+        dt = float(dt)
+        if dt not in cache["step"]:
+            r = self.n_modes
+            a = ca.SX.sym("a", r)
+            iu, ju = np.triu_indices(r)
+            Qs = self._Qsym
+            Qu = np.where((iu == ju)[None, :], Qs[:, iu, ju], 2.0 * Qs[:, iu, ju])  # distinct products
+            b, L, Qu_dm = ca.DM(self.b_), ca.DM(self.L_), ca.DM(Qu)
+
+            def rhs(v):
+                p = ca.vertcat(*[v[int(i)] * v[int(j)] for i, j in zip(iu, ju)])
+                return b + ca.mtimes(L, v) + ca.mtimes(Qu_dm, p)
+
+            n_sub, h = self._substeps(dt)
+            x = a
+            for _ in range(n_sub):
+                k1 = rhs(x)
+                k2 = rhs(x + 0.5 * h * k1)
+                k3 = rhs(x + 0.5 * h * k2)
+                k4 = rhs(x + h * k3)
+                x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            cache["step"][dt] = ca.Function("rom_step", [a], [x])
+        return cache["step"][dt]
+
+    def _forecast_native(self, a0: np.ndarray, dt: float, n: int) -> np.ndarray | None:
+        """a_1..a_n (n, r) by the compiled RK4 (``romexp._native``), or None when unavailable."""
+        from romexp import _native
+
+        so = _native.lib()
+        if so is None:
+            return None
+        cache = self._casadi_cache()
+        ops = cache.get("native")
+        if ops is None:
+            r = self.n_modes
+            ops = cache["native"] = (np.ascontiguousarray(self.b_, dtype=float),
+                                     np.ascontiguousarray(self.L_, dtype=float),
+                                     np.ascontiguousarray(self._Qsym, dtype=float).reshape(r, r * r),
+                                     _native.forecast_workspace(r))
+        b, L, Qs, work = ops
+        n_sub, h = self._substeps(dt)
+        out = np.empty((n, a0.size))
+        so.quad_forecast(a0.size, int(n), int(n_sub), float(h), b, L, Qs, np.ascontiguousarray(a0), out, work)
+        return out
+
+    def _forecast_fn(self, dt: float, n: int) -> ca.Function:
+        cache = self._casadi_cache()
+        key = (float(dt), int(n))
+        if key not in cache["forecast"]:
+            cache["forecast"][key] = self._casadi_step(dt).mapaccum("rom_forecast", int(n))
+        return cache["forecast"][key]

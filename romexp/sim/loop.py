@@ -11,11 +11,25 @@ At each sampling instant t_k = k dt, k = 0..K-1:
    wind (RK4 with ``scenario.substeps`` substeps; altitude kept within bounds).
 Leaving the horizontal data domain is allowed: the wind is then read at the nearest face of
 the grid box and the step is flagged out of domain.
+
+Speed (``truth="tabulated"``, the default; ``truth="direct"`` is the plain reference the
+tests compare it with). Everything the loop needs from the true field is linear in it, and
+the true field is linear in time between snapshots, so it is tabulated once per run over
+the snapshots of the test span and interpolated in time, which is exact:
+- a_true(t) = (1 - s) a_i + s a_j with a_n the projection of snapshot n (projection is affine);
+- the field RMSE from coefficients: with d_n = ubar - v_n on (u, v) and volume weights w,
+  ||ubar + Phi a - v(t)||_w^2 = d(t).W.d(t) + 2 a.(Phi W d(t)) + a.(Phi W Phi^T) a, with
+  d(t) = (1 - s) d_i + s d_j, from the tabulated d_n.W.d_n, d_n.W.d_n+1, Phi W d_n, Phi W Phi^T;
+- the fixed sensors' truth samples and their measurement rows (ubar and C) per snapshot;
+- the agent's truth sample (one scalar trilinear stencil) serves the measurement, the
+  recorded v_true and the first RK4 stage.
+BLAS is held to one thread for the whole loop (small matrices; see ``romexp.planners.mpc``).
 """
 
 from __future__ import annotations
 
 import time
+from bisect import bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,6 +39,7 @@ from romexp.data.contract import FlowData
 from romexp.data.interp import TrilinearWeights
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
+from romexp.planners.mpc import _single_thread_blas
 from romexp.sim.scenario import Scenario
 from romexp.sim.truth import TrueWind
 
@@ -100,13 +115,18 @@ def planning_context(model: FlowModel, scenario: Scenario, n_steps: int, truth: 
 
 
 def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, planner: Planner,
-                    scenario: Scenario, seed: int = 0, progress: bool = False) -> ClosedLoopResult:
-    """Simulate the scenario on the test span of ``data`` with a fitted ``model``."""
+                    scenario: Scenario, seed: int = 0, progress: bool = False,
+                    truth: str = "tabulated") -> ClosedLoopResult:
+    """Simulate the scenario on the test span of ``data`` with a fitted ``model``.
+
+    ``truth``: "tabulated" (default, fast; module docstring) or "direct" (the reference: the
+    full true field interpolated, projected and compared at every step).
+    """
     rng = np.random.default_rng(seed)
     basis = model.basis_
     grid = basis.grid
     scenario.check_domain(grid)
-    truth = TrueWind(data.test, basis.components)
+    wind = TrueWind(data.test, basis.components)
     dt, K = scenario.dt, scenario.n_steps
     N = scenario.horizon_steps(planner.horizon_h)
     z_lo, z_hi = scenario.altitude_bounds(grid)
@@ -126,48 +146,44 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
     if progress:
         from tqdm import tqdm
         iterator = tqdm(iterator, desc="closed loop", unit="step", leave=False)
-    iu, iv = basis.component_index("u"), basis.component_index("v")
+    uses_truth = bool(getattr(estimator, "uses_truth", False))
     t_start = time.perf_counter()
-    for k in iterator:
-        t = k * dt
-        pos = np.vstack([sensors, x[k][None]]) if scenario.agent_is_sensor else sensors
-        meas = truth.at(pos, t)
-        y_true = np.column_stack([meas[:, iu], meas[:, iv]]).reshape(-1)
-        y = y_true + scenario.noise_mps * rng.standard_normal(y_true.size)
-        ybar, C = basis.measurement_matrix(pos)
-        true_field = truth.field(t)
-        a_true = basis.project(true_field)
-        obs = Observation(t=t, positions=pos, y=y - ybar, C=C, noise_std=scenario.noise_mps,
-                          truth_coeffs=a_true if getattr(estimator, "uses_truth", False) else None)
-        a_hat = estimator.step(obs)
-        if not np.all(np.isfinite(a_hat)):
-            a_hat = np.zeros(r)
-        coeffs = model.forecast(a_hat, dt, N)
-        tic = time.perf_counter()
-        try:
-            res = planner.plan(x[k].copy(), t, coeffs)
-        except Exception as exc:  # a planner bug must not end a night-long sweep
-            res = PlanResult(u=np.full(N, np.nan), x=np.full((N + 1, 3), np.nan), success=False,
-                             message=f"{type(exc).__name__}: {exc}")
-        solve_time = res.solve_time_s or (time.perf_counter() - tic)
-        ok = bool(res.success) and res.u.size >= 1 and bool(np.all(np.isfinite(res.u)))
-        if not ok:
-            res = PlanResult(u=_fallback(prev, N), x=res.x, success=False, message=res.message)
-        prev = res
-        plans.append(res.u.copy())
-        u = float(np.clip(res.u[0], -scenario.u_max_mps, scenario.u_max_mps))
-        mean_p, modes_p = basis.horizontal_at(x[k][None])
-        vp = np.zeros(3)
-        vp[:2] = mean_p[0] + modes_p[0] @ a_hat
-        if "w" in basis.components:
-            iw = basis.component_index("w")
-            tw = TrilinearWeights.at(grid, x[k][None])
-            vp[2] = tw(basis.mean[iw])[0] + tw(basis.modes[:, iw]).reshape(-1) @ a_hat
-        vt = truth.velocity3(x[k][None], t)[0]
-        x[k + 1] = _advance(truth, x[k], u, t, dt, scenario.substeps, z_lo, z_hi, scenario.advect_vertical)
-        for key, val in (("u", u), ("vt", vt), ("vp", vp), ("rmse", horizontal_rmse(basis, a_hat, true_field)),
-                         ("st", solve_time), ("ok", ok), ("ah", a_hat), ("at", a_true)):
-            rec[key].append(val)
+    with _single_thread_blas():
+        if truth == "tabulated":
+            sim = _TabulatedTruth(wind, basis, sensors, scenario.agent_is_sensor)
+        elif truth == "direct":
+            sim = _DirectTruth(wind, basis, sensors, scenario.agent_is_sensor)
+        else:
+            raise ValueError(f"truth={truth!r}: 'tabulated' or 'direct'")
+        for k in iterator:
+            t = k * dt
+            y_true, ybar, C, pos, v_agent = sim.observe(x[k], t)
+            y = y_true + scenario.noise_mps * rng.standard_normal(y_true.size)
+            a_true = sim.coeffs(t)
+            obs = Observation(t=t, positions=pos, y=y - ybar, C=C, noise_std=scenario.noise_mps,
+                              truth_coeffs=a_true if uses_truth else None)
+            a_hat = estimator.step(obs)
+            if not np.all(np.isfinite(a_hat)):
+                a_hat = np.zeros(r)
+            coeffs = model.forecast(a_hat, dt, N)
+            tic = time.perf_counter()
+            try:
+                res = planner.plan(x[k].copy(), t, coeffs)
+            except Exception as exc:  # a planner bug must not end a night-long sweep
+                res = PlanResult(u=np.full(N, np.nan), x=np.full((N + 1, 3), np.nan), success=False,
+                                 message=f"{type(exc).__name__}: {exc}")
+            solve_time = res.solve_time_s or (time.perf_counter() - tic)
+            ok = bool(res.success) and res.u.size >= 1 and bool(np.all(np.isfinite(res.u)))
+            if not ok:
+                res = PlanResult(u=_fallback(prev, N), x=res.x, success=False, message=res.message)
+            prev = res
+            plans.append(res.u.copy())
+            u = float(np.clip(res.u[0], -scenario.u_max_mps, scenario.u_max_mps))
+            vp = sim.predicted_wind(x[k], a_hat)
+            x[k + 1] = sim.advance(x[k], u, t, dt, scenario.substeps, z_lo, z_hi, scenario.advect_vertical, v_agent)
+            for key, val in (("u", u), ("vt", v_agent), ("vp", vp), ("rmse", sim.rmse(a_hat, t)),
+                             ("st", solve_time), ("ok", ok), ("ah", a_hat), ("at", a_true)):
+                rec[key].append(val)
     wall = time.perf_counter() - t_start
     return ClosedLoopResult(
         t=np.arange(K + 1) * dt, x=x, u=np.array(rec["u"]), v_true=np.array(rec["vt"]),
@@ -176,6 +192,187 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
         a_true=np.array(rec["at"]), target=scenario.target(), radius=scenario.radius_km * 1000.0,
         u_max=scenario.u_max_mps, wall_time_s=wall,
         rom_blowups=int(getattr(model, "n_blowups_", 0) - blowups0), plans=plans)
+
+
+class _DirectTruth:
+    """The reference: every quantity from the full true field at t, as written in the paper."""
+
+    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool):
+        self.wind, self.basis, self.sensors, self.agent = wind, basis, sensors, agent_is_sensor
+        self.iu, self.iv = basis.component_index("u"), basis.component_index("v")
+
+    def observe(self, xk: np.ndarray, t: float):
+        pos = np.vstack([self.sensors, xk[None]]) if self.agent else self.sensors
+        meas = self.wind.at(pos, t)
+        y_true = np.column_stack([meas[:, self.iu], meas[:, self.iv]]).reshape(-1)
+        ybar, C = self.basis.measurement_matrix(pos)
+        return y_true, ybar, C, pos, self.wind.velocity3(xk[None], t)[0]
+
+    def coeffs(self, t: float) -> np.ndarray:
+        return self.basis.project(self.wind.field(t))
+
+    def rmse(self, a_hat: np.ndarray, t: float) -> float:
+        return horizontal_rmse(self.basis, a_hat, self.wind.field(t))
+
+    def predicted_wind(self, xk: np.ndarray, a_hat: np.ndarray) -> np.ndarray:
+        basis = self.basis
+        mean_p, modes_p = basis.horizontal_at(xk[None])
+        vp = np.zeros(3)
+        vp[:2] = mean_p[0] + modes_p[0] @ a_hat
+        if "w" in basis.components:
+            iw = basis.component_index("w")
+            tw = TrilinearWeights.at(basis.grid, xk[None])
+            vp[2] = tw(basis.mean[iw])[0] + tw(basis.modes[:, iw]).reshape(-1) @ a_hat
+        return vp
+
+    def advance(self, xk, u, t, dt, n_sub, z_lo, z_hi, vertical, v_first=None):
+        return _advance(self.wind, xk, u, t, dt, n_sub, z_lo, z_hi, vertical)
+
+
+def _stencil(axes: tuple, p) -> tuple[np.ndarray, np.ndarray]:
+    """Trilinear corner indices (8,) into the flattened (z, y, x) grid and weights (8,) of one
+    point, in scalar arithmetic: the same numbers and order as ``TrilinearWeights.at``."""
+    out = []
+    for c, q in zip(axes, (float(p[0]), float(p[1]), float(p[2]))):
+        n = len(c)
+        q = min(max(q, c[0]), c[-1])
+        i = min(max(bisect_right(c, q) - 1, 0), n - 2)
+        out.append((i, (q - c[i]) / (c[i + 1] - c[i])))
+    (ix, tx), (iy, ty), (iz, tz) = out
+    ny, nx = len(axes[1]), len(axes[0])
+    idx, wts = [], []
+    for dz in (0, 1):
+        wz = tz if dz else 1 - tz
+        for dy in (0, 1):
+            wy = ty if dy else 1 - ty
+            for dx in (0, 1):
+                wx = tx if dx else 1 - tx
+                idx.append(((iz + dz) * ny + (iy + dy)) * nx + (ix + dx))
+                wts.append(wz * wy * wx)
+    return np.array(idx), np.array(wts)
+
+
+class _TabulatedTruth:
+    """The fast path: per-snapshot tables interpolated in time (exact; module docstring)."""
+
+    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool):
+        self.wind, self.basis, self.agent = wind, basis, agent_is_sensor
+        F = wind.fields  # (T, nc, z, y, x)
+        T = F.shape[0]
+        r = basis.n_modes
+        comps = tuple(basis.components)
+        iu, iv = comps.index("u"), comps.index("v")
+        self.times = wind.times
+        self.A = basis.project(F)  # (T, r)
+        # field RMSE pieces on (u, v), volume weights
+        w = (basis.grid.cell_volume / basis.grid.volume).reshape(-1)
+        d = (basis.mean[[iu, iv]][None] - F[:, [iu, iv]]).reshape(T, 2, -1)
+        dw = d * w
+        Ph = basis.modes[:, [iu, iv]].reshape(r, 2, -1)
+        self.Dnn = np.einsum("tcg,tcg->t", dw, d)
+        self.Dn1 = np.einsum("tcg,tcg->t", dw[:-1], d[1:]) if T > 1 else np.zeros(0)
+        self.P = np.einsum("tcg,rcg->tr", dw, Ph)
+        self.G = np.einsum("rcg,scg->rs", Ph * w, Ph)
+        # fixed sensors: truth samples per snapshot, (u, v) rows; measurement rows
+        self.sensors = sensors
+        tw = TrilinearWeights.at(wind.grid, sensors)
+        samp = tw(F)  # (T, nc, p)
+        self.Yf = np.stack([samp[:, iu], samp[:, iv]], axis=-1).reshape(T, -1)  # (T, 2p): u1, v1, ...
+        self.ybar_f, self.C_f = basis.measurement_matrix(sensors)
+        # point sampling of the truth (agent) and of the basis (agent's row, predicted wind)
+        g = wind.grid
+        self.axes_t = (g.x.tolist(), g.y.tolist(), g.z.tolist())
+        bg = basis.grid
+        self.axes_b = (bg.x.tolist(), bg.y.tolist(), bg.z.tolist())
+        self.same_grid = self.axes_t == self.axes_b
+        self.Ft = F.reshape(T, len(comps), -1)
+        self.slot = [("u", "v", "w").index(c) for c in comps]
+        # basis values per grid point: rows (G, nc * (r + 1)): [mean, mode 1..r] per component
+        E = np.concatenate([basis.mean[None], basis.modes], axis=0).reshape(r + 1, len(comps), -1)
+        self.Bt = np.ascontiguousarray(E.transpose(2, 1, 0))  # (G, nc, r + 1)
+        self.iu, self.iv = iu, iv
+        self.iw = comps.index("w") if "w" in comps else None
+        self._last = None  # (x_k, basis values at x_k)
+
+    def _bracket(self, t: float):
+        return self.wind._bracket(t)
+
+    def coeffs(self, t: float) -> np.ndarray:
+        i, j, s = self._bracket(t)
+        return self.A[i].copy() if s == 0.0 else (1 - s) * self.A[i] + s * self.A[j]
+
+    def rmse(self, a_hat: np.ndarray, t: float) -> float:
+        i, j, s = self._bracket(t)
+        if s == 0.0:
+            dd, p = self.Dnn[i], self.P[i]
+        else:  # j = i + 1
+            dd = (1 - s) ** 2 * self.Dnn[i] + 2 * s * (1 - s) * self.Dn1[i] + s**2 * self.Dnn[j]
+            p = (1 - s) * self.P[i] + s * self.P[j]
+        a = np.asarray(a_hat, float)
+        total = dd + 2.0 * float(a @ p) + float(a @ self.G @ a)
+        return float(np.sqrt(max(total, 0.0) / 2.0))
+
+    def truth3(self, p, t: float) -> np.ndarray:
+        """velocity3 of the truth at one point (3,)."""
+        idx, w = _stencil(self.axes_t, p)
+        i, j, s = self._bracket(t)
+        vi = self.Ft[i][:, idx] @ w
+        v = vi if s == 0.0 else (1 - s) * vi + s * (self.Ft[j][:, idx] @ w)
+        out = np.zeros(3)
+        out[self.slot] = v
+        return out
+
+    def _basis_at(self, xk: np.ndarray) -> np.ndarray:
+        """(nc, r + 1) basis values [mean, modes] at the agent (cached for the step)."""
+        if self._last is not None and np.array_equal(self._last[0], xk):
+            return self._last[1]
+        idx, w = _stencil(self.axes_b, xk)
+        vals = np.tensordot(w, self.Bt[idx], axes=(0, 0))
+        self._last = (xk.copy(), vals)
+        return vals
+
+    def observe(self, xk: np.ndarray, t: float):
+        i, j, s = self._bracket(t)
+        yf = self.Yf[i] if s == 0.0 else (1 - s) * self.Yf[i] + s * self.Yf[j]
+        v_agent = self.truth3(xk, t)
+        if not self.agent:
+            return yf.copy(), self.ybar_f, self.C_f, self.sensors, v_agent
+        b = self._basis_at(xk)
+        y_true = np.concatenate([yf, v_agent[:2]])
+        ybar = np.concatenate([self.ybar_f, b[[self.iu, self.iv], 0]])
+        C = np.vstack([self.C_f, b[[self.iu, self.iv], 1:]])
+        return y_true, ybar, C, np.vstack([self.sensors, xk[None]]), v_agent
+
+    def predicted_wind(self, xk: np.ndarray, a_hat: np.ndarray) -> np.ndarray:
+        b = self._basis_at(xk)
+        vp = np.zeros(3)
+        vp[0] = b[self.iu, 0] + b[self.iu, 1:] @ a_hat
+        vp[1] = b[self.iv, 0] + b[self.iv, 1:] @ a_hat
+        if self.iw is not None:
+            vp[2] = b[self.iw, 0] + b[self.iw, 1:] @ a_hat
+        return vp
+
+    def advance(self, xk, u, t, dt, n_sub, z_lo, z_hi, vertical, v_first=None):
+        """RK4 as ``_advance``, the first stage from ``v_first`` (the truth at (x_k, t))."""
+
+        def f(p: np.ndarray, s: float, v: np.ndarray | None = None) -> np.ndarray:
+            v = self.truth3(p, s) if v is None else v.copy()
+            if not vertical:
+                v[2] = 0.0
+            v[2] += u
+            return v
+
+        h = dt / n_sub
+        p = xk.copy()
+        for i in range(n_sub):
+            s = t + i * h
+            k1 = f(p, s, v_first if i == 0 else None)
+            k2 = f(p + 0.5 * h * k1, s + 0.5 * h)
+            k3 = f(p + 0.5 * h * k2, s + 0.5 * h)
+            k4 = f(p + h * k3, s + h)
+            p = p + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            p[2] = min(max(p[2], z_lo), z_hi)
+        return p
 
 
 def _advance(truth: TrueWind, x: np.ndarray, u: float, t: float, dt: float, n_sub: int,

@@ -35,3 +35,17 @@ def test_metrics_by_hand():
     assert m["solver_failures"] == 1
     assert m["field_rmse_mps"] == pytest.approx(1.5)
     assert "twr50" in format_table(m)
+
+
+def test_closed_loop_cost_by_hand():
+    from romexp.metrics import closed_loop_cost
+
+    x = [[100e3, 0, 2e4], [60e3, 0, 2e4], [40e3, 30e3, 2e4], [0, 49e3, 2e4], [0, 0, 2e4]]
+    u = [0.0, 1.0, -1.0, 0.5]
+    res = _result(np.zeros((4, 3)), np.zeros((4, 3)), u, x)
+    # states after each step: 60, 50, 49, 0 km; L = 100 km; w_u (u/u_max)^2 with w_u = 0.05
+    d2 = np.array([0.36, 0.25, 0.49**2, 0.0])
+    expect = np.mean(d2 + 0.05 * np.array([0.0, 1.0, 1.0, 0.25]))
+    assert closed_loop_cost(res) == pytest.approx(expect)
+    assert compute_metrics(res)["j_cl"] == pytest.approx(expect)
+    assert closed_loop_cost(res, w_p=2.0, w_u=0.0, length_scale_km=50.0) == pytest.approx(np.mean(2 * 4 * d2))

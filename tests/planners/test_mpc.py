@@ -222,3 +222,99 @@ def test_rti_follows_the_right_layer_in_a_nominal_closed_loop():
     assert x[2] > 21.0e3 + 5 * DT * 0.9 * U_MAX  # kept climbing at (almost) full rate
     sqp = make(target_x=3e5).plan(x, 0.0, coeffs())
     assert res.cost == pytest.approx(sqp.cost, rel=0.05)  # RTI tracks the converged solution
+
+
+def _qp_data_reference(p, X, u, A, hess):
+    """The original formulation: CasADi stage Jacobian and curvature, loop recursions, eigh clipping."""
+    N, c = p.N, p.c
+    D = np.asarray(p._casadi_jacobian()(X[:, :N], A)).reshape(2, N, 3).transpose(1, 0, 2)
+    S = np.zeros((N + 1, 3, N))
+    for i in range(N):
+        S[i + 1, :2] = S[i, :2] + D[i] @ S[i]
+        S[i + 1, 2] = S[i, 2]
+        S[i + 1, 2, i] = c
+    e = X[:2] - p.target_n[:, None]
+    Sh = S[:, :2, :]
+    grad = 2.0 * np.einsum("ikn,ik->n", Sh, (p.q[:, None] * e.T)) + 2.0 * p.ru * u
+    Q2 = (np.sqrt(p.q)[:, None, None] * Sh).reshape(2 * (N + 1), N)
+    H = 2.0 * (Q2.T @ Q2) + 2.0 * p.ru * np.eye(N)
+    if hess == "gauss-newton":
+        return grad, H
+    lam = np.zeros((N + 1, 3))
+    lam[N, :2] = 2.0 * p.q[N] * e[:, N]
+    for i in range(N - 1, 0, -1):
+        lam[i] = lam[i + 1] + np.r_[D[i].T @ lam[i + 1, :2]]
+        lam[i, :2] += 2.0 * p.q[i] * e[:, i]
+    if hess == "exact":
+        M = np.asarray(p._curvature("exact")(X[:, :N], A, lam[1:, :2].T)).reshape(3, N, 3).transpose(1, 0, 2)
+        H = H + S[1:N].reshape(-1, N).T @ (M[1:] @ S[1:N]).reshape(-1, N)
+    else:
+        m = np.asarray(p._curvature("vertical")(X[:, :N], A, lam[1:, :2].T)).ravel()
+        H = H + S[1:N, 2, :].T @ (m[1:, None] * S[1:N, 2, :])
+    H = 0.5 * (H + H.T)
+    w, V = np.linalg.eigh(H)
+    H = (V * np.maximum(w, max(1e-8 * np.max(np.abs(w)), 1e-12))) @ V.T
+    return grad, 0.5 * (H + H.T)
+
+
+@pytest.mark.parametrize("hess", ["gauss-newton", "vertical", "exact"])
+def test_qp_data_matches_the_casadi_loop_reference(hess):
+    """NumPy spline derivatives + banded solves == CasADi derivatives + loop recursions."""
+    p = make(basis=two_layer_basis(in_mode=True), n=24)
+    rng = np.random.default_rng(11)
+    A = rng.uniform(-1, 1, (2, 24))
+    for z0 in (0.45, 1.0):  # 1.0: the path starts on the top face of the grid (clamp factor 1/2)
+        x0n = np.array([0.3, -0.2, z0])
+        u = rng.uniform(-0.9, 0.9, 24)
+        X, _ = p._rollout(x0n, u, A)
+        g, H = p._qp_data(X, u, A, hess)
+        g0, H0 = _qp_data_reference(p, X, u, A, hess)
+        np.testing.assert_allclose(g, g0, rtol=1e-9, atol=1e-12 * np.abs(g0).max())
+        np.testing.assert_allclose(H, H0, rtol=1e-7, atol=1e-9 * np.abs(H0).max())
+
+
+def test_cumsum_ipm_solves_the_condensed_qp_like_qpoases():
+    from romexp.planners.mpc import _CumsumIPM, _make_qp
+
+    rng = np.random.default_rng(5)
+    n, c = 30, 0.05
+    Az = c * np.tril(np.ones((n, n)))
+    ref = _make_qp("qpoases", n, Az)
+    for trial in range(6):
+        B = rng.standard_normal((n, n))
+        H = B @ B.T / n + (1e-6 if trial % 2 else 0.1) * np.eye(n)
+        u = np.clip(rng.uniform(-1.5, 1.5, n), -1, 1)
+        zc = 0.5 + Az @ u
+        args = dict(h=H, g=3 * rng.standard_normal(n), a=Az, lba=-zc, uba=1.0 - zc, lbx=-1 - u, ubx=1 - u)
+        x0 = np.asarray(ref(**args)["x"]).ravel()
+        f0 = 0.5 * x0 @ H @ x0 + args["g"] @ x0
+        for native in (True, False):
+            ipm = _CumsumIPM(n, c, native=native)
+            x = np.asarray(ipm(**args)["x"]).ravel()
+            assert ipm.stats()["success"]
+            f = 0.5 * x @ H @ x + args["g"] @ x
+            assert f == pytest.approx(f0, rel=1e-6, abs=1e-9)
+            assert np.all(x >= args["lbx"] - 1e-9) and np.all(x <= args["ubx"] + 1e-9)
+            z = Az @ x
+            assert np.all(z >= args["lba"] - 1e-9) and np.all(z <= args["uba"] + 1e-9)
+    for native in (True, False):  # non-finite data: a failure, never an exception
+        ipm = _CumsumIPM(n, c, native=native)
+        ipm(**dict(args, g=np.full(n, np.nan)))
+        assert not ipm.stats()["success"]
+
+
+def test_level_starts_and_screening():
+    p = make(n_starts=3, n_levels=3, n_screen=2, multistart_every=1)
+    assert p._cold_names() == ["hold", "climb", "descend", "level1", "level2", "level3"]
+    for name in p._cold_names():
+        z = 0.2 + p.c * np.cumsum(p._profile(name, 0.2))
+        assert np.all(z >= -1e-12) and np.all(z <= 1 + 1e-12)
+    z = 0.2 + p.c * np.cumsum(p._profile("level2", 0.2))  # heads for 0.5 at full rate, then holds
+    assert z[-1] == pytest.approx(0.5) and np.all(np.diff(z) >= -1e-12)
+    res = p.plan(np.array([0.0, 0.0, 18e3]), 0.0, coeffs())
+    assert res.success
+    assert len(res.info["cost_per_start"]) == 2 and len(res.info["screened_cost"]) == 6
+    kept = sorted(res.info["screened_cost"], key=res.info["screened_cost"].get)[:2]
+    assert set(res.info["cost_per_start"]) == set(kept)
+    with pytest.raises(ValueError):
+        SQPPlanner(n_levels=-1)

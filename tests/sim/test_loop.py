@@ -117,3 +117,53 @@ def test_default_sensor_layout_inside_and_distinct(grid):
     assert pos.shape == (7, 3)
     assert np.all(grid.contains(pos))
     assert len({tuple(p) for p in np.round(pos)}) == 7
+
+
+def _three_component_case(grid):
+    from conftest import smooth_orthonormal_basis
+
+    basis = smooth_orthonormal_basis(grid, r=5, seed=3, components=("u", "v", "w"))
+    basis.mean[2] = 0.05 * basis.mean[0]
+    model = rotating_rom(basis)
+    a = model.forecast(np.sqrt(basis.energies), 3600.0, 6)
+    ds = dataset_from_basis(basis, a)
+    # truth off the basis: the field RMSE and the projection are not trivially 0
+    rng = np.random.default_rng(5)
+    for c in ("u", "v", "w"):
+        ds[c].values[:] = ds[c].values + 0.7 * rng.standard_normal(ds[c].shape)
+    return basis, model, ds
+
+
+@pytest.mark.parametrize("agent_is_sensor, vertical", [(True, False), (False, True)])
+def test_tabulated_truth_equals_the_direct_reference(grid, agent_is_sensor, vertical):
+    """The fast loop (tables per snapshot, RMSE from coefficients) reproduces the direct one."""
+    basis, model, ds = _three_component_case(grid)
+    # dt = 20 min: sampling instants fall between the hourly snapshots and on them
+    sc = Scenario(duration_h=5.0, dt_min=20.0, start_km=(-100.0, 50.0), start_alt_km=21.0, n_sensors=4,
+                  agent_is_sensor=agent_is_sensor, advect_vertical=vertical, noise_mps=0.3)
+    runs = {}
+    for truth in ("direct", "tabulated"):
+        runs[truth] = run_closed_loop(FlowData(ds, ds), model, EKFEstimator(), ScriptedPlanner(u=0.4), sc,
+                                      seed=2, truth=truth)
+    d, f = runs["direct"], runs["tabulated"]
+    for name in ("x", "u", "v_true", "v_pred", "a_hat", "a_true", "field_rmse"):
+        np.testing.assert_allclose(getattr(f, name), getattr(d, name), rtol=1e-9, atol=1e-9, err_msg=name)
+    assert np.all(d.field_rmse > 0.1)
+    with pytest.raises(ValueError, match="truth"):
+        run_closed_loop(FlowData(ds, ds), model, EKFEstimator(), ScriptedPlanner(), sc, truth="fast")
+
+
+def test_field_rmse_from_coefficients_is_exact(grid):
+    from romexp.sim.loop import _TabulatedTruth, horizontal_rmse
+
+    basis, model, ds = _three_component_case(grid)
+    wind = TrueWind(ds, basis.components)
+    tab = _TabulatedTruth(wind, basis, np.zeros((0, 3)), True)
+    rng = np.random.default_rng(0)
+    for t in (0.0, 1800.0, 3600.0, 4000.0, 5 * 3600.0, 9e9):
+        a = 3.0 * rng.standard_normal(basis.n_modes)
+        assert tab.rmse(a, t) == pytest.approx(horizontal_rmse(basis, a, wind.field(t)), rel=1e-10)
+        np.testing.assert_allclose(tab.coeffs(t), basis.project(wind.field(t)), rtol=1e-10, atol=1e-12)
+    p = np.array([[1.3e5, -2.1e5, 19.2e3], [6e5, 0.0, 40e3]])  # inside, and outside (clamped)
+    for q in p:
+        np.testing.assert_allclose(tab.truth3(q, 2000.0), wind.velocity3(q[None], 2000.0)[0], rtol=1e-12)
