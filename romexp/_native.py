@@ -331,7 +331,9 @@ def lib() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         so = ctypes.CDLL(str(target))
-        dp = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+        # arrays are passed as raw addresses (``ptr``): ndpointer's per-argument checks cost
+        # ~10 us each, a third of a short kernel call; callers pass C-contiguous float64 arrays
+        dp = ctypes.c_void_p
         i, d = ctypes.c_int, ctypes.c_double
         so.cumsum_ipm.argtypes = [i, d, dp, dp, dp, dp, dp, dp, d, i, dp, dp]
         so.cumsum_ipm.restype = i
@@ -345,6 +347,13 @@ def lib() -> ctypes.CDLL | None:
                     type(exc).__name__, exc)
         _LIB = None
     return _LIB
+
+
+def ptr(a: np.ndarray) -> int:
+    """Address of a C-contiguous float64 array (checked), for the kernels' pointer arguments."""
+    if a.dtype != np.float64 or not a.flags.c_contiguous:
+        raise ValueError("native kernels need C-contiguous float64 arrays")
+    return a.ctypes.data
 
 
 def ipm_workspace(n: int) -> np.ndarray:

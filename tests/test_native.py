@@ -17,7 +17,8 @@ def test_builds_into_the_cache_dir_and_falls_back_without_a_compiler(tmp_path, m
         if so is not None:  # a C compiler is available: built once, then loaded from the cache
             assert len(list((tmp_path / "ok").glob("libromexp_*.so"))) == 1
             out, work = np.empty((2, 1)), mod.forecast_workspace(1)
-            so.quad_forecast(1, 2, 1, 1.0, np.ones(1), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1), out, work)
+            arrs = (np.ones(1), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1), out, work)
+            so.quad_forecast(1, 2, 1, 1.0, *(mod.ptr(x) for x in arrs))
             np.testing.assert_allclose(out.ravel(), [1.0, 2.0])  # da/dt = 1
         monkeypatch.setenv("ROMEXP_NATIVE_DIR", str(tmp_path / "none"))
         monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))

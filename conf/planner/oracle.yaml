@@ -1,18 +1,19 @@
 # The same MPC as sqp, planning in the TRUE wind of the test span (ceiling for planning).
+# Solver settings as planner/sqp.yaml (see there).
 _target_: romexp.planners.oracle.OraclePlanner
 horizon_h: 6.0
 w_p: 1.0
 w_u: 0.05
 w_terminal: 2.0
 n_starts: 3
+n_levels: 5
 multistart_every: 6
+n_screen: 2
 max_iter: 30
+warm_max_iter: 4
 tol: 1.0e-3
 tol_cost: 1.0e-4
-hessian: exact
-qpsol: qpoases
+hessian: gauss-newton
+qpsol: ipm
 length_scale_km: 100.0
 spline_degree: 3
-n_levels: 0
-n_screen: 0
-warm_max_iter: null

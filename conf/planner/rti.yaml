@@ -12,7 +12,7 @@ max_iter: 30         # iterations of the converged solve at the first call (and 
 tol: 1.0e-3
 tol_cost: 1.0e-4
 hessian: gauss-newton
-qpsol: qpoases
+qpsol: ipm           # structure-exploiting IPM (12 h loop: 0.67 s, qpOASES 1.1 s; same QP solutions)
 length_scale_km: 100.0
 spline_degree: 3
 n_levels: 0          # extra level profiles compared each call (and cold starts of the first call)

@@ -62,8 +62,9 @@ Local minima: the problem chooses a wind layer, so it is nonconvex. ``SQPPlanner
 from the shifted previous plan (warm start) and, at the first plan and every
 ``multistart_every``-th plan, also from ``n_starts`` altitude profiles (hold, climb to the
 top, descend to the bottom, each at full rate) and ``n_levels`` level profiles (full rate to
-the altitude k / (n_levels + 1) of the band, then hold), solved to convergence (or, with
-``n_screen`` > 0, only the n_screen cold starts whose rollout cost is lowest), keeping the
+the altitude k / (n_levels + 1) of the band, then hold), solved to convergence (with
+``n_screen`` > 0, the periodic re-checks solve only the n_screen cold starts whose rollout
+cost is lowest; the first plan, with no warm start, always solves them all), keeping the
 lowest cost; ``planner.stats`` counts how often a cold start won (``multistart_changed`` of
 ``multistart_runs``). Between multistarts the warm start alone is solved, with at most
 ``warm_max_iter`` iterations (None: ``max_iter``): the next plans continue from it, so
@@ -249,8 +250,11 @@ class _CumsumIPM:
         args = [np.ascontiguousarray(h, dtype=float)] + [np.ascontiguousarray(np.ravel(v), dtype=float)
                                                          for v in (g, lbx, ubx, lba, uba)]
         if self._lib is not None:
+            from romexp._native import ptr
+
             x = np.empty(self.N)
-            ret = self._lib.cumsum_ipm(self.N, self.c, *args, self.tol, self.max_iter, x, self._work)
+            ret = self._lib.cumsum_ipm(self.N, self.c, *(ptr(v) for v in args), self.tol, self.max_iter, ptr(x),
+                                       ptr(self._work))
             it, ok = abs(int(ret)), ret > 0
         else:
             x, it, ok = self.solve(*args)
@@ -708,7 +712,9 @@ class _MPCBase:
         names = self._cold_names() or (["hold"] if warm is None else [])
         starts = {name: self._profile(name, z0) for name in names}
         screened = {}
-        if 0 < self.n_screen < len(starts):  # keep the n_screen cold starts of lowest rollout cost
+        if warm is not None and 0 < self.n_screen < len(starts):
+            # periodic re-check: only the n_screen cold starts of lowest rollout cost (the first
+            # plan, or one after a failure, has no warm start and solves them all)
             screened = {name: self._rollout(x0n, u0, A)[1] for name, u0 in starts.items()}
             keep = sorted(screened, key=lambda k: screened[k] if math.isfinite(screened[k]) else math.inf)
             starts = {name: starts[name] for name in keep[: self.n_screen]}
@@ -768,13 +774,47 @@ class SQPPlanner(_MPCBase):
 
     Parameters: ``horizon_h`` (h; N comes from the context), weights ``w_p``, ``w_u``,
     ``w_terminal`` (normalised cost, module docstring), ``n_starts`` cold altitude profiles
-    (0..3 of hold, climb, descend), ``multistart_every`` (the cold starts run at the first
-    plan, after a failure, and every k-th plan; 1 = every plan), ``max_iter`` SQP iterations
-    per start, ``tol`` (QP step, in u / u_max) and ``tol_cost`` (relative cost decrease),
-    ``hessian`` "exact" | "vertical" | "gauss-newton", ``qpsol`` a CasADi conic plugin for
-    dense QPs (qpoases, daqp, proxqp, osqp), ``length_scale_km`` the horizontal unit,
-    ``spline_degree`` of the wind interpolant.
+    (0..3 of hold, climb, descend) and ``n_levels`` level profiles, ``multistart_every`` (the
+    cold starts run at the first plan, after a failure, and every k-th plan; 1 = every plan),
+    ``n_screen`` (> 0: the periodic multistarts solve only that many cold starts, those of
+    lowest rollout cost), ``max_iter`` SQP iterations per start, ``warm_max_iter`` those of the
+    warm-only plans in between (None = max_iter), ``tol`` (QP step, in u / u_max) and
+    ``tol_cost`` (relative cost decrease), ``hessian`` "exact" | "vertical" | "gauss-newton",
+    ``qpsol`` "ipm" or a CasADi conic plugin for dense QPs (qpoases, daqp, proxqp, osqp),
+    ``length_scale_km`` the horizontal unit, ``spline_degree`` of the wind interpolant.
+
+    Defaults (= conf/planner/sqp.yaml), chosen by the closed-loop cost J_cl against a
+    reference that solves every plan to convergence from 9 starts (``benchmarks/bench.py
+    --study``; 5 seeds of the default scenario, built-in data): Gauss-Newton Hessian, 3
+    profiles + 5 levels screened to 2 at the hourly re-checks, warm plans capped at 4
+    iterations, the IPM QP. J_cl / J_ref = 1.018 at 6 h (1.2 s per 24 h loop) and 1.013 at
+    12 h (2.6 s), against 1.028 and 2.9 s at 6 h for the former exact-Hessian qpOASES
+    configuration (3 profiles, converged warm plans); TWR50 0.861 in both.
     """
+
+    def __init__(
+        self,
+        horizon_h: float = 6.0,
+        w_p: float = 1.0,
+        w_u: float = 0.05,
+        w_terminal: float = 2.0,
+        n_starts: int = 3,
+        max_iter: int = 30,
+        tol: float = 1e-3,
+        hessian: str = "gauss-newton",
+        qpsol: str = "ipm",
+        length_scale_km: float = 100.0,
+        spline_degree: int = 3,
+        multistart_every: int = 6,
+        tol_cost: float = 1e-4,
+        n_levels: int = 5,
+        n_screen: int = 2,
+        warm_max_iter: int | None = 4,
+    ) -> None:
+        super().__init__(horizon_h=horizon_h, w_p=w_p, w_u=w_u, w_terminal=w_terminal, n_starts=n_starts,
+                         max_iter=max_iter, tol=tol, hessian=hessian, qpsol=qpsol, length_scale_km=length_scale_km,
+                         spline_degree=spline_degree, multistart_every=multistart_every, tol_cost=tol_cost,
+                         n_levels=n_levels, n_screen=n_screen, warm_max_iter=warm_max_iter)
 
     def _solve(self, x0n, A):
         warm = self._shifted(float(x0n[2]))
@@ -813,7 +853,7 @@ class RTIPlanner(_MPCBase):
         tol: float = 1e-3,
         tol_cost: float = 1e-4,
         hessian: str = "gauss-newton",
-        qpsol: str = "qpoases",
+        qpsol: str = "ipm",
         length_scale_km: float = 100.0,
         spline_degree: int = 3,
         n_levels: int = 0,

@@ -229,9 +229,12 @@ class WindInterpolant:
             H = np.empty((n, 2, 3, 3)) if order >= 2 else np.empty(1)
             tx, ty, tz = self.knots
             cx, cy, cz = self.coef.shape[:3]
-            so.bspline_wind(n, np.ascontiguousarray(Pc), np.ascontiguousarray(fac), np.ascontiguousarray(E),
-                            self.n_modes + 1, tx, tx.size, self.degree[0], ty, ty.size, self.degree[1], tz, tz.size,
-                            self.degree[2], self.coef, cy, cz, int(order), v, J, H)
+            from romexp._native import ptr
+
+            Pc, fac, E = (np.ascontiguousarray(x, dtype=float) for x in (Pc, fac, E))
+            so.bspline_wind(n, ptr(Pc), ptr(fac), ptr(E), self.n_modes + 1, ptr(tx), tx.size, self.degree[0],
+                            ptr(ty), ty.size, self.degree[1], ptr(tz), tz.size, self.degree[2], ptr(self.coef), cy, cz,
+                            int(order), ptr(v), ptr(J), ptr(H))
             return v, (J if order >= 1 else None), (H if order >= 2 else None)
         return self._derivatives_numpy(Pc, fac, E, order)
 

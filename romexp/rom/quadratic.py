@@ -229,7 +229,8 @@ class QuadraticROM:
         b, L, Qs, work = ops
         n_sub, h = self._substeps(dt)
         out = np.empty((n, a0.size))
-        so.quad_forecast(a0.size, int(n), int(n_sub), float(h), b, L, Qs, np.ascontiguousarray(a0), out, work)
+        a0 = np.ascontiguousarray(a0, dtype=float)
+        so.quad_forecast(a0.size, int(n), int(n_sub), float(h), *(_native.ptr(v) for v in (b, L, Qs, a0, out, work)))
         return out
 
     def _forecast_fn(self, dt: float, n: int) -> ca.Function:

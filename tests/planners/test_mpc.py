@@ -155,7 +155,7 @@ def _roll(p, x0n, u, A):
 
 
 def test_warm_start_needs_fewer_iterations_than_cold():
-    tight = dict(n_starts=0, tol=1e-7, tol_cost=1e-12)
+    tight = dict(n_starts=0, n_levels=0, tol=1e-7, tol_cost=1e-12, warm_max_iter=None, hessian="exact")
     basis = two_layer_basis(in_mode=True)
     t = np.arange(N + 2) * DT
     C = np.column_stack([0.8 * np.cos(t / 2e4), 0.5 + 0.5 * np.sin(t / 1e4)])  # a drifting forecast
@@ -173,7 +173,7 @@ def test_warm_start_needs_fewer_iterations_than_cold():
 
 
 def test_multistart_keeps_the_best_start_and_counts():
-    p = make(n_starts=3, multistart_every=1)
+    p = make(n_starts=3, n_levels=0, multistart_every=1)
     res = p.plan(np.array([0.0, 0.0, 18e3]), 0.0, coeffs())
     costs = res.info["cost_per_start"]
     assert set(costs) == {"hold", "climb", "descend"}
@@ -305,16 +305,18 @@ def test_cumsum_ipm_solves_the_condensed_qp_like_qpoases():
 
 def test_level_starts_and_screening():
     p = make(n_starts=3, n_levels=3, n_screen=2, multistart_every=1)
+    first = p.plan(np.array([0.0, 0.0, 18e3]), 0.0, coeffs())  # no warm start: every cold start
+    assert len(first.info["cost_per_start"]) == 6 and "screened_cost" not in first.info
     assert p._cold_names() == ["hold", "climb", "descend", "level1", "level2", "level3"]
     for name in p._cold_names():
         z = 0.2 + p.c * np.cumsum(p._profile(name, 0.2))
         assert np.all(z >= -1e-12) and np.all(z <= 1 + 1e-12)
     z = 0.2 + p.c * np.cumsum(p._profile("level2", 0.2))  # heads for 0.5 at full rate, then holds
     assert z[-1] == pytest.approx(0.5) and np.all(np.diff(z) >= -1e-12)
-    res = p.plan(np.array([0.0, 0.0, 18e3]), 0.0, coeffs())
+    res = p.plan(first.x[1], DT, coeffs())  # a periodic re-check: warm + the 2 best-screened
     assert res.success
-    assert len(res.info["cost_per_start"]) == 2 and len(res.info["screened_cost"]) == 6
+    assert len(res.info["screened_cost"]) == 6
     kept = sorted(res.info["screened_cost"], key=res.info["screened_cost"].get)[:2]
-    assert set(res.info["cost_per_start"]) == set(kept)
+    assert set(res.info["cost_per_start"]) == {"warm", *kept}
     with pytest.raises(ValueError):
         SQPPlanner(n_levels=-1)

@@ -134,12 +134,12 @@ def _three_component_case(grid):
     return basis, model, ds
 
 
-@pytest.mark.parametrize("agent_is_sensor, vertical", [(True, False), (False, True)])
-def test_tabulated_truth_equals_the_direct_reference(grid, agent_is_sensor, vertical):
+@pytest.mark.parametrize("agent_is_sensor, vertical, n_sensors", [(True, False, 4), (False, True, 4), (True, False, 0)])
+def test_tabulated_truth_equals_the_direct_reference(grid, agent_is_sensor, vertical, n_sensors):
     """The fast loop (tables per snapshot, RMSE from coefficients) reproduces the direct one."""
     basis, model, ds = _three_component_case(grid)
     # dt = 20 min: sampling instants fall between the hourly snapshots and on them
-    sc = Scenario(duration_h=5.0, dt_min=20.0, start_km=(-100.0, 50.0), start_alt_km=21.0, n_sensors=4,
+    sc = Scenario(duration_h=5.0, dt_min=20.0, start_km=(-100.0, 50.0), start_alt_km=21.0, n_sensors=n_sensors,
                   agent_is_sensor=agent_is_sensor, advect_vertical=vertical, noise_mps=0.3)
     runs = {}
     for truth in ("direct", "tabulated"):
