@@ -269,7 +269,9 @@ def print_table(rows: list[dict], refs: dict, repeats: int) -> None:
         print(f"{r['planner']:8s} {r['horizon_h']:4g} {r['n']:3d} {r['loop_s']:7.3f} {r['setup_s']:7.3f} "
               f"{r['cpu_s']:6.2f} {np.percentile(st, 50):7.2f} {np.percentile(st, 95):7.2f} {st.max():7.1f} "
               f"{r['failures']:4d} {r['twr50']:6.3f} {r['d_f_km']:6.1f} {r['j_cl']:6.3f} {ratio_j} {ps} {pr}")
-    print(f"(medians of {repeats} run(s) per row; p50/p95/max pooled over the runs; J_ref: "
+    same = all(len(set(np.round(r.get("spread", [r["j_cl"]]), 12))) == 1 for r in rows)
+    print(f"(medians of {repeats} run(s) per row; metrics {'identical' if same else 'NOT identical'} across the "
+          "repeats; p50/p95/max pooled over the runs; J_ref: "
           + (", ".join(f"{h:g} h {v['j_cl']:.3f}" for h, v in sorted(refs.items()) if v) or "not computed, use "
              "--reference run") + ")")
     by = {}

@@ -237,6 +237,7 @@ class _CumsumIPM:
         self.N, self.c, self.tol, self.max_iter = int(N), float(c), float(tol), int(max_iter)
         self._lib = _native.lib() if native else None
         self._work = _native.ipm_workspace(self.N) if self._lib is not None else None
+        self._work_ptr = _native.ptr(self._work) if self._work is not None else None
         i = np.arange(self.N)
         self._imax = np.maximum.outer(i, i)
         self._diag = np.diag_indices(self.N)
@@ -254,7 +255,7 @@ class _CumsumIPM:
 
             x = np.empty(self.N)
             ret = self._lib.cumsum_ipm(self.N, self.c, *(ptr(v) for v in args), self.tol, self.max_iter, ptr(x),
-                                       ptr(self._work))
+                                       self._work_ptr)
             it, ok = abs(int(ret)), ret > 0
         else:
             x, it, ok = self.solve(*args)

@@ -232,8 +232,13 @@ class WindInterpolant:
             from romexp._native import ptr
 
             Pc, fac, E = (np.ascontiguousarray(x, dtype=float) for x in (Pc, fac, E))
-            so.bspline_wind(n, ptr(Pc), ptr(fac), ptr(E), self.n_modes + 1, ptr(tx), tx.size, self.degree[0],
-                            ptr(ty), ty.size, self.degree[1], ptr(tz), tz.size, self.degree[2], ptr(self.coef), cy, cz,
+            const = self.__dict__.get("_native_const")  # addresses of the knots and coefficients
+            if const is None or const[0] is not self.coef:
+                const = (self.coef, ptr(tx), ptr(ty), ptr(tz), ptr(self.coef))
+                self.__dict__["_native_const"] = const
+            _, ptx, pty, ptz, pcoef = const
+            so.bspline_wind(n, ptr(Pc), ptr(fac), ptr(E), self.n_modes + 1, ptx, tx.size, self.degree[0],
+                            pty, ty.size, self.degree[1], ptz, tz.size, self.degree[2], pcoef, cy, cz,
                             int(order), ptr(v), ptr(J), ptr(H))
             return v, (J if order >= 1 else None), (H if order >= 2 else None)
         return self._derivatives_numpy(Pc, fac, E, order)
