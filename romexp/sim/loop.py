@@ -354,46 +354,36 @@ class _TabulatedTruth:
 
     def advance(self, xk, u, t, dt, n_sub, z_lo, z_hi, vertical, v_first=None):
         """RK4 as ``_advance``, the first stage from ``v_first`` (the truth at (x_k, t))."""
-
-        def f(p: np.ndarray, s: float, v: np.ndarray | None = None) -> np.ndarray:
-            v = self.truth3(p, s) if v is None else v.copy()
-            if not vertical:
-                v[2] = 0.0
-            v[2] += u
-            return v
-
-        h = dt / n_sub
-        p = xk.copy()
-        for i in range(n_sub):
-            s = t + i * h
-            k1 = f(p, s, v_first if i == 0 else None)
-            k2 = f(p + 0.5 * h * k1, s + 0.5 * h)
-            k3 = f(p + 0.5 * h * k2, s + 0.5 * h)
-            k4 = f(p + h * k3, s + h)
-            p = p + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-            p[2] = min(max(p[2], z_lo), z_hi)
-        return p
+        return _rk4_agent(self.truth3, xk, u, t, dt, n_sub, z_lo, z_hi, vertical, v_first)
 
 
-def _advance(truth: TrueWind, x: np.ndarray, u: float, t: float, dt: float, n_sub: int,
-             z_lo: float, z_hi: float, vertical: bool) -> np.ndarray:
-    """RK4 of x' = v_true(x, t) + u e_z over dt; w is used only when ``vertical``."""
+def _rk4_agent(wind, x: np.ndarray, u: float, t: float, dt: float, n_sub: int, z_lo: float, z_hi: float,
+               vertical: bool, v_first: np.ndarray | None = None) -> np.ndarray:
+    """RK4 of x' = v_true(x, t) + u e_z over dt in ``n_sub`` substeps, ``wind(p, s) -> (3,)``;
+    w is used only when ``vertical``; the altitude is kept in [z_lo, z_hi]; ``v_first`` (the
+    truth at (x, t), if already sampled) replaces the first stage's wind evaluation."""
 
-    def f(p: np.ndarray, s: float) -> np.ndarray:
-        v = truth.velocity3(p[None], s)[0]
+    def f(p: np.ndarray, s: float, v: np.ndarray | None = None) -> np.ndarray:
+        v = np.array(wind(p, s) if v is None else v, dtype=float)
         if not vertical:
             v[2] = 0.0
         v[2] += u
         return v
 
     h = dt / n_sub
-    p = x.copy()
+    p = np.array(x, dtype=float)
     for i in range(n_sub):
         s = t + i * h
-        k1 = f(p, s)
+        k1 = f(p, s, v_first if i == 0 else None)
         k2 = f(p + 0.5 * h * k1, s + 0.5 * h)
         k3 = f(p + 0.5 * h * k2, s + 0.5 * h)
         k4 = f(p + h * k3, s + h)
         p = p + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         p[2] = min(max(p[2], z_lo), z_hi)
     return p
+
+
+def _advance(truth: TrueWind, x: np.ndarray, u: float, t: float, dt: float, n_sub: int,
+             z_lo: float, z_hi: float, vertical: bool) -> np.ndarray:
+    """RK4 of x' = v_true(x, t) + u e_z over dt, sampling the truth directly (the reference path)."""
+    return _rk4_agent(lambda p, s: truth.velocity3(p[None], s)[0], x, u, t, dt, n_sub, z_lo, z_hi, vertical)
