@@ -22,6 +22,21 @@ def _axis_weights(c: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return i, t
 
 
+def corners(ix, iy, iz, tx, ty, tz, ny: int, nx: int) -> tuple[list, list]:
+    """The 8 corner indices into the flattened (z, y, x) grid and their weights, from the lower
+    cell indices and fractional offsets per axis (scalars or arrays alike), in a fixed order."""
+    idx, wts = [], []
+    for dz in (0, 1):
+        wz = tz if dz else 1 - tz
+        for dy in (0, 1):
+            wy = ty if dy else 1 - ty
+            for dx in (0, 1):
+                wx = tx if dx else 1 - tx
+                idx.append(((iz + dz) * ny + (iy + dy)) * nx + (ix + dx))
+                wts.append(wz * wy * wx)
+    return idx, wts
+
+
 @dataclass(frozen=True, eq=False)
 class TrilinearWeights:
     """Corner indices (p, 8) into the flattened (z, y, x) grid and their weights (p, 8)."""
@@ -35,16 +50,7 @@ class TrilinearWeights:
         ix, tx = _axis_weights(grid.x, p[:, 0])
         iy, ty = _axis_weights(grid.y, p[:, 1])
         iz, tz = _axis_weights(grid.z, p[:, 2])
-        ny, nx = grid.y.size, grid.x.size
-        idx, wts = [], []
-        for dz in (0, 1):
-            wz = tz if dz else 1 - tz
-            for dy in (0, 1):
-                wy = ty if dy else 1 - ty
-                for dx in (0, 1):
-                    wx = tx if dx else 1 - tx
-                    idx.append(((iz + dz) * ny + (iy + dy)) * nx + (ix + dx))
-                    wts.append(wz * wy * wx)
+        idx, wts = corners(ix, iy, iz, tx, ty, tz, grid.y.size, grid.x.size)
         return cls(index=np.stack(idx, axis=1), weight=np.stack(wts, axis=1))
 
     def __call__(self, field: np.ndarray) -> np.ndarray:

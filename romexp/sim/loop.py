@@ -36,7 +36,7 @@ import numpy as np
 import xarray as xr
 
 from romexp.data.contract import FlowData
-from romexp.data.interp import TrilinearWeights
+from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
 from romexp.planners.mpc import _single_thread_blas
@@ -239,16 +239,7 @@ def _stencil(axes: tuple, p) -> tuple[np.ndarray, np.ndarray]:
         i = min(max(bisect_right(c, q) - 1, 0), n - 2)
         out.append((i, (q - c[i]) / (c[i + 1] - c[i])))
     (ix, tx), (iy, ty), (iz, tz) = out
-    ny, nx = len(axes[1]), len(axes[0])
-    idx, wts = [], []
-    for dz in (0, 1):
-        wz = tz if dz else 1 - tz
-        for dy in (0, 1):
-            wy = ty if dy else 1 - ty
-            for dx in (0, 1):
-                wx = tx if dx else 1 - tx
-                idx.append(((iz + dz) * ny + (iy + dy)) * nx + (ix + dx))
-                wts.append(wz * wy * wx)
+    idx, wts = corners(ix, iy, iz, tx, ty, tz, len(axes[1]), len(axes[0]))
     return np.array(idx), np.array(wts)
 
 
