@@ -8,10 +8,10 @@
     .venv/bin/python benchmarks/bench.py --breakdown 72         # pieces of one SQP iteration
 
 What is measured (one table):
-- every row runs the SAME closed loop: the default configuration (conf/: built-in
+- every row runs the SAME closed loop: the default configuration (romexp/conf/: built-in
   Navier-Stokes data, POD-Galerkin ROM, EKF, station-keeping scenario, 24 h at 10 min = 144
   replans) with the same seed; only the planner and its horizon change. The planners are the
-  configured defaults (conf/planner/<name>.yaml) with ``horizon_h`` set.
+  configured defaults (romexp/conf/planner/<name>.yaml) with ``horizon_h`` set.
 - loop s: the closed loop's own wall time (``runtime_s``: estimation + forecast + planning +
   simulation, planner set-up excluded), the median of ``--repeats`` runs (this machine is
   shared and noisy); setup s: the planner's set-up (spline, CasADi functions, QP solvers) and
@@ -70,7 +70,7 @@ def _conf(group: str, name: str, **over):
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.load(ROOT / "conf" / group / f"{name}.yaml")
+    cfg = OmegaConf.load(ROOT / "romexp" / "conf" / group / f"{name}.yaml")
     for k, v in over.items():
         cfg[k] = v
     return instantiate(cfg, _convert_="all")
@@ -213,10 +213,10 @@ def closed_loop(name: str, horizon_h: float, data, model, scenario, seed: int, p
 def _reference_path(data_key: str, scenario, seed: int, horizon_h: float) -> Path:
     from omegaconf import OmegaConf
 
-    sc = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "scenario" / "station_keeping.yaml"))
-    sqp = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "planner" / "sqp.yaml"))
-    rom = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "flow_model" / "pod_galerkin.yaml"))
-    ekf = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "estimator" / "ekf.yaml"))
+    sc = OmegaConf.to_container(OmegaConf.load(ROOT / "romexp" / "conf" / "scenario" / "station_keeping.yaml"))
+    sqp = OmegaConf.to_container(OmegaConf.load(ROOT / "romexp" / "conf" / "planner" / "sqp.yaml"))
+    rom = OmegaConf.to_container(OmegaConf.load(ROOT / "romexp" / "conf" / "flow_model" / "pod_galerkin.yaml"))
+    ekf = OmegaConf.to_container(OmegaConf.load(ROOT / "romexp" / "conf" / "estimator" / "ekf.yaml"))
     sqp.update(REFERENCE)
     for k in ("n_screen", "warm_max_iter", "multistart_every"):  # do not change a converged every-plan solve
         sqp.pop(k, None)

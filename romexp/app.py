@@ -1,4 +1,4 @@
-"""The ``romexp`` command: a Hydra application over conf/ (``romexp --help`` lists the options).
+"""The ``romexp`` command: a Hydra application over romexp/conf/ (``romexp --help`` lists the options).
 
 A single run that fails exits non-zero with the error. In a multirun sweep a failing job is
 reported (traceback in its run directory's ``error.txt``, its MLflow run FAILED) and the
@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 from romexp.tracking.mlflow_tracker import TrackingStoreError
 from romexp.tracking.sweep import KEYS_ENV, job_name
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+CONF_DIR = str(Path(__file__).resolve().parent / "conf")
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")

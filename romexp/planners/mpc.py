@@ -784,7 +784,7 @@ class SQPPlanner(_MPCBase):
     ``qpsol`` "ipm" or a CasADi conic plugin for dense QPs (qpoases, daqp, proxqp, osqp),
     ``length_scale_km`` the horizontal unit, ``spline_degree`` of the wind interpolant.
 
-    Defaults (= conf/planner/sqp.yaml), chosen by the closed-loop cost J_cl against a
+    Defaults (= romexp/conf/planner/sqp.yaml), chosen by the closed-loop cost J_cl against a
     reference that solves every plan to convergence from 9 starts (``benchmarks/bench.py
     --study``; 5 seeds of the default scenario, built-in data): Gauss-Newton Hessian, 3
     profiles + 5 levels screened to 2 at the hourly re-checks, warm plans capped at 4

@@ -111,7 +111,7 @@ def test_planner_configs_instantiate_with_all_parameters():
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    conf = Path(__file__).resolve().parents[2] / "conf" / "planner"
+    conf = Path(__file__).resolve().parents[2] / "romexp" / "conf" / "planner"
     names = {f.stem for f in conf.glob("*.yaml")}
     assert {"sqp", "rti", "hold", "greedy"} <= names
     for name in ("sqp", "rti", "hold", "greedy"):

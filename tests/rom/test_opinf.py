@@ -185,7 +185,7 @@ def test_configs_list_every_parameter_with_its_default(name):
     from hydra.utils import get_class, instantiate
     from omegaconf import OmegaConf
 
-    conf = Path(__file__).resolve().parents[2] / "conf" / "flow_model"
+    conf = Path(__file__).resolve().parents[2] / "romexp" / "conf" / "flow_model"
     cfg = OmegaConf.to_container(OmegaConf.load(conf / f"{name}.yaml"))
     cls = get_class(cfg.pop("_target_"))
     defaults = {k: p.default for k, p in inspect.signature(cls).parameters.items()}
