@@ -4,12 +4,15 @@ Each group's yaml names a class (``_target_``); its constructor's parameters and
 annotations are the schema. ``check_node`` rejects, before anything is built, a key the
 class does not take (listing the valid ones) and a value whose type does not fit the
 annotation (``float`` takes ints, ``int`` no floats, ``bool`` only booleans, ``X | None``
-also null, ``tuple``/``list`` sequences). A user's component gets the same checks for free.
+also null, ``tuple``/``list``/``Sequence[X]`` sequences whose items must fit ``X``; a nested
+mapping with its own ``_target_`` is checked against its class in turn). A user's component
+gets the same checks for free.
 Range checks (``horizon_h > 0``, ...) stay in the constructors, which name key and value.
 """
 
 from __future__ import annotations
 
+import collections.abc
 import inspect
 import types
 import typing
@@ -25,6 +28,11 @@ class ConfigTypeError(ValueError):
 
 _NAMES = {float: "a number", int: "an integer", bool: "true or false", str: "a string",
           tuple: "a list", list: "a list", dict: "a mapping"}
+
+
+# what typing.get_origin returns for list[X], tuple[X, ...], Sequence[X] (collections.abc's,
+# never typing.Sequence itself), and the bare classes
+_SEQUENCES = (tuple, list, collections.abc.Sequence, typing.Sequence)
 
 
 def _fits(value: Any, hint: Any) -> bool | None:
@@ -47,8 +55,14 @@ def _fits(value: Any, hint: Any) -> bool | None:
         return isinstance(value, bool)
     if hint is str:
         return isinstance(value, str)
-    if origin in (tuple, list, typing.Sequence) or hint in (tuple, list):
-        return isinstance(value, (list, tuple, ListConfig))
+    if origin in _SEQUENCES or hint in _SEQUENCES:
+        if not isinstance(value, (list, tuple, ListConfig)):
+            return False
+        args = [a for a in typing.get_args(hint) if a is not Ellipsis]
+        if len(args) != 1:  # bare, or a fixed-length tuple[X, Y]: no per-item check
+            return True
+        items = [_fits(v, args[0]) for v in value]
+        return False if any(r is False for r in items) else True
     if origin is dict or hint is dict:
         return isinstance(value, (dict, DictConfig))
     return None
@@ -58,6 +72,10 @@ def _describe(hint: Any) -> str:
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
         return " or ".join("null" if h is type(None) else _describe(h) for h in typing.get_args(hint))
+    if origin in _SEQUENCES or hint in _SEQUENCES:
+        args = [a for a in typing.get_args(hint) if a is not Ellipsis]
+        return f"a list of {_describe(args[0]).removeprefix('a ').removeprefix('an ')}s" \
+            if len(args) == 1 else "a list"
     return _NAMES.get(origin or hint, getattr(hint, "__name__", str(hint)))
 
 
@@ -87,6 +105,9 @@ def check_node(group: str, node: DictConfig) -> None:
                 continue
             raise ConfigTypeError(f"{group}.{key}: not a parameter of {cls.__name__}; valid keys: {', '.join(valid)}")
         hint = hints.get(key, params[key].annotation)
+        if isinstance(value, dict) and "_target_" in value:  # a nested component (a QP solver ...)
+            check_node(f"{group}.{key}", OmegaConf.create(value))
+            continue
         if _fits(value, hint) is False:
             raise ConfigTypeError(f"{group}.{key}={value!r}: expected {_describe(hint)} "
                                   f"(got {type(value).__name__})")
