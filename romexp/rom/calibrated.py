@@ -12,7 +12,7 @@ observed coefficient dynamics:
 over the projected training coefficients and their time derivatives (inside segments only,
 ``romexp.rom.derivatives``), with the non-redundant quadratic terms a_i a_j (i <= j) as
 regressors and the dimensionless, column-normalized Tikhonov weight gamma of
-``romexp.rom.opinf`` (s_j = RMS of regressor j). gamma -> inf gives the Galerkin model,
+``romexp.rom.regression`` (s_j = RMS of regressor j). gamma -> inf gives the Galerkin model,
 gamma -> 0 plain operator inference; in between, the combinations of operator entries the
 data determine well (normalized singular values^2 >> gamma) follow the data, the rest stay
 physical. For every gamma the data misfit is no larger than the Galerkin model's (the
@@ -34,8 +34,9 @@ import xarray as xr
 from romexp.data.contract import segments as dataset_segments
 from romexp.rom.derivatives import time_derivatives
 from romexp.rom.galerkin import PODGalerkin, dataset_viscosity
-from romexp.rom.opinf import (OperatorRegression, check_grid, check_holdout, check_integration,
-                              check_truncation, rhs_residual, select_regularizer)
+from romexp.rom.params import check_grid, check_holdout
+from romexp.rom.regression import OperatorRegression, rhs_residual
+from romexp.rom.selection import select_regularizer
 
 DEFAULT_GAMMAS: tuple[float, ...] = tuple(10.0**k for k in range(-6, 3))
 """1e-6 ... 100: from data-dominated (near operator inference) to near-Galerkin."""
@@ -59,10 +60,7 @@ class CalibratedGalerkin(PODGalerkin):
     def __init__(self, n_modes: int | None = 10, energy: float | None = None, viscosity_m2ps=None,
                  gamma: float | Sequence[float] = DEFAULT_GAMMAS, holdout_frac: float = 0.2,
                  max_substep_s: float = 600.0, bound_factor: float = 3.0):
-        check_truncation(n_modes, energy)
-        if viscosity_m2ps is not None:
-            dataset_viscosity(xr.Dataset(), viscosity_m2ps)   # validates (ValueError naming it)
-        max_substep_s, bound_factor = check_integration(max_substep_s, bound_factor)
+        # the parent validates the truncation, viscosity and integration settings
         super().__init__(n_modes=n_modes, energy=energy, viscosity_m2ps=viscosity_m2ps,
                          max_substep_s=max_substep_s, bound_factor=bound_factor)
         self.gamma = check_grid(gamma, "gamma", allow_inf=True)

@@ -36,7 +36,8 @@ import numpy as np
 import scipy.linalg
 import xarray as xr
 
-from romexp.rom.opinf import check_integration, check_truncation, projected_training_data
+from romexp.rom.opinf import projected_training_data
+from romexp.rom.params import check_integration, check_truncation
 from romexp.rom.quadratic import QuadraticROM
 
 RK4_MARGIN = 2.5

@@ -52,6 +52,7 @@ import xarray as xr
 from romexp.conventions import COMPONENTS
 from romexp.data.contract import stack_velocity
 from romexp.rom.basis import ModalBasis
+from romexp.rom.params import check_integration, check_truncation
 from romexp.rom.pod import pod_from_dataset
 from romexp.rom.quadratic import QuadraticROM
 
@@ -184,13 +185,6 @@ def dataset_force(ds: xr.Dataset, components: Sequence[str]) -> np.ndarray | Non
     return out
 
 
-def _check_integration(max_substep_s: float, bound_factor: float) -> None:
-    if not (np.isfinite(max_substep_s) and max_substep_s > 0):
-        raise ValueError(f"max_substep_s={max_substep_s} must be a positive number of seconds")
-    if not (np.isfinite(bound_factor) and bound_factor > 0):
-        raise ValueError(f"bound_factor={bound_factor} must be > 0 (multiple of the largest training |a|)")
-
-
 class PODGalerkin(QuadraticROM):
     """POD basis of the training snapshots and the Galerkin-projected NS dynamics on it.
 
@@ -202,14 +196,15 @@ class PODGalerkin(QuadraticROM):
 
     def __init__(self, n_modes: int | None = 10, energy: float | None = None,
                  viscosity_m2ps=None, max_substep_s: float = 600.0, bound_factor: float = 3.0):
+        check_truncation(n_modes, energy)
         self.n_modes_requested = n_modes
         self.energy = energy
+        if viscosity_m2ps is not None:
+            _viscosity_triplet(viscosity_m2ps, "viscosity_m2ps")  # fails here, before any data
         self.viscosity_m2ps = viscosity_m2ps
-        self.max_substep_s = float(max_substep_s)
-        self.bound_factor = float(bound_factor)
+        self.max_substep_s, self.bound_factor = check_integration(max_substep_s, bound_factor)
 
     def fit(self, train: xr.Dataset) -> "PODGalerkin":
-        _check_integration(self.max_substep_s, self.bound_factor)
         nu = dataset_viscosity(train, self.viscosity_m2ps)
         self.basis_ = pod_from_dataset(train, n_modes=self.n_modes_requested, energy=self.energy)
         self.viscosity_ = nu

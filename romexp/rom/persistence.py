@@ -10,6 +10,7 @@ import numpy as np
 import xarray as xr
 
 from romexp.data.contract import stack_velocity
+from romexp.rom.params import check_integration, check_truncation
 from romexp.rom.pod import pod_from_dataset
 from romexp.rom.quadratic import QuadraticROM
 
@@ -24,10 +25,10 @@ class Persistence(QuadraticROM):
 
     def __init__(self, n_modes: int | None = 10, energy: float | None = None,
                  max_substep_s: float = 600.0, bound_factor: float = 3.0):
+        check_truncation(n_modes, energy)
         self.n_modes_requested = n_modes
         self.energy = energy
-        self.max_substep_s = float(max_substep_s)
-        self.bound_factor = float(bound_factor)
+        self.max_substep_s, self.bound_factor = check_integration(max_substep_s, bound_factor)
 
     def fit(self, train: xr.Dataset) -> "Persistence":
         self.basis_ = pod_from_dataset(train, n_modes=self.n_modes_requested, energy=self.energy)

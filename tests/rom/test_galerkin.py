@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -181,18 +180,6 @@ def test_rhs_equals_direct_projection_periodic_3d():
     np.testing.assert_allclose(quadratic_rhs(b, L, Q, a), expect, atol=1e-10 * np.abs(expect).max())
 
 
-def test_operators_are_fast_at_default_size():
-    g = Grid(x=np.arange(32) * 1e3, y=np.arange(32) * 1e3, z=np.arange(16) * 500.0, periodic=frozenset("xyz"))
-    rng = np.random.default_rng(0)
-    r = 20
-    modes = rng.standard_normal((r, 3) + g.shape)
-    basis = ModalBasis(grid=g, components=("u", "v", "w"), component_weights=np.ones(3),
-                       mean=rng.standard_normal((3,) + g.shape), modes=modes, energies=np.ones(r))
-    t0 = time.perf_counter()
-    b, L, Q = galerkin_operators(basis, (1.0, 1.0, 0.1))
-    elapsed = time.perf_counter() - t0
-    assert Q.shape == (r, r, r)
-    assert elapsed < 10.0, f"galerkin_operators took {elapsed:.2f} s"   # ~0.5 s measured
 
 
 # ---------------------------------------------------------------------------------------------

@@ -9,8 +9,10 @@ from conftest import small_grid, smooth_orthonormal_basis
 from known_quadratic import dataset, energy_preserving_system, integrate, scaled, segment_times, to_pod_frame
 from known_quadratic import rhs as true_rhs
 from romexp.rom.derivatives import time_derivatives
-from romexp.rom.opinf import (OpInf, OperatorRegression, fit_operators, forecast_error, pack_quadratic,
-                              quadratic_features, select_regularizer, unpack_quadratic)
+from romexp.rom.layout import pack_quadratic, quadratic_features, unpack_quadratic
+from romexp.rom.opinf import OpInf
+from romexp.rom.regression import OperatorRegression, fit_operators
+from romexp.rom.selection import forecast_error, select_regularizer
 
 R = 4
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -181,14 +180,3 @@ def test_dataset_weights_without_w():
     with pytest.raises(ValueError, match="inner_product_weights"):
         pod_from_dataset(ds)
 
-
-def test_pod_is_fast_at_era5_size():
-    """~900 hourly snapshots of 3 x 8 x 12 x 12 (the paper's ERA5 size) in well under a second."""
-    g = Grid(x=np.arange(12) * 12e3, y=np.arange(12) * 18e3, z=np.linspace(15e3, 30e3, 8))
-    rng = np.random.default_rng(0)
-    X = (rng.standard_normal((900, 25)) @ rng.standard_normal((25, 3 * 8 * 12 * 12))).reshape(900, 3, 8, 12, 12)
-    t0 = time.perf_counter()
-    b = fit_pod(X, g, COMPS, None, n_modes=20)
-    elapsed = time.perf_counter() - t0
-    assert b.n_modes == 20
-    assert elapsed < 5.0, f"fit_pod took {elapsed:.2f} s"   # ~0.2 s measured; loose for shared CPUs
