@@ -86,4 +86,5 @@ class CalibratedGalerkin(PODGalerkin):
         self.train_residual_ = rhs_residual(self.b_, self.L_, self.Q_, a_s, adot_s)
         self.galerkin_residual_ = rhs_residual(*prior, a_s, adot_s)
         self._set_bound(coeffs)
+        self._fit_statistics(train)
         return self

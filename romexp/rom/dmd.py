@@ -182,4 +182,5 @@ class DMDModel(QuadraticROM):
         self.Q_ = np.zeros((r, r, r))
         self.train_coeffs_ = coeffs
         self._set_bound(coeffs)
+        self._fit_statistics(train)
         return self

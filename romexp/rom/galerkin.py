@@ -217,4 +217,5 @@ class PODGalerkin(QuadraticROM):
         self.b_, self.L_, self.Q_ = galerkin_operators(self.basis_, nu, self.force_)
         self.train_coeffs_ = self.basis_.project(stack_velocity(train, self.basis_.components))
         self._set_bound(self.train_coeffs_)
+        self._fit_statistics(train)
         return self

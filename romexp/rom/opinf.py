@@ -418,4 +418,5 @@ class OpInf(QuadraticROM):
         self.train_residual_ = rhs_residual(self.b_, self.L_, self.Q_, a_s, adot_s)
         self.train_coeffs_ = coeffs
         self._set_bound(coeffs)
+        self._fit_statistics(train)
         return self

@@ -37,4 +37,5 @@ class Persistence(QuadraticROM):
         self.Q_ = np.zeros((r, r, r))
         self.train_coeffs_ = self.basis_.project(stack_velocity(train, self.basis_.components))
         self._set_bound(self.train_coeffs_)
+        self._fit_statistics(train)
         return self

@@ -61,6 +61,16 @@ class QuadraticROM:
         self.n_blowups_ = 0
         self._Qsym = 0.5 * (self.Q_ + np.transpose(self.Q_, (0, 2, 1)))
 
+    def _fit_statistics(self, train) -> None:
+        """``coeff_cov_`` (P0) and ``residual_cov(dt)`` (Q) on the training spans, for the
+        Kalman filters (``romexp.rom.statistics``); left unset when no segment has a step pair."""
+        from romexp.rom.statistics import fit_statistics
+
+        self.statistics_ = fit_statistics(self, train)
+        if self.statistics_ is not None:
+            self.coeff_cov_ = self.statistics_.cov
+            self.residual_cov = self.statistics_.residual_cov
+
     @property
     def n_modes(self) -> int:
         return int(self.b_.shape[0])

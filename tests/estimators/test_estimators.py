@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from conftest import rotating_rom
 from romexp.estimators import EKFEstimator, OpenLoopEstimator, OracleEstimator
@@ -38,7 +39,7 @@ def test_ekf_converges_from_wrong_guess(basis):
     e_initial = np.linalg.norm(a_true[0])
     assert errs[0] > 0.3 * e_initial          # one update cannot resolve the unobserved directions
     assert np.mean(errs[-20:]) < 0.05 * e_initial
-    assert np.trace(ekf.covariance) < 0.01 * np.trace(initial_covariance(basis))
+    assert np.trace(ekf.covariance_) < 0.01 * np.trace(initial_covariance(basis))
 
 
 def test_ekf_without_dynamics_cannot_converge_on_unobserved_modes(basis):
@@ -83,13 +84,44 @@ def test_open_loop_follows_model_forecast(basis):
     np.testing.assert_allclose(got, model.forecast(a0, 600.0, 4), rtol=1e-12)
 
 
-def test_oracle_returns_truth(basis):
-    model = rotating_rom(basis)
+def test_oracle_in_the_loop_gets_the_truth_projection_and_attains_the_projection_floor(basis):
+    """The loop hands the oracle the projection of the true field at t_k (and hands a non-oracle
+    nothing); the oracle's field RMSE is then the projection floor, below any other estimate's."""
+    from conftest import KnownROM, ScriptedPlanner, dataset_from_basis
+    from romexp.data.contract import FlowData
+    from romexp.sim import Scenario, run_closed_loop
+    from romexp.sim.loop import horizontal_rmse
+
+    n = basis.n_modes
+    rng = np.random.default_rng(7)
+    a = rng.standard_normal((4, n)) * np.sqrt(basis.energies)
+    ds = dataset_from_basis(basis, a)
+    g = basis.grid
+    Z, Y, X = np.meshgrid(g.z, g.y, g.x, indexing="ij")
+    unresolved = 0.5 * np.sin(7 * np.pi * X / X.max()) * np.cos(5 * np.pi * Y / Y.max())  # not in the span
+    ds["u"].values[:] += unresolved[None]
+    model = KnownROM(basis, np.zeros(n), np.zeros((n, n)), np.zeros((n, n, n)))
+    sc = Scenario(duration_h=3.0, dt_min=60.0, start_km=(0.0, 0.0), start_alt_km=20.0, n_sensors=2, noise_mps=0.0)
+
+    class Spy(OpenLoopEstimator):
+        def step(self, obs):
+            assert obs.truth_coeffs is None
+            return super().step(obs)
+
+    res = run_closed_loop(FlowData(ds, ds), model, OracleEstimator(), ScriptedPlanner(), sc)
+    run_closed_loop(FlowData(ds, ds), model, Spy(), ScriptedPlanner(), sc)
+    fields = np.stack([ds[c].values for c in basis.components], axis=1)
+    np.testing.assert_allclose(res.a_hat, basis.project(fields[:3]), rtol=1e-10, atol=1e-12)
+    for k in range(3):
+        floor = horizontal_rmse(basis, res.a_hat[k], fields[k])
+        np.testing.assert_allclose(res.field_rmse[k], floor, rtol=1e-9)
+        assert floor > 0.1                                          # the unresolved part is there
+        for d in rng.standard_normal((5, n)) * 0.1:
+            assert horizontal_rmse(basis, res.a_hat[k] + d, fields[k]) > floor
     est = OracleEstimator()
-    est.reset(model, np.zeros(basis.n_modes), initial_covariance(basis), 600.0)
-    a = np.arange(basis.n_modes, dtype=float)
-    got = est.step(Observation(0.0, np.zeros((1, 3)), np.zeros(2), np.zeros((2, basis.n_modes)), 1.0, truth_coeffs=a))
-    np.testing.assert_array_equal(got, a)
+    est.reset(model, np.zeros(n), initial_covariance(basis), 600.0)
+    with pytest.raises(ValueError, match="true coefficients"):
+        est.step(Observation(0.0, np.zeros((1, 3)), np.zeros(2), np.zeros((2, n)), 1.0))
 
 
 def test_ukf_and_ekf_agree_on_nearly_linear_case(basis):
@@ -113,5 +145,5 @@ def test_ukf_and_ekf_agree_on_nearly_linear_case(basis):
         diffs.append(np.linalg.norm(ae - au))
         errs.append(np.linalg.norm(ae - a_true[k]))
     assert max(diffs) < 1e-3 * np.linalg.norm(a_true[0])
-    np.testing.assert_allclose(ukf.covariance, ekf.covariance, rtol=1e-3, atol=1e-6 * np.trace(ekf.covariance))
+    np.testing.assert_allclose(ukf.covariance_, ekf.covariance_, rtol=1e-3, atol=1e-6 * np.trace(ekf.covariance_))
     assert errs[-1] < 0.1 * errs[0]
