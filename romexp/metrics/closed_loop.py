@@ -15,6 +15,8 @@ rectangle rule, which is exact for the piecewise-constant inputs):
 - mean_dist_km over x_1..x_K; solve_p50/p95/max_ms per planner call; solver_failures: steps
   whose plan failed and fell back; field_rmse_mps: mean over steps of the volume-weighted RMS
   of the estimated minus true horizontal wind; out_of_domain_frac: states outside the grid box.
+- path_wind_rmse_mps (and path_wind_rmse_late_mps, field_rmse_late_mps over the last quarter
+  of the steps): the same error at the agent only, ``romexp.metrics.estimation``.
 - j_cl: the closed-loop cost actually incurred, the planners' normalised stage cost averaged
   over the loop (``closed_loop_cost``; default planner weights w_p = 1, w_u = 0.05, L = 100 km):
       J_cl = (1/K) sum_{k=0}^{K-1} [ w_p ||x_h,k+1 - x_ref||^2 / L^2 + w_u (u_k / u_max)^2 ],
@@ -25,6 +27,8 @@ rectangle rule, which is exact for the piecewise-constant inputs):
 from __future__ import annotations
 
 import numpy as np
+
+from romexp.metrics.estimation import estimation_metrics
 
 REQUIRED_KEYS = ("d_f_km", "gamma_bar", "u_rms_mps", "runtime_s", "twr50", "mean_dist_km",
                  "solve_p50_ms", "solve_p95_ms", "solver_failures", "field_rmse_mps")
@@ -75,10 +79,11 @@ def compute_metrics(result) -> dict[str, float]:
         "rom_blowups": int(result.rom_blowups),
         "n_steps": int(result.u.size),
         "j_cl": closed_loop_cost(result),
+        **estimation_metrics(result),
     }
 
 
-SUMMARY_KEYS = REQUIRED_KEYS + ("solve_max_ms", "min_dist_km", "out_of_domain_frac", "rom_blowups",
+SUMMARY_KEYS = REQUIRED_KEYS + ("path_wind_rmse_mps", "solve_max_ms", "min_dist_km", "out_of_domain_frac", "rom_blowups",
                                  "forecast_rmse_1h", "persistence_rmse_1h", "forecast_rmse_6h",
                                  "persistence_rmse_6h", "data_time_s", "fit_time_s")
 
