@@ -214,7 +214,7 @@ def _units(var, units):
     (dict(mutate=_units("pressure_level", "K")), {}, r"bad\.nc: variable 'pressure_level': pressure coordinate has "
                                                       r"units 'K'; expected hPa \(millibars\) or Pa"),
     (dict(mutate=_units("u", "km h**-1")), {}, r"bad\.nc: variable 'u': has units 'km h\*\*-1'; expected"),
-    ({}, dict(levels_hpa=[10, 20]), r"bad\.nc: variable 'pressure_level': pressure level 20 hPa requested by "
+    ({}, dict(levels_hpa=[10, 20, 30]), r"bad\.nc: variable 'pressure_level': pressure level 20 hPa requested by "
                                     r"data\.levels_hpa is not in the file"),
     ({}, dict(check_altitudes_km=[None, 34.0]), r"bad\.nc: variable 'pressure_level': .* the scenario's altitude 34 km is outside"),
     ({}, dict(test_dates=["2023-05-01"]), r"bad\.nc: variable 'time': data\.test_dates \['2023-05-01'\] not in the files"),
