@@ -14,7 +14,8 @@ rectangle rule, which is exact for the piecewise-constant inputs):
   target, as in the Balloon Learning Environment's TWR50 (radius_km = 50 by default).
 - mean_dist_km over x_1..x_K; solve_p50/p95/max_ms per planner call; solver_failures: steps
   whose plan failed and fell back; field_rmse_mps: mean over steps of the volume-weighted RMS
-  of the estimated minus true horizontal wind; out_of_domain_frac: states outside the grid box.
+  of the estimated minus true horizontal wind; out_of_domain_frac: states outside the grid box;
+  out_{west,east,south,north}_frac: states past that face (``romexp.sim.domain``).
 - j_cl: the closed-loop cost actually incurred, the planners' normalised stage cost averaged
   over the loop (``closed_loop_cost``; default planner weights w_p = 1, w_u = 0.05, L = 100 km):
       J_cl = (1/K) sum_{k=0}^{K-1} [ w_p ||x_h,k+1 - x_ref||^2 / L^2 + w_u (u_k / u_max)^2 ],
@@ -72,6 +73,7 @@ def compute_metrics(result) -> dict[str, float]:
         "solver_failures": int(np.count_nonzero(~np.asarray(result.success, bool))),
         "field_rmse_mps": float(np.mean(result.field_rmse)),
         "out_of_domain_frac": float(np.mean(~np.asarray(result.in_domain, bool))),
+        **{f"out_{face}_frac": v for face, v in getattr(result, "out_of_domain", {}).items() if face != "outside"},
         "rom_blowups": int(result.rom_blowups),
         "n_steps": int(result.u.size),
         "j_cl": closed_loop_cost(result),

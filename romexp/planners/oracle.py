@@ -2,7 +2,8 @@
 
 At setup the horizontal wind of the held-out span (``PlanningContext.truth``) is written
 exactly as ubar_T + sum_j c_j(t) psi_j(x) with a POD of all its snapshots (every mode of
-non-zero energy, so each snapshot is reproduced to round-off); at each plan the coefficients
+non-zero energy, so each snapshot is reproduced to round-off; a steady truth is its mean
+with one zero mode); at each plan the coefficients
 c_j(t + i dt) are interpolated linearly in time between snapshots, which is exactly how the
 closed loop's true wind varies in time (``romexp.sim.truth``). The ROM forecast passed to
 ``plan`` is ignored. The spatial interpolation is the planner's B-spline, so what remains
@@ -20,6 +21,7 @@ from romexp.data.grid import Grid
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.planners.mpc import SQPPlanner
 from romexp.planners.wind import WindInterpolant
+from romexp.rom.basis import ModalBasis
 from romexp.rom.pod import fit_pod
 
 
@@ -31,7 +33,15 @@ class OraclePlanner(SQPPlanner):
                              "(PlanningContext.truth); the closed loop provides it")
         comps = ("u", "v")
         snaps = stack_velocity(truth, comps)
-        basis = fit_pod(snaps, Grid.from_dataset(truth), comps, np.ones(2))
+        grid = Grid.from_dataset(truth)
+        if np.abs(snaps - snaps[:1]).max() <= 1e-12 * max(float(np.abs(snaps).max()), 1.0):
+            # a steady truth is its mean exactly; POD has no mode to give, the planner's wind takes
+            # at least one: a zero mode whose coefficient stays 0
+            basis = ModalBasis(grid=grid, components=comps, component_weights=np.ones(2), mean=snaps[0].copy(),
+                               modes=np.zeros((1,) + snaps.shape[1:]), energies=np.zeros(1),
+                               spectrum=np.zeros(snaps.shape[0]))
+        else:
+            basis = fit_pod(snaps, grid, comps, np.ones(2))
         self.truth_times_ = np.asarray(truth["time"].values, float)
         self.truth_coeffs_ = basis.project(snaps)
         self.truth_basis_ = basis

@@ -10,7 +10,8 @@ At each sampling instant t_k = k dt, k = 0..K-1:
 5. u_k = clip(plan[0], +-u_max) is applied for dt while the agent is advected by the TRUE
    wind (RK4 with ``scenario.substeps`` substeps; altitude kept within bounds).
 Leaving the horizontal data domain is allowed: the wind is then read at the nearest face of
-the grid box and the step is flagged out of domain.
+the grid box and the step is flagged out of domain; the time spent past each face is logged
+once per run (``romexp.sim.domain``).
 
 Speed (``truth="tabulated"``, the default; ``truth="direct"`` is the plain reference the
 tests compare it with). Everything the loop needs from the true field is linear in it, and
@@ -40,6 +41,7 @@ from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
 from romexp.planners.mpc import _single_thread_blas
+from romexp.sim.domain import log_domain_exit
 from romexp.sim.scenario import Scenario
 from romexp.sim.truth import TrueWind
 
@@ -65,6 +67,7 @@ class ClosedLoopResult:
     wall_time_s: float = 0.0
     rom_blowups: int = 0
     plans: list = field(default_factory=list)
+    out_of_domain: dict = field(default_factory=dict)   # fractions of time past each face (romexp.sim.domain)
 
     def to_dataset(self) -> xr.Dataset:
         k = np.arange(self.u.size)
@@ -185,13 +188,15 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
                              ("st", solve_time), ("ok", ok), ("ah", a_hat), ("at", a_true)):
                 rec[key].append(val)
     wall = time.perf_counter() - t_start
-    return ClosedLoopResult(
+    result = ClosedLoopResult(
         t=np.arange(K + 1) * dt, x=x, u=np.array(rec["u"]), v_true=np.array(rec["vt"]),
         v_pred=np.array(rec["vp"]), field_rmse=np.array(rec["rmse"]), solve_time=np.array(rec["st"]),
         success=np.array(rec["ok"], bool), in_domain=grid.contains(x), a_hat=np.array(rec["ah"]),
         a_true=np.array(rec["at"]), target=scenario.target(), radius=scenario.radius_km * 1000.0,
         u_max=scenario.u_max_mps, wall_time_s=wall,
         rom_blowups=int(getattr(model, "n_blowups_", 0) - blowups0), plans=plans)
+    result.out_of_domain = log_domain_exit(result.x, grid)   # logged once per run
+    return result
 
 
 class _DirectTruth:

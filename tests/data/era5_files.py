@@ -156,3 +156,46 @@ def write_days(folder, dates, layout: str = "current", **kw) -> list[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     return [write_era5(folder / f"era5_{d}.nc", layout, dates=(d,), seed=i, **kw) for i, d in enumerate(dates)]
+
+
+def write_grib(path, dates=DATES[:1], hours=HOURS, levels=LEVELS, lat=LAT, lon=LON,
+               variables=("u", "v", "w", "t", "gh"), seed: int = 0, issue=None, offset_mps: float = 0.0) -> Path:
+    """Write a GRIB2 file of the same fields with eccodes (from its ``regular_ll_pl_grib2`` sample).
+
+    ``gh`` is the geopotential height z / g in gpm (as GFS/IFS GRIB carry it). ``issue``
+    ('YYYY-MM-DDTHH'): write a forecast issued then, each time as a lead ``step`` (hours);
+    otherwise each time is an analysis. ``offset_mps`` is added to u and v (a forecast error).
+    """
+    import eccodes
+
+    path = Path(path)
+    f = fields(dates, hours, levels, lat, lon, seed)
+    f["gh"] = f["z"] / G0
+    f["u"], f["v"] = f["u"] + offset_mps, f["v"] + offset_mps
+    lat, lon = np.asarray(lat, float), np.asarray(lon, float) % 360.0
+    issue_t = None if issue is None else np.datetime64(issue, "h")
+    with open(path, "wb") as fh:
+        for it, t in enumerate(f["times"]):
+            ref = np.datetime64(t, "h") if issue_t is None else issue_t
+            step = int((np.datetime64(t, "h") - ref).astype(int))
+            day = str(ref.astype("datetime64[D]")).replace("-", "")
+            hour = int((ref - ref.astype("datetime64[D]")).astype(int))
+            for il, lev in enumerate(levels):
+                for var in variables:
+                    h = eccodes.codes_grib_new_from_samples("regular_ll_pl_grib2")
+                    eccodes.codes_set_key_vals(h, {
+                        "Ni": lon.size, "Nj": lat.size,
+                        "latitudeOfFirstGridPointInDegrees": float(lat[0]),
+                        "latitudeOfLastGridPointInDegrees": float(lat[-1]),
+                        "longitudeOfFirstGridPointInDegrees": float(lon[0]),
+                        "longitudeOfLastGridPointInDegrees": float(lon[-1]),
+                        "iDirectionIncrementInDegrees": float(abs(lon[1] - lon[0])),
+                        "jDirectionIncrementInDegrees": float(abs(lat[1] - lat[0])),
+                        "dataDate": int(day), "dataTime": hour * 100, "level": int(lev), "shortName": var})
+                    if step:
+                        eccodes.codes_set(h, "step", step)
+                    eccodes.codes_set(h, "bitsPerValue", 24)
+                    eccodes.codes_set_values(h, np.ascontiguousarray(f[var][it, il], float).reshape(-1))
+                    eccodes.codes_write(h, fh)
+                    eccodes.codes_release(h)
+    return path
