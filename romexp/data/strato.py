@@ -1,0 +1,137 @@
+"""The realistic stratospheric set (``../shared/data/strato``): episodes of forecast/truth pairs.
+
+Each episode is a pair of files in the ERA5 current layout, ``truth_YYYYMMDD.nc`` (the wind that
+blows) and ``forecast_YYYYMMDD.nc`` (the forecast an operator has at the episode's start), 48
+hourly valid times from 00 UTC of the date; episodes are independent draws (README of the set).
+``StratoSource`` reads them with the ERA5 reader (``romexp.data.era5.ERA5Source``): truth files
+as ``paths``, forecast files as ``forecast_paths``, so every span carries ``forecast_u`` /
+``forecast_v`` paired by valid time.
+
+Split: ``train_episodes`` (list of dates 'YYYY-MM-DD' or 0-based indices in date order; default
+the first 10) are the training span, one ``segment`` per episode (never joined across episodes,
+even if two touched); ``test_episode`` (a date or an index, default 10) is the test span, one
+whole episode, time 0 at its 00 UTC (``attrs['t0']``). Training time is seconds since the first
+training episode's start; each time's forecast issue time is the per-time coordinate
+``forecast_issue`` (s, same origin), the test span's the attribute ``forecast_issue_time`` (0).
+
+Directory: ``dir``, else the environment variable ``ROMEXP_STRATO_DIR``, else
+``../shared/data/strato`` beside the repository root (the folder holding romexp's
+pyproject.toml; the current directory for an installed package).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import xarray as xr
+
+from romexp.data.era5 import DEFAULT_EDDY_VISCOSITY, ERA5Error, ERA5Source
+
+ENV_DIR = "ROMEXP_STRATO_DIR"
+DEFAULT_TRAIN = 10
+_NAME = re.compile(r"^truth_(\d{8})\.nc$")
+
+
+def repository_root() -> Path:
+    """The source checkout holding romexp (its pyproject.toml), else the current directory."""
+    root = Path(__file__).resolve().parents[2]
+    return root if (root / "pyproject.toml").is_file() else Path.cwd()
+
+
+def strato_dir(dir: str | os.PathLike | None = None) -> Path:
+    """The data directory: ``dir``, else $ROMEXP_STRATO_DIR, else ../shared/data/strato beside the repository."""
+    if dir not in (None, ""):
+        return Path(os.path.expanduser(str(dir))).resolve()
+    if os.environ.get(ENV_DIR):
+        return Path(os.path.expanduser(os.environ[ENV_DIR])).resolve()
+    return (repository_root() / ".." / "shared" / "data" / "strato").resolve()
+
+
+def episodes(folder: Path) -> list[tuple[str, Path, Path]]:
+    """(date 'YYYY-MM-DD', truth file, forecast file) of every episode in ``folder``, by date."""
+    out = []
+    for p in sorted(folder.iterdir()):
+        m = _NAME.match(p.name)
+        if m:
+            d = m.group(1)
+            fc = folder / f"forecast_{d}.nc"
+            if not fc.is_file():
+                raise ERA5Error(f"{p}: episode {d} has no forecast file {fc.name} beside it; every truth_YYYYMMDD.nc "
+                                "needs its forecast_YYYYMMDD.nc")
+            out.append((f"{d[:4]}-{d[4:6]}-{d[6:]}", p, fc))
+    if not out:
+        raise ERA5Error(f"data.dir: {folder} holds no truth_YYYYMMDD.nc file; point data.dir (or ${ENV_DIR}) at "
+                        "the strato data set")
+    return out
+
+
+def _pick(spec, dates: list[str], key: str) -> int:
+    """Index of an episode given as an index or a date ('YYYY-MM-DD' or 'YYYYMMDD')."""
+    if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
+        if not 0 <= int(spec) < len(dates):
+            raise ERA5Error(f"data.{key}={spec}: episode index out of range 0..{len(dates) - 1} "
+                            f"({len(dates)} episodes, {dates[0]} to {dates[-1]})")
+        return int(spec)
+    s = str(spec).strip()
+    if s.isdigit() and len(s) == 8:
+        s = f"{s[:4]}-{s[4:6]}-{s[6:]}"
+    elif s.isdigit():
+        return _pick(int(s), dates, key)
+    if s not in dates:
+        raise ERA5Error(f"data.{key}={spec!r}: no episode of that date; the episodes start on {', '.join(dates)}")
+    return dates.index(s)
+
+
+class StratoSource(ERA5Source):
+    """Episodes of the strato set as contract datasets with the paired forecast (module doc).
+
+    dir: the data directory (None: $ROMEXP_STRATO_DIR, else ../shared/data/strato).
+    train_episodes: dates or indices of the training episodes (None: the first 10, less the test one).
+    test_episode: date or index of the test episode (default 10, the first after the default training set).
+    The other keys are ERA5Source's (area, levels_hpa, hours, eddy viscosity, vertical wind, checks).
+    """
+
+    segment_by_file = True
+
+    def __init__(self, dir: str | None = None, train_episodes: Sequence | None = None, test_episode=DEFAULT_TRAIN,
+                 area: Sequence[float] | None = None, levels_hpa: Sequence[float] | None = None,
+                 hours: Sequence[int] | None = None, eddy_viscosity_m2ps: Sequence[float] = DEFAULT_EDDY_VISCOSITY,
+                 vertical_wind: bool = True, check_radius_km: float | None = None,
+                 check_altitudes_km: Sequence[float | None] | None = None, check_duration_h: float | None = None):
+        folder = strato_dir(dir)
+        if not folder.is_dir():
+            how = "data.dir" if dir not in (None, "") else (f"${ENV_DIR}" if os.environ.get(ENV_DIR) else
+                                                            "the default ../shared/data/strato beside the repository")
+            raise ERA5Error(f"data.dir: {folder} ({how}) is not a directory; set data.dir=/path/to/strato "
+                            f"or the environment variable {ENV_DIR}")
+        self.dir = str(folder)
+        eps = episodes(folder)
+        dates = [e[0] for e in eps]
+        test = _pick(test_episode, dates, "test_episode")
+        if train_episodes is None:
+            train = [i for i in range(min(DEFAULT_TRAIN, len(dates))) if i != test]
+        else:
+            if isinstance(train_episodes, (str, int)):
+                train_episodes = [train_episodes]
+            train = sorted({_pick(s, dates, "train_episodes") for s in train_episodes})
+        if test in train:
+            raise ERA5Error(f"data.test_episode={test_episode!r} ({dates[test]}) is also a training episode "
+                            f"(data.train_episodes); choose another test episode or leave it out of training")
+        if not train:
+            raise ERA5Error("data.train_episodes: no training episode left; give at least one")
+        self.train_episodes, self.test_episode = [dates[i] for i in train], dates[test]
+        self._episode_of = {str(eps[i][1]): dates[i] for i in (*train, test)}
+        super().__init__(paths=[str(eps[i][1]) for i in (*train, test)], area=area, levels_hpa=levels_hpa,
+                         hours=hours, eddy_viscosity_m2ps=eddy_viscosity_m2ps, vertical_wind=vertical_wind,
+                         check_radius_km=check_radius_km, check_altitudes_km=check_altitudes_km,
+                         check_duration_h=check_duration_h, forecast_paths=[str(eps[i][2]) for i in (*train, test)])
+
+    def spans(self, ds: xr.Dataset, names: str) -> dict[str, tuple[np.ndarray, str]]:
+        """Train: the times of the training episodes' files; test: those of the test episode's file."""
+        episode = np.array([self._episode_of[str(f)] for f in ds.attrs["files"]])[np.asarray(ds["file_id"].values)]
+        return {"train": (np.flatnonzero(np.isin(episode, self.train_episodes)), ",".join(self.train_episodes)),
+                "test": (np.flatnonzero(episode == self.test_episode), self.test_episode)}
