@@ -102,36 +102,55 @@ class StratoSource(ERA5Source):
                  hours: Sequence[int] | None = None, eddy_viscosity_m2ps: Sequence[float] = DEFAULT_EDDY_VISCOSITY,
                  vertical_wind: bool = True, check_radius_km: float | None = None,
                  check_altitudes_km: Sequence[float | None] | None = None, check_duration_h: float | None = None):
-        folder = strato_dir(dir)
+        super().__init__(paths=None, area=area, levels_hpa=levels_hpa, hours=hours,
+                         eddy_viscosity_m2ps=eddy_viscosity_m2ps, vertical_wind=vertical_wind,
+                         check_radius_km=check_radius_km, check_altitudes_km=check_altitudes_km,
+                         check_duration_h=check_duration_h)
+        if isinstance(train_episodes, (str, int)):
+            train_episodes = [train_episodes]
+        if train_episodes is not None and not len(train_episodes):
+            raise ERA5Error("data.train_episodes: empty; give at least one episode (a date or an index), or null")
+        if isinstance(test_episode, bool) or not isinstance(test_episode, (str, int, np.integer)):
+            raise ERA5Error(f"data.test_episode={test_episode!r}: expected one episode, a date 'YYYY-MM-DD' or an index")
+        self.dir = dir
+        self.train_episodes = None if train_episodes is None else list(train_episodes)
+        self.test_episode = test_episode
+
+    def select(self) -> tuple[list[str], str]:
+        """Find the episodes in the directory and pick the split: (training dates, test date).
+
+        Sets ``dir_``, ``train_episodes_``, ``test_episode_`` and the truth / forecast files read."""
+        folder = strato_dir(self.dir)
         if not folder.is_dir():
-            how = "data.dir" if dir not in (None, "") else (f"${ENV_DIR}" if os.environ.get(ENV_DIR) else
-                                                            "the default ../shared/data/strato beside the repository")
+            how = "data.dir" if self.dir not in (None, "") else (
+                f"${ENV_DIR}" if os.environ.get(ENV_DIR) else "the default ../shared/data/strato beside the repository")
             raise ERA5Error(f"data.dir: {folder} ({how}) is not a directory; set data.dir=/path/to/strato "
                             f"or the environment variable {ENV_DIR}")
-        self.dir = str(folder)
         eps = episodes(folder)
         dates = [e[0] for e in eps]
-        test = _pick(test_episode, dates, "test_episode")
-        if train_episodes is None:
+        test = _pick(self.test_episode, dates, "test_episode")
+        if self.train_episodes is None:
             train = [i for i in range(min(DEFAULT_TRAIN, len(dates))) if i != test]
         else:
-            if isinstance(train_episodes, (str, int)):
-                train_episodes = [train_episodes]
-            train = sorted({_pick(s, dates, "train_episodes") for s in train_episodes})
+            train = sorted({_pick(s, dates, "train_episodes") for s in self.train_episodes})
         if test in train:
-            raise ERA5Error(f"data.test_episode={test_episode!r} ({dates[test]}) is also a training episode "
+            raise ERA5Error(f"data.test_episode={self.test_episode!r} ({dates[test]}) is also a training episode "
                             f"(data.train_episodes); choose another test episode or leave it out of training")
         if not train:
             raise ERA5Error("data.train_episodes: no training episode left; give at least one")
-        self.train_episodes, self.test_episode = [dates[i] for i in train], dates[test]
+        self.dir_ = str(folder)
+        self.train_episodes_, self.test_episode_ = [dates[i] for i in train], dates[test]
         self._episode_of = {str(eps[i][1]): dates[i] for i in (*train, test)}
-        super().__init__(paths=[str(eps[i][1]) for i in (*train, test)], area=area, levels_hpa=levels_hpa,
-                         hours=hours, eddy_viscosity_m2ps=eddy_viscosity_m2ps, vertical_wind=vertical_wind,
-                         check_radius_km=check_radius_km, check_altitudes_km=check_altitudes_km,
-                         check_duration_h=check_duration_h, forecast_paths=[str(eps[i][2]) for i in (*train, test)])
+        self.paths = [str(eps[i][1]) for i in (*train, test)]
+        self.forecast_paths = [str(eps[i][2]) for i in (*train, test)]
+        return self.train_episodes_, self.test_episode_
+
+    def load(self):
+        self.select()
+        return super().load()
 
     def spans(self, ds: xr.Dataset, names: str) -> dict[str, tuple[np.ndarray, str]]:
         """Train: the times of the training episodes' files; test: those of the test episode's file."""
         episode = np.array([self._episode_of[str(f)] for f in ds.attrs["files"]])[np.asarray(ds["file_id"].values)]
-        return {"train": (np.flatnonzero(np.isin(episode, self.train_episodes)), ",".join(self.train_episodes)),
-                "test": (np.flatnonzero(episode == self.test_episode), self.test_episode)}
+        return {"train": (np.flatnonzero(np.isin(episode, self.train_episodes_)), ",".join(self.train_episodes_)),
+                "test": (np.flatnonzero(episode == self.test_episode_), self.test_episode_)}

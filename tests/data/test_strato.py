@@ -61,10 +61,10 @@ def test_real_episodes_shapes_pairing_and_segments(real):
 
 @needs_real
 def test_default_split_and_the_preset(monkeypatch):
-    src = StratoSource(str(REAL))
-    assert src.train_episodes == ["2024-01-01", "2024-01-04", "2024-01-07", "2024-01-10", "2024-01-13",
+    train, test = StratoSource(str(REAL)).select()
+    assert train == ["2024-01-01", "2024-01-04", "2024-01-07", "2024-01-10", "2024-01-13",
                                   "2024-01-16", "2024-01-19", "2024-01-22", "2024-01-25", "2024-01-28"]
-    assert src.test_episode == "2024-01-31"
+    assert test == "2024-01-31"
     from hydra import compose, initialize_config_dir
     from hydra.utils import instantiate
 
@@ -73,8 +73,8 @@ def test_default_split_and_the_preset(monkeypatch):
     with initialize_config_dir(config_dir=conf, version_base="1.3"):
         cfg = compose("config", overrides=["data=strato", "data.test_episode=2024-02-27"])
     s = instantiate(cfg.data, _convert_="all")
-    assert isinstance(s, StratoSource) and s.test_episode == "2024-02-27" and len(s.train_episodes) == 10
-    assert s.dir == str(REAL.resolve()) and len(s.forecast_paths) == 11
+    assert isinstance(s, StratoSource) and s.select()[1] == "2024-02-27" and len(s.train_episodes_) == 10
+    assert s.dir_ == str(REAL.resolve()) and len(s.forecast_paths) == 11
 
 
 def _fake(folder: Path, dates=("2024-01-01", "2024-01-02", "2024-01-05")) -> Path:
@@ -108,17 +108,17 @@ def test_touching_episodes_stay_separate_segments(tmp_path):
 def test_bad_strato_settings_are_one_clear_line(tmp_path, monkeypatch):
     d = _fake(tmp_path / "s")
     with pytest.raises(ERA5Error, match=r"data\.test_episode=0 \(2024-01-01\) is also a training episode"):
-        StratoSource(str(d), train_episodes=[0, 1], test_episode=0)
+        StratoSource(str(d), train_episodes=[0, 1], test_episode=0).select()
     with pytest.raises(ERA5Error, match=r"data\.test_episode='2023-01-01': no episode of that date; the episodes "
                                         r"start on 2024-01-01, 2024-01-02, 2024-01-05"):
-        StratoSource(str(d), test_episode="2023-01-01")
+        StratoSource(str(d), test_episode="2023-01-01").select()
     with pytest.raises(ERA5Error, match=r"data\.test_episode=7: episode index out of range 0\.\.2"):
-        StratoSource(str(d), test_episode=7)
+        StratoSource(str(d), test_episode=7).select()
     with pytest.raises(ERA5Error, match=r"data\.dir: .*nowhere \(data\.dir\) is not a directory; set data\.dir="):
-        StratoSource(str(tmp_path / "nowhere"))
+        StratoSource(str(tmp_path / "nowhere")).select()
     monkeypatch.setenv(ENV_DIR, str(tmp_path / "elsewhere"))
     with pytest.raises(ERA5Error, match=r"elsewhere \(\$ROMEXP_STRATO_DIR\) is not a directory"):
-        StratoSource()
+        StratoSource().select()
     (d / "forecast_20240105.nc").unlink()
     with pytest.raises(ERA5Error, match=r"truth_20240105\.nc: episode 20240105 has no forecast file forecast_20240105\.nc"):
-        StratoSource(str(d))
+        StratoSource(str(d)).select()
