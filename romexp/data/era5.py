@@ -58,7 +58,7 @@ import numpy as np
 import xarray as xr
 
 from romexp.data.contract import FlowData, validate_dataset
-from romexp.data.era5_forecast import check_forecast_grid, forecast_for
+from romexp.data.era5_forecast import check_forecast_grid, forecast_for, issue_times
 from romexp.data.era5_geometry import G0, R_D, R_EARTH, cell_volumes, omega_to_w, project, standard_atmosphere_altitude
 from romexp.data.era5_read import MIN_POINTS, ERA5Error, Selection, expand_paths, fail, read_all, when
 
@@ -177,7 +177,7 @@ class ERA5Source:
             return None
         fc = read_all(self.forecast_paths, self._selection(forecast=True), key="data.forecast_paths")
         check_forecast_grid(truth, fc)
-        return fc
+        return fc.assign_coords(issue=("time", issue_times(fc)))
 
     @staticmethod
     def _names(ds: xr.Dataset) -> str:

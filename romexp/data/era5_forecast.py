@@ -71,5 +71,5 @@ def forecast_for(fc: xr.Dataset, times: np.ndarray, comps: tuple[str, ...], span
             out["w"] = omega_to_w(sub["w"].values, sub["t"].values, sub["level"].values)
         else:
             out[c] = np.asarray(sub[c].values, float)
-    out["issue"] = issue_times(fc)[idx]
+    out["issue"] = (fc["issue"].values if "issue" in fc.coords else issue_times(fc))[idx]
     return out
