@@ -12,6 +12,12 @@ A flow dataset is an ``xarray.Dataset`` with
 - optional attributes ``periodic`` (space-separated axis names, e.g. ``"x y z"``),
   ``viscosity_x``, ``viscosity_y``, ``viscosity_z`` (m2 s-1) and
   ``inner_product_weights`` (one weight per velocity component, see ``romexp.data.grid``).
+- optional forecast of the same wind on the same grid and times: data variables
+  ``forecast_u``, ``forecast_v`` (together) and ``forecast_w`` (optional), m/s, dims
+  ``(time, z, y, x)``; attribute ``forecast_issue_time`` (s, origin of ``time``) and/or, for
+  spans that join several forecasts, a coordinate ``forecast_issue`` (s) on ``time``: the
+  issue time of the forecast valid at each snapshot. Helpers: ``has_forecast``,
+  ``forecast_fields``, ``error_dataset`` (the forecast error truth - forecast as a dataset).
 """
 
 from __future__ import annotations
@@ -25,6 +31,8 @@ import xarray as xr
 from romexp.conventions import DIMS
 
 VELOCITY_UNITS = {"m s-1", "m/s", "m s**-1", "m s^-1"}
+FORECAST_PREFIX = "forecast_"
+"""A forecast of component ``c`` is the data variable ``forecast_<c>``."""
 
 
 class DatasetError(ValueError):
@@ -100,7 +108,107 @@ def validate_dataset(ds: xr.Dataset, name: str = "dataset", min_times: int = 2) 
                             "fill or crop them before use")
     if "segment" in ds.coords and ds["segment"].dims != ("time",):
         _fail(name, "coordinate 'segment' must lie along 'time'")
+    _validate_forecast(ds, name)
     return ds
+
+
+def _validate_forecast(ds: xr.Dataset, name: str) -> None:
+    """The optional forecast variables obey the same rules as u, v, w (module docstring)."""
+    if "forecast_issue" in ds.coords:
+        fi = ds["forecast_issue"]
+        if fi.dims != ("time",) or not np.issubdtype(fi.dtype, np.number) \
+                or not np.all(np.isfinite(fi.values)):
+            _fail(name, "coordinate 'forecast_issue' must lie along 'time' and hold finite seconds")
+    present = [c for c in ("u", "v", "w") if FORECAST_PREFIX + c in ds.data_vars]
+    if not present:
+        return
+    for c in ("u", "v"):
+        if c not in present:
+            _fail(name, f"variable 'forecast_{c}' is missing (have {sorted(ds.data_vars)}); a forecast "
+                        "needs forecast_u and forecast_v (forecast_w optional)")
+    if "forecast_w" in ds.data_vars and "w" not in ds.data_vars:
+        _fail(name, "variable 'forecast_w' is present but 'w' is not; drop forecast_w or add w")
+    for c in present:
+        var = FORECAST_PREFIX + c
+        da = ds[var]
+        if tuple(da.dims) != DIMS:
+            _fail(name, f"variable '{var}' has dims {tuple(da.dims)}; expected {DIMS}, the same grid "
+                        "and times as the truth (pair the forecast with the truth by time first)")
+        units = da.attrs.get("units")
+        if units is not None and units not in VELOCITY_UNITS:
+            _fail(name, f"variable '{var}' has units '{units}'; expected m/s ('m s-1')")
+        bad = int(np.count_nonzero(~np.isfinite(da.values)))
+        if bad:
+            _fail(name, f"variable '{var}' has {bad} NaN or infinite values; the forecast must cover "
+                        "every grid point and time of the truth")
+    issue = ds.attrs.get("forecast_issue_time")
+    if issue is not None:
+        try:
+            ok = np.all(np.isfinite(np.asarray(issue, dtype=float)))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            _fail(name, f"attribute 'forecast_issue_time'={issue!r}; expected seconds (a finite number)")
+
+
+def has_forecast(ds: xr.Dataset) -> bool:
+    """Whether ``ds`` carries a forecast (``forecast_u`` and ``forecast_v``)."""
+    return all(FORECAST_PREFIX + c in ds.data_vars for c in ("u", "v"))
+
+
+def require_forecast(ds: xr.Dataset, name: str, why: str) -> None:
+    """Raise ``DatasetError`` (one line naming ``name`` and ``why``) unless ``ds`` has a forecast."""
+    if not has_forecast(ds):
+        _fail(name, f"has no forecast (variables forecast_u, forecast_v; have {sorted(ds.data_vars)}); "
+                    f"{why}")
+
+
+def forecast_fields(ds: xr.Dataset, components: tuple[str, ...] | None = None) -> np.ndarray:
+    """The forecast as one array (time, component, z, y, x), float64, m/s."""
+    comps = components or forecast_components(ds)
+    missing = [FORECAST_PREFIX + c for c in comps if FORECAST_PREFIX + c not in ds.data_vars]
+    if missing:
+        _fail("dataset", f"forecast variable(s) {missing} missing (have {sorted(ds.data_vars)})")
+    return np.stack([np.asarray(ds[FORECAST_PREFIX + c].values, dtype=float) for c in comps], axis=1)
+
+
+def forecast_components(ds: xr.Dataset) -> tuple[str, ...]:
+    """The velocity components that have both truth and forecast, in the conventional order."""
+    return tuple(c for c in velocity_components(ds) if FORECAST_PREFIX + c in ds.data_vars)
+
+
+def error_dataset(ds: xr.Dataset) -> xr.Dataset:
+    """The forecast error e = truth - forecast as a contract dataset.
+
+    ``u := u - forecast_u`` (likewise v and w; a truth component without a forecast is dropped),
+    the forecast variables removed, same coordinates and attributes. The ``segment``
+    coordinate is refined so that a segment never spans two forecasts (``forecast_issue``):
+    the error restarts at every issue, so no time derivative or snapshot pair may cross one.
+    """
+    require_forecast(ds, "dataset", "error_dataset needs the forecast paired with the truth")
+    comps = forecast_components(ds)
+    out = ds.drop_vars([v for v in ds.data_vars if v.startswith(FORECAST_PREFIX)]
+                       + [c for c in velocity_components(ds) if c not in comps])
+    for c in comps:
+        out[c] = ds[c] - ds[FORECAST_PREFIX + c]
+        out[c].attrs = dict(ds[c].attrs)
+    if "forecast_issue" in ds.coords:
+        n = ds.sizes["time"]
+        ids = _seg_ids(ds)
+        issue = np.asarray(ds["forecast_issue"].values, dtype=float)
+        new = np.zeros(n, dtype=np.int64)
+        new[1:] = np.cumsum((ids[1:] != ids[:-1]) | (issue[1:] != issue[:-1]))
+        out = out.assign_coords(segment=("time", new))
+    out.attrs = dict(ds.attrs)
+    out.attrs["forecast_error"] = 1
+    return out
+
+
+def _seg_ids(ds: xr.Dataset) -> np.ndarray:
+    ids = np.zeros(ds.sizes["time"], dtype=np.int64)
+    for i, s in enumerate(segments(ds)):
+        ids[s] = i
+    return ids
 
 
 def segments(ds: xr.Dataset) -> list[slice]:

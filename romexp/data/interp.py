@@ -55,5 +55,5 @@ class TrilinearWeights:
 
     def __call__(self, field: np.ndarray) -> np.ndarray:
         """Sample ``field`` (..., z, y, x) at the positions: result (..., p)."""
-        flat = field.reshape(*field.shape[:-3], -1)
+        flat = field.reshape(*field.shape[:-3], int(np.prod(field.shape[-3:])))
         return np.einsum("...pk,pk->...p", flat[..., self.index], self.weight)

@@ -23,6 +23,18 @@ Physical mapping (exact; ``PhysicalScaling``)
     divergence-free periodic field (Σ_i c_i ∫ G_i ∂_i p φ_i = −∫ p ∇·φ = 0), so a Galerkin
     projection in physical units with ``inner_product_weights`` is consistent.
 
+Identical-twin forecast (``forecast=True``; off by default, the data are then unchanged)
+    The way data-assimilation studies make a forecast with a known truth: at every issue
+    time (the first snapshot of the train and of the test span, then every
+    ``forecast_every_h``) the forecast restarts from the truth plus a seeded random
+    divergence-free perturbation (Fourier modes |k_i| <= ``forecast_perturbation_kmax``,
+    horizontal RMS ``forecast_init_error_mps``), and is run by the same solver with model error:
+    ν̂_f = ν̂ (1 + ``forecast_viscosity_error``), F̂_f = F̂ (1 + ``forecast_forcing_error``). So its
+    error is the perturbation at lead 0 and grows with lead time, then resets at the next issue.
+    The datasets then carry ``forecast_u/v/w`` and the coordinate ``forecast_issue`` (s, the
+    span's time origin) of ``romexp.data.contract``; the twin settings enter the cache key.
+    Cost: the forecast runs over the train and test spans only (~+50 % at the defaults).
+
 Cache
     ``load()`` keeps the generated datasets in one netCDF file (groups ``train``, ``test``)
     under ``cache_dir``, named by a hash of every number-affecting parameter and
@@ -159,7 +171,8 @@ class NavierStokesSource:
     F̂/(ν̂² k³). ``perturbation``: RMS of the seeded random initial perturbation, relative to
     the laminar speed. ``cfl``: RK4 step safety factor (see ``ns.cfl_dt``).
     Time spans: ``spinup_h`` discarded, ``train_days`` sampled, ``gap_h`` skipped,
-    ``test_hours`` sampled, every ``snapshot_dt_min``. ``cache_dir``: where generated data
+    ``test_hours`` sampled, every ``snapshot_dt_min``. ``forecast`` and ``forecast_*``: the
+    identical-twin forecast (module docstring; ``forecast_seed`` seeds its perturbations). ``cache_dir``: where generated data
     are kept (``use_cache=False`` neither reads nor writes). ``progress`` shows a tqdm bar.
 
     The defaults (Re = 6.49, laminar wind 2 U = 30 m/s, 24×24×12 grid) give, after 20 days
@@ -205,6 +218,13 @@ class NavierStokesSource:
     snapshot_dt_min: float = 60.0
     cfl: float = 0.5
     seed: int = 0
+    forecast: bool = False
+    forecast_every_h: float = 24.0
+    forecast_init_error_mps: float = 1.0
+    forecast_perturbation_kmax: int = 3
+    forecast_viscosity_error: float = 0.0
+    forecast_forcing_error: float = 0.0
+    forecast_seed: int = 1
     cache_dir: str = "outputs/cache"
     use_cache: bool = True
     progress: bool = True
@@ -253,6 +273,22 @@ class NavierStokesSource:
                            f"{self.snapshot_dt_min!r} min")
         if not _is_int(self.seed):
             raise _bad("seed", self.seed, "must be an integer")
+        if not isinstance(self.forecast, bool):
+            raise _bad("forecast", self.forecast, "must be true or false")
+        if self.forecast:
+            every = real("forecast_every_h", *pos) * HOUR
+            n = round(every / dt)
+            if n < 1 or abs(n * dt - every) > 1e-6 * every:
+                raise _bad("forecast_every_h", self.forecast_every_h,
+                           f"must be a positive whole multiple of snapshot_dt_min = {self.snapshot_dt_min!r} min")
+            real("forecast_init_error_mps", *nonneg)
+            for name in ("forecast_viscosity_error", "forecast_forcing_error"):
+                real(name, lambda x: x > -1, "must be a relative error > -1 (e.g. 0.05 for +5 %)")
+            km = self.forecast_perturbation_kmax
+            if not _is_int(km) or km < 1:
+                raise _bad("forecast_perturbation_kmax", km, "must be an integer >= 1")
+            if not _is_int(self.forecast_seed):
+                raise _bad("forecast_seed", self.forecast_seed, "must be an integer")
 
     def numeric_params(self) -> dict:
         """Every parameter that affects the generated numbers, normalised (the cache key input)."""
@@ -262,6 +298,11 @@ class NavierStokesSource:
                   "test_hours", "gap_h", "snapshot_dt_min", "cfl")
         out = {n: int(getattr(self, n)) for n in ints}
         out.update({n: float(getattr(self, n)) for n in floats})
+        if self.forecast:  # absent when off, so the default data keep their cache key
+            out["forecast"] = 1
+            out.update({n: int(getattr(self, n)) for n in ("forecast_perturbation_kmax", "forecast_seed")})
+            out.update({n: float(getattr(self, n)) for n in ("forecast_every_h", "forecast_init_error_mps",
+                                                             "forecast_viscosity_error", "forecast_forcing_error")})
         return out
 
     def cache_key(self) -> str:
@@ -340,6 +381,7 @@ class NavierStokesSource:
         starts: dict[str, float] = {}
         t_s, steps = 0.0, 0
         cfl = float(self.cfl)
+        twin = _Twin(self, grid, sc, force, dt_s) if self.forecast else None
         bar = tqdm(total=len(plan), desc="navier_stokes", unit="chunk", disable=not self.progress,
                    leave=False)
         try:
@@ -348,11 +390,16 @@ class NavierStokesSource:
                 if phase in snaps and phase != prev:
                     starts[phase] = t_s
                     snaps[phase].append(grid.ifft(uh))
+                    if twin:
+                        twin.sample(phase, uh, 0)
                 uh, n = ns.integrate(uh, dur / sc.T, grid, nu, force_hat, cfl)
                 steps += n
                 t_s += dur
                 if phase in snaps:
                     snaps[phase].append(grid.ifft(uh))
+                    if twin:
+                        twin.advance(dur / sc.T, cfl)
+                        twin.sample(phase, uh, len(snaps[phase]) - 1)
                 if not np.all(np.isfinite(uh)):
                     raise FloatingPointError(f"navier_stokes: the simulation blew up at t = {t_s:.0f} s; "
                                              "lower cfl or raise viscosity")
@@ -393,27 +440,88 @@ class NavierStokesSource:
             data.update({f"force_{c}": (("z", "y", "x"), force_phys[i], {"units": "m s-2"})
                          for i, c in enumerate(("u", "v", "w"))})
             t_off = starts[phase]
+            extra = {}
+            if twin:
+                fc = sc.velocity_to_physical(np.stack(twin.snaps[phase]))
+                data.update({f"forecast_{c}": (vdims, fc[:, i], {"units": "m s-1"})
+                             for i, c in enumerate(("u", "v", "w"))})
+                extra = {"forecast_issue": ("time", np.asarray(twin.issue[phase]) * dt_s, {"units": "s"})}
             ds = xr.Dataset(
                 data,
-                coords={"time": ("time", np.arange(n) * dt_s, {"units": "s"}),
+                coords={**extra, "time": ("time", np.arange(n) * dt_s, {"units": "s"}),
                         "z": ("z", z, {"units": "m"}), "y": ("y", y, {"units": "m"}),
                         "x": ("x", x, {"units": "m"})},
                 attrs={**attrs, "span": phase, "t_offset_s": float(t_off),
                        "t0": f"navier_stokes simulation start + {t_off / HOUR:g} h"},
             )
+            if twin:
+                ds.attrs.update(twin.attrs())
             ds.attrs["checksum"] = _checksum(ds)
             return validate_dataset(ds, name=f"navier_stokes {phase}")
 
         return FlowData(train=build("train"), test=build("test"))
 
 
+class _Twin:
+    """The identical-twin forecast run beside the truth (module docstring), sampled per snapshot."""
+
+    def __init__(self, src: NavierStokesSource, grid: ns.SpectralGrid, sc: PhysicalScaling,
+                 force: np.ndarray, dt_s: float):
+        self.grid, self.src = grid, src
+        self.nu = float(src.viscosity) * (1.0 + float(src.forecast_viscosity_error))
+        self.force_hat = ns.project(grid, grid.fft(force * (1.0 + float(src.forecast_forcing_error)))
+                                    * grid.dealias)
+        self.every = round(float(src.forecast_every_h) * HOUR / dt_s)
+        self.rng = np.random.default_rng((int(src.seed), int(src.forecast_seed), 24))
+        km = int(src.forecast_perturbation_kmax)
+        self.mask = ((np.abs(grid.kz) <= km) & (np.abs(grid.ky) <= km) & (np.abs(grid.kx) <= km)).astype(float)
+        self.amp, self.vf = float(src.forecast_init_error_mps), sc.velocity_factors
+        self.uf: np.ndarray | None = None
+        self.snaps: dict[str, list[np.ndarray]] = {"train": [], "test": []}
+        self.issue: dict[str, list[int]] = {"train": [], "test": []}
+        self.steps = 0
+
+    def _perturbation(self) -> np.ndarray:
+        """Spectral divergence-free noise on |k_i| <= kmax with horizontal RMS ``amp`` (m/s)."""
+        ph = ns.prepare(self.grid, self.rng.standard_normal((3, *self.grid.shape))) * self.mask
+        p = self.grid.ifft(ph)
+        rms = math.sqrt(float(np.mean((self.vf[0] * p[0]) ** 2 + (self.vf[1] * p[1]) ** 2)) / 2.0)
+        return ph * (self.amp / rms) if rms > 0 else ph * 0.0
+
+    def sample(self, phase: str, uh: np.ndarray, index: int) -> None:
+        """Record the forecast at snapshot ``index`` of ``phase``; issue a new one on schedule."""
+        if index % self.every == 0:
+            self.uf = uh + self._perturbation()
+            self.issue[phase].append(index)
+        else:
+            self.issue[phase].append(self.issue[phase][-1])
+        self.snaps[phase].append(self.grid.ifft(self.uf))
+
+    def advance(self, duration: float, cfl: float) -> None:
+        self.uf, n = ns.integrate(self.uf, duration, self.grid, self.nu, self.force_hat, cfl)
+        self.steps += n
+        if not np.all(np.isfinite(self.uf)):
+            raise FloatingPointError("navier_stokes: the twin forecast blew up; lower cfl or the "
+                                     "forecast_*_error settings")
+
+    def attrs(self) -> dict:
+        s = self.src
+        return {"forecast_issue_time": 0.0, "forecast_kind": "identical twin",
+                "forecast_every_h": float(s.forecast_every_h),
+                "forecast_init_error_mps": float(s.forecast_init_error_mps),
+                "forecast_viscosity_error": float(s.forecast_viscosity_error),
+                "forecast_forcing_error": float(s.forecast_forcing_error),
+                "forecast_rk4_steps": int(self.steps)}
+
+
 # ---------------------------------------------------------------------- cache I/O
 _CHECKED = ("u", "v", "w", "force_u", "force_v", "force_w", "time", "z", "y", "x")
+_FORECAST_CHECKED = ("forecast_u", "forecast_v", "forecast_w", "forecast_issue")
 
 
 def _checksum(ds: xr.Dataset) -> str:
     h = hashlib.sha256()
-    for name in _CHECKED:
+    for name in _CHECKED + tuple(n for n in _FORECAST_CHECKED if n in ds.variables):
         a = np.ascontiguousarray(np.asarray(ds[name].values, dtype="<f8"))
         h.update(name.encode())
         h.update(str(a.shape).encode())
@@ -426,7 +534,9 @@ def _write_atomic(path: Path, data: FlowData) -> None:
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        enc = {v: {"dtype": "float64"} for v in ("u", "v", "w", "force_u", "force_v", "force_w")}
+        enc = {v: {"dtype": "float64"} for v in ("u", "v", "w", "force_u", "force_v", "force_w",
+                                                 "forecast_u", "forecast_v", "forecast_w")
+               if v in data.train.variables}
         data.train.to_netcdf(tmp, mode="w", group="train", engine="netcdf4", encoding=enc)
         data.test.to_netcdf(tmp, mode="a", group="test", engine="netcdf4", encoding=enc)
         umask = os.umask(0)

@@ -6,6 +6,13 @@ volume-weighted RMS of the horizontal wind difference between ubar + Phi a_hat(s
 full true field v_true(s + L) (so the basis truncation error is included). Persistence (a(s)
 frozen) is scored beside it. Start times are spread evenly over the part of the span that
 leaves room for the longest lead.
+
+Anchored models (``model.anchored``, ``romexp.rom.anchored``) on a test span with a forecast f
+are scored on the forecast ERROR e = v_true - f (so on the wind: v_true vs f + ebar + Phi a):
+a(s) = <e(s) - ebar, phi>, model_rmse = RMS(f + ebar + Phi a_hat(s + L) - v_true(s + L)),
+persistence_rmse = the same with a(s) frozen (persistence of the error), and the extra column
+forecast_rmse_mps = RMS(f(s + L) - v_true(s + L)) (the forecast alone). The span is cut at
+every forecast issue (``error_dataset``), so a start and its leads lie in one forecast.
 """
 
 from __future__ import annotations
@@ -15,15 +22,19 @@ import pandas as pd
 import xarray as xr
 
 from romexp.conventions import HOUR
-from romexp.data.contract import segments
+from romexp.data.contract import error_dataset, has_forecast, segments
 from romexp.sim.loop import horizontal_rmse
 from romexp.sim.truth import TrueWind
 
 
 def forecast_skill(model, test: xr.Dataset, max_lead_h: float = 12.0, lead_step_h: float = 1.0,
                    n_starts: int = 8, dt_s: float = 600.0) -> pd.DataFrame:
-    """DataFrame with columns lead_h, model_rmse_mps, persistence_rmse_mps (mean over starts), n_starts."""
+    """DataFrame with columns lead_h, model_rmse_mps, persistence_rmse_mps (mean over starts), n_starts,
+    and forecast_rmse_mps for an anchored model (module docstring)."""
     basis = model.basis_
+    anchored = bool(getattr(model, "anchored", False)) and has_forecast(test)
+    if anchored:
+        test = error_dataset(test)
     truth = TrueWind(test, basis.components)
     t = truth.times
     leads = np.arange(0.0, max_lead_h + 1e-9, lead_step_h) * HOUR
@@ -42,6 +53,8 @@ def forecast_skill(model, test: xr.Dataset, max_lead_h: float = 12.0, lead_step_
     n_steps = int(np.ceil(steps_per_lead[-1] - 1e-9))
     err_m = np.zeros((len(starts), leads.size))
     err_p = np.zeros_like(err_m)
+    err_f = np.zeros_like(err_m)
+    zero = np.zeros_like(basis.mean)
     for i, s in enumerate(starts):
         a0 = basis.project(truth.field(s))
         traj = model.forecast(a0, dt_s, n_steps)
@@ -50,8 +63,20 @@ def forecast_skill(model, test: xr.Dataset, max_lead_h: float = 12.0, lead_step_
             true_field = truth.field(s + L)
             err_m[i, j] = horizontal_rmse(basis, traj[idx], true_field)
             err_p[i, j] = horizontal_rmse(basis, a0, true_field)
-    return pd.DataFrame({"lead_h": leads / HOUR, "model_rmse_mps": err_m.mean(0),
-                         "persistence_rmse_mps": err_p.mean(0), "n_starts": len(starts)})
+            if anchored:
+                err_f[i, j] = _rms_h(basis, zero, true_field)
+    out = {"lead_h": leads / HOUR, "model_rmse_mps": err_m.mean(0), "persistence_rmse_mps": err_p.mean(0)}
+    if anchored:
+        out["forecast_rmse_mps"] = err_f.mean(0)
+    return pd.DataFrame({**out, "n_starts": len(starts)})
+
+
+def _rms_h(basis, est: np.ndarray, field: np.ndarray) -> float:
+    """Volume-weighted RMS (m/s) of the (u, v) difference of two fields (component, z, y, x)."""
+    iu, iv = basis.component_index("u"), basis.component_index("v")
+    w = basis.grid.cell_volume / basis.grid.volume
+    d2 = (est[iu] - field[iu]) ** 2 + (est[iv] - field[iv]) ** 2
+    return float(np.sqrt(np.sum(w * d2) / 2.0))
 
 
 def skill_metrics(df: pd.DataFrame) -> dict[str, float]:
@@ -61,4 +86,6 @@ def skill_metrics(df: pd.DataFrame) -> dict[str, float]:
         tag = f"{row.lead_h:g}h".replace(".", "p")
         out[f"forecast_rmse_{tag}"] = float(row.model_rmse_mps)
         out[f"persistence_rmse_{tag}"] = float(row.persistence_rmse_mps)
+        if "forecast_rmse_mps" in df.columns:
+            out[f"forecast_only_rmse_{tag}"] = float(row.forecast_rmse_mps)
     return out

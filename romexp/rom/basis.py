@@ -70,4 +70,4 @@ class ModalBasis:
     def measurement_matrix(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(ybar, C): stacked mean (2p,) and C (2p, r) of (u, v) at each position, rows (u1, v1, u2, ...)."""
         mean, modes = self.horizontal_at(points)
-        return mean.reshape(-1), modes.reshape(-1, self.n_modes)
+        return mean.reshape(-1), modes.reshape(mean.size, self.n_modes)

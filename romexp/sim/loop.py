@@ -1,6 +1,6 @@
 """The closed loop (paper Sec. III-IV): estimate, forecast, plan, apply the first input.
 
-At each sampling instant t_k = k dt, k = 0..K-1:
+At each sampling instant t_k = t0 + k dt, k = 0..K-1 (t0 the test span's first time):
 1. sensors (fixed ones and, optionally, the agent) measure the TRUE horizontal wind plus
    Gaussian noise; y = measurement - ubar(x_s), C = modes at x_s;
 2. the estimator assimilates it: a_hat_k;
@@ -9,6 +9,16 @@ At each sampling instant t_k = k dt, k = 0..K-1:
    back to the previous plan shifted by one step, else to u = 0, and counts a solver failure;
 5. u_k = clip(plan[0], +-u_max) is applied for dt while the agent is advected by the TRUE
    wind (RK4 with ``scenario.substeps`` substeps; altitude kept within bounds).
+With a flow model anchored on a forecast (``model.anchored``, ``romexp.rom.anchored``) and a test
+span carrying a forecast f, the estimation side works on the forecast ERROR e = v_true - f:
+the measurement at a sensor minus the forecast there, minus ebar, is C a + noise (trilinear
+sampling is linear, so this is exact), the oracle gets the projection of e, and the field RMSE
+is v_true vs f + ebar + Phi a_hat; the agent still moves in the TRUE wind; the planner works on
+``model.planning_basis(test)`` (forecast modes + error modes, built once per run) with
+coefficients [c(t_k + i dt), a_hat forecast] (``romexp.rom.planning_basis``), and the predicted
+wind at the agent (gamma_bar) is f + ebar + Phi a_hat. A model with no modes (the forecast
+alone) needs no estimation: the estimator is not called. Models that are not anchored ignore
+a forecast in the data.
 Leaving the horizontal data domain is allowed: the wind is then read at the nearest face of
 the grid box and the step is flagged out of domain.
 
@@ -35,7 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from romexp.data.contract import FlowData
+from romexp.data.contract import FlowData, require_forecast
 from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
@@ -106,12 +116,24 @@ def _fallback(prev: PlanResult | None, n: int) -> np.ndarray:
     return np.zeros(n)
 
 
-def planning_context(model: FlowModel, scenario: Scenario, n_steps: int, truth: xr.Dataset | None = None) -> PlanningContext:
-    """What a planner needs from a fitted flow model and a scenario."""
+def planning_context(model: FlowModel, scenario: Scenario, n_steps: int, truth: xr.Dataset | None = None,
+                     basis=None, t0: float = 0.0) -> PlanningContext:
+    """What a planner needs from a fitted flow model and a scenario (``basis``: the planning
+    basis when it is not the model's, e.g. an anchored model's; ``t0``: the time of step 0, s)."""
     z_lo, z_hi = scenario.altitude_bounds(model.basis_.grid)
-    return PlanningContext(basis=model.basis_, dt=scenario.dt, n_steps=n_steps, target=scenario.target(),
-                           z_min=z_lo, z_max=z_hi, u_max=scenario.u_max_mps,
-                           radius=scenario.radius_km * 1000.0, truth=truth)
+    return PlanningContext(basis=model.basis_ if basis is None else basis, dt=scenario.dt, n_steps=n_steps,
+                           target=scenario.target(), z_min=z_lo, z_max=z_hi, u_max=scenario.u_max_mps,
+                           radius=scenario.radius_km * 1000.0, truth=truth, t0=float(t0))
+
+
+def anchoring(model: FlowModel, test: xr.Dataset):
+    """(forecast wind, planning basis) of an anchored model on ``test``, else (None, None)."""
+    if not getattr(model, "anchored", False):
+        return None, None
+    from romexp.rom.anchored import MISSING_FORECAST
+
+    require_forecast(test, "test span", MISSING_FORECAST)
+    return TrueWind(test, model.basis_.components, forecast=True), model.planning_basis(test)
 
 
 def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, planner: Planner,
@@ -127,14 +149,18 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
     grid = basis.grid
     scenario.check_domain(grid)
     wind = TrueWind(data.test, basis.components)
+    ref, pbasis = anchoring(model, data.test)
+    t0 = float(wind.times[0])
     dt, K = scenario.dt, scenario.n_steps
     N = scenario.horizon_steps(planner.horizon_h)
     z_lo, z_hi = scenario.altitude_bounds(grid)
     sensors = scenario.sensor_positions(grid)
-    planner.setup(planning_context(model, scenario, N, data.test))
+    planner.setup(planning_context(model, scenario, N, data.test,
+                                   basis=None if pbasis is None else pbasis.basis, t0=t0))
 
     r = basis.n_modes
-    estimator.reset(model, np.zeros(r), initial_covariance(basis), dt)
+    if r:
+        estimator.reset(model, np.zeros(r), initial_covariance(basis), dt)
     blowups0 = getattr(model, "n_blowups_", 0)
 
     x = np.empty((K + 1, 3))
@@ -150,22 +176,24 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
     t_start = time.perf_counter()
     with _single_thread_blas():
         if truth == "tabulated":
-            sim = _TabulatedTruth(wind, basis, sensors, scenario.agent_is_sensor)
+            sim = _TabulatedTruth(wind, basis, sensors, scenario.agent_is_sensor, ref)
         elif truth == "direct":
-            sim = _DirectTruth(wind, basis, sensors, scenario.agent_is_sensor)
+            sim = _DirectTruth(wind, basis, sensors, scenario.agent_is_sensor, ref)
         else:
             raise ValueError(f"truth={truth!r}: 'tabulated' or 'direct'")
         for k in iterator:
-            t = k * dt
+            t = t0 + k * dt
             y_true, ybar, C, pos, v_agent = sim.observe(x[k], t)
             y = y_true + scenario.noise_mps * rng.standard_normal(y_true.size)
             a_true = sim.coeffs(t)
             obs = Observation(t=t, positions=pos, y=y - ybar, C=C, noise_std=scenario.noise_mps,
                               truth_coeffs=a_true if uses_truth else None)
-            a_hat = estimator.step(obs)
+            a_hat = estimator.step(obs) if r else np.zeros(0)
             if not np.all(np.isfinite(a_hat)):
                 a_hat = np.zeros(r)
             coeffs = model.forecast(a_hat, dt, N)
+            if pbasis is not None:
+                coeffs = pbasis.coeffs(t, dt, coeffs)
             tic = time.perf_counter()
             try:
                 res = planner.plan(x[k].copy(), t, coeffs)
@@ -179,14 +207,14 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
             prev = res
             plans.append(res.u.copy())
             u = float(np.clip(res.u[0], -scenario.u_max_mps, scenario.u_max_mps))
-            vp = sim.predicted_wind(x[k], a_hat)
+            vp = sim.predicted_wind(x[k], a_hat, t)
             x[k + 1] = sim.advance(x[k], u, t, dt, scenario.substeps, z_lo, z_hi, scenario.advect_vertical, v_agent)
             for key, val in (("u", u), ("vt", v_agent), ("vp", vp), ("rmse", sim.rmse(a_hat, t)),
                              ("st", solve_time), ("ok", ok), ("ah", a_hat), ("at", a_true)):
                 rec[key].append(val)
     wall = time.perf_counter() - t_start
     return ClosedLoopResult(
-        t=np.arange(K + 1) * dt, x=x, u=np.array(rec["u"]), v_true=np.array(rec["vt"]),
+        t=t0 + np.arange(K + 1) * dt, x=x, u=np.array(rec["u"]), v_true=np.array(rec["vt"]),
         v_pred=np.array(rec["vp"]), field_rmse=np.array(rec["rmse"]), solve_time=np.array(rec["st"]),
         success=np.array(rec["ok"], bool), in_domain=grid.contains(x), a_hat=np.array(rec["ah"]),
         a_true=np.array(rec["at"]), target=scenario.target(), radius=scenario.radius_km * 1000.0,
@@ -195,26 +223,41 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
 
 
 class _DirectTruth:
-    """The reference: every quantity from the full true field at t, as written in the paper."""
+    """The reference: every quantity from the full true field at t, as written in the paper.
 
-    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool):
+    With a forecast ``ref`` (anchored model) the estimation side sees the error v_true - f."""
+
+    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool,
+                 ref: TrueWind | None = None):
         self.wind, self.basis, self.sensors, self.agent = wind, basis, sensors, agent_is_sensor
+        self.ref = ref
         self.iu, self.iv = basis.component_index("u"), basis.component_index("v")
+
+    def _field(self, t: float) -> np.ndarray:
+        """The field the basis describes at t: the truth, or its forecast error."""
+        f = self.wind.field(t)
+        return f if self.ref is None else f - self.ref.field(t)
 
     def observe(self, xk: np.ndarray, t: float):
         pos = np.vstack([self.sensors, xk[None]]) if self.agent else self.sensors
         meas = self.wind.at(pos, t)
+        if self.ref is not None:
+            meas = meas - self.ref.at(pos, t)
         y_true = np.column_stack([meas[:, self.iu], meas[:, self.iv]]).reshape(-1)
         ybar, C = self.basis.measurement_matrix(pos)
         return y_true, ybar, C, pos, self.wind.velocity3(xk[None], t)[0]
 
     def coeffs(self, t: float) -> np.ndarray:
-        return self.basis.project(self.wind.field(t))
+        return self.basis.project(self._field(t))
 
     def rmse(self, a_hat: np.ndarray, t: float) -> float:
-        return horizontal_rmse(self.basis, a_hat, self.wind.field(t))
+        return horizontal_rmse(self.basis, a_hat, self._field(t))
 
-    def predicted_wind(self, xk: np.ndarray, a_hat: np.ndarray) -> np.ndarray:
+    def predicted_wind(self, xk: np.ndarray, a_hat: np.ndarray, t: float) -> np.ndarray:
+        vp = self._predicted_error(xk, a_hat)
+        return vp if self.ref is None else vp + self.ref.velocity3(xk[None], t)[0]
+
+    def _predicted_error(self, xk: np.ndarray, a_hat: np.ndarray) -> np.ndarray:
         basis = self.basis
         mean_p, modes_p = basis.horizontal_at(xk[None])
         vp = np.zeros(3)
@@ -246,9 +289,12 @@ def _stencil(axes: tuple, p) -> tuple[np.ndarray, np.ndarray]:
 class _TabulatedTruth:
     """The fast path: per-snapshot tables interpolated in time (exact; module docstring)."""
 
-    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool):
+    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool,
+                 ref: TrueWind | None = None):
         self.wind, self.basis, self.agent = wind, basis, agent_is_sensor
-        F = wind.fields  # (T, nc, z, y, x)
+        self.ref = ref
+        Fv = wind.fields  # (T, nc, z, y, x): the truth, which moves the agent
+        F = Fv if ref is None else Fv - ref.fields  # what the basis describes (truth or error)
         T = F.shape[0]
         r = basis.n_modes
         comps = tuple(basis.components)
@@ -259,7 +305,7 @@ class _TabulatedTruth:
         w = (basis.grid.cell_volume / basis.grid.volume).reshape(-1)
         d = (basis.mean[[iu, iv]][None] - F[:, [iu, iv]]).reshape(T, 2, -1)
         dw = d * w
-        Ph = basis.modes[:, [iu, iv]].reshape(r, 2, -1)
+        Ph = basis.modes[:, [iu, iv]].reshape(r, 2, d.shape[-1])
         self.Dnn = np.einsum("tcg,tcg->t", dw, d)
         self.Dn1 = np.einsum("tcg,tcg->t", dw[:-1], d[1:]) if T > 1 else np.zeros(0)
         self.P = np.einsum("tcg,rcg->tr", dw, Ph)
@@ -276,7 +322,8 @@ class _TabulatedTruth:
         bg = basis.grid
         self.axes_b = (bg.x.tolist(), bg.y.tolist(), bg.z.tolist())
         self.same_grid = self.axes_t == self.axes_b
-        self.Ft = F.reshape(T, len(comps), -1)
+        self.Ft = Fv.reshape(T, len(comps), -1)
+        self.Fr = None if ref is None else ref.fields.reshape(T, len(comps), -1)
         self.slot = [("u", "v", "w").index(c) for c in comps]
         # basis values per grid point: rows (G, nc * (r + 1)): [mean, mode 1..r] per component
         E = np.concatenate([basis.mean[None], basis.modes], axis=0).reshape(r + 1, len(comps), -1)
@@ -303,12 +350,13 @@ class _TabulatedTruth:
         total = dd + 2.0 * float(a @ p) + float(a @ self.G @ a)
         return float(np.sqrt(max(total, 0.0) / 2.0))
 
-    def truth3(self, p, t: float) -> np.ndarray:
-        """velocity3 of the truth at one point (3,)."""
+    def truth3(self, p, t: float, fields: np.ndarray | None = None) -> np.ndarray:
+        """velocity3 of the truth (or of ``fields``, e.g. the forecast) at one point (3,)."""
+        F = self.Ft if fields is None else fields
         idx, w = _stencil(self.axes_t, p)
         i, j, s = self._bracket(t)
-        vi = self.Ft[i][:, idx] @ w
-        v = vi if s == 0.0 else (1 - s) * vi + s * (self.Ft[j][:, idx] @ w)
+        vi = F[i][:, idx] @ w
+        v = vi if s == 0.0 else (1 - s) * vi + s * (F[j][:, idx] @ w)
         out = np.zeros(3)
         out[self.slot] = v
         return out
@@ -329,19 +377,20 @@ class _TabulatedTruth:
         if not self.agent:
             return yf.copy(), self.ybar_f, self.C_f, self.sensors, v_agent
         b = self._basis_at(xk)
-        y_true = np.concatenate([yf, v_agent[:2]])
+        y_agent = v_agent[:2] if self.Fr is None else v_agent[:2] - self.truth3(xk, t, self.Fr)[:2]
+        y_true = np.concatenate([yf, y_agent])
         ybar = np.concatenate([self.ybar_f, b[[self.iu, self.iv], 0]])
         C = np.vstack([self.C_f, b[[self.iu, self.iv], 1:]])
         return y_true, ybar, C, np.vstack([self.sensors, xk[None]]), v_agent
 
-    def predicted_wind(self, xk: np.ndarray, a_hat: np.ndarray) -> np.ndarray:
+    def predicted_wind(self, xk: np.ndarray, a_hat: np.ndarray, t: float) -> np.ndarray:
         b = self._basis_at(xk)
         vp = np.zeros(3)
         vp[0] = b[self.iu, 0] + b[self.iu, 1:] @ a_hat
         vp[1] = b[self.iv, 0] + b[self.iv, 1:] @ a_hat
         if self.iw is not None:
             vp[2] = b[self.iw, 0] + b[self.iw, 1:] @ a_hat
-        return vp
+        return vp if self.Fr is None else vp + self.truth3(xk, t, self.Fr)
 
     def advance(self, xk, u, t, dt, n_sub, z_lo, z_hi, vertical, v_first=None):
         """RK4 as ``_advance``, the first stage from ``v_first`` (the truth at (x_k, t))."""

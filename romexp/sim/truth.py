@@ -2,6 +2,8 @@
 
 Linear in time between snapshots (clamped to the span's ends), trilinear in space (clamped to
 the grid box): v_true(x, t). Arrays are held as (time, component, z, y, x) in m/s.
+``TrueWind(ds, components, forecast=True)`` reads the span's forecast (``forecast_u``, ...)
+instead, interpolated the same way: the closed loop subtracts it to measure the forecast error.
 """
 
 from __future__ import annotations
@@ -9,17 +11,17 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from romexp.data.contract import stack_velocity
+from romexp.data.contract import forecast_fields, stack_velocity
 from romexp.data.grid import Grid
 from romexp.data.interp import TrilinearWeights
 
 
 class TrueWind:
-    def __init__(self, ds: xr.Dataset, components: tuple[str, ...]):
+    def __init__(self, ds: xr.Dataset, components: tuple[str, ...], forecast: bool = False):
         self.grid = Grid.from_dataset(ds)
         self.components = components
         self.times = np.asarray(ds["time"].values, float)
-        self.fields = stack_velocity(ds, components)
+        self.fields = forecast_fields(ds, components) if forecast else stack_velocity(ds, components)
 
     def _bracket(self, t: float) -> tuple[int, int, float]:
         ts = self.times

@@ -30,6 +30,17 @@ test_hours: 36.0
 gap_h: 24.0
 snapshot_dt_min: 60.0
 seed: 0                     # the initial perturbation
+# identical-twin forecast beside the truth (off: the paper's data; +experiment=twin turns it on):
+# restarted every forecast_every_h from the truth + a seeded divergence-free perturbation
+# (|k| <= forecast_perturbation_kmax, horizontal RMS forecast_init_error_mps) and run with
+# relative model errors in viscosity and forcing amplitude; ~+50 % generation time when on
+forecast: false
+forecast_every_h: 24.0
+forecast_init_error_mps: 1.0
+forecast_perturbation_kmax: 3
+forecast_viscosity_error: 0.0   # nu_forecast = nu (1 + this)
+forecast_forcing_error: 0.0     # F_forecast = F (1 + this)
+forecast_seed: 1                # seeds the forecast perturbations
 cache_dir: ${oc.env:ROMEXP_CACHE_DIR,outputs/cache}
 use_cache: true
 progress: true
