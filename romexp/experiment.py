@@ -103,9 +103,12 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
             if (run_dir / name).exists():
                 tracker.log_artifact(run_dir / name)
         if cfg.get("figures", True):
+            from romexp.data.contract import error_dataset, has_forecast
             from romexp.plots import figures_for_run
 
-            for fig in figures_for_run(result, model.basis_, TrueWind(data.test, model.basis_.components),
+            shown = error_dataset(data.test) if getattr(model, "anchored", False) and has_forecast(data.test) \
+                else data.test   # an anchored model's basis describes the forecast error
+            for fig in figures_for_run(result, model.basis_, TrueWind(shown, model.basis_.components),
                                        run_dir / "figures", skill_df=skill):
                 tracker.log_artifact(fig, "figures")
         if not quiet:

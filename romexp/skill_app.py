@@ -5,7 +5,8 @@
 
 Same configuration as ``romexp`` (data, flow_model, tracking, skill.*). Fits the model on the
 training span, scores its forecasts on the test span against persistence
-(``romexp.metrics.forecast_skill``), prints the table, writes forecast_skill.csv and the plot
+(``romexp.metrics.forecast_skill``; for a model anchored on a forecast also against the forecast
+alone and persistence of the forecast error), prints the table, writes forecast_skill.csv and the plot
 into the run directory and logs them as an MLflow run tagged ``romexp.kind=skill``.
 """
 
@@ -57,6 +58,9 @@ def run_skill(cfg: DictConfig, run_dir: Path, flow_model_name: str = "flow_model
         for f in ("forecast_skill.csv", "fig_forecast_skill.png", "metrics.json"):
             tracker.log_artifact(run_dir / f)
         print(f"forecast skill of {flow_model_name} ({model.basis_.n_modes} modes), field RMSE (m/s):")
+        if "forecast_rmse_mps" in df.columns:
+            print("anchored on the forecast: model = forecast + ROM of its error, persistence = forecast + "
+                  "frozen error, forecast_rmse = the forecast alone")
         print(df.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
         status = "FINISHED"
         return metrics

@@ -27,7 +27,7 @@ Identical-twin forecast (``forecast=True``; off by default, the data are then un
     The way data-assimilation studies make a forecast with a known truth: at every issue
     time (the first snapshot of the train and of the test span, then every
     ``forecast_every_h``) the forecast restarts from the truth plus a seeded random
-    divergence-free perturbation (Fourier modes |k_i| <= ``forecast_perturbation_kmax``,
+    divergence-free perturbation (Fourier modes 0 < |k_i| <= ``forecast_perturbation_kmax``,
     horizontal RMS ``forecast_init_error_mps``), and is run by the same solver with model error:
     ν̂_f = ν̂ (1 + ``forecast_viscosity_error``), F̂_f = F̂ (1 + ``forecast_forcing_error``). So its
     error is the perturbation at lead 0 and grows with lead time, then resets at the next issue.
@@ -221,7 +221,7 @@ class NavierStokesSource:
     forecast: bool = False
     forecast_every_h: float = 24.0
     forecast_init_error_mps: float = 1.0
-    forecast_perturbation_kmax: int = 3
+    forecast_perturbation_kmax: int = 1
     forecast_viscosity_error: float = 0.0
     forecast_forcing_error: float = 0.0
     forecast_seed: int = 1
@@ -475,6 +475,7 @@ class _Twin:
         self.rng = np.random.default_rng((int(src.seed), int(src.forecast_seed), 24))
         km = int(src.forecast_perturbation_kmax)
         self.mask = ((np.abs(grid.kz) <= km) & (np.abs(grid.ky) <= km) & (np.abs(grid.kx) <= km)).astype(float)
+        self.mask[0, 0, 0] = 0.0   # no uniform offset: the domain-mean wind is conserved, never an error
         self.amp, self.vf = float(src.forecast_init_error_mps), sc.velocity_factors
         self.uf: np.ndarray | None = None
         self.snaps: dict[str, list[np.ndarray]] = {"train": [], "test": []}

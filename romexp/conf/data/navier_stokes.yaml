@@ -37,7 +37,7 @@ seed: 0                     # the initial perturbation
 forecast: false
 forecast_every_h: 24.0
 forecast_init_error_mps: 1.0
-forecast_perturbation_kmax: 3
+forecast_perturbation_kmax: 1
 forecast_viscosity_error: 0.0   # nu_forecast = nu (1 + this)
 forecast_forcing_error: 0.0     # F_forecast = F (1 + this)
 forecast_seed: 1                # seeds the forecast perturbations
