@@ -8,6 +8,13 @@ A run composes one of each role:
 - ``Planner`` (romexp.planners): ``setup(context)`` once per run, then
   ``plan(x0, t, coeffs) -> PlanResult`` at every sampling instant.
 Units are SI (``romexp.conventions``).
+
+Forecast-anchored flow models (``romexp.rom.anchored``) set ``anchored = True``: their basis
+and state describe the forecast ERROR (truth - forecast), the closed loop feeds the estimator
+error measurements, and the planner's ``PlanningContext.basis`` is then the planning basis
+(forecast modes of the test span + error modes, ``romexp.rom.planning_basis``) with ``coeffs``
+= [forecast coefficients, error forecast] per horizon step. Optional statistics of a fitted
+model: ``coeff_cov_`` (r, r) and ``residual_cov(dt) -> (r, r)`` in m2 s-2 (P0 and Q).
 """
 
 from __future__ import annotations
@@ -25,7 +32,10 @@ if TYPE_CHECKING:
 
 @runtime_checkable
 class FlowModel(Protocol):
-    """A reduced-order wind model on a modal basis (coefficients ``a`` in m/s)."""
+    """A reduced-order wind model on a modal basis (coefficients ``a`` in m/s).
+
+    Optional: ``anchored`` (bool, default False: the model adds to a forecast in the data and
+    needs one), ``coeff_cov_`` and ``residual_cov(dt)`` (module docstring)."""
 
     basis_: "ModalBasis"
 
@@ -82,7 +92,10 @@ class PlanningContext:
     """What a planner may build on, once per run.
 
     ``dt`` is the sampling step (s) and ``n_steps`` the horizon N; positions are (x, y, z) in
-    m; ``truth`` is the held-out test dataset (only oracle planners may read it).
+    m; ``truth`` is the held-out test dataset (only oracle planners may read it); ``t0`` (s)
+    the time of the loop's step 0 (the test span's first time): plan(t) is called at
+    t = t0 + k dt. ``basis`` is what ``coeffs`` are on: the model's basis, or for an anchored
+    model the planning basis (mean + modes @ coeffs is the predicted wind; not orthonormal).
     """
 
     basis: "ModalBasis"
@@ -120,4 +133,5 @@ class Planner(Protocol):
     def setup(self, context: PlanningContext) -> None: ...
 
     def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
-        """Plan from position ``x0`` at time ``t`` (s) given forecast ``coeffs`` (N + 1, r)."""
+        """Plan from position ``x0`` at time ``t`` (s) given forecast ``coeffs`` (N + 1, r) on
+        ``context.basis`` (row i at t + i dt)."""
