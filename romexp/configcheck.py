@@ -86,6 +86,9 @@ def check_node(group: str, node: DictConfig) -> None:
             if takes_kwargs:
                 continue
             raise ConfigTypeError(f"{group}.{key}: not a parameter of {cls.__name__}; valid keys: {', '.join(valid)}")
+        if isinstance(value, dict) and "_target_" in value:  # a nested component: check it as its own node
+            check_node(f"{group}.{key}", node[key])
+            continue
         hint = hints.get(key, params[key].annotation)
         if _fits(value, hint) is False:
             raise ConfigTypeError(f"{group}.{key}={value!r}: expected {_describe(hint)} "

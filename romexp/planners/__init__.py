@@ -8,7 +8,8 @@
 """
 
 from romexp.planners.baselines import GreedyPlanner, HoldPlanner
-from romexp.planners.mpc import RTIPlanner, SQPPlanner
+from romexp.planners.rti import RTIPlanner
+from romexp.planners.sqp import SQPPlanner
 from romexp.planners.oracle import OraclePlanner
 from romexp.planners.wind import WindInterpolant
 

@@ -18,7 +18,7 @@ import numpy as np
 from romexp.data.contract import stack_velocity
 from romexp.data.grid import Grid
 from romexp.interfaces import PlanningContext, PlanResult
-from romexp.planners.mpc import SQPPlanner
+from romexp.planners.sqp import SQPPlanner
 from romexp.planners.wind import WindInterpolant
 from romexp.rom.pod import fit_pod
 

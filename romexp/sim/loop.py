@@ -39,7 +39,7 @@ from romexp.data.contract import FlowData
 from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
-from romexp.planners.mpc import _single_thread_blas
+from romexp.threads import single_thread_blas as _single_thread_blas
 from romexp.sim.scenario import Scenario
 from romexp.sim.truth import TrueWind
 

@@ -1,14 +1,24 @@
-"""SQP and RTI altitude planners (romexp.planners.mpc) on hand-made two-layer winds."""
+"""SQP and RTI altitude planners (romexp.planners.sqp / rti / base / condensed) on hand-made two-layer winds."""
 
 from __future__ import annotations
 
+import inspect
+from pathlib import Path
+
+import casadi as ca
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
+import romexp
 from romexp.data.grid import Grid
 from romexp.interfaces import PlanningContext, Planner, PlanResult
-from romexp.planners.mpc import RTIPlanner, SQPPlanner
+from romexp.planners import OraclePlanner, RTIPlanner, SQPPlanner
+from romexp.planners.base import MPCBase
+from romexp.planners.qp.ipm import CumsumIPM
 from romexp.rom.basis import ModalBasis
+
+CONF = Path(romexp.__file__).parent / "conf" / "planner"
 
 DT = 600.0
 N = 12
@@ -66,10 +76,65 @@ def numpy_euler(planner, x0, u, C):
     return np.array(x)
 
 
-def test_protocol_and_config_defaults():
-    p = SQPPlanner()
-    assert isinstance(p, Planner) and p.horizon_h == 6.0
-    assert isinstance(RTIPlanner(), Planner)
+def _defaults(cls) -> dict:
+    return {k: p.default for k, p in inspect.signature(cls.__init__).parameters.items() if k != "self"}
+
+
+@pytest.mark.parametrize("name, cls", [("sqp", SQPPlanner), ("rti", RTIPlanner), ("oracle", OraclePlanner)])
+def test_constructor_defaults_are_the_shipped_yaml(name, cls):
+    """Every key of romexp/conf/planner/<name>.yaml equals the class default, and every
+    parameter is in the yaml (so the yaml documents the whole signature)."""
+    cfg = OmegaConf.to_container(OmegaConf.load(CONF / f"{name}.yaml"))
+    assert cfg.pop("_target_").rsplit(".", 1)[-1] == cls.__name__
+    qp = cfg.pop("qp")
+    defaults = _defaults(cls)
+    assert set(cfg) | {"qp"} == set(defaults)
+    assert cfg == {k: v for k, v in defaults.items() if k != "qp"}
+    # the nested QP component: the default shorthand "ipm" is CumsumIPM with its defaults
+    assert defaults["qp"] == "ipm" and qp.pop("_target_") == "romexp.planners.qp.ipm.CumsumIPM"
+    assert qp == _defaults(CumsumIPM)
+    p = cls()
+    assert isinstance(p, Planner) and isinstance(p.qp, CumsumIPM)
+    assert (p.qp.tol, p.qp.max_iter) == (qp["tol"], qp["max_iter"])
+
+
+def test_subclasses_declare_only_their_own_defaults():
+    """The shared parameters live once in MPCBase (whose defaults are SQP's); RTI redeclares
+    only n_levels and adds its own two."""
+    base = _defaults(MPCBase)
+    sqp, rti = _defaults(SQPPlanner), _defaults(RTIPlanner)
+    assert {k: sqp[k] for k in base} == base
+    assert {k for k in base if rti[k] != base[k]} == {"n_levels"}
+    assert set(rti) - set(base) == {"rti_iter", "first_hessian"}
+    assert set(sqp) - set(base) == {"multistart_every", "n_screen", "warm_max_iter"}
+    assert "n_levels" in RTIPlanner.__dict__["__annotations__"] and "w_p" not in RTIPlanner.__dict__["__annotations__"]
+    with pytest.raises(NotImplementedError):  # the base is not a planner by itself
+        MPCBase()._solve(None, None)
+
+
+@pytest.mark.parametrize("cls, kw, match", [
+    (SQPPlanner, {"n_starts": 4}, r"n_starts must be an integer in 0\.\.3, got 4"),
+    (SQPPlanner, {"n_starts": 1.5}, r"n_starts must be an integer"),
+    (SQPPlanner, {"horizon_h": 0.0}, r"horizon_h must be a finite number > 0"),
+    (SQPPlanner, {"w_u": -0.1}, r"w_u must be a finite number >= 0"),
+    (SQPPlanner, {"tol": 0}, r"tol must be a finite number > 0"),
+    (SQPPlanner, {"tol_cost": float("nan")}, r"tol_cost must be a finite number"),
+    (SQPPlanner, {"max_iter": 0}, r"max_iter must be an integer >= 1"),
+    (SQPPlanner, {"spline_degree": 4}, r"spline_degree must be an integer in 1\.\.3"),
+    (SQPPlanner, {"length_scale_km": -1.0}, r"length_scale_km must be"),
+    (SQPPlanner, {"hessian": "newton"}, r"hessian must be one of exact, vertical, gauss-newton"),
+    (SQPPlanner, {"multistart_every": 0}, r"multistart_every must be an integer >= 1"),
+    (SQPPlanner, {"n_screen": -1}, r"n_screen must be an integer >= 0"),
+    (SQPPlanner, {"warm_max_iter": 0}, r"warm_max_iter must be an integer >= 1"),
+    (SQPPlanner, {"n_levels": -1}, r"n_levels must be an integer >= 0"),
+    (SQPPlanner, {"qp": "ipn"}, r"qp='ipn': not a QP solver; use one of ipm, qpoases, daqp, osqp, proxqp"),
+    (SQPPlanner, {"qp": 3}, r"qp=3: not a QP solver"),
+    (RTIPlanner, {"rti_iter": 0}, r"rti_iter must be an integer >= 1"),
+    (RTIPlanner, {"first_hessian": "gn"}, r"first_hessian must be one of"),
+])
+def test_constructors_refuse_bad_values_naming_the_key(cls, kw, match):
+    with pytest.raises(ValueError, match=match):
+        cls(**kw)
 
 
 @pytest.mark.parametrize("target_x, climbs", [(2e5, True), (-2e5, False)])
@@ -126,31 +191,43 @@ def test_time_varying_forecast_rows_are_used_in_order():
         np.testing.assert_allclose(res.x, numpy_euler(p, x0, res.u, C), atol=1e-3)
 
 
-def test_gradient_and_exact_hessian_match_finite_differences():
+def test_gradient_and_exact_hessian_match_finite_differences(monkeypatch):
     p = make(basis=two_layer_basis(in_mode=True), n=8)
+    P = p.problem_
     rng = np.random.default_rng(3)
     x0n = np.array([0.3, -0.2, 0.45])
     A = rng.uniform(-1, 1, (2, 8))
     u = rng.uniform(-0.5, 0.5, 8)
-    X, f = p._rollout(x0n, u, A)
-    grad, _ = p._qp_data(X, u, A, "gauss-newton")
+    X, f = P.rollout(x0n, u, A)
+    grad, H_gn = P.gradient_hessian(X, u, A, "gauss-newton")
     h = 1e-6
-    fd = np.array([(p._rollout(x0n, u + h * e, A)[1] - p._rollout(x0n, u - h * e, A)[1]) / (2 * h) for e in np.eye(8)])
+    fd = np.array([(P.rollout(x0n, u + h * e, A)[1] - P.rollout(x0n, u - h * e, A)[1]) / (2 * h) for e in np.eye(8)])
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-8)
-    # exact Hessian (before clipping) by central differences of the gradient
-    p2 = make(basis=two_layer_basis(in_mode=True), n=8)
-    Hfd = np.array([(p2._qp_data(*_roll(p2, x0n, u + h * e, A), A, "gauss-newton")[0]
-                     - p2._qp_data(*_roll(p2, x0n, u - h * e, A), A, "gauss-newton")[0]) / (2 * h) for e in np.eye(8)])
-    _, H = p2._qp_data(X, u, A, "exact")
-    w = np.linalg.eigvalsh(0.5 * (Hfd + Hfd.T))
-    if w.min() > 1e-6:  # convex here: clipping is inactive, so they must agree
-        np.testing.assert_allclose(H, 0.5 * (Hfd + Hfd.T), rtol=1e-4, atol=1e-6)
-    else:
-        assert np.all(np.linalg.eigvalsh(H) > 0)
+    # exact Hessian by central differences of the gradient; the eigenvalue clipping is switched
+    # off so the exact curvature itself is compared, whatever the sign of its eigenvalues
+    Hfd = np.array([(P.gradient_hessian(*_roll(P, x0n, u + h * e, A), A, "gauss-newton")[0]
+                     - P.gradient_hessian(*_roll(P, x0n, u - h * e, A), A, "gauss-newton")[0]) / (2 * h)
+                    for e in np.eye(8)])
+    Hfd = 0.5 * (Hfd + Hfd.T)
+    monkeypatch.setattr("romexp.planners.condensed.convexify", lambda H: H)
+    _, H = P.gradient_hessian(X, u, A, "exact")
+    assert np.linalg.norm(Hfd - H_gn) > 1e-2 * np.linalg.norm(Hfd)  # the curvature term matters here
+    np.testing.assert_allclose(H, Hfd, rtol=1e-4, atol=1e-6 * np.abs(Hfd).max())
 
 
-def _roll(p, x0n, u, A):
-    X, _ = p._rollout(x0n, u, A)
+def test_convexify_clips_only_what_is_needed():
+    from romexp.planners.condensed import convexify
+
+    rng = np.random.default_rng(0)
+    V = np.linalg.qr(rng.standard_normal((6, 6)))[0]
+    pd = (V * np.array([1.0, 2, 3, 4, 5, 6])) @ V.T
+    assert convexify(pd) is pd  # positive definite: returned as it is
+    H = convexify((V * np.array([-2.0, -1e-3, 0.5, 1, 2, 3])) @ V.T)
+    np.testing.assert_allclose(np.linalg.eigvalsh(H), [3e-8, 3e-8, 0.5, 1, 2, 3], rtol=1e-6, atol=1e-12)
+
+
+def _roll(P, x0n, u, A):
+    X, _ = P.rollout(x0n, u, A)
     return X, u
 
 
@@ -224,32 +301,45 @@ def test_rti_follows_the_right_layer_in_a_nominal_closed_loop():
     assert res.cost == pytest.approx(sqp.cost, rel=0.05)  # RTI tracks the converged solution
 
 
+def _casadi_stage_functions(p):
+    """CasADi references of the stage Jacobian d(dv)/dx~ (2x3) and of lambda . d2(dv)/dx~2, mapped over N."""
+    L, Hz, N = p.L, p.Hz, p.N
+    xs, a, lam = ca.SX.sym("x", 3), ca.SX.sym("a", p.r), ca.SX.sym("lam", 2)
+    dv = (p.dt / L) * p.wind.function(ca.vertcat(L * xs[0], L * xs[1], p.z_min + Hz * xs[2]), a)
+    jac = ca.Function("wind_jac", [xs, a], [ca.jacobian(dv, xs)]).map(N)
+    exact = ca.Function("curv_exact", [xs, a, lam], [ca.hessian(ca.dot(lam, dv), xs)[0]]).map(N)
+    vert = ca.Function("curv_vertical", [xs, a, lam], [ca.jacobian(ca.jacobian(ca.dot(lam, dv), xs[2]), xs[2])]).map(N)
+    return jac, {"exact": exact, "vertical": vert}
+
+
 def _qp_data_reference(p, X, u, A, hess):
     """The original formulation: CasADi stage Jacobian and curvature, loop recursions, eigh clipping."""
+    P = p.problem_
     N, c = p.N, p.c
-    D = np.asarray(p._casadi_jacobian()(X[:, :N], A)).reshape(2, N, 3).transpose(1, 0, 2)
+    jac, curv = _casadi_stage_functions(p)
+    D = np.asarray(jac(X[:, :N], A)).reshape(2, N, 3).transpose(1, 0, 2)
     S = np.zeros((N + 1, 3, N))
     for i in range(N):
         S[i + 1, :2] = S[i, :2] + D[i] @ S[i]
         S[i + 1, 2] = S[i, 2]
         S[i + 1, 2, i] = c
-    e = X[:2] - p.target_n[:, None]
+    e = X[:2] - P.target_n[:, None]
     Sh = S[:, :2, :]
-    grad = 2.0 * np.einsum("ikn,ik->n", Sh, (p.q[:, None] * e.T)) + 2.0 * p.ru * u
-    Q2 = (np.sqrt(p.q)[:, None, None] * Sh).reshape(2 * (N + 1), N)
-    H = 2.0 * (Q2.T @ Q2) + 2.0 * p.ru * np.eye(N)
+    grad = 2.0 * np.einsum("ikn,ik->n", Sh, (P.q[:, None] * e.T)) + 2.0 * P.ru * u
+    Q2 = (np.sqrt(P.q)[:, None, None] * Sh).reshape(2 * (N + 1), N)
+    H = 2.0 * (Q2.T @ Q2) + 2.0 * P.ru * np.eye(N)
     if hess == "gauss-newton":
         return grad, H
     lam = np.zeros((N + 1, 3))
-    lam[N, :2] = 2.0 * p.q[N] * e[:, N]
+    lam[N, :2] = 2.0 * P.q[N] * e[:, N]
     for i in range(N - 1, 0, -1):
         lam[i] = lam[i + 1] + np.r_[D[i].T @ lam[i + 1, :2]]
-        lam[i, :2] += 2.0 * p.q[i] * e[:, i]
+        lam[i, :2] += 2.0 * P.q[i] * e[:, i]
     if hess == "exact":
-        M = np.asarray(p._curvature("exact")(X[:, :N], A, lam[1:, :2].T)).reshape(3, N, 3).transpose(1, 0, 2)
+        M = np.asarray(curv["exact"](X[:, :N], A, lam[1:, :2].T)).reshape(3, N, 3).transpose(1, 0, 2)
         H = H + S[1:N].reshape(-1, N).T @ (M[1:] @ S[1:N]).reshape(-1, N)
     else:
-        m = np.asarray(p._curvature("vertical")(X[:, :N], A, lam[1:, :2].T)).ravel()
+        m = np.asarray(curv["vertical"](X[:, :N], A, lam[1:, :2].T)).ravel()
         H = H + S[1:N, 2, :].T @ (m[1:, None] * S[1:N, 2, :])
     H = 0.5 * (H + H.T)
     w, V = np.linalg.eigh(H)
@@ -266,41 +356,11 @@ def test_qp_data_matches_the_casadi_loop_reference(hess):
     for z0 in (0.45, 1.0):  # 1.0: the path starts on the top face of the grid (clamp factor 1/2)
         x0n = np.array([0.3, -0.2, z0])
         u = rng.uniform(-0.9, 0.9, 24)
-        X, _ = p._rollout(x0n, u, A)
-        g, H = p._qp_data(X, u, A, hess)
+        X, _ = p.problem_.rollout(x0n, u, A)
+        g, H = p.problem_.gradient_hessian(X, u, A, hess)
         g0, H0 = _qp_data_reference(p, X, u, A, hess)
         np.testing.assert_allclose(g, g0, rtol=1e-9, atol=1e-12 * np.abs(g0).max())
         np.testing.assert_allclose(H, H0, rtol=1e-7, atol=1e-9 * np.abs(H0).max())
-
-
-def test_cumsum_ipm_solves_the_condensed_qp_like_qpoases():
-    from romexp.planners.mpc import _CumsumIPM, _make_qp
-
-    rng = np.random.default_rng(5)
-    n, c = 30, 0.05
-    Az = c * np.tril(np.ones((n, n)))
-    ref = _make_qp("qpoases", n, Az)
-    for trial in range(6):
-        B = rng.standard_normal((n, n))
-        H = B @ B.T / n + (1e-6 if trial % 2 else 0.1) * np.eye(n)
-        u = np.clip(rng.uniform(-1.5, 1.5, n), -1, 1)
-        zc = 0.5 + Az @ u
-        args = dict(h=H, g=3 * rng.standard_normal(n), a=Az, lba=-zc, uba=1.0 - zc, lbx=-1 - u, ubx=1 - u)
-        x0 = np.asarray(ref(**args)["x"]).ravel()
-        f0 = 0.5 * x0 @ H @ x0 + args["g"] @ x0
-        for native in (True, False):
-            ipm = _CumsumIPM(n, c, native=native)
-            x = np.asarray(ipm(**args)["x"]).ravel()
-            assert ipm.stats()["success"]
-            f = 0.5 * x @ H @ x + args["g"] @ x
-            assert f == pytest.approx(f0, rel=1e-6, abs=1e-9)
-            assert np.all(x >= args["lbx"] - 1e-9) and np.all(x <= args["ubx"] + 1e-9)
-            z = Az @ x
-            assert np.all(z >= args["lba"] - 1e-9) and np.all(z <= args["uba"] + 1e-9)
-    for native in (True, False):  # non-finite data: a failure, never an exception
-        ipm = _CumsumIPM(n, c, native=native)
-        ipm(**dict(args, g=np.full(n, np.nan)))
-        assert not ipm.stats()["success"]
 
 
 def test_level_starts_and_screening():
@@ -309,7 +369,7 @@ def test_level_starts_and_screening():
     assert len(first.info["cost_per_start"]) == 6 and "screened_cost" not in first.info
     assert p._cold_names() == ["hold", "climb", "descend", "level1", "level2", "level3"]
     for name in p._cold_names():
-        z = 0.2 + p.c * np.cumsum(p._profile(name, 0.2))
+        z = 0.2 + p.c * np.cumsum(p._profile(name, 0.2))  # inside the band
         assert np.all(z >= -1e-12) and np.all(z <= 1 + 1e-12)
     z = 0.2 + p.c * np.cumsum(p._profile("level2", 0.2))  # heads for 0.5 at full rate, then holds
     assert z[-1] == pytest.approx(0.5) and np.all(np.diff(z) >= -1e-12)

@@ -14,6 +14,9 @@ warm_max_iter: 4
 tol: 1.0e-3
 tol_cost: 1.0e-4
 hessian: gauss-newton
-qpsol: ipm
+qp:
+  _target_: romexp.planners.qp.ipm.CumsumIPM
+  tol: 1.0e-8
+  max_iter: 50
 length_scale_km: 100.0
 spline_degree: 3

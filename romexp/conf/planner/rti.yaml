@@ -1,7 +1,7 @@
 # Real-time iteration (Diehl et al. 2005): one Gauss-Newton QP per sampling instant around the
 # shifted previous solution; a converged multistart SQP at the first call. Same problem,
 # weights and scaling as planner/sqp.yaml (horizon 6 h, see there).
-_target_: romexp.planners.mpc.RTIPlanner
+_target_: romexp.planners.rti.RTIPlanner
 horizon_h: 6.0
 w_p: 1.0
 w_u: 0.05
@@ -12,7 +12,10 @@ max_iter: 30         # iterations of the converged solve at the first call (and 
 tol: 1.0e-3
 tol_cost: 1.0e-4
 hessian: gauss-newton
-qpsol: ipm           # structure-exploiting IPM (12 h loop: 0.67 s, qpOASES 1.1 s; same QP solutions)
+qp:                  # structure-exploiting IPM (12 h loop: 0.67 s, qpOASES 1.1 s; same QP solutions)
+  _target_: romexp.planners.qp.ipm.CumsumIPM
+  tol: 1.0e-8
+  max_iter: 50
 length_scale_km: 100.0
 spline_degree: 3
 n_levels: 0          # extra level profiles compared each call (and cold starts of the first call)

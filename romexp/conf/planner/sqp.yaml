@@ -8,7 +8,7 @@
 # against a reference solving every plan to convergence from 9 starts, J_cl / J_ref = 1.018
 # at 6 h in 1.2 s per 24-h loop and 1.013 at 12 h in 2.6 s (the former exact-Hessian,
 # qpOASES, 3-profile, converged-warm-plan settings: 1.028 and 2.9 s at 6 h), TWR50 0.861.
-_target_: romexp.planners.mpc.SQPPlanner
+_target_: romexp.planners.sqp.SQPPlanner
 horizon_h: 6.0
 w_p: 1.0
 w_u: 0.05            # full climb rate over the whole horizon ~ being 22 km off target on average
@@ -24,6 +24,9 @@ warm_max_iter: 4     # ... and of the warm-only plans in between (null = max_ite
 tol: 1.0e-3          # converged when the QP step < tol (in u / u_max) ...
 tol_cost: 1.0e-4     # ... or the relative cost decrease < tol_cost
 hessian: gauss-newton  # exact (eigenvalue-clipped) | vertical (only d2v/dz2 curvature) | gauss-newton
-qpsol: ipm           # ipm (structure-exploiting, compiled when a C compiler exists) | qpoases | daqp | ...
+qp:                  # the QP solver component (romexp.planners.qp): this structure-exploiting IPM,
+  _target_: romexp.planners.qp.ipm.CumsumIPM   # or romexp.planners.qp.conic.ConicQP with plugin: qpoases | daqp | osqp | proxqp
+  tol: 1.0e-8
+  max_iter: 50
 length_scale_km: 100.0
 spline_degree: 3     # the wind interpolant (B-spline degree per axis)
