@@ -54,7 +54,7 @@ PAPER_RT_S = {1.5: 67.0, 3.0: 217.0, 6.0: 697.0, 12.0: 1983.0}
 """The paper's run time of the 24 h closed loop (144 replans at 10 min), MATLAB, 6-core laptop."""
 
 REFERENCE = {"multistart_every": 1, "n_starts": 3, "n_levels": 5, "n_screen": 0, "max_iter": 100, "tol": 1e-6,
-             "tol_cost": 1e-9, "warm_max_iter": None, "hessian": "exact", "qpsol": "ipm"}
+             "tol_cost": 1e-9, "warm_max_iter": None, "hessian": "exact"}
 """``sqp-ref``: the SQP of conf/planner/sqp.yaml solved to convergence from many starts at every plan."""
 
 PLANNERS = {
@@ -154,7 +154,7 @@ def component_times(data, model, scenario, n: int = 72, calls: int = 200) -> dic
     """Median per-call wall time of the EKF step and the ROM forecast over n steps."""
     from romexp.estimators.noise import initial_covariance
     from romexp.interfaces import Observation
-    from romexp.planners.mpc import _single_thread_blas
+    from romexp.threads import single_thread_blas
 
     basis = model.basis_
     est = _conf("estimator", "ekf")
@@ -163,7 +163,7 @@ def component_times(data, model, scenario, n: int = 72, calls: int = 200) -> dic
     ybar, C = basis.measurement_matrix(pos)
     rng = np.random.default_rng(0)
     ekf, fc = [], []
-    with _single_thread_blas():
+    with single_thread_blas():
         for k in range(calls):
             obs = Observation(t=k * scenario.dt, positions=pos, y=rng.standard_normal(ybar.size), C=C,
                               noise_std=scenario.noise_mps)
@@ -409,20 +409,23 @@ def study(a, data, model, scenario, data_key: str) -> None:
 
 def breakdown(model, scenario, N: int, reps: int = 50) -> None:
     """CPU time (ms) of the pieces of one SQP iteration at horizon N on the default basis."""
-    from romexp.planners.mpc import SQPPlanner, _single_thread_blas
+    from romexp.planners import SQPPlanner
+    from romexp.planners.qp import resolve_qp
     from romexp.sim.loop import planning_context
+    from romexp.threads import single_thread_blas
 
     p = SQPPlanner(horizon_h=N * scenario.dt / 3600.0, n_starts=0)
     p.setup(planning_context(model, scenario, N))
+    P = p.problem_
     rng = np.random.default_rng(0)
     A = np.ascontiguousarray(model.forecast(rng.standard_normal(model.basis_.n_modes) * 3, scenario.dt, N)[:N].T)
     x0n = np.array([-1.5, 1.0, 0.5])
     u = np.clip(np.sin(np.arange(N) / 5) * 1.5, -1, 1)
-    X, _ = p._rollout(x0n, u, A)
-    g, H = p._qp_data(X, u, A, "exact")
-    lb, ub = p._zbounds(0.5)
-    zc = 0.5 + p.Az @ u
-    qp = dict(h=H, g=g, a=p.Az, lba=lb - zc, uba=ub - zc, lbx=-1 - u, ubx=1 - u)
+    X, _ = P.rollout(x0n, u, A)
+    g, H = P.gradient_hessian(X, u, A, "exact")
+    lb, ub = P.zbounds(0.5)
+    zc = 0.5 + p.c * np.cumsum(u)
+    qp = (H, g, -1 - u, 1 - u, lb - zc, ub - zc)
 
     def tm(f):
         f()
@@ -431,21 +434,23 @@ def breakdown(model, scenario, N: int, reps: int = 50) -> None:
             f()
         return (time.process_time() - c0) / reps * 1e3
 
-    from romexp.planners.mpc import _make_qp
+    def solver(name):
+        s = resolve_qp(name)
+        s.setup(N, p.c)
+        return s
 
-    with _single_thread_blas():
-        t = {"rollout": tm(lambda: p._rollout(x0n, u, A)),
-             "derivs_gn": tm(lambda: p._stage_derivatives(X, A, 1)),
-             "derivs_exact": tm(lambda: p._stage_derivatives(X, A, 2)),
-             "qp_data_gn": tm(lambda: p._qp_data(X, u, A, "gauss-newton")),
-             "qp_data_exact": tm(lambda: p._qp_data(X, u, A, "exact")),
-             "casadi_jac (old)": tm(lambda: p._casadi_jacobian()(X[:, :N], A)),
-             "casadi_curv (old)": tm(lambda: p._curvature("exact")(X[:, :N], A, np.ones((2, N)))),
+    with single_thread_blas():
+        t = {"rollout": tm(lambda: P.rollout(x0n, u, A)),
+             "derivs_gn": tm(lambda: P.stage_derivatives(X, A, 1)),
+             "derivs_exact": tm(lambda: P.stage_derivatives(X, A, 2)),
+             "qp_data_gn": tm(lambda: P.gradient_hessian(X, u, A, "gauss-newton")),
+             "qp_data_exact": tm(lambda: P.gradient_hessian(X, u, A, "exact")),
              "eigh": tm(lambda: np.linalg.eigh(H))}
-        ipm = _make_qp("ipm", N, p.Az)
-        t["qp ipm"] = tm(lambda: ipm(**qp))
-        make = tm(lambda: _make_qp("qpoases", N, p.Az))
-        t["qp qpoases (cold)"] = tm(lambda: _make_qp("qpoases", N, p.Az)(**qp)) - make
+        for name in ("ipm", "daqp"):
+            s = solver(name)
+            t[f"qp {name}"] = tm(lambda: s.solve(*qp))
+        make = tm(lambda: solver("qpoases"))
+        t["qp qpoases (cold)"] = tm(lambda: solver("qpoases").solve(*qp)) - make
     print(f"N={N}: " + ", ".join(f"{k} {v:.3f}" for k, v in t.items()) + "  (ms CPU per call)")
 
 

@@ -255,7 +255,7 @@ def test_files_errors(tmp_path):
 
 def test_closed_loop_on_an_era5_file(files):
     from romexp.estimators.ekf import EKFEstimator
-    from romexp.planners.mpc import SQPPlanner
+    from romexp.planners import SQPPlanner
     from romexp.rom.galerkin import PODGalerkin
     from romexp.sim import Scenario, run_closed_loop
 
