@@ -448,7 +448,7 @@ def breakdown(model, scenario, N: int, reps: int = 50) -> None:
              "eigh": tm(lambda: np.linalg.eigh(H))}
         for name in ("ipm", "daqp"):
             s = solver(name)
-            t[f"qp {name}"] = tm(lambda: s.solve(*qp))
+            t[f"qp {name}"] = tm(lambda s=s: s.solve(*qp))
         make = tm(lambda: solver("qpoases"))
         t["qp qpoases (cold)"] = tm(lambda: solver("qpoases").solve(*qp)) - make
     print(f"N={N}: " + ", ".join(f"{k} {v:.3f}" for k, v in t.items()) + "  (ms CPU per call)")

@@ -5,12 +5,15 @@
 - ``OraclePlanner``: the SQP MPC planning in the true wind of the test span (ceiling).
 - ``HoldPlanner``: u = 0 (floor). ``GreedyPlanner``: one-step greedy StationSeeker-like rule.
 - ``WindInterpolant``: the smooth CasADi interpolant of the basis' horizontal wind they share.
+Layout: ``condensed`` (the scaled, condensed problem and its derivatives), ``qp`` (QP solver
+components: ``qp.ipm.CumsumIPM``, ``qp.conic.ConicQP``), ``base`` (shared parameters, SQP
+iteration, multistart, fallback), ``sqp``, ``rti``, ``oracle``, ``baselines``, ``wind``.
 """
 
 from romexp.planners.baselines import GreedyPlanner, HoldPlanner
+from romexp.planners.oracle import OraclePlanner
 from romexp.planners.rti import RTIPlanner
 from romexp.planners.sqp import SQPPlanner
-from romexp.planners.oracle import OraclePlanner
 from romexp.planners.wind import WindInterpolant
 
 __all__ = ["SQPPlanner", "RTIPlanner", "OraclePlanner", "HoldPlanner", "GreedyPlanner", "WindInterpolant"]

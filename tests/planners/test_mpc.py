@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 
 import romexp
 from romexp.data.grid import Grid
-from romexp.interfaces import PlanningContext, Planner, PlanResult
+from romexp.interfaces import Planner, PlanningContext, PlanResult
 from romexp.planners import OraclePlanner, RTIPlanner, SQPPlanner
 from romexp.planners.base import MPCBase
 from romexp.planners.qp.ipm import CumsumIPM
@@ -107,7 +107,8 @@ def test_subclasses_declare_only_their_own_defaults():
     assert {k for k in base if rti[k] != base[k]} == {"n_levels"}
     assert set(rti) - set(base) == {"rti_iter", "first_hessian"}
     assert set(sqp) - set(base) == {"multistart_every", "n_screen", "warm_max_iter"}
-    assert "n_levels" in RTIPlanner.__dict__["__annotations__"] and "w_p" not in RTIPlanner.__dict__["__annotations__"]
+    own = inspect.get_annotations(RTIPlanner)  # what rti.py declares itself
+    assert set(own) == {"n_levels", "rti_iter", "first_hessian"}
     with pytest.raises(NotImplementedError):  # the base is not a planner by itself
         MPCBase()._solve(None, None)
 
@@ -198,7 +199,7 @@ def test_gradient_and_exact_hessian_match_finite_differences(monkeypatch):
     x0n = np.array([0.3, -0.2, 0.45])
     A = rng.uniform(-1, 1, (2, 8))
     u = rng.uniform(-0.5, 0.5, 8)
-    X, f = P.rollout(x0n, u, A)
+    X, _ = P.rollout(x0n, u, A)
     grad, H_gn = P.gradient_hessian(X, u, A, "gauss-newton")
     h = 1e-6
     fd = np.array([(P.rollout(x0n, u + h * e, A)[1] - P.rollout(x0n, u - h * e, A)[1]) / (2 * h) for e in np.eye(8)])

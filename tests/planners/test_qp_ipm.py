@@ -129,12 +129,12 @@ def test_ipm_unconstrained_minimum_when_the_bounds_are_inactive():
 
 def test_non_finite_data_is_a_failure_not_an_exception():
     n, c = 8, 0.1
-    H, g, *b = next(random_qps(n, c, 1))
+    H, _, *b = next(random_qps(n, c, 1))
     for qp in (CumsumIPM(), ConicQP("daqp")):
         qp.setup(n, c)
         res = qp.solve(H, np.full(n, np.nan), *b)
         assert isinstance(res, QPResult) and not res.ok
-    x, it, ok = numpy_ipm(H, np.full(n, np.nan), *b, c)
+    _, it, ok = numpy_ipm(H, np.full(n, np.nan), *b, c)
     assert not ok and it == 0
 
 
