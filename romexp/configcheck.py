@@ -104,10 +104,10 @@ def check_node(group: str, node: DictConfig) -> None:
             if takes_kwargs:
                 continue
             raise ConfigTypeError(f"{group}.{key}: not a parameter of {cls.__name__}; valid keys: {', '.join(valid)}")
-        hint = hints.get(key, params[key].annotation)
         if isinstance(value, dict) and "_target_" in value:  # a nested component (a QP solver ...)
-            check_node(f"{group}.{key}", OmegaConf.create(value))
+            check_node(f"{group}.{key}", node[key])
             continue
+        hint = hints.get(key, params[key].annotation)
         if _fits(value, hint) is False:
             raise ConfigTypeError(f"{group}.{key}={value!r}: expected {_describe(hint)} "
                                   f"(got {type(value).__name__})")

@@ -34,7 +34,7 @@ the snapshots of the test span and interpolated in time, which is exact:
 - the fixed sensors' truth samples and their measurement rows (ubar and C) per snapshot;
 - the agent's truth sample (one scalar trilinear stencil) serves the measurement, the
   recorded v_true and the first RK4 stage.
-BLAS is held to one thread for the whole loop (small matrices; see ``romexp.planners.mpc``).
+BLAS is held to one thread for the whole loop (small matrices; see ``romexp.threads``).
 """
 
 from __future__ import annotations
@@ -50,8 +50,8 @@ from romexp.data.contract import FlowData, require_forecast
 from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
-from romexp.planners.mpc import _single_thread_blas
 from romexp.sim.domain import log_domain_exit
+from romexp.threads import single_thread_blas
 from romexp.sim.scenario import Scenario
 from romexp.sim.truth import TrueWind
 
@@ -177,7 +177,7 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
         iterator = tqdm(iterator, desc="closed loop", unit="step", leave=False)
     uses_truth = bool(getattr(estimator, "uses_truth", False))
     t_start = time.perf_counter()
-    with _single_thread_blas():
+    with single_thread_blas():
         if truth == "tabulated":
             sim = _TabulatedTruth(wind, basis, sensors, scenario.agent_is_sensor, ref)
         elif truth == "direct":
