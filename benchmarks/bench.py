@@ -71,6 +71,7 @@ def _conf(group: str, name: str, **over):
     from omegaconf import OmegaConf
 
     cfg = OmegaConf.load(ROOT / "romexp" / "conf" / group / f"{name}.yaml")
+    cfg.pop("defaults", None)  # nested groups (scenario/actuator): their class defaults apply
     for k, v in over.items():
         cfg[k] = v
     return instantiate(cfg, _convert_="all")
@@ -214,6 +215,7 @@ def _reference_path(data_key: str, scenario, seed: int, horizon_h: float) -> Pat
     from omegaconf import OmegaConf
 
     sc = OmegaConf.to_container(OmegaConf.load(ROOT / "romexp" / "conf" / "scenario" / "station_keeping.yaml"))
+    sc.pop("defaults", None)  # the default actuator (symmetric u_max_mps) is the one before it existed
     sqp = OmegaConf.to_container(OmegaConf.load(ROOT / "romexp" / "conf" / "planner" / "sqp.yaml"))
     rom = OmegaConf.to_container(OmegaConf.load(ROOT / "romexp" / "conf" / "flow_model" / "pod_galerkin.yaml"))
     ekf = OmegaConf.to_container(OmegaConf.load(ROOT / "romexp" / "conf" / "estimator" / "ekf.yaml"))

@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from romexp.configcheck import check_node
 from romexp.data.contract import validate_dataset
+from romexp.data.grid import Grid
 from romexp.metrics import compute_metrics, format_table
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
 from romexp.sim import run_closed_loop
@@ -78,6 +79,7 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         data = parts["data"].load()
         validate_dataset(data.train, "data (train span)")
         validate_dataset(data.test, "data (test span)")
+        parts["scenario"].check_domain(Grid.from_dataset(data.test))  # band vs data and actuator, before the fit
         t_data = time.perf_counter() - t0
         model = parts["flow_model"]
         t1 = time.perf_counter()

@@ -83,6 +83,9 @@ class PlanningContext:
 
     ``dt`` is the sampling step (s) and ``n_steps`` the horizon N; positions are (x, y, z) in
     m; ``truth`` is the held-out test dataset (only oracle planners may read it).
+    ``actuator`` (``romexp.sim.actuator``): the altitude-dependent speed limits
+    ``bounds(z) -> (u_lo, u_hi)``, ``apply``, ``commands`` and ``discrete``; ``None`` means the
+    symmetric |u| <= u_max. ``u_max`` is the largest speed either way (the normaliser of u).
     """
 
     basis: "ModalBasis"
@@ -95,6 +98,7 @@ class PlanningContext:
     radius: float
     truth: Any = None
     t0: float = 0.0
+    actuator: Any = None
 
 
 @dataclass

@@ -20,6 +20,10 @@ rectangle rule, which is exact for the piecewise-constant inputs):
       J_cl = (1/K) sum_{k=0}^{K-1} [ w_p ||x_h,k+1 - x_ref||^2 / L^2 + w_u (u_k / u_max)^2 ],
   states after each applied step as for TWR50. It is what an MPC planner minimises, so it
   compares planner configurations (converged vs capped iterations, starts) on one scale.
+- effort (energy-like; a real balloon vents or pumps air to move): ``climb_h`` / ``sink_h``,
+  the time (h) spent climbing (u_k > tol) and sinking (u_k < -tol), with tol = 1 % of u_max,
+  ``climb_frac`` / ``sink_frac`` the same as fractions of the K steps, and ``mean_abs_u_mps``,
+  the mean |u_k| (``effort``).
 """
 
 from __future__ import annotations
@@ -53,6 +57,18 @@ def closed_loop_cost(result, w_p: float = 1.0, w_u: float = 0.05, length_scale_k
     return float(np.mean(w_p * d**2 + w_u * un**2))
 
 
+def effort(result, tol_frac: float = 0.01) -> dict[str, float]:
+    """Time climbing / sinking (h and fraction of the steps) and the mean |u| (module docstring)."""
+    u = np.asarray(result.u, float)
+    dt = np.diff(np.asarray(result.t, float))
+    tol = tol_frac * float(result.u_max)
+    up, down = u > tol, u < -tol
+    n = max(u.size, 1)
+    return {"climb_h": float(np.sum(dt[up]) / 3600.0), "sink_h": float(np.sum(dt[down]) / 3600.0),
+            "climb_frac": float(np.count_nonzero(up) / n), "sink_frac": float(np.count_nonzero(down) / n),
+            "mean_abs_u_mps": float(np.mean(np.abs(u))) if u.size else 0.0}
+
+
 def compute_metrics(result) -> dict[str, float]:
     d = distances(result)
     after = d[1:]
@@ -75,12 +91,14 @@ def compute_metrics(result) -> dict[str, float]:
         "rom_blowups": int(result.rom_blowups),
         "n_steps": int(result.u.size),
         "j_cl": closed_loop_cost(result),
+        **effort(result),
     }
 
 
 SUMMARY_KEYS = REQUIRED_KEYS + ("solve_max_ms", "min_dist_km", "out_of_domain_frac", "rom_blowups",
                                  "forecast_rmse_1h", "persistence_rmse_1h", "forecast_rmse_6h",
-                                 "persistence_rmse_6h", "data_time_s", "fit_time_s")
+                                 "persistence_rmse_6h", "data_time_s", "fit_time_s", "climb_h", "sink_h",
+                                 "mean_abs_u_mps")
 
 
 def format_table(metrics: dict[str, float], title: str = "romexp metrics", keys=SUMMARY_KEYS) -> str:

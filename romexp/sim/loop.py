@@ -7,7 +7,8 @@ At each sampling instant t_k = k dt, k = 0..K-1:
 3. the flow model forecasts a_hat over the horizon (N + 1, r);
 4. the planner plans u_{k..k+N-1}; if it fails or returns non-finite inputs, the loop falls
    back to the previous plan shifted by one step, else to u = 0, and counts a solver failure;
-5. u_k = clip(plan[0], +-u_max) is applied for dt while the agent is advected by the TRUE
+5. u_k = actuator.apply(plan[0], z_k) (clip to the altitude's limits, or the nearest
+   command; ``romexp.sim.actuator``) is applied for dt while the agent is advected by the TRUE
    wind (RK4 with ``scenario.substeps`` substeps; altitude kept within bounds).
 Leaving the horizontal data domain is allowed: the wind is then read at the nearest face of
 the grid box and the step is flagged out of domain.
@@ -110,8 +111,8 @@ def planning_context(model: FlowModel, scenario: Scenario, n_steps: int, truth: 
     """What a planner needs from a fitted flow model and a scenario."""
     z_lo, z_hi = scenario.altitude_bounds(model.basis_.grid)
     return PlanningContext(basis=model.basis_, dt=scenario.dt, n_steps=n_steps, target=scenario.target(),
-                           z_min=z_lo, z_max=z_hi, u_max=scenario.u_max_mps,
-                           radius=scenario.radius_km * 1000.0, truth=truth)
+                           z_min=z_lo, z_max=z_hi, u_max=scenario.u_max,
+                           radius=scenario.radius_km * 1000.0, truth=truth, actuator=scenario.actuator)
 
 
 def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, planner: Planner,
@@ -178,7 +179,7 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
                 res = PlanResult(u=_fallback(prev, N), x=res.x, success=False, message=res.message)
             prev = res
             plans.append(res.u.copy())
-            u = float(np.clip(res.u[0], -scenario.u_max_mps, scenario.u_max_mps))
+            u = float(scenario.actuator.apply(res.u[0], x[k, 2]))
             vp = sim.predicted_wind(x[k], a_hat)
             x[k + 1] = sim.advance(x[k], u, t, dt, scenario.substeps, z_lo, z_hi, scenario.advect_vertical, v_agent)
             for key, val in (("u", u), ("vt", v_agent), ("vp", vp), ("rmse", sim.rmse(a_hat, t)),
@@ -190,7 +191,7 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
         v_pred=np.array(rec["vp"]), field_rmse=np.array(rec["rmse"]), solve_time=np.array(rec["st"]),
         success=np.array(rec["ok"], bool), in_domain=grid.contains(x), a_hat=np.array(rec["ah"]),
         a_true=np.array(rec["at"]), target=scenario.target(), radius=scenario.radius_km * 1000.0,
-        u_max=scenario.u_max_mps, wall_time_s=wall,
+        u_max=scenario.u_max, wall_time_s=wall,
         rom_blowups=int(getattr(model, "n_blowups_", 0) - blowups0), plans=plans)
 
 

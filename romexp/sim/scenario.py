@@ -8,16 +8,25 @@ hx and hy the data's horizontal half-widths (so it scales with the box). ``advec
 changes z). ``sensors_km``: explicit fixed sensor positions [[x, y, alt], ...] in km;
 when ``None``, ``n_sensors`` are laid out deterministically: one at the domain centre and
 the rest on a ring at half the horizontal half-extent, altitudes evenly spread over the bounds.
+``actuator`` (``romexp.sim.actuator``): what vertical speeds the agent can apply; ``None``
+means ``Symmetric(u_max_mps)``, the paper's |u| <= u_max. A symmetric actuator must agree with
+``u_max_mps`` (the yaml interpolates it); with any other actuator ``u_max_mps`` is unused and
+``u_max`` (the planners' normaliser of u, and the metrics') is the actuator's largest speed.
+An actuator that is not defined over the altitude band is refused: at construction when both
+``alt_min_km`` and ``alt_max_km`` are given, else by ``altitude_bounds`` (first called by
+``check_domain`` right after the data are loaded).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from romexp.conventions import HOUR, KM, MINUTE
 from romexp.data.grid import Grid
+from romexp.sim.actuator import Symmetric
 
 
 class ScenarioError(ValueError):
@@ -41,6 +50,7 @@ class Scenario:
     noise_mps: float = 0.5
     substeps: int = 2
     advect_vertical: bool = False
+    actuator: Any = None
 
     def __post_init__(self) -> None:
         def need(cond: bool, key: str, allowed: str) -> None:
@@ -64,6 +74,21 @@ class Scenario:
         if self.sensors_km is not None:
             arr = np.asarray(self.sensors_km, dtype=float)
             need(arr.ndim == 2 and arr.shape[1] == 3, "sensors_km", "must be a list of [x_km, y_km, alt_km]")
+        if self.actuator is None:
+            self.actuator = Symmetric(self.u_max_mps)
+        for attr in ("bounds", "apply", "commands", "check_band", "u_max"):
+            need(hasattr(self.actuator, attr), "actuator",
+                 f"must be an actuator (romexp.sim.actuator: Symmetric, RateTable), it has no '{attr}'")
+        if isinstance(self.actuator, Symmetric) and abs(self.actuator.u_max_mps - self.u_max_mps) > 1e-12:
+            raise ScenarioError(f"scenario.actuator.u_max_mps={self.actuator.u_max_mps:g} differs from "
+                                f"scenario.u_max_mps={self.u_max_mps:g}: set the same value (or only u_max_mps)")
+        if self.alt_min_km is not None and self.alt_max_km is not None:
+            self.actuator.check_band(self.alt_min_km * KM, self.alt_max_km * KM)
+
+    @property
+    def u_max(self) -> float:
+        """The largest vertical speed (m/s) of the actuator: the planners' normaliser of u."""
+        return float(self.actuator.u_max)
 
     @property
     def dt(self) -> float:
@@ -89,6 +114,7 @@ class Scenario:
             if not grid.z[0] - 1e-6 <= v <= grid.z[-1] + 1e-6:
                 raise ScenarioError(f"scenario.{key}={v / KM:g}: outside the data's altitude range "
                                     f"[{grid.z[0] / KM:g}, {grid.z[-1] / KM:g}] km")
+        self.actuator.check_band(float(lo), float(hi))
         return float(lo), float(hi)
 
     def start(self, grid: Grid) -> np.ndarray:

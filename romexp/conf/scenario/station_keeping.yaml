@@ -1,9 +1,13 @@
 # Station keeping within radius_km of the target for duration_h (BLE-style), paper Sec. IV.
+defaults:
+  - actuator: symmetric     # scenario/actuator=rate_table | rate_table_discrete | symmetric_discrete
+  - _self_
+
 _target_: romexp.sim.scenario.Scenario
 duration_h: 24.0
 dt_min: 10.0
 radius_km: 50.0
-u_max_mps: 1.0
+u_max_mps: 1.0              # the symmetric actuator's bound (unused by a rate table)
 start_km: null              # [x_km, y_km] east/north of the domain centre; null = (-0.3 hx, +0.2 hy)
                             # with hx, hy the data's half-widths: (-150, 100) km on the built-in +-500 km box
 start_alt_km: 22.0
