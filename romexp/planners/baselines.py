@@ -13,7 +13,10 @@ roughly at the target beats a slow one pointing straight at it; this is the rate
 the distance shrinks). Inside the target radius, if ``calm_inside`` (default True), the
 score is -speed instead (stay where the wind is weakest, as station keeping wants).
 Ties (within ``tie_mps``) go to the smallest |u|. The command is u = (z' - z) / dt, within
-|u| <= u_max and the altitude band. ``search="column"`` samples the whole band instead
+the actuator's bounds at z and the altitude band (``context.actuator``, ``romexp.sim.actuator``:
+the reachable band is [z + u_lo(z) dt, z + u_hi(z) dt]; a discrete actuator's candidates are
+the altitudes its commands {down, stay, up} reach, and the input is passed through
+``actuator.apply``, so only commands come out; None = the symmetric |u| <= u_max). ``search="column"`` samples the whole band instead
 and heads for the best altitude at up to full rate (closer to BLE's StationSeeker, which
 looks at the whole forecast column; the one-step ``"step"`` search is the default asked
 for, and it stays in a local optimum of the score over altitude). The rest of the horizon repeats the rule along the
@@ -32,6 +35,7 @@ import numpy as np
 
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.planners.wind import WindInterpolant
+from romexp.sim.actuator import Symmetric
 
 
 class _BaselineBase:
@@ -50,6 +54,7 @@ class _BaselineBase:
         self.z_min, self.z_max, self.u_max = float(context.z_min), float(context.z_max), float(context.u_max)
         self.target = np.asarray(context.target, float)[:2]
         self.radius = float(context.radius)
+        self.actuator = context.actuator if context.actuator is not None else Symmetric(self.u_max)
         self.wind = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
         self.r = self.wind.n_modes
         self._roll = self.wind.rollout_function(self.N, self.dt)
@@ -125,14 +130,17 @@ class GreedyPlanner(_BaselineBase):
 
     def choose(self, x: np.ndarray, a: np.ndarray) -> float:
         """The greedy input u (m/s) at position x (3,) for coefficients a (r,)."""
-        step = self.u_max * self.dt
+        u_lo, u_hi = (float(b) for b in self.actuator.bounds(x[2]))
         if self.search == "column":
             lo, hi = self.z_min, self.z_max
         else:
-            lo, hi = max(self.z_min, x[2] - step), min(self.z_max, x[2] + step)
+            lo, hi = max(self.z_min, x[2] + u_lo * self.dt), min(self.z_max, x[2] + u_hi * self.dt)
         if hi < lo:  # outside the band: head back into it
             lo = hi = min(max(x[2], self.z_min), self.z_max)
-        zs = np.linspace(lo, hi, self.n_levels)
+        if self.actuator.discrete and self.search == "step":  # the altitudes its commands reach
+            zs = np.unique(np.clip(x[2] + self.dt * self.actuator.commands(x[2]), lo, hi))
+        else:
+            zs = np.linspace(lo, hi, self.n_levels)
         if lo <= x[2] <= hi:
             zs = np.unique(np.append(zs, x[2]))
         n = zs.size
@@ -150,7 +158,7 @@ class GreedyPlanner(_BaselineBase):
         u = (zs - x[2]) / self.dt
         good = score >= score.max() - self.tie_mps
         k = np.flatnonzero(good)[np.argmin(np.abs(u[good]))]
-        return float(np.clip(u[k], -self.u_max, self.u_max))
+        return float(self.actuator.apply(u[k], x[2]))
 
     def _plan(self, x0, C):
         u = np.zeros(self.N)
@@ -160,4 +168,6 @@ class GreedyPlanner(_BaselineBase):
             u[i] = self.choose(x[i], C[i])
             v = np.asarray(self.wind.function(x[i], C[i])).ravel()
             x[i + 1] = x[i] + self.dt * np.array([v[0], v[1], u[i]])
+            # a discrete command may overshoot the band: the altitude stops at it (as in the loop)
+            x[i + 1, 2] = min(max(x[i + 1, 2], min(x[i, 2], self.z_min)), max(x[i, 2], self.z_max))
         return u, x

@@ -128,3 +128,45 @@ def test_greedy_column_search_heads_for_the_best_layer_beyond_one_step():
     res = p.plan(np.array([0.0, 0.0, 17.0e3]), 0.0, C())  # deep in the westward layer
     assert res.u[0] == pytest.approx(U_MAX)
     assert np.all(res.u >= -1e-12) and res.x[-1, 2] > 17.0e3 + 0.9 * N * DT * U_MAX
+
+
+def _rate_table(tmp_path, discrete=False):
+    from romexp.sim.actuator import RateTable
+
+    p = tmp_path / "rates.csv"
+    p.write_text("altitude_km,climb_mps,sink_mps\n15,0.2,0.6\n30,0.5,0.1\n")
+    return RateTable(str(p), discrete=discrete)
+
+
+def setup_actuated(cls, actuator, target_x=2e5, **kw):
+    p = cls(horizon_h=N * DT / 3600.0, **kw)
+    p.setup(PlanningContext(basis=basis_two_layer(), dt=DT, n_steps=N, target=np.array([target_x, 0.0]),
+                            z_min=Z_MIN, z_max=Z_MAX, u_max=actuator.u_max, radius=5e4, actuator=actuator))
+    return p
+
+
+@pytest.mark.parametrize("search", ["step", "column"])
+@pytest.mark.parametrize("target_x", [2e5, -2e5])
+def test_greedy_respects_altitude_dependent_rates(tmp_path, search, target_x):
+    act = _rate_table(tmp_path)
+    p = setup_actuated(GreedyPlanner, act, target_x=target_x, search=search, n_levels=21)
+    x0 = np.array([0.0, 0.0, 21.5e3 if target_x > 0 else 23.5e3])
+    res = p.plan(x0, 0.0, C())
+    lo, hi = act.bounds(res.x[:-1, 2])
+    assert np.all(res.u >= lo - 1e-12) and np.all(res.u <= hi + 1e-12)
+    # it heads for the better layer at the table's rate of its altitude (the one-step optimum)
+    rate = hi[0] if target_x > 0 else lo[0]
+    assert res.u[0] == pytest.approx(rate, rel=1e-9)
+    assert abs(rate) < U_MAX  # not the symmetric bound
+
+
+def test_greedy_discrete_returns_only_commands(tmp_path):
+    act = _rate_table(tmp_path, discrete=True)
+    for target_x, x0z in ((2e5, 21.5e3), (-2e5, 23.5e3), (2e5, Z_MAX - 50.0)):
+        p = setup_actuated(GreedyPlanner, act, target_x=target_x)
+        res = p.plan(np.array([0.0, 0.0, x0z]), 0.0, C())
+        cmds = act.commands(res.x[:-1, 2])
+        assert np.isclose(res.u[:, None], cmds).any(axis=1).all()
+        assert np.all((res.x[:, 2] >= Z_MIN - 1e-9) & (res.x[:, 2] <= Z_MAX + 1e-9))
+    p = setup_actuated(GreedyPlanner, act, target_x=2e5)
+    assert p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, C()).u[0] == pytest.approx(act.bounds(21.5e3)[1])
