@@ -1,0 +1,88 @@
+"""Station-keeping costs of a planned path, shared by the planners (pure functions on arrays).
+
+Both costs are sums over the states x_0..x_N of a path and its inputs u_0..u_{N-1}:
+    J = sum_{i=0}^{N} q_i l(x_h,i) + (w_u / N) sum_{i<N} (u_i / u_max)^2
+``quadratic`` (the seed paper's, normalised exactly as the SQP's, romexp/conf/planner/sqp.yaml):
+    l(x_h) = ||x_h - x_ref||^2 / L^2,   q_i = w_p / N (i < N),   q_N = w_terminal
+    (the i = 0 term is a constant, kept in J as the SQP does).
+``twr`` (what TWR50 scores: the fraction of the states x_1..x_N outside the station radius R):
+    l(x_h) = out(d) + w_shape (d - R)_+ / L,   d = ||x_h - x_ref||,
+    q_0 = 0,   q_i = 1 / N (1 <= i < N),   q_N = 1 / N + w_terminal
+    with out(d) = 1[d > R] exactly (for dynamic programming) or, for a gradient-based NLP, the
+    smooth sigma((d - R) / s) (``outside(d, R, smooth=s)``, the logistic function). The small
+    linear shaping term w_shape (d - R)_+ / L ranks paths that stay outside the whole horizon
+    (the indicator alone is flat there); w_terminal weights being inside at the horizon's end,
+    i.e. the time after it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import expit
+
+COSTS = ("quadratic", "twr")
+
+
+def outside(d, radius: float, smooth: float = 0.0) -> np.ndarray:
+    """1[d > R] (``smooth`` = 0), else sigma((d - R) / smooth) with sigma the logistic function."""
+    d = np.asarray(d, float)
+    if smooth <= 0:
+        return (d > radius).astype(float)
+    return expit((d - radius) / smooth)
+
+
+@dataclass(frozen=True)
+class StationCost:
+    """The cost J of the module docstring for a horizon of N steps (SI: m, m/s)."""
+
+    kind: str
+    n_steps: int
+    target: np.ndarray
+    radius: float
+    u_max: float
+    w_p: float = 1.0
+    w_u: float = 0.05
+    w_terminal: float = 2.0
+    length_scale: float = 100e3
+    w_shape: float = 0.1
+    smooth: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in COSTS:
+            raise ValueError(f"cost={self.kind!r}: one of {', '.join(COSTS)}")
+        for key in ("w_p", "w_u", "w_terminal", "w_shape", "smooth"):
+            if not (np.isfinite(getattr(self, key)) and getattr(self, key) >= 0):
+                raise ValueError(f"{key}={getattr(self, key)!r}: must be a number >= 0")
+        if not (self.n_steps >= 1 and self.u_max > 0 and self.length_scale > 0 and self.radius > 0):
+            raise ValueError("need n_steps >= 1, u_max > 0, length_scale > 0 and radius > 0")
+
+    @property
+    def weights(self) -> np.ndarray:
+        """q_0..q_N."""
+        N = self.n_steps
+        q = np.full(N + 1, (self.w_p if self.kind == "quadratic" else 1.0) / N)
+        if self.kind == "quadratic":
+            q[N] = self.w_terminal
+        else:
+            q[0] = 0.0
+            q[N] = 1.0 / N + self.w_terminal
+        return q
+
+    def position(self, xh) -> np.ndarray:
+        """l(x_h) at horizontal positions (..., 2) m."""
+        e = np.asarray(xh, float)[..., :2] - np.asarray(self.target, float)[:2]
+        if self.kind == "quadratic":
+            return np.sum(e * e, axis=-1) / self.length_scale**2
+        d = np.hypot(e[..., 0], e[..., 1])
+        return outside(d, self.radius, self.smooth) + self.w_shape * np.maximum(d - self.radius, 0.0) / self.length_scale
+
+    def effort(self, u) -> np.ndarray:
+        """(w_u / N) (u / u_max)^2 per input."""
+        return (self.w_u / self.n_steps) * (np.asarray(u, float) / self.u_max) ** 2
+
+    def total(self, x: np.ndarray, u: np.ndarray) -> float:
+        """J of a path x (N + 1, >= 2) under inputs u (N,)."""
+        x = np.asarray(x, float)
+        return float(self.weights @ self.position(x[:, :2]) + np.sum(self.effort(u)))

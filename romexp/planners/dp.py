@@ -1,0 +1,316 @@
+"""A global altitude planner: dynamic programming on the predicted wind (``planner=dp``).
+
+Agent model (the MPC's, explicit Euler at the sampling step dt):
+    x_{i+1} = x_i + dt [v_i(x_i), 0],   z_{i+1} = clip(z_i + dt u_i, z_min, z_max)
+with v_i = mean + modes @ coeffs[i] the predicted horizontal wind of step i (the planners'
+cubic B-spline of the basis, ``romexp.planners.wind``) and u_i one of the actuator's
+commands at z_i (``romexp.sim.actuator``: a discrete actuator's {down, stay, up}; a continuous
+one's ``n_levels`` speeds between its altitude-dependent bounds, 0 included).
+Cost: ``romexp.planners.costs.StationCost`` (``cost="quadratic"``, the SQP's normalised cost,
+or ``"twr"``, the time outside the station radius with the exact indicator),
+    J = sum_i q_i l(x_h,i) + sum_i e(u_i),   e(u) = (w_u / N) (u / u_max)^2.
+
+Backward value iteration with semi-Lagrangian transport on a grid of nodes p = (x, y, z):
+    V_N(p) = q_N l(p)
+    V_i(p) = q_i l(p) + min_c [ e(u_c(z)) + V_{i+1}(p + dt (v_i(p), u_c(z)) with z clipped) ]
+V_{i+1} is read trilinearly between the nodes, with positions clamped to the grid box (the
+value is continued constantly outside). The grid: horizontally the basis grid's x and y
+nodes (``refine`` > 1 splits every cell within ``refine_radius_km`` of the target, default
+2 R, into ``refine`` cells), vertically ``n_alt`` levels evenly spaced in [z_min, z_max].
+The vertical arrival points depend only on the level and the command, so their interpolation
+weights and the effort terms are computed once in ``setup``; the wind at the nodes too (the
+(2, r + 1) spline table per node), so a plan is one compiled sweep (numba) over
+N x nodes x commands. Forward pass: from x0, at each step the argmin is re-evaluated at the
+actual state (commands at the actual altitude, V_{i+1} interpolated at the arrival points,
+wind from the spline at the state), so the plan is a path of the Euler model itself; ties go
+to the smaller |u|. ``PlanResult.cost`` is J of that path, ``info["value"]`` V_0(x0): they
+differ by the interpolation error only.
+
+Measured (``benchmarks/bench.py --dp``): N = 36 on the default 24 x 24 x 25 nodes, 5 levels,
+see the README's speed section.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from romexp.interfaces import PlanningContext, PlanResult
+from romexp.planners.costs import COSTS, StationCost
+from romexp.planners.wind import WindInterpolant
+from romexp.sim.actuator import Symmetric
+
+
+def axis_lut(ax: np.ndarray) -> tuple[np.ndarray, float]:
+    """A lookup table for ``_locate``: bins of width <= the smallest spacing of ``ax`` over
+    [ax[0], ax[-1]], lut[b] = the index of the node at or below bin b's left edge; and 1/width."""
+    ax = np.asarray(ax, float)
+    m = int(min(np.ceil((ax[-1] - ax[0]) / np.min(np.diff(ax)) - 1e-9), 1_000_000))
+    m = max(m, 1)
+    edges = ax[0] + (ax[-1] - ax[0]) * np.arange(m + 1) / m
+    lut = np.clip(np.searchsorted(ax, edges, side="right") - 1, 0, ax.size - 2).astype(np.int64)
+    return lut, m / (ax[-1] - ax[0])
+
+
+@njit(cache=True)
+def _locate(ax, lut, inv, q):
+    """Lower index i and weight t of q in the ascending axis, clamped to [ax[0], ax[-1]] (NaN ->
+    the first node). O(1) and branch-free in the interior: a bin of ``axis_lut`` holds at most
+    one node, so its table entry is the answer or one below it."""
+    n = ax.size
+    s = (q - ax[0]) * inv
+    if not s > 0.0:
+        return 0, 0.0
+    if s >= lut.size or q >= ax[n - 1]:
+        return n - 2, 1.0
+    i = lut[int(s)]
+    i += np.int64(ax[i + 1] <= q)
+    return i, (q - ax[i]) / (ax[i + 1] - ax[i])
+
+
+@njit(cache=True)
+def _tri(Vn, k, wz, jy, wy, jx, wx):
+    a = (Vn[k, jy, jx] * (1.0 - wx) + Vn[k, jy, jx + 1] * wx) * (1.0 - wy) \
+        + (Vn[k, jy + 1, jx] * (1.0 - wx) + Vn[k, jy + 1, jx + 1] * wx) * wy
+    b = (Vn[k + 1, jy, jx] * (1.0 - wx) + Vn[k + 1, jy, jx + 1] * wx) * (1.0 - wy) \
+        + (Vn[k + 1, jy + 1, jx] * (1.0 - wx) + Vn[k + 1, jy + 1, jx + 1] * wx) * wy
+    return a * (1.0 - wz) + b * wz
+
+
+@njit(cache=True)
+def _backward(V, xs, lx, ix, ys, ly, iy, W, dt, lpos, q, kz, tz, eff, klo, khi):
+    """Fill V[N-1..0] (V (N + 1, nz, ny, nx), V[N] set) by the recursion of the module docstring.
+
+    xs, ys: the node axes (lx, ix and ly, iy their ``axis_lut``); W (N, nz, ny, nx, 2): the predicted wind at the nodes per step; lpos (ny, nx) l at the
+    nodes; q (N + 1,); kz, tz (nz, nc) the vertical arrival's lower level and weight per level
+    and command; eff (nz, nc) the effort terms; klo, khi (nz,) the range of levels the
+    commands of a level touch. Per node the horizontal (bilinear) values of V_{i+1} at the
+    arrival are formed once per touched level, then each command is a linear blend of two.
+    Commands are ordered by |u| so that the strict < keeps the smallest |u| among ties.
+    """
+    N = W.shape[0]
+    nz, ny, nx = V.shape[1], V.shape[2], V.shape[3]
+    nc = kz.shape[1]
+    H = np.empty(nz)
+    for i in range(N - 1, -1, -1):
+        Vn = V[i + 1]
+        Wi = W[i]
+        for a in range(nz):
+            k0 = klo[a]
+            k1 = khi[a]
+            for b in range(ny):
+                for c in range(nx):
+                    jx, wx = _locate(xs, lx, ix, xs[c] + dt * Wi[a, b, c, 0])
+                    jy, wy = _locate(ys, ly, iy, ys[b] + dt * Wi[a, b, c, 1])
+                    for k in range(k0, k1 + 1):
+                        H[k] = (Vn[k, jy, jx] * (1.0 - wx) + Vn[k, jy, jx + 1] * wx) * (1.0 - wy) \
+                            + (Vn[k, jy + 1, jx] * (1.0 - wx) + Vn[k, jy + 1, jx + 1] * wx) * wy
+                    best = np.inf
+                    for h in range(nc):
+                        k = kz[a, h]
+                        t = tz[a, h]
+                        val = eff[a, h] + H[k] * (1.0 - t) + H[k + 1] * t
+                        if val < best:
+                            best = val
+                    V[i, a, b, c] = q[i] * lpos[b, c] + best
+
+
+@njit(cache=True)
+def _wind_at_nodes(ext, tab):
+    """W (N, 2 G) = ext (N, r + 1) @ tab (r + 1, 2 G), in plain loops (no BLAS threads: a
+    multi-threaded BLAS on shared cores took 6x longer for this product)."""
+    N, m = ext.shape
+    G2 = tab.shape[1]
+    W = np.zeros((N, G2))
+    for i in range(N):
+        for j in range(m):
+            e = ext[i, j]
+            for g in range(G2):
+                W[i, g] += e * tab[j, g]
+    return W
+
+
+@njit(cache=True)
+def _interp(Vi, xs, lx, ix, ys, ly, iy, zs, lz, iz, pts):
+    """V_i trilinearly at points (n, 3), clamped to the grid box."""
+    out = np.empty(pts.shape[0])
+    for p in range(pts.shape[0]):
+        jx, wx = _locate(xs, lx, ix, pts[p, 0])
+        jy, wy = _locate(ys, ly, iy, pts[p, 1])
+        k, wz = _locate(zs, lz, iz, pts[p, 2])
+        out[p] = _tri(Vi, k, wz, jy, wy, jx, wx)
+    return out
+
+
+def refined_axis(ax: np.ndarray, centre: float, half_width: float, factor: int) -> np.ndarray:
+    """``ax`` with every interval whose midpoint is within ``half_width`` of ``centre`` split into
+    ``factor`` equal parts."""
+    ax = np.asarray(ax, float)
+    if factor <= 1:
+        return ax.copy()
+    out = [ax[:1]]
+    for a, b in zip(ax[:-1], ax[1:]):
+        if abs(0.5 * (a + b) - centre) <= half_width:
+            out.append(np.linspace(a, b, factor + 1)[1:])
+        else:
+            out.append(np.array([b]))
+    return np.concatenate(out)
+
+
+class DPPlanner:
+    """Dynamic programming over (x, y, z) nodes and the horizon's steps (module docstring).
+
+    Parameters: ``horizon_h`` (h; N comes from the context), ``cost`` ("quadratic" | "twr"),
+    weights ``w_p`` (quadratic only), ``w_u``, ``w_terminal``, ``length_scale_km`` (L),
+    ``w_shape`` (twr only), ``n_alt`` vertical levels, ``n_levels`` speeds of a continuous
+    actuator (odd, >= 3; a discrete one has its 3 commands), ``refine`` and
+    ``refine_radius_km`` (null = 2 R) of the horizontal grid around the target,
+    ``spline_degree`` of the wind interpolant.
+    """
+
+    def __init__(self, horizon_h: float = 6.0, cost: str = "quadratic", w_p: float = 1.0, w_u: float = 0.05,
+                 w_terminal: float = 2.0, length_scale_km: float = 100.0, w_shape: float = 0.1, n_alt: int = 25,
+                 n_levels: int = 5, refine: int = 1, refine_radius_km: float | None = None,
+                 spline_degree: int = 3) -> None:
+        if not float(horizon_h) > 0:
+            raise ValueError(f"planner.horizon_h={horizon_h!r}: must be > 0")
+        if cost not in COSTS:
+            raise ValueError(f"planner.cost={cost!r}: one of {', '.join(COSTS)}")
+        for key, v in (("w_p", w_p), ("w_u", w_u), ("w_terminal", w_terminal), ("w_shape", w_shape)):
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"planner.{key}={v!r}: must be a number >= 0")
+        if not float(length_scale_km) > 0:
+            raise ValueError(f"planner.length_scale_km={length_scale_km!r}: must be > 0")
+        if not (isinstance(n_alt, int) and n_alt >= 2):
+            raise ValueError(f"planner.n_alt={n_alt!r}: must be an integer >= 2")
+        if not (isinstance(n_levels, int) and n_levels >= 3 and n_levels % 2 == 1):
+            raise ValueError(f"planner.n_levels={n_levels!r}: must be an odd integer >= 3 (down .. 0 .. up)")
+        if not (isinstance(refine, int) and refine >= 1):
+            raise ValueError(f"planner.refine={refine!r}: must be an integer >= 1 (1 = the basis grid)")
+        if refine_radius_km is not None and not float(refine_radius_km) > 0:
+            raise ValueError(f"planner.refine_radius_km={refine_radius_km!r}: must be > 0 or null (2 R)")
+        self.horizon_h = float(horizon_h)
+        self.cost = cost
+        self.w_p, self.w_u, self.w_terminal, self.w_shape = float(w_p), float(w_u), float(w_terminal), float(w_shape)
+        self.length_scale_km = float(length_scale_km)
+        self.n_alt, self.n_levels, self.refine = n_alt, n_levels, refine
+        self.refine_radius_km = None if refine_radius_km is None else float(refine_radius_km)
+        self.spline_degree = int(spline_degree)
+
+    # ------------------------------------------------------------------ setup
+    def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
+        self.context = context
+        self.N = N = int(context.n_steps)
+        self.dt = dt = float(context.dt)
+        self.z_min, self.z_max = float(context.z_min), float(context.z_max)
+        if N < 1 or not self.z_max > self.z_min or not float(context.u_max) > 0:
+            raise ValueError("need n_steps >= 1, z_max > z_min and u_max > 0")
+        self.actuator = context.actuator if context.actuator is not None else Symmetric(float(context.u_max))
+        self.target = np.asarray(context.target, float)[:2]
+        self.radius = float(context.radius)
+        self.cost_ = StationCost(kind=self.cost, n_steps=N, target=self.target, radius=self.radius,
+                                 u_max=float(context.u_max), w_p=self.w_p, w_u=self.w_u, w_terminal=self.w_terminal,
+                                 length_scale=self.length_scale_km * 1e3, w_shape=self.w_shape)
+        self.q_ = self.cost_.weights
+        self.wind = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
+        self.r = self.wind.n_modes
+        g = context.basis.grid
+        half = (self.refine_radius_km * 1e3) if self.refine_radius_km is not None else 2.0 * self.radius
+        self.xs_ = refined_axis(g.x, self.target[0], half, self.refine)
+        self.ys_ = refined_axis(g.y, self.target[1], half, self.refine)
+        self.zs_ = np.linspace(self.z_min, self.z_max, self.n_alt)
+        nz, ny, nx = self.zs_.size, self.ys_.size, self.xs_.size
+        Z, Y, X = np.meshgrid(self.zs_, self.ys_, self.xs_, indexing="ij")
+        P = np.stack([X.ravel(), Y.ravel(), Z.ravel()])
+        tab = np.asarray(self.wind.table.map(P.shape[1])(P), float)  # (2, G (r + 1)), node-major blocks
+        # (r + 1, G * 2): W_i = ext_i @ tab_ is the wind at every node, (u, v) fastest
+        self.tab_ = np.ascontiguousarray(tab.reshape(2, -1, self.r + 1).transpose(2, 1, 0).reshape(self.r + 1, -1))
+        # commands per level, ordered by |u| (ties -> smaller |u|), arrival levels and effort
+        cmds = self.actuator.commands(self.zs_, self.n_levels)
+        order = np.argsort(np.abs(cmds), axis=1, kind="stable")
+        self.cmds_ = np.take_along_axis(cmds, order, axis=1)
+        zn = np.clip(self.zs_[:, None] + dt * self.cmds_, self.z_min, self.z_max)
+        self.axes_ = tuple((a,) + axis_lut(a) for a in (self.xs_, self.ys_, self.zs_))
+        za, zl, zi = self.axes_[2]
+        loc = [[_locate(za, zl, zi, float(z)) for z in row] for row in zn]
+        self.kz_ = np.array([[k for k, _ in row] for row in loc], dtype=np.int64)
+        self.tz_ = np.array([[t for _, t in row] for row in loc], dtype=float)
+        self.klo_ = np.ascontiguousarray(self.kz_.min(axis=1))
+        self.khi_ = np.ascontiguousarray(self.kz_.max(axis=1) + 1)
+        applied = self.cmds_ if self.actuator.discrete else (zn - self.zs_[:, None]) / dt
+        self.eff_ = np.ascontiguousarray(self.cost_.effort(applied))
+        XY = np.stack(np.meshgrid(self.xs_, self.ys_, indexing="xy"), axis=-1)  # (ny, nx, 2)
+        self.lpos_ = np.ascontiguousarray(self.cost_.position(XY))
+        self.V_ = np.empty((N + 1, nz, ny, nx))
+
+    @property
+    def grid_shape(self) -> tuple[int, int, int]:
+        """(n_alt, ny, nx) of the DP nodes."""
+        return self.V_.shape[1:]
+
+    # ------------------------------------------------------------------- plan
+    def _coeffs(self, coeffs) -> np.ndarray:
+        C = np.asarray(coeffs, float)
+        if C.ndim != 2 or C.shape[1] != self.r:
+            raise ValueError(f"coeffs must be (N + 1, {self.r}), got {C.shape}")
+        if C.shape[0] < self.N:
+            C = np.vstack([C, np.repeat(C[-1:], self.N - C.shape[0], axis=0)])
+        return C[: self.N]
+
+    def values(self, coeffs: np.ndarray) -> np.ndarray:
+        """V_0..V_N (N + 1, n_alt, ny, nx) on the nodes for forecast ``coeffs`` (the backward pass)."""
+        C = self._coeffs(coeffs)
+        ext = np.column_stack([np.ones(self.N), C])
+        W = _wind_at_nodes(ext, self.tab_).reshape((self.N,) + self.V_.shape[1:] + (2,))
+        V = self.V_
+        V[self.N] = self.q_[self.N] * self.lpos_[None]
+        _backward(V, *self.axes_[0], *self.axes_[1], W, self.dt, self.lpos_, self.q_, self.kz_, self.tz_, self.eff_, self.klo_,
+                  self.khi_)
+        return V
+
+    def value_at(self, i: int, points: np.ndarray) -> np.ndarray:
+        """V_i (of the last plan) at positions (n, 3), trilinear, clamped to the grid box."""
+        return _interp(self.V_[i], *self.axes_[0], *self.axes_[1], *self.axes_[2],
+                       np.ascontiguousarray(np.atleast_2d(points), float))
+
+    def _next_z(self, z: float, u: np.ndarray) -> np.ndarray:
+        """Altitude after one step: clipped to the band (or, from outside it, not moving further away)."""
+        return np.clip(z + self.dt * u, min(z, self.z_min), max(z, self.z_max))
+
+    def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
+        t_start = time.perf_counter()
+        x0 = np.asarray(x0, float).reshape(3)
+        try:
+            C = self._coeffs(coeffs)
+            if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(C))):
+                raise FloatingPointError("non-finite x0 or coeffs")
+        except (ValueError, FloatingPointError) as exc:
+            u = np.zeros(self.N)
+            return PlanResult(u=u, x=np.repeat(np.nan_to_num(x0)[None], self.N + 1, axis=0), success=False,
+                              solve_time_s=time.perf_counter() - t_start, message=f"{type(exc).__name__}: {exc}",
+                              info={"fallback": True})
+        self.values(C)
+        ext = np.column_stack([np.ones(self.N), C])
+        u = np.empty(self.N)
+        x = np.empty((self.N + 1, 3))
+        x[0] = x0
+        for i in range(self.N):
+            v = self.wind.derivatives(x[i][None], ext[i][None], order=0)[0][0]
+            cmds = self.actuator.commands(x[i, 2], self.n_levels)
+            cmds = cmds[np.argsort(np.abs(cmds), kind="stable")]
+            zn = self._next_z(x[i, 2], cmds)
+            pts = np.empty((cmds.size, 3))
+            pts[:, 0] = x[i, 0] + self.dt * v[0]
+            pts[:, 1] = x[i, 1] + self.dt * v[1]
+            pts[:, 2] = zn
+            applied = cmds if self.actuator.discrete else (zn - x[i, 2]) / self.dt
+            h = int(np.argmin(self.cost_.effort(applied) + self.value_at(i + 1, pts)))  # first minimum: smaller |u|
+            u[i] = applied[h]
+            x[i + 1] = pts[h]
+        J = self.cost_.total(x, u)
+        V0 = float(self.value_at(0, x0[None])[0])
+        return PlanResult(u=u, x=x, success=True, solve_time_s=time.perf_counter() - t_start, iterations=1, cost=J,
+                          message="ok", info={"value": V0, "final_distance_km": float(np.hypot(*(x[-1, :2] - self.target))
+                                                                                     / 1e3), "grid": self.grid_shape})
