@@ -6,6 +6,7 @@
     .venv/bin/python benchmarks/bench.py --reference run        # compute the missing J_cl references
     .venv/bin/python benchmarks/bench.py --profile rti:12       # cProfile of one closed loop
     .venv/bin/python benchmarks/bench.py --breakdown 72         # pieces of one SQP iteration
+    .venv/bin/python benchmarks/bench.py --dp                   # single DP plans at 6 h (p50/p95)
 
 What is measured (one table):
 - every row runs the SAME closed loop: the default configuration (romexp/conf/: built-in
@@ -63,6 +64,7 @@ PLANNERS = {
     "sqp-ref": ("sqp", REFERENCE),
     "hold": ("hold", {}),
     "greedy": ("greedy", {}),
+    "dp": ("dp", {}),
 }
 
 
@@ -175,6 +177,44 @@ def component_times(data, model, scenario, n: int = 72, calls: int = 200) -> dic
             model.forecast(a, scenario.dt, n)
             fc.append(time.perf_counter() - t0)
     return {"ekf_step_ms": 1e3 * _median(ekf[1:]), "forecast_ms": 1e3 * _median(fc[1:]), "forecast_n": n}
+
+
+def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, **over) -> dict:
+    """One DP plan (``planner=dp``, conf defaults + ``over``) at the horizon: wall p50/p95 and CPU
+    median (ms) over ``calls`` plans from varied positions and ROM forecasts (the first, which
+    loads the compiled kernels, excluded); the grid size and the setup time."""
+    from romexp.sim.loop import planning_context
+
+    N = scenario.horizon_steps(horizon_h)
+    p = _conf("planner", "dp", horizon_h=float(horizon_h), **over)
+    t0 = time.perf_counter()
+    p.setup(planning_context(model, scenario, N))
+    setup_s = time.perf_counter() - t0
+    basis = model.basis_
+    rng = np.random.default_rng(0)
+    g = basis.grid
+    x0 = scenario.start(g)
+    wall, cpu = [], []
+    for k in range(calls + 1):
+        a0 = rng.standard_normal(basis.n_modes) * np.sqrt(basis.energies)
+        coeffs = model.forecast(a0, scenario.dt, N)
+        x = x0 + np.array([rng.uniform(-2e5, 2e5), rng.uniform(-2e5, 2e5), 0.0])
+        x[2] = rng.uniform(p.z_min, p.z_max)
+        w0, c0 = time.perf_counter(), time.process_time()
+        p.plan(x, k * scenario.dt, coeffs)
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.process_time() - c0)
+    wall, cpu = np.array(wall[1:]) * 1e3, np.array(cpu[1:]) * 1e3
+    return {"N": N, "grid": tuple(int(n) for n in p.grid_shape), "commands": int(p.cmds_.shape[1]),
+            "p50_ms": float(np.percentile(wall, 50)), "p95_ms": float(np.percentile(wall, 95)),
+            "cpu_p50_ms": float(np.median(cpu)), "cpu_p95_ms": float(np.percentile(cpu, 95)), "setup_s": setup_s}
+
+
+def print_dp_timing(t: dict) -> None:
+    nz, ny, nx = t["grid"]
+    print(f"  DP plan, N = {t['N']}        p50 {t['p50_ms']:.1f} ms, p95 {t['p95_ms']:.1f} ms wall "
+          f"(CPU p50 {t['cpu_p50_ms']:.1f}, p95 {t['cpu_p95_ms']:.1f} ms; {nx} x {ny} x {nz} nodes, "
+          f"{t['commands']} commands; setup {t['setup_s']:.2f} s)")
 
 
 def make_planner(name: str, horizon_h: float):
@@ -304,6 +344,7 @@ def main(argv=None) -> None:
     ap.add_argument("--study", action="store_true",
                     help="J_cl study instead of the table: every planner once per seed of --seeds, against the reference")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], help="seeds of --study")
+    ap.add_argument("--dp", action="store_true", help="only time single DP plans at a 6-h horizon (planner=dp)")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME:GROUP:k=v,...",
                     help="an extra planner, e.g. sqp-w4:sqp:n_starts=0,warm_max_iter=4 (values are Python literals)")
     a = ap.parse_args(argv)
@@ -328,6 +369,9 @@ def main(argv=None) -> None:
         s = io.StringIO()
         pstats.Stats(r["profile"], stream=s).sort_stats("tottime").print_stats(25)
         print(s.getvalue())
+        return
+    if a.dp:
+        print_dp_timing(dp_timing(model, scenario))
         return
     if a.breakdown:
         breakdown(model, scenario, a.breakdown)
@@ -374,6 +418,7 @@ def main(argv=None) -> None:
               f"Galerkin {paper['galerkin_s']:.3f} s, fit {paper['fit_s']:.3f} s   ({pg})")
     print(f"  EKF step                  {comp['ekf_step_ms']:8.3f} ms")
     print(f"  ROM forecast, {comp['forecast_n']} steps    {comp['forecast_ms']:8.3f} ms")
+    print_dp_timing(dp_timing(model, scenario))
     print(f"({_uptime()} at the end)")
 
 

@@ -201,3 +201,42 @@ def test_grid_helpers():
         qc = min(max(q, 0.0), 10.0)
         assert 0 <= i <= ax.size - 2 and -1e-12 <= t <= 1 + 1e-12
         assert ax[i] + t * (ax[i + 1] - ax[i]) == pytest.approx(qc, abs=1e-12)
+
+
+# ------------------------------------------------------------------ end to end (romexp command)
+from romexp_cli import FAST, run_romexp, tiny_cache  # noqa: E402,F401
+
+BALLOON = ["scenario.alt_min_km=15", "scenario.alt_max_km=19.5", "scenario.start_alt_km=17"]
+
+
+def test_romexp_planner_dp_end_to_end(tmp_path, tiny_cache):
+    import json
+
+    import xarray as xr
+
+    r = run_romexp([*FAST, "tracking=none", "planner=dp"], tmp_path / "default", tiny_cache, tracked=False)
+    assert r.returncode == 0, r.stderr[-3000:]
+    m = json.loads((tmp_path / "default" / "run" / "metrics.json").read_text())
+    assert m["n_steps"] == 6 and m["solver_failures"] == 0 and {"climb_h", "sink_h", "mean_abs_u_mps"} <= set(m)
+    # the realistic actuator: the shipped rate table, discrete commands, a band inside the table
+    args = [*FAST, "tracking=none", "planner=dp", "scenario/actuator=rate_table_discrete", *BALLOON]
+    r = run_romexp(args, tmp_path / "rates", tiny_cache, tracked=False)
+    assert r.returncode == 0, r.stderr[-3000:]
+    tr = xr.open_dataset(tmp_path / "rates" / "run" / "trajectory.nc")
+    u, z = tr["u_z"].values, tr["z"].values[:-1]
+    act = RateTable("romexp/data/actuator_rates.csv", discrete=True)
+    assert np.isclose(u[:, None], act.commands(z)).any(axis=1).all()
+    assert np.all((tr["z"].values >= 15e3 - 1e-6) & (tr["z"].values <= 19.5e3 + 1e-6))
+
+
+def test_uncovered_band_fails_before_any_data(tmp_path):
+    from hydra import compose, initialize_config_dir
+
+    from romexp.app import CONF_DIR
+    from romexp.experiment import ConfigError, build
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose("config", overrides=["planner=dp", "scenario/actuator=rate_table", "scenario.alt_min_km=15",
+                                           "scenario.alt_max_km=25", f"data.cache_dir={tmp_path}", "tracking=none"])
+    with pytest.raises(ConfigError, match=r"covers altitudes \[14.89, 19.69\] km, not .* band \[15, 25\] km"):
+        build(cfg)
