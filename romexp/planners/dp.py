@@ -26,8 +26,10 @@ wind from the spline at the state), so the plan is a path of the Euler model its
 to the smaller |u|. ``PlanResult.cost`` is J of that path, ``info["value"]`` V_0(x0): they
 differ by the interpolation error only.
 
-Measured (``benchmarks/bench.py --dp``): N = 36 on the default 24 x 24 x 25 nodes, 5 levels,
-see the README's speed section.
+Measured (``benchmarks/bench.py --dp``, 60 plans from varied states and forecasts): N = 36 on
+the default 24 x 24 x 25 nodes with 5 speeds, 22 ms of CPU per plan (p95 22 ms); wall p50/p95
+82/108 ms while the 2 cores were shared by ~16 runnable processes. The index lookups are O(1)
+and branch-free (``axis_lut``): a binary search there made the sweep 3x slower.
 """
 
 from __future__ import annotations
