@@ -96,6 +96,9 @@ class PlanningContext:
     the time of the loop's step 0 (the test span's first time): plan(t) is called at
     t = t0 + k dt. ``basis`` is what ``coeffs`` are on: the model's basis, or for an anchored
     model the planning basis (mean + modes @ coeffs is the predicted wind; not orthonormal).
+    ``actuator`` (``romexp.sim.actuator``): the altitude-dependent speed limits
+    ``bounds(z) -> (u_lo, u_hi)``, ``apply``, ``commands`` and ``discrete``; ``None`` means the
+    symmetric |u| <= u_max. ``u_max`` is the largest speed either way (the normaliser of u).
     """
 
     basis: "ModalBasis"
@@ -108,6 +111,7 @@ class PlanningContext:
     radius: float
     truth: Any = None
     t0: float = 0.0
+    actuator: Any = None
 
 
 @dataclass

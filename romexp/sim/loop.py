@@ -7,7 +7,8 @@ At each sampling instant t_k = t0 + k dt, k = 0..K-1 (t0 the test span's first t
 3. the flow model forecasts a_hat over the horizon (N + 1, r);
 4. the planner plans u_{k..k+N-1}; if it fails or returns non-finite inputs, the loop falls
    back to the previous plan shifted by one step, else to u = 0, and counts a solver failure;
-5. u_k = clip(plan[0], +-u_max) is applied for dt while the agent is advected by the TRUE
+5. u_k = actuator.apply(plan[0], z_k) (clip to the altitude's limits, or the nearest
+   command; ``romexp.sim.actuator``) is applied for dt while the agent is advected by the TRUE
    wind (RK4 with ``scenario.substeps`` substeps; altitude kept within bounds).
 With a flow model anchored on a forecast (``model.anchored``, ``romexp.rom.anchored``) and a test
 span carrying a forecast f, the estimation side works on the forecast ERROR e = v_true - f:
@@ -125,8 +126,9 @@ def planning_context(model: FlowModel, scenario: Scenario, n_steps: int, truth: 
     basis when it is not the model's, e.g. an anchored model's; ``t0``: the time of step 0, s)."""
     z_lo, z_hi = scenario.altitude_bounds(model.basis_.grid)
     return PlanningContext(basis=model.basis_ if basis is None else basis, dt=scenario.dt, n_steps=n_steps,
-                           target=scenario.target(), z_min=z_lo, z_max=z_hi, u_max=scenario.u_max_mps,
-                           radius=scenario.radius_km * 1000.0, truth=truth, t0=float(t0))
+                           target=scenario.target(), z_min=z_lo, z_max=z_hi, u_max=scenario.u_max,
+                           radius=scenario.radius_km * 1000.0, truth=truth, t0=float(t0),
+                           actuator=scenario.actuator)
 
 
 def anchoring(model: FlowModel, test: xr.Dataset):
@@ -209,7 +211,7 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
                 res = PlanResult(u=_fallback(prev, N), x=res.x, success=False, message=res.message)
             prev = res
             plans.append(res.u.copy())
-            u = float(np.clip(res.u[0], -scenario.u_max_mps, scenario.u_max_mps))
+            u = float(scenario.actuator.apply(res.u[0], x[k, 2]))
             vp = sim.predicted_wind(x[k], a_hat, t)
             x[k + 1] = sim.advance(x[k], u, t, dt, scenario.substeps, z_lo, z_hi, scenario.advect_vertical, v_agent)
             for key, val in (("u", u), ("vt", v_agent), ("vp", vp), ("rmse", sim.rmse(a_hat, t)),
@@ -221,7 +223,7 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
         v_pred=np.array(rec["vp"]), field_rmse=np.array(rec["rmse"]), solve_time=np.array(rec["st"]),
         success=np.array(rec["ok"], bool), in_domain=grid.contains(x), a_hat=np.array(rec["ah"]),
         a_true=np.array(rec["at"]), target=scenario.target(), radius=scenario.radius_km * 1000.0,
-        u_max=scenario.u_max_mps, wall_time_s=wall,
+        u_max=scenario.u_max, wall_time_s=wall,
         rom_blowups=int(getattr(model, "n_blowups_", 0) - blowups0), plans=plans)
     result.out_of_domain = log_domain_exit(result.x, grid)   # logged once per run
     return result
