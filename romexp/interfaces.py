@@ -27,7 +27,16 @@ import numpy as np
 if TYPE_CHECKING:
     import xarray as xr
 
+    from romexp.data.contract import FlowData
     from romexp.rom.basis import ModalBasis
+
+
+@runtime_checkable
+class FlowSource(Protocol):
+    """Anything that delivers a ``FlowData`` (train and test spans) obeying the dataset
+    contract of ``romexp.data.contract``."""
+
+    def load(self) -> "FlowData": ...
 
 
 @runtime_checkable

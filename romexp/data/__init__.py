@@ -1,5 +1,6 @@
 """Flow data: the dataset contract, the built-in Navier–Stokes source, ERA5 files."""
 
-from romexp.data.contract import FlowData, FlowSource, segments, validate_dataset
+from romexp.data.contract import FlowData, segments, validate_dataset
+from romexp.interfaces import FlowSource
 
 __all__ = ["FlowData", "FlowSource", "segments", "validate_dataset"]

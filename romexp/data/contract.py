@@ -23,7 +23,6 @@ A flow dataset is an ``xarray.Dataset`` with
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 import xarray as xr
@@ -50,13 +49,6 @@ class FlowData:
     def dt_s(self) -> float:
         """Sampling step of the snapshots (s)."""
         return float(np.median(np.diff(self.train["time"].values)))
-
-
-@runtime_checkable
-class FlowSource(Protocol):
-    """Anything that delivers a ``FlowData`` obeying the contract."""
-
-    def load(self) -> FlowData: ...
 
 
 def _fail(name: str, what: str) -> None:

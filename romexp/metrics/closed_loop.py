@@ -5,8 +5,10 @@ rectangle rule, which is exact for the piecewise-constant inputs):
 - d_f (km): horizontal distance ||x_h(T_f) - x_ref|| of the final state (the target is a
   point of the horizontal plane, as in the paper's [x_ref, y_ref]).
 - gamma_bar: mean over steps of cos(xdot, v_pred) with xdot = v_true(x_k, t_k) + u_k e_z the
-  agent's actual velocity and v_pred the estimated wind at the agent (3-D; w included when the
-  basis has it); steps where either vector vanishes are skipped.
+  agent's actual velocity and v_pred the estimated wind at the agent; the vertical wind (true
+  and estimated) enters only when it moves the agent (``scenario.advect_vertical``), else
+  xdot = (u_true, v_true, u_k) and v_pred = (u_pred, v_pred, 0); steps where either vector
+  vanishes are skipped.
 - u_rms (m/s): sqrt(mean_k u_k^2).
 - runtime_s: wall time of the closed loop (estimation + forecast + planning + simulation),
   the paper's tic-toc; ROM fitting and data loading are reported separately.
@@ -19,7 +21,8 @@ rectangle rule, which is exact for the piecewise-constant inputs):
 - path_wind_rmse_mps (and path_wind_rmse_late_mps, field_rmse_late_mps over the last quarter
   of the steps): the same error at the agent only, ``romexp.metrics.estimation``.
 - j_cl: the closed-loop cost actually incurred, the planners' normalised stage cost averaged
-  over the loop (``closed_loop_cost``; default planner weights w_p = 1, w_u = 0.05, L = 100 km):
+  over the loop (``closed_loop_cost``) with the run's planner weights w_p, w_u, L when it has
+  them (``result.cost_weights``), else the defaults w_p = 1, w_u = 0.05, L = 100 km:
       J_cl = (1/K) sum_{k=0}^{K-1} [ w_p ||x_h,k+1 - x_ref||^2 / L^2 + w_u (u_k / u_max)^2 ],
   states after each applied step as for TWR50. It is what an MPC planner minimises, so it
   compares planner configurations (converged vs capped iterations, starts) on one scale.
@@ -46,10 +49,14 @@ def distances(result) -> np.ndarray:
 
 def alignment(result) -> np.ndarray:
     """cos(xdot, v_pred) per step (NaN where undefined)."""
-    xdot = result.v_true.copy()
+    xdot = np.array(result.v_true, float)
+    vp = np.array(result.v_pred, float)
+    if not getattr(result, "vertical_advection", False):  # w does not move the agent
+        xdot[:, 2] = 0.0
+        vp[:, 2] = 0.0
     xdot[:, 2] += result.u
-    num = np.sum(xdot * result.v_pred, axis=1)
-    den = np.linalg.norm(xdot, axis=1) * np.linalg.norm(result.v_pred, axis=1)
+    num = np.sum(xdot * vp, axis=1)
+    den = np.linalg.norm(xdot, axis=1) * np.linalg.norm(vp, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 1e-12, num / np.where(den > 0, den, 1.0), np.nan)
 
@@ -96,7 +103,7 @@ def compute_metrics(result) -> dict[str, float]:
         **{f"out_{face}_frac": v for face, v in getattr(result, "out_of_domain", {}).items() if face != "outside"},
         "rom_blowups": int(result.rom_blowups),
         "n_steps": int(result.u.size),
-        "j_cl": closed_loop_cost(result),
+        "j_cl": closed_loop_cost(result, **getattr(result, "cost_weights", {})),
         **estimation_metrics(result),
         **effort(result),
     }

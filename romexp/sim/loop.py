@@ -78,6 +78,8 @@ class ClosedLoopResult:
     wall_time_s: float = 0.0
     rom_blowups: int = 0
     plans: list = field(default_factory=list)
+    vertical_advection: bool = False  # the true w moved the agent (scenario.advect_vertical)
+    cost_weights: dict = field(default_factory=dict)  # the planner's w_p, w_u, length_scale_km (J_cl)
     out_of_domain: dict = field(default_factory=dict)   # fractions of time past each face (romexp.sim.domain)
 
     def to_dataset(self) -> xr.Dataset:
@@ -226,6 +228,9 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
         u_max=scenario.u_max, wall_time_s=wall,
         rom_blowups=int(getattr(model, "n_blowups_", 0) - blowups0), plans=plans)
     result.out_of_domain = log_domain_exit(result.x, grid)   # logged once per run
+    result.vertical_advection = bool(scenario.advect_vertical)
+    result.cost_weights = {k: float(getattr(planner, k)) for k in ("w_p", "w_u", "length_scale_km")
+                           if isinstance(getattr(planner, k, None), (int, float))}
     return result
 
 

@@ -49,3 +49,46 @@ def test_closed_loop_cost_by_hand():
     assert closed_loop_cost(res) == pytest.approx(expect)
     assert compute_metrics(res)["j_cl"] == pytest.approx(expect)
     assert closed_loop_cost(res, w_p=2.0, w_u=0.0, length_scale_km=50.0) == pytest.approx(np.mean(2 * 4 * d2))
+
+
+def test_j_cl_takes_the_runs_planner_weights():
+    x = [[100e3, 0, 2e4], [60e3, 0, 2e4], [40e3, 30e3, 2e4], [0, 49e3, 2e4], [0, 0, 2e4]]
+    u = [0.0, 1.0, -1.0, 0.5]
+    res = _result(np.zeros((4, 3)), np.zeros((4, 3)), u, x)
+    d2 = np.array([0.36, 0.25, 0.49**2, 0.0])
+    res.cost_weights = {"w_p": 2.0, "w_u": 0.5, "length_scale_km": 50.0}
+    expect = np.mean(2.0 * 4 * d2 + 0.5 * np.array([0.0, 1.0, 1.0, 0.25]))
+    assert compute_metrics(res)["j_cl"] == pytest.approx(expect)
+
+
+def test_gamma_bar_ignores_the_vertical_wind_unless_it_moves_the_agent():
+    x = [[0, 0, 2e4]] * 5
+    v_true = [[10, 0, 5], [10, 0, 5], [10, 0, 5], [10, 0, 5]]     # strong true w ...
+    v_pred = [[10, 0, -5], [10, 0, -5], [10, 0, -5], [10, 0, -5]]  # ... predicted the other way
+    u = [0.0, 0.0, 0.0, 0.0]
+    res = _result(v_true, v_pred, u, x)
+    assert compute_metrics(res)["gamma_bar"] == pytest.approx(1.0)   # w moves nothing: aligned
+    res.vertical_advection = True
+    assert compute_metrics(res)["gamma_bar"] == pytest.approx((100 - 25) / 125)
+
+
+def test_closed_loop_records_the_planner_weights(basis):
+    from conftest import rotating_rom
+    from romexp.data.contract import FlowData
+    from romexp.estimators import EKFEstimator
+    from romexp.planners import HoldPlanner
+    from romexp.sim import Scenario, run_closed_loop
+    from romexp.sim.truth import TrueWind  # noqa: F401  (the loop's truth)
+
+    import xarray as xr
+    model = rotating_rom(basis)
+    g = basis.grid
+    t = np.arange(4) * 3600.0
+    fields = basis.reconstruct(np.zeros((4, basis.n_modes)))
+    ds = xr.Dataset({c: (("time", "z", "y", "x"), fields[:, i]) for i, c in enumerate(basis.components)},
+                    coords={"time": t, "z": g.z, "y": g.y, "x": g.x})
+    planner = HoldPlanner(horizon_h=0.5)
+    planner.w_p, planner.w_u, planner.length_scale_km = 3.0, 0.0, 10.0
+    sc = Scenario(duration_h=1.0, dt_min=10.0, start_km=[20.0, 0.0], start_alt_km=20.0, n_sensors=1)
+    res = run_closed_loop(FlowData(ds, ds), model, EKFEstimator(), planner, sc)
+    assert res.cost_weights == {"w_p": 3.0, "w_u": 0.0, "length_scale_km": 10.0}
