@@ -173,7 +173,22 @@ def component_times(data, model, scenario, n: int = 72, calls: int = 200) -> dic
             t0 = time.perf_counter()
             model.forecast(a, scenario.dt, n)
             fc.append(time.perf_counter() - t0)
-    return {"ekf_step_ms": 1e3 * _median(ekf[1:]), "forecast_ms": 1e3 * _median(fc[1:]), "forecast_n": n}
+    # the planners' linearisation: spline wind, Jacobian and Hessian at the n stages of a horizon
+    from romexp.planners.wind import WindInterpolant
+
+    W = WindInterpolant.build(basis)
+    g = basis.grid
+    P = np.column_stack([rng.uniform(g.x[0], g.x[-1], n), rng.uniform(g.y[0], g.y[-1], n),
+                         rng.uniform(g.z[0], g.z[-1], n)])
+    E = np.column_stack([np.ones(n), model.forecast(a, scenario.dt, n - 1)])
+    wd = []
+    with _single_thread_blas():
+        for _ in range(calls):
+            t0 = time.perf_counter()
+            W.derivatives(P, E, 2)
+            wd.append(time.perf_counter() - t0)
+    return {"ekf_step_ms": 1e3 * _median(ekf[1:]), "forecast_ms": 1e3 * _median(fc[1:]), "forecast_n": n,
+            "wind_derivs_ms": 1e3 * _median(wd[1:])}
 
 
 def make_planner(name: str, horizon_h: float):
@@ -372,6 +387,7 @@ def main(argv=None) -> None:
               f"Galerkin {paper['galerkin_s']:.3f} s, fit {paper['fit_s']:.3f} s   ({pg})")
     print(f"  EKF step                  {comp['ekf_step_ms']:8.3f} ms")
     print(f"  ROM forecast, {comp['forecast_n']} steps    {comp['forecast_ms']:8.3f} ms")
+    print(f"  wind v, J, H at {comp['forecast_n']} stages {comp['wind_derivs_ms']:8.3f} ms   (WindInterpolant.derivatives)")
     print(f"({_uptime()} at the end)")
 
 

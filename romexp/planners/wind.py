@@ -35,17 +35,17 @@ Public:
     ``.derivatives(points (n, 3), ext (n, r + 1), order)``: value, Jacobian and Hessian of the
         wind at n points in one vectorised NumPy pass (the planners' linearisation)
 
-NumPy derivatives. The planners linearise along a whole predicted path at once (the points
-are known), so the Jacobian and the curvature of the wind are evaluated here in NumPy,
-vectorised over the points, from the same knots and coefficients as the CasADi spline:
-nonzero B-splines and their derivatives per axis (de Boor, The NURBS Book A2.3), one gather
-of the (k+1)^3 local coefficient blocks, contraction with [1, a] first (so 2 outputs remain,
-not 2 (r + 1)), then with the per-axis basis derivatives. At N = 72, r = 10 on 32x32x16 this
-is ~0.3 ms for value, Jacobian and Hessian together, against ~0.7 ms (Jacobian) and ~2 ms
-(curvature) for the mapped CasADi derivative splines, which also took 0.2 s and 0.7 s to
-build. Clamping follows CasADi's fmin/fmax derivative exactly: factor 1 strictly inside, 0
-outside, 1/2 on a face (CasADi's subgradient there; an altitude bound at the grid's top or
-bottom sits on a face).
+Derivatives. The planners linearise along a whole predicted path at once (the points are
+known), so value, Jacobian and Hessian of the wind at the N stages come from one call of the
+compiled kernel ``romexp.kernels.bspline.bspline_wind`` (numba: de Boor's basis derivatives
+per axis, The NURBS Book A2.3, on the same knots and coefficients as the CasADi spline): ~0.1 ms
+at N = 72, r = 10, against ~0.7 ms (Jacobian) and ~2 ms (curvature) for the mapped CasADi
+derivative splines. Clamping follows CasADi's fmin/fmax derivative exactly: factor 1 strictly
+inside, 0 outside, 1/2 on a face (CasADi's subgradient there; an altitude bound at the grid's
+top or bottom sits on a face). Why the CasADi spline stays beside the kernel: the planners'
+rollouts and the reference solvers are CasADi graphs (``function``, ``rollout_function``),
+which need a symbolic node; the kernel is the numeric evaluation the SQP/RTI iterations use,
+tested against that node to round-off.
 """
 
 from __future__ import annotations
@@ -56,6 +56,7 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import BSpline, make_interp_spline
 
+from romexp.kernels.bspline import bspline_wind
 from romexp.rom.basis import ModalBasis
 
 
@@ -72,65 +73,6 @@ def _fit_axis(coord: np.ndarray, values: np.ndarray, axis: int, degree: int) -> 
     v = np.moveaxis(np.asarray(values, float), axis, 0)
     c = np.linalg.solve(B, v.reshape(coord.size, -1)).reshape(v.shape)
     return t, np.moveaxis(c, 0, axis)
-
-
-def basis_derivatives(t: np.ndarray, k: int, q: np.ndarray, nder: int) -> tuple[np.ndarray, np.ndarray]:
-    """Nonzero B-splines of degree ``k`` on knots ``t`` at points ``q`` (n,) and their derivatives.
-
-    Returns (first, ders): ``first`` (n,) the index of the first nonzero basis function, and
-    ``ders`` (nder + 1, n, k + 1) with ders[d, p, j] = d^d B_{first_p + j} / dq^d at q_p
-    (The NURBS Book, algorithm A2.3, vectorised over the points; derivatives above the degree
-    are 0). Points are expected inside [t[k], t[-k-1]] (the caller clamps).
-    """
-    t = np.asarray(t, float)
-    q = np.asarray(q, float)
-    n = q.size
-    m = t.size - k - 1
-    mu = np.clip(np.searchsorted(t, q, side="right") - 1, k, m - 1)
-    ders = np.zeros((nder + 1, n, k + 1))
-    # ndu[j][r]: basis values (upper triangle incl. diagonal) and knot differences (lower)
-    ndu = [[None] * (k + 1) for _ in range(k + 1)]
-    ndu[0][0] = np.ones(n)
-    left = [None] * (k + 1)
-    right = [None] * (k + 1)
-    for j in range(1, k + 1):
-        left[j] = q - t[mu + 1 - j]
-        right[j] = t[mu + j] - q
-        saved = np.zeros(n)
-        for r in range(j):
-            ndu[j][r] = right[r + 1] + left[j - r]
-            temp = ndu[r][j - 1] / ndu[j][r]
-            ndu[r][j] = saved + right[r + 1] * temp
-            saved = left[j - r] * temp
-        ndu[j][j] = saved
-    for j in range(k + 1):
-        ders[0, :, j] = ndu[j][k]
-    top = min(nder, k)
-    for r in range(k + 1):
-        a = [[None] * (k + 1) for _ in range(2)]
-        s1, s2 = 0, 1
-        a[0][0] = np.ones(n)
-        for kk in range(1, top + 1):
-            d = np.zeros(n)
-            rk, pk = r - kk, k - kk
-            if r >= kk:
-                a[s2][0] = a[s1][0] / ndu[pk + 1][rk]
-                d = a[s2][0] * ndu[rk][pk]
-            j1 = 1 if rk >= -1 else -rk
-            j2 = kk - 1 if r - 1 <= pk else k - r
-            for j in range(j1, j2 + 1):
-                a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][rk + j]
-                d = d + a[s2][j] * ndu[rk + j][pk]
-            if r <= pk:
-                a[s2][kk] = -a[s1][kk - 1] / ndu[pk + 1][r]
-                d = d + a[s2][kk] * ndu[r][pk]
-            ders[kk, :, r] = d
-            s1, s2 = s2, s1
-    fac = float(k)
-    for kk in range(1, top + 1):
-        ders[kk] *= fac
-        fac *= k - kk
-    return mu - k, ders
 
 
 def fit_bspline(axes: list[np.ndarray], values: np.ndarray,
@@ -193,22 +135,12 @@ class WindInterpolant:
         table = ca.Function(f"{name}_table", [pos], [tab], ["pos"], ["table"])
         w = ca.mtimes(tab, ca.vertcat(1, a))
         function = ca.Function(name, [pos, a], [w], ["pos", "a"], ["wind"])
-        return cls(function=function, table=table, lo=lo, hi=hi, n_modes=r, degree=tuple(degs),
-                   knots=tuple(np.asarray(k, float) for k in knots),
+        return cls(function=function, table=table, lo=lo, hi=hi, n_modes=r, degree=tuple(int(d) for d in degs),
+                   knots=tuple(np.ascontiguousarray(k, dtype=np.float64) for k in knots),
                    coef=np.ascontiguousarray(coef.reshape(coef.shape[:3] + (r + 1, 2))))
 
-    @property
-    def _coef_t(self) -> np.ndarray:
-        """Coefficients as rows (cx cy cz, 2, r + 1) for the NumPy evaluation (cached)."""
-        ct = self.__dict__.get("_coef_t_cache")
-        if ct is None:
-            c = self.coef
-            ct = np.ascontiguousarray(c.reshape(-1, c.shape[3], 2).transpose(0, 2, 1))
-            self.__dict__["_coef_t_cache"] = ct
-        return ct
-
     def derivatives(self, points: np.ndarray, ext: np.ndarray, order: int = 2):
-        """Wind, its Jacobian and Hessian w.r.t. position at n points, vectorised (NumPy).
+        """Wind, its Jacobian and Hessian w.r.t. position at n points (``kernels.bspline_wind``).
 
         ``points`` (n, 3) m; ``ext`` (n, r + 1) the weights [1, a_1..a_r] of each point (a per
         point: the stages of a horizon have their own forecast). Returns ``(v, J, H)`` with
@@ -216,78 +148,16 @@ class WindInterpolant:
         ``order`` < 2; J None when ``order`` < 1), clamped to the box as the CasADi function
         (module docstring). Agrees with the CasADi spline to round-off (tests).
         """
-        P = np.atleast_2d(np.asarray(points, float))
-        E = np.atleast_2d(np.asarray(ext, float))
-        n = P.shape[0]
-        Pc = np.minimum(np.maximum(P, self.lo), self.hi)
-        # CasADi's derivative of fmin(fmax(p, lo), hi): 1 inside, 1/2 on a face, 0 outside
-        fac = np.where((P > self.lo) & (P < self.hi), 1.0, np.where((P == self.lo) | (P == self.hi), 0.5, 0.0))
-        so = self._native()
-        if so is not None and max(self.degree) <= 3 and order <= 2:
-            v = np.empty((n, 2))
-            J = np.empty((n, 2, 3)) if order >= 1 else np.empty(1)
-            H = np.empty((n, 2, 3, 3)) if order >= 2 else np.empty(1)
-            tx, ty, tz = self.knots
-            cx, cy, cz = self.coef.shape[:3]
-            from romexp._native import ptr
-
-            Pc, fac, E = (np.ascontiguousarray(x, dtype=float) for x in (Pc, fac, E))
-            const = self.__dict__.get("_native_const")  # addresses of the knots and coefficients
-            if const is None or const[0] is not self.coef:
-                const = (self.coef, ptr(tx), ptr(ty), ptr(tz), ptr(self.coef))
-                self.__dict__["_native_const"] = const
-            _, ptx, pty, ptz, pcoef = const
-            so.bspline_wind(n, ptr(Pc), ptr(fac), ptr(E), self.n_modes + 1, ptx, tx.size, self.degree[0],
-                            pty, ty.size, self.degree[1], ptz, tz.size, self.degree[2], pcoef, cy, cz,
-                            int(order), ptr(v), ptr(J), ptr(H))
-            return v, (J if order >= 1 else None), (H if order >= 2 else None)
-        return self._derivatives_numpy(Pc, fac, E, order)
-
-    def _native(self):
-        if self.__dict__.get("_native_off"):
-            return None
-        from romexp import _native
-
-        return _native.lib()
-
-    def _derivatives_numpy(self, Pc: np.ndarray, fac: np.ndarray, E: np.ndarray, order: int):
-        """The NumPy path of ``derivatives`` (and its reference in the tests)."""
-        n = Pc.shape[0]
-        cx, cy, cz = self.coef.shape[:3]
-        firsts, bases = [], []
-        for d in range(3):
-            f, B = basis_derivatives(self.knots[d], self.degree[d], Pc[:, d], order)
-            firsts.append(f)
-            bases.append(B)
-        kx, ky, kz = (k + 1 for k in self.degree)
-        o = order + 1
-        # gather order (z, x, y) so that every contraction below is a batched matmul
-        iz = firsts[2][:, None] + np.arange(kz)
-        ix = firsts[0][:, None] + np.arange(kx)
-        iy = firsts[1][:, None] + np.arange(ky)
-        flat = ((ix[:, None, :, None] * cy + iy[:, None, None, :]) * cz + iz[:, :, None, None]).reshape(-1)
-        blocks = self._coef_t[flat].reshape(n, kz * kx * ky * 2, self.n_modes + 1)   # rows (z, x, y, d)
-        loc = np.matmul(blocks, E[:, :, None]).reshape(n, kz, kx, ky, 2)
-        loc = loc.transpose(0, 1, 2, 4, 3).reshape(n, kz, kx * 2 * ky)                # (n, z, [x, d, y])
-        Bx, By, Bz = (np.ascontiguousarray(B.transpose(1, 0, 2)) for B in bases)   # (n, o, k + 1)
-        T = np.matmul(Bz, loc).reshape(n, o * kx * 2, ky)                           # (n, [z, x, d], y)
-        T = np.matmul(T, By.transpose(0, 2, 1)).reshape(n, o, kx, 2 * o)             # (n, z, x, [d, y])
-        T = np.matmul(Bx, T.transpose(0, 2, 1, 3).reshape(n, kx, o * 2 * o))         # (n, x, [z, d, y])
-        T = T.reshape(n, o, o, 2, o).transpose(1, 4, 2, 0, 3)                         # (x, y, z, n, d)
-        v = T[0, 0, 0]
-        if order < 1:
-            return v, None, None
-        J = np.stack([T[1, 0, 0], T[0, 1, 0], T[0, 0, 1]], axis=-1) * fac[:, None, :]
-        if order < 2:
-            return v, J, None
-        H = np.empty((n, 2, 3, 3))
-        idx = {(0, 0): (2, 0, 0), (1, 1): (0, 2, 0), (2, 2): (0, 0, 2), (0, 1): (1, 1, 0), (0, 2): (1, 0, 1),
-               (1, 2): (0, 1, 1)}
-        for (i, j), o in idx.items():
-            h = T[o] * (fac[:, i] * fac[:, j])[:, None]
-            H[:, :, i, j] = h
-            H[:, :, j, i] = h
-        return v, J, H
+        if order not in (0, 1, 2):
+            raise ValueError(f"WindInterpolant.derivatives: order must be 0, 1 or 2, got {order!r}")
+        P = np.ascontiguousarray(np.atleast_2d(np.asarray(points, dtype=np.float64)))
+        E = np.ascontiguousarray(np.atleast_2d(np.asarray(ext, dtype=np.float64)))
+        if P.shape[1] != 3 or E.shape != (P.shape[0], self.n_modes + 1):
+            raise ValueError(f"WindInterpolant.derivatives: points must be (n, 3) and ext (n, {self.n_modes + 1}), "
+                             f"got {P.shape} and {E.shape}")
+        (tx, ty, tz), (kx, ky, kz) = self.knots, self.degree
+        v, J, H = bspline_wind(P, self.lo, self.hi, E, tx, kx, ty, ky, tz, kz, self.coef, int(order))
+        return v, (J if order >= 1 else None), (H if order >= 2 else None)
 
     def __call__(self, points: np.ndarray, a: np.ndarray) -> np.ndarray:
         """NumPy evaluation: wind (..., 2) m/s at positions (..., 3) for coefficients a (r,)."""

@@ -132,25 +132,10 @@ def test_rollout_helper_is_explicit_euler():
     np.testing.assert_allclose(W.rollout(ref[0], u, C, dt), np.array(ref), rtol=1e-12, atol=1e-6)
 
 
-def test_numpy_derivatives_match_casadi_and_the_native_kernel():
-    """WindInterpolant.derivatives (value, Jacobian, Hessian) == the CasADi spline's, inside, on the
-    faces (CasADi's clamp gives derivative 1/2 there) and outside; native == NumPy path."""
-    from scipy.interpolate import BSpline
-
-    from romexp.planners.wind import basis_derivatives
-
+def test_derivatives_match_casadi():
+    """WindInterpolant.derivatives (the numba kernel: value, Jacobian, Hessian) == the CasADi spline's,
+    inside, on the faces (CasADi's clamp gives derivative 1/2 there) and outside."""
     rng = np.random.default_rng(7)
-    for k in (1, 2, 3):  # basis functions and derivatives against scipy
-        t = np.sort(np.r_[[0.0] * (k + 1), rng.uniform(0, 1, 6), [1.0] * (k + 1)])
-        nb = t.size - k - 1
-        q = np.r_[rng.uniform(0, 1, 15), 0.0, 1.0, t[k + 2]]
-        first, D = basis_derivatives(t, k, q, 2)
-        for d in range(3):
-            full = np.zeros((q.size, nb))
-            for p in range(q.size):
-                full[p, first[p]:first[p] + k + 1] = D[d, p]
-            ref = np.stack([BSpline(t, np.eye(nb)[i], k)(q, nu=d) for i in range(nb)], axis=1)
-            np.testing.assert_allclose(full, ref, atol=1e-9 * max(1.0, np.abs(ref).max()))
     g = _grid()
     mean = rng.standard_normal((2,) + g.shape)
     modes = rng.standard_normal((3, 2) + g.shape)
@@ -166,11 +151,6 @@ def test_numpy_derivatives_match_casadi_and_the_native_kernel():
         A = rng.standard_normal((25, 3))
         E = np.column_stack([np.ones(25), A])
         v, J, H = W.derivatives(P, E)
-        W.__dict__["_native_off"] = True
-        v2, J2, H2 = W.derivatives(P, E)
-        W.__dict__["_native_off"] = False
-        for x, y in ((v, v2), (J, J2), (H, H2)):
-            np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-14 * np.abs(y).max())
         for i in range(25):
             r = [np.asarray(o) for o in F(P[i], A[i])]
             np.testing.assert_allclose(v[i], r[0].ravel(), rtol=1e-10, atol=1e-12 * np.abs(v).max())
@@ -180,3 +160,7 @@ def test_numpy_derivatives_match_casadi_and_the_native_kernel():
         _, J1, H1 = W.derivatives(P, E, order=1)
         assert H1 is None
         np.testing.assert_allclose(J1, J, rtol=1e-12, atol=0)
+        with pytest.raises(ValueError, match="order must be 0, 1 or 2"):
+            W.derivatives(P, E, order=3)
+        with pytest.raises(ValueError, match=r"ext \(n, 4\)"):
+            W.derivatives(P, E[:, :3])

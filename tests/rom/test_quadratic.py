@@ -1,10 +1,12 @@
-"""QuadraticROM: analytic RHS Jacobian and exact RK4 step Jacobian against finite differences."""
+"""QuadraticROM: analytic RHS Jacobian and exact RK4 step Jacobian against finite differences; the
+numba RK4 against the NumPy reference (tests/kernels/reference.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from kernels import reference as ref
 from romexp.rom.quadratic import QuadraticROM, quadratic_jacobian, quadratic_rhs
 
 
@@ -89,56 +91,49 @@ def test_guard_bounds_blowups_and_counts_them():
     assert f.shape == (4, r) and rom.n_blowups_ == 2
 
 
-def test_compiled_forecast_matches_the_step_loop():
+def reference_forecast(rom, a0, dt, n):
+    n_sub, h = ref.substeps(dt, rom.max_substep_s)
+    return ref.forecast(rom.b_, rom.L_, rom._Qsym, np.asarray(a0, float), n, n_sub, h, rom.bound_)
+
+
+def test_forecast_and_step_match_the_numpy_reference():
     for max_sub in (600.0, 250.0):
         rom = random_rom(max_substep_s=max_sub)
         a0 = np.random.default_rng(4).standard_normal(6) * 10
         for dt, n in ((600.0, 72), (900.0, 5), (3600.0, 1)):
             fast = rom.forecast(a0, dt, n)
-            ref = rom._forecast_loop(a0, dt, n)
-            assert fast.shape == (n + 1, 6)
-            np.testing.assert_allclose(fast, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+            want, blowups = reference_forecast(rom, a0, dt, n)
+            assert fast.shape == (n + 1, 6) and blowups == 0
+            np.testing.assert_allclose(fast, want, rtol=0, atol=1e-12 * np.abs(want).max())
+            np.testing.assert_allclose(rom.step(a0, dt), want[1], rtol=0, atol=1e-12 * np.abs(want).max())
     assert rom.n_blowups_ == 0
     assert rom.forecast(a0, 600.0, 0).shape == (1, 6)
+    rows = np.tile(a0, (2, 1))[:, ::-1]  # a strided view: the same numbers as a contiguous copy
+    np.testing.assert_array_equal(rom.forecast(rows[0], 600.0, 3), rom.forecast(rows[0].copy(), 600.0, 3))
 
 
-def test_compiled_forecast_falls_back_to_the_guarded_loop():
+def test_forecast_guard_matches_the_reference():
     r = 3
     # a = 1 grows like exp(t / 600 s): leaves the bound within the forecast
     rom = GivenROM(np.zeros(r), np.eye(r) / 600.0, np.zeros((r, r, r)), bound=50.0)
     f = rom.forecast(np.array([1.0, 2.0, 2.0]), 600.0, 6)
-    ref_rom = GivenROM(np.zeros(r), np.eye(r) / 600.0, np.zeros((r, r, r)), bound=50.0)
-    ref = ref_rom._forecast_loop(np.array([1.0, 2.0, 2.0]), 600.0, 6)
-    np.testing.assert_allclose(f, ref, rtol=1e-12)
+    want, blowups = reference_forecast(rom, [1.0, 2.0, 2.0], 600.0, 6)
+    np.testing.assert_allclose(f, want, rtol=1e-12)
     assert np.max(np.linalg.norm(f, axis=1)) <= 50.0 + 1e-9
-    assert rom.n_blowups_ == ref_rom.n_blowups_ > 0
-    nan = rom.forecast(np.array([np.nan, 0.0, 0.0]), 600.0, 2)  # non-finite start: the loop's guard
-    assert np.all(np.isfinite(nan[1:]))
+    assert rom.n_blowups_ == blowups > 0
+    nan = rom.forecast(np.array([np.nan, 0.0, 0.0]), 600.0, 2)  # non-finite start: reset by the guard
+    np.testing.assert_array_equal(nan[1:], 0.0)
 
 
-def test_refit_operators_and_overridden_rhs_are_honoured():
+def test_refit_operators_are_honoured():
     rom = random_rom()
     a0 = np.ones(6)
     first = rom.forecast(a0, 600.0, 4)
-    rom.L_ = rom.L_ * 2.0  # new operators: the compiled function must be rebuilt
+    rom.L_ = rom.L_ * 2.0  # new operators: the kernels' cached operators must be rebuilt
     rom._set_bound(np.full((1, 6), 1e3))
-    np.testing.assert_allclose(rom.forecast(a0, 600.0, 4), rom._forecast_loop(a0, 600.0, 4), rtol=1e-12)
+    np.testing.assert_allclose(rom.forecast(a0, 600.0, 4), reference_forecast(rom, a0, 600.0, 4)[0], rtol=1e-12)
     assert not np.allclose(first, rom.forecast(a0, 600.0, 4))
-
-    class Doubled(GivenROM):
-        def rhs(self, a):
-            return 2.0 * super().rhs(a)
-
-    d = Doubled(rom.b_, rom.L_, rom.Q_)
-    np.testing.assert_allclose(d.forecast(a0, 600.0, 3), d._forecast_loop(a0, 600.0, 3), rtol=0, atol=0)
-
-
-def test_casadi_forecast_path_without_the_native_kernel(monkeypatch):
-    from romexp import _native
-
-    monkeypatch.setattr(_native, "lib", lambda: None)
-    rom = random_rom()
-    a0 = np.random.default_rng(8).standard_normal(6) * 10
-    assert rom._forecast_native(a0, 600.0, 3) is None
-    np.testing.assert_allclose(rom.forecast(a0, 600.0, 40), rom._forecast_loop(a0, 600.0, 40), rtol=1e-12,
-                               atol=1e-12 * 10)
+    a1, J = rom.step_with_jacobian(a0, 600.0)
+    wa1, wJ = ref.step_with_jacobian(rom.b_, rom.L_, rom._Qsym, a0, 1, 600.0)
+    np.testing.assert_allclose(a1, wa1, rtol=1e-12)
+    np.testing.assert_allclose(J, wJ, rtol=0, atol=1e-12 * np.abs(wJ).max())
