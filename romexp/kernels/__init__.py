@@ -8,7 +8,7 @@ vectorised spline ~60. As numba loops they run in microseconds. Each algorithm e
 here; the tests compare every kernel with an independent NumPy reference (tests/kernels/).
 
 - ``rk4``: ``quad_forecast``, ``quad_step_jacobian``, ``guard`` (``romexp.rom.quadratic``);
-- ``bspline``: ``bspline_wind``, ``basis_derivatives`` (``romexp.planners.wind``).
+- ``bspline``: ``bspline_wind`` (``romexp.planners.wind``).
 
 Compilation: on the first call in a fresh environment (a few seconds in all), then cached
 on disk (``romexp/kernels/__pycache__`` or ``$NUMBA_CACHE_DIR``). ``ROMEXP_NUMBA=0`` or

@@ -90,28 +90,6 @@ def _basis_ders(t, k, q, nder, ders, ndu, left, right, a):
 
 
 @njit
-def basis_derivatives(t, k, q, nder):
-    """Nonzero B-splines of degree k on knots t at the points q (n,) and their derivatives.
-
-    Returns (first (n,), ders (nder + 1, n, k + 1)) with ders[d, p, j] = d^d B_{first_p + j} /
-    dq^d at q_p. Points are expected inside [t[k], t[-k-1]] (callers clamp)."""
-    n = q.size
-    first = np.empty(n, dtype=np.int64)
-    out = np.empty((nder + 1, n, k + 1))
-    ders = np.empty((nder + 1, k + 1))
-    ndu = np.empty((k + 1, k + 1))
-    left = np.empty(k + 1)
-    right = np.empty(k + 1)
-    a = np.empty((2, k + 1))
-    for p in range(n):
-        first[p] = _basis_ders(t, k, q[p], nder, ders, ndu, left, right, a)
-        for d in range(nder + 1):
-            for j in range(k + 1):
-                out[d, p, j] = ders[d, j]
-    return first, out
-
-
-@njit
 def bspline_wind(P, lo, hi, E, tx, kx, ty, ky, tz, kz, coef, order):
     """Wind (n, 2) m/s, Jacobian (n, 2, 3) 1/s and Hessian (n, 2, 3, 3) 1/(m s) at the n points
     P (n, 3) m with weights E (n, r + 1), clamped to [lo, hi] (module doc); J and H have zero

@@ -88,11 +88,14 @@ def guard(a, bound):
 def _rk4_stages(b, M, a, h, K, x, z):
     """The four RK4 stage slopes K (4, r) of the substep a -> a + h sum_s w_s K_s / 6."""
     r = a.size
-    _rhs(b, M, a, K, 0, z)
-    for st in range(1, 4):
-        c = h if st == 3 else 0.5 * h
-        for i in range(r):
-            x[i] = a[i] + c * K[st - 1, i]
+    for st in range(4):  # (a loop, not a literal stage index: one compiled _rhs, not two)
+        if st == 0:
+            for i in range(r):
+                x[i] = a[i]
+        else:
+            c = h if st == 3 else 0.5 * h
+            for i in range(r):
+                x[i] = a[i] + c * K[st - 1, i]
         _rhs(b, M, x, K, st, z)
 
 

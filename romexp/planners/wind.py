@@ -33,7 +33,7 @@ Public:
     ``.__call__(points (..., 3), a (r,)) -> (..., 2)`` NumPy convenience (vectorised)
     ``.rollout_function(n, dt)`` / ``.rollout(x0, u, coeffs, dt)``: explicit Euler paths
     ``.derivatives(points (n, 3), ext (n, r + 1), order)``: value, Jacobian and Hessian of the
-        wind at n points in one vectorised NumPy pass (the planners' linearisation)
+        wind at n points in one call of the compiled kernel (the planners' linearisation)
 
 Derivatives. The planners linearise along a whole predicted path at once (the points are
 known), so value, Jacobian and Hessian of the wind at the N stages come from one call of the

@@ -20,7 +20,13 @@ def test_basis_derivatives_match_scipy_and_the_reference(k):
     t = knots(rng, k, 6)
     nb = t.size - k - 1
     q = np.r_[rng.uniform(0, 1, 15), 0.0, 1.0, t[k + 2]]  # the ends and an inner knot
-    first, D = bspline.basis_derivatives(t, k, q, 2)
+    first = np.empty(q.size, dtype=int)
+    D = np.empty((3, q.size, k + 1))
+    ders, ndu, left, right, a = np.empty((3, k + 1)), np.empty((k + 1, k + 1)), np.empty(k + 1), np.empty(k + 1), \
+        np.empty((2, k + 1))
+    for p in range(q.size):
+        first[p] = bspline._basis_ders(t, k, q[p], 2, ders, ndu, left, right, a)
+        D[:, p] = ders
     rfirst, rD = ref.basis_derivatives(t, k, q, 2)
     np.testing.assert_array_equal(first, rfirst)
     np.testing.assert_allclose(D, rD, rtol=1e-13, atol=1e-13 * np.abs(rD).max())
