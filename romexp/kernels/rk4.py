@@ -3,8 +3,9 @@
     da/dt = f(a) = b + L a + Q(a, a),    Q(a, a)_k = sum_ij Qs[k, i, j] a_i a_j
 with b (r,) m s-2, L (r, r) 1/s and Qs (r, r, r) 1/m the quadratic operator symmetrised in
 (i, j). The kernels take f as b and one fused operator M = [L | Qu] on the r (r + 1) / 2
-distinct products (``fused_operator``); the Jacobian also takes L and Qs flattened (r, r * r). One step of length dt is ``nsub`` classical RK4 substeps of
-length h = dt / nsub, then the guard. Callers: ``romexp.rom.quadratic.QuadraticROM``.
+distinct products (``fused_operator``); the Jacobian also takes L and Qs flattened (r, r * r).
+One step of length dt is ``nsub`` classical RK4 substeps of length h = dt / nsub, then the guard.
+Callers: ``romexp.rom.quadratic.QuadraticROM``.
 
 The guard (after every step): a non-finite state is reset to 0, a state with |a| > bound is
 scaled back onto the bound; both count as a blow-up.
