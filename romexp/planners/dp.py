@@ -37,7 +37,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
+from romexp.kernels._jit import njit
 
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.planners.costs import COSTS, StationCost
@@ -56,7 +56,7 @@ def axis_lut(ax: np.ndarray) -> tuple[np.ndarray, float]:
     return lut, m / (ax[-1] - ax[0])
 
 
-@njit(cache=True)
+@njit
 def _locate(ax, lut, inv, q):
     """Lower index i and weight t of q in the ascending axis, clamped to [ax[0], ax[-1]] (NaN ->
     the first node). O(1) and branch-free in the interior: a bin of ``axis_lut`` holds at most
@@ -72,7 +72,7 @@ def _locate(ax, lut, inv, q):
     return i, (q - ax[i]) / (ax[i + 1] - ax[i])
 
 
-@njit(cache=True)
+@njit
 def _tri(Vn, k, wz, jy, wy, jx, wx):
     a = (Vn[k, jy, jx] * (1.0 - wx) + Vn[k, jy, jx + 1] * wx) * (1.0 - wy) \
         + (Vn[k, jy + 1, jx] * (1.0 - wx) + Vn[k, jy + 1, jx + 1] * wx) * wy
@@ -81,7 +81,7 @@ def _tri(Vn, k, wz, jy, wy, jx, wx):
     return a * (1.0 - wz) + b * wz
 
 
-@njit(cache=True)
+@njit
 def _backward(V, xs, lx, ix, ys, ly, iy, W, dt, lpos, q, kz, tz, eff, klo, khi):
     """Fill V[N-1..0] (V (N + 1, nz, ny, nx), V[N] set) by the recursion of the module docstring.
 
@@ -119,7 +119,7 @@ def _backward(V, xs, lx, ix, ys, ly, iy, W, dt, lpos, q, kz, tz, eff, klo, khi):
                     V[i, a, b, c] = q[i] * lpos[b, c] + best
 
 
-@njit(cache=True)
+@njit
 def _wind_at_nodes(ext, tab):
     """W (N, 2 G) = ext (N, r + 1) @ tab (r + 1, 2 G), in plain loops (no BLAS threads: a
     multi-threaded BLAS on shared cores took 6x longer for this product)."""
@@ -134,7 +134,7 @@ def _wind_at_nodes(ext, tab):
     return W
 
 
-@njit(cache=True)
+@njit
 def _interp(Vi, xs, lx, ix, ys, ly, iy, zs, lz, iz, pts):
     """V_i trilinearly at points (n, 3), clamped to the grid box."""
     out = np.empty(pts.shape[0])

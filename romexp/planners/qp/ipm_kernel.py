@@ -1,4 +1,4 @@
-"""Compiled (numba ``@njit(cache=True)``) primal-dual interior-point kernel of the condensed QP
+"""Compiled (numba ``@njit``) primal-dual interior-point kernel of the condensed QP
 
     min 1/2 x'Hx + g'x   s.t.   lx <= x <= ux,   la <= c cumsum(x) <= ua
 
@@ -22,14 +22,14 @@ import math
 
 import numba
 import numpy as np
-from numba import njit
+from romexp.kernels._jit import njit
 
 _FM = {"reassoc", "contract"}  # reordered sums (vectorised dot products); NaN / inf semantics kept
 BACKEND = f"numba {numba.__version__}"
 """The path the IPM runs on (recorded by ``CumsumIPM.backend_`` and the planners' stats)."""
 
 
-@njit(cache=True)
+@njit
 def _gx(n, c, x, out):
     """out = G x = [x; -x; c cumsum x; -c cumsum x]."""
     acc = 0.0
@@ -41,7 +41,7 @@ def _gx(n, c, x, out):
         out[3 * n + i] = -c * acc
 
 
-@njit(cache=True)
+@njit
 def _gt(n, c, v, out):
     """out = G' v = v_0 - v_1 + c revcumsum(v_2 - v_3)."""
     acc = 0.0
@@ -50,7 +50,7 @@ def _gt(n, c, v, out):
         out[i] = v[i] - v[n + i] + c * acc
 
 
-@njit(cache=True)
+@njit
 def _step_len(v, dv):
     """Largest step in (0, 1] keeping v + alpha dv >= 0 (v > 0)."""
     r = 0.0
@@ -61,7 +61,7 @@ def _step_len(v, dv):
     return 1.0 if r <= 1.0 else 1.0 / r
 
 
-@njit(cache=True)
+@njit
 def _assemble(n, c2, H, W, d, M):
     for i in range(n):
         for j in range(n):
@@ -69,7 +69,7 @@ def _assemble(n, c2, H, W, d, M):
         M[i, i] += d[i] + d[n + i]
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(fastmath=_FM)
 def _chol(n, M):
     """Lower Cholesky factor in place (the strict upper triangle is left as is); False if not PD."""
     for j in range(n):
@@ -89,7 +89,7 @@ def _chol(n, M):
     return True
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(fastmath=_FM)
 def _cholsolve(n, L, b):
     """b <- (L L')^-1 b: forward substitution by rows of L, back substitution by rows of L too."""
     for i in range(n):
@@ -104,7 +104,7 @@ def _cholsolve(n, L, b):
             b[k] -= L[i, k] * bi
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(fastmath=_FM)
 def cumsum_ipm(H, g, lx, ux, la, ua, c, tol, max_iter, x):
     """Solve the QP into x (n,); returns the iteration count if converged, minus it if not,
     0 on non-finite data (x = 0 then)."""
