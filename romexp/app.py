@@ -1,8 +1,11 @@
 """The ``romexp`` command: a Hydra application over romexp/conf/ (``romexp --help`` lists the options).
 
-A single run that fails exits non-zero with the error. In a multirun sweep a failing job is
-reported (traceback in its run directory's ``error.txt``, its MLflow run FAILED) and the
-other jobs go on; the sweep's summary names the failures and the command exits non-zero.
+A single run that fails exits non-zero with the error (a data or config error as one line and
+a hint, ``romexp.errors``). In a multirun sweep a failing job is reported (traceback in its run
+directory's ``error.txt``, its MLflow run FAILED) and the other jobs go on; the sweep's summary
+names the failures and the command exits non-zero. Ctrl-C or SIGTERM stops at once: the run
+(and a sweep's parent) ends KILLED, no further job starts, exit code 130 / 143
+(``romexp.interrupts``).
 """
 
 from __future__ import annotations
@@ -16,15 +19,19 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from romexp.tracking.mlflow_tracker import TrackingStoreError
+from romexp import interrupts
+from romexp.errors import friendly_errors, run_cli
 from romexp.tracking.sweep import KEYS_ENV, job_name
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
-def main(cfg: DictConfig) -> float:
+@friendly_errors
+def hydra_main(cfg: DictConfig) -> float:
     from romexp.experiment import run_experiment
+
+    interrupts.install()  # also in a launcher's worker process (joblib, submitit)
 
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN
@@ -34,18 +41,21 @@ def main(cfg: DictConfig) -> float:
     if "run_name" in cfg.tracking and cfg.tracking.get("run_name") is None:
         cfg.tracking.run_name = name
     out = Path(hc.runtime.output_dir)
-    if not multirun:
-        try:
-            return float(run_experiment(cfg, out)["d_f_km"])
-        except TrackingStoreError as exc:  # a message, not a traceback through urllib3
-            raise SystemExit(f"romexp: {exc}") from exc
+    if not multirun:  # data and config errors: one line (friendly_errors)
+        return float(run_experiment(cfg, out)["d_f_km"])
     (out / "error.txt").unlink(missing_ok=True)  # a re-used sweep dir: no stale failure
     try:
         return float(run_experiment(cfg, out)["d_f_km"])
     except Exception as exc:
+        interrupts.check(exc)  # an error caused by Ctrl-C stops the sweep, it is no failed job
         (out / "error.txt").write_text(traceback.format_exc())
         print(f"[romexp] job {hc.job.num} ({name}) failed: {type(exc).__name__}: {exc}")
         return float("nan")
+
+
+def main() -> None:
+    """The ``romexp`` console script (``romexp.errors.run_cli``: signals, one-line errors)."""
+    run_cli(hydra_main, CONF_DIR, "romexp")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,9 @@
     run_experiment(cfg, run_dir) instantiates every component (cheap; constructors validate
     their parameters), opens the tracking run (checking the store), loads and validates the
     data, fits the flow model, runs the closed loop, writes metrics.json, trajectory.nc and
-    config.yaml into ``run_dir`` and logs them. Any failure ends the tracking run as FAILED.
+    config.yaml into ``run_dir`` and logs them. Any failure ends the tracking run as FAILED, an
+    interrupt (Ctrl-C, SIGTERM; ``romexp.interrupts``) as KILLED without metrics.json; the
+    reason is the run's tag ``romexp.end_reason``.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numpy as np
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from romexp import interrupts
 from romexp.configcheck import check_node
 from romexp.data.contract import validate_dataset
 from romexp.metrics import compute_metrics, format_table
@@ -71,8 +74,9 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
     tags["romexp.horizon_h"] = str(parts["planner"].horizon_h)
     tags["romexp.seed"] = str(cfg.get("seed", 0))
     tags["romexp.run_dir"] = str(run_dir.resolve())
+    (run_dir / "metrics.json").unlink(missing_ok=True)  # a re-used directory: no stale result
     tracker.start(params=container, tags=tags)
-    status = "FAILED"
+    status, reason = "FAILED", None
     try:
         t0 = time.perf_counter()
         data = parts["data"].load()
@@ -113,13 +117,18 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         status = "FINISHED"
         return metrics
     except BaseException as exc:
-        try:  # the reason, visible in the run (and the sweep summary)
-            tracker.set_tags({"romexp.error": f"{type(exc).__name__}: {exc}"[:5000]})
-        except Exception:
-            pass
+        if interrupts.is_interrupt(exc):  # Ctrl-C / SIGTERM: KILLED, and nothing left that looks like a result
+            status, reason = "KILLED", interrupts.reason(exc)
+            (run_dir / "metrics.json").unlink(missing_ok=True)
+        else:
+            reason = f"{type(exc).__name__}: {exc}"
+            try:  # the reason, visible in the run (and the sweep summary)
+                tracker.set_tags({"romexp.error": reason[:5000]})
+            except Exception:
+                pass
         raise
     finally:
-        tracker.end(status)
+        tracker.end(status, reason)
 
 
 def _forecast_skill(cfg: DictConfig, model, data, dt: float):

@@ -7,6 +7,8 @@ Same configuration as ``romexp`` (data, flow_model, tracking, skill.*). Fits the
 training span, scores its forecasts on the test span against persistence
 (``romexp.metrics.forecast_skill``), prints the table, writes forecast_skill.csv and the plot
 into the run directory and logs them as an MLflow run tagged ``romexp.kind=skill``.
+Its primary config ``romexp/conf/skill.yaml`` is ``config.yaml`` with this command's own
+``--help`` text.
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from romexp import interrupts
 from romexp.app import CONF_DIR
+from romexp.errors import friendly_errors, run_cli
 
 
 def run_skill(cfg: DictConfig, run_dir: Path, flow_model_name: str = "flow_model") -> dict:
@@ -35,7 +39,7 @@ def run_skill(cfg: DictConfig, run_dir: Path, flow_model_name: str = "flow_model
     dt = float(cfg.scenario.dt_min) * 60.0
     tracker.start(OmegaConf.to_container(cfg, resolve=True), tags={"romexp.kind": "skill",
                                                                     "romexp.flow_model": flow_model_name})
-    status = "FAILED"
+    status, reason = "FAILED", None
     try:
         data = source.load()
         validate_dataset(data.train, "data (train span)")
@@ -60,17 +64,31 @@ def run_skill(cfg: DictConfig, run_dir: Path, flow_model_name: str = "flow_model
         print(df.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
         status = "FINISHED"
         return metrics
+    except BaseException as exc:
+        if interrupts.is_interrupt(exc) or interrupts.pending() is not None:
+            status, reason = "KILLED", interrupts.reason(exc)
+            (run_dir / "metrics.json").unlink(missing_ok=True)
+        else:
+            reason = f"{type(exc).__name__}: {exc}"
+        raise
     finally:
-        tracker.end(status)
+        tracker.end(status, reason)
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
-def main(cfg: DictConfig) -> None:
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="skill")
+@friendly_errors(app="romexp-skill")
+def hydra_main(cfg: DictConfig) -> None:
+    interrupts.install()
     hc = HydraConfig.get()
     name = str(hc.runtime.choices.get("flow_model", "flow_model"))
     if "run_name" in cfg.tracking and cfg.tracking.get("run_name") is None:
         cfg.tracking.run_name = f"skill:{name}"
     run_skill(cfg, Path(hc.runtime.output_dir), name)
+
+
+def main() -> None:
+    """The ``romexp-skill`` console script (signals and one-line errors as ``romexp``)."""
+    run_cli(hydra_main, CONF_DIR, "romexp-skill", config_name="skill")
 
 
 if __name__ == "__main__":

@@ -27,6 +27,21 @@ hydra:
       romexp: flow-aware path planning with POD reduced-order wind models and MPC.
       Usage: romexp [group=option ...] [key=value ...]     (sweeps: romexp -m key=a,b,c)
     footer: |
+      == Metrics (metrics.json, the printed table and MLflow; distances horizontal) ==
+        d_f_km            distance to the target at the end of the run
+        mean_dist_km      mean distance over the states after each step; min_dist_km the closest
+        twr50             fraction of those states within scenario.radius_km (50) of the target
+        gamma_bar         mean cos(agent velocity, estimated wind at the agent): 1 = rides the wind it predicts
+        u_rms_mps         RMS of the applied vertical speed command u_z
+        j_cl              closed-loop cost: mean of w_p d^2/L^2 + w_u (u/u_max)^2 (w_p 1, w_u 0.05, L 100 km)
+        field_rmse_mps    mean RMS error of the estimated vs the true horizontal wind field
+        runtime_s         wall time of the closed loop (data_time_s, fit_time_s: loading, ROM fit)
+        solve_p50_ms, solve_p95_ms, solve_max_ms   planner time per step (median, 95th pct, max)
+        solver_failures   steps whose plan failed (previous plan shifted, else u = 0)
+        out_of_domain_frac  fraction of states outside the data box (wind read at its face)
+        rom_blowups       ROM states that left the fitted bound (or went non-finite) and were scaled back
+        forecast_rmse_<L>h, persistence_rmse_<L>h   forecast field RMSE L hours ahead (skill.*)
+        n_steps, n_modes, horizon_steps   closed-loop steps, POD modes, planner steps
       Examples:
         romexp planner.horizon_h=6 estimator=open_loop seed=3
         romexp -m planner=sqp,rti,greedy,hold seed=0,1,2

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
+from romexp import interrupts
 from romexp.data.contract import FlowData
 from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
@@ -156,6 +157,7 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
         else:
             raise ValueError(f"truth={truth!r}: 'tabulated' or 'direct'")
         for k in iterator:
+            interrupts.check()  # Ctrl-C / SIGTERM (romexp.interrupts): stop, never a result
             t = k * dt
             y_true, ybar, C, pos, v_agent = sim.observe(x[k], t)
             y = y_true + scenario.noise_mps * rng.standard_normal(y_true.size)
@@ -170,8 +172,10 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
             try:
                 res = planner.plan(x[k].copy(), t, coeffs)
             except Exception as exc:  # a planner bug must not end a night-long sweep
+                interrupts.check(exc)  # ... but a signal a compiled solve turned into an error is the interrupt
                 res = PlanResult(u=np.full(N, np.nan), x=np.full((N + 1, 3), np.nan), success=False,
                                  message=f"{type(exc).__name__}: {exc}")
+            interrupts.check()  # a solve that swallowed the signal and failed: not a solver failure
             solve_time = res.solve_time_s or (time.perf_counter() - tic)
             ok = bool(res.success) and res.u.size >= 1 and bool(np.all(np.isfinite(res.u)))
             if not ok:

@@ -96,6 +96,23 @@ class TrackingStoreError(ConnectionError):
     """The tracking store cannot be reached or opened (reported when a run starts)."""
 
 
+END_REASON_TAG = "romexp.end_reason"
+_OPEN: dict[int, "MLflowTracker"] = {}  # runs this process started and has not ended, oldest first
+
+
+def end_open_runs(status: str, reason: str) -> list[str]:
+    """End every run this process opened and did not end, newest first (a sweep's jobs before
+    their parent): after an interrupt (KILLED) or an error outside the jobs (FAILED). Their ids."""
+    ended = []
+    for tracker in reversed(list(_OPEN.values())):
+        try:
+            tracker.end(status, reason)
+            ended.append(tracker.run_id_)
+        except Exception:  # the store is gone: the next start marks the run FAILED (_mark_dead_runs)
+            _OPEN.pop(id(tracker), None)
+    return ended
+
+
 class MLflowTracker:
     """Logs one job to MLflow. ``enabled=False`` turns tracking off (nothing is imported)."""
 
@@ -149,6 +166,7 @@ class MLflowTracker:
             all_tags["mlflow.parentRunId"] = parent
         run = self._retry(self.client_.create_run, exp_id, run_name=self.run_name, tags=all_tags)
         self.run_id_ = run.info.run_id
+        _OPEN[id(self)] = self
         self.log_params(params)
         self._mlflow = mlflow
         return self.run_id_
@@ -175,8 +193,12 @@ class MLflowTracker:
             self._retry(self.client_.set_tag, run.info.run_id, "romexp.failure", f"process {pid} ended without closing the run")
             self._retry(self.client_.set_terminated, run.info.run_id, status="FAILED")
 
-    def end(self, status: str = "FINISHED") -> None:
+    def end(self, status: str = "FINISHED", reason: str | None = None) -> None:
+        """Close the run: FINISHED, FAILED or KILLED (interrupted); ``reason`` -> tag romexp.end_reason."""
         if self.enabled and getattr(self, "run_id_", None):
+            _OPEN.pop(id(self), None)
+            if reason:
+                self._retry(self.client_.set_tag, self.run_id_, END_REASON_TAG, str(reason)[:5000])
             self._retry(self.client_.set_terminated, self.run_id_, status=status)
 
     def _retry(self, fn, *args, **kwargs):
