@@ -17,6 +17,7 @@
 
 from __future__ import annotations
 
+import atexit
 import difflib
 import functools
 import os
@@ -36,6 +37,7 @@ USER_ERRORS = (
     ("romexp.tracking.mlflow_tracker", "TrackingStoreError", "tracking=none runs without a store"),
 )
 FULL = "HYDRA_FULL_ERROR=1 shows the traceback"
+_REGISTERED: list = []
 
 
 def user_message(exc: BaseException, app: str = "romexp") -> str | None:
@@ -228,7 +230,9 @@ def _exit_reason(exc: SystemExit) -> str:
 
 def run_cli(hydra_main, conf_dir: str | os.PathLike, app: str = "romexp", config_name: str = "config") -> None:
     """Run a ``@hydra.main`` function as a console script (module docstring)."""
-    interrupts.install()
+    if interrupts.install() and _fast_exit not in _REGISTERED:
+        atexit.register(_fast_exit)
+        _REGISTERED.append(_fast_exit)
     try:
         check_overrides(sys.argv[1:], conf_dir, config_name, app)
         hydra_main()
@@ -245,6 +249,17 @@ def run_cli(hydra_main, conf_dir: str | os.PathLike, app: str = "romexp", config
             _stop(exc, app)
         _end_open_runs("FAILED", f"{type(exc).__name__}: {exc}")
         raise
+
+
+def _fast_exit() -> None:
+    """At exit (the first atexit handler registered, so the last to run): skip the interpreter's
+    final garbage collections, which walk the whole heap (MLflow, SQLAlchemy, pandas: 1-4 s on
+    a loaded machine, after an interrupt as after a finished run). Objects are still released
+    by reference counting; only cyclic garbage is left to the OS."""
+    import gc
+
+    gc.disable()
+    gc.freeze()
 
 
 def _stop(exc: BaseException, app: str):

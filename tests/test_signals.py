@@ -1,0 +1,109 @@
+"""Ctrl-C and SIGTERM sent to the ``romexp`` command while a solve is running.
+
+Each case runs the console script on the tiny set with a planner from
+tests/signal_planners (one long solve: Python that swallows the interrupt and returns a failed
+plan; a real CasADi/IPOPT solve; in a 3-job sweep, one that turns the interrupt into a
+RuntimeError, under SIGTERM), waits until the solve has started,
+sends the real signal with ``os.kill`` and checks: exit code 130 (SIGINT) / 143 (SIGTERM),
+the MLflow run KILLED with ``romexp.end_reason``, no metrics.json, no solver failure counted
+anywhere. The sweep case checks that the remaining jobs never start and the parent is KILLED.
+Without the interrupt handling the long call ends as a failed solve and the run goes on to
+FINISHED with exit 0 (the bug of issue 11). All cases run concurrently (one module fixture);
+the stop latency is measured by hand, not asserted (README: Stopping a run).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from romexp_cli import (FAST, all_runs, romexp_cmd, romexp_env, seed_store, split_runs, store_template,  # noqa: F401
+                        tiny_cache)
+
+PLANNERS = Path(__file__).parent / "signal_planners"
+CASES = {  # name: (planner mode, signal, sweep)
+    "spin_int": ("spin", signal.SIGINT, False),
+    "casadi_int": ("casadi", signal.SIGINT, False),
+    "sweep_term": ("convert", signal.SIGTERM, True),
+}
+
+
+def _start(name: str, tmp: Path, cache: Path, template: Path):
+    mode, _, sweep = CASES[name]
+    root = seed_store(tmp / name, template)
+    conf = root / "conf" / "planner"
+    conf.mkdir(parents=True)
+    marker = root / "solving"
+    (conf / "long.yaml").write_text(f"_target_: signal_planners.LongSolvePlanner\nhorizon_h: 0.5\nmode: {mode}\n"
+                                    f"marker: {marker}\nat_call: 1\n")
+    args = [f"hydra.searchpath=[file://{root / 'conf'}]", "planner=long", *FAST]
+    if sweep:
+        args = ["-m", *args, "seed=1,2,3"]
+    proc = subprocess.Popen(romexp_cmd(args, root), cwd=root, env=romexp_env(cache, PLANNERS),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return proc, root, marker
+
+
+@pytest.fixture(scope="module")
+def interrupted(tmp_path_factory, tiny_cache, store_template):
+    tmp = tmp_path_factory.mktemp("signals")
+    running = {n: _start(n, tmp, tiny_cache, store_template) for n in CASES}
+    seen, sent, out = {}, {}, {}
+    deadline = time.monotonic() + 240
+    while len(sent) < len(running) and time.monotonic() < deadline:  # signal each 0.3 s into its solve
+        for name, (proc, root, marker) in running.items():
+            if name in sent:
+                continue
+            if proc.poll() is not None:
+                pytest.fail(f"{name} ended before its solve: {proc.communicate()[1][-2000:]}")
+            if marker.exists():
+                seen.setdefault(name, time.monotonic())
+                if time.monotonic() - seen[name] > 0.3:
+                    os.kill(proc.pid, CASES[name][1])
+                    sent[name] = time.monotonic()
+        time.sleep(0.02)
+    for name, (proc, root, marker) in running.items():
+        assert name in sent, f"{name}: the solve never started"
+        try:
+            stdout, stderr = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:  # the interrupt was swallowed: the run went on
+            proc.kill()
+            stdout, stderr = proc.communicate()
+        out[name] = {"rc": proc.returncode, "stdout": stdout, "stderr": stderr, "root": root}
+    return out
+
+
+@pytest.mark.parametrize("name", ["spin_int", "casadi_int"])
+def test_signal_during_a_solve_ends_the_run_killed(interrupted, name):
+    o = interrupted[name]
+    sig = CASES[name][1]
+    assert o["rc"] == 128 + sig, o["stderr"][-3000:]
+    assert f"interrupted by {sig.name}" in o["stderr"]
+    assert "Traceback" not in o["stderr"]
+    assert not (o["root"] / "run" / "metrics.json").exists()  # never recorded as a result
+    assert "solver_failures" not in o["stdout"]                # no metrics table printed
+    (run,) = all_runs(o["root"])
+    assert run.info.status == "KILLED"
+    assert run.data.tags["romexp.end_reason"] == sig.name
+    assert "solver_failures" not in run.data.metrics and "d_f_km" not in run.data.metrics
+
+
+def test_sweep_terminated_starts_no_further_job_and_kills_its_parent(interrupted):
+    o = interrupted["sweep_term"]  # the solver turned the interrupt into a RuntimeError
+    assert o["rc"] == 143, o["stderr"][-3000:]
+    assert "interrupted by SIGTERM" in o["stderr"] and "failed" not in o["stdout"]
+    parents, children = split_runs(all_runs(o["root"]))
+    assert len(parents) == 1 and parents[0].info.status == "KILLED"
+    assert parents[0].data.tags["romexp.end_reason"] == "SIGTERM"
+    assert len(children) == 1 and children[0].info.status == "KILLED"   # jobs 1 and 2 never started
+    assert children[0].data.tags["romexp.end_reason"] == "SIGTERM"
+    assert "romexp.error" not in children[0].data.tags                  # not a failed job
+    assert children[0].data.tags["mlflow.parentRunId"] == parents[0].info.run_id
+    multi = o["root"] / "multi"
+    assert sorted(p.name for p in multi.iterdir() if p.is_dir()) == ["0"]
+    assert not (multi / "0" / "metrics.json").exists() and not (multi / "0" / "error.txt").exists()
