@@ -1,11 +1,12 @@
-# Quick start: `make run` (set up, run the default experiment), `make test` (set up, run the tests).
+# Quick start: `make run` (set up, run the default experiment), `make test` (set up, check the
+# installed wheel, run the tests).
 PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
-.PHONY: setup run test bench ui clean
+.PHONY: setup run test check-install bench ui clean
 
 # (Re)create the project's virtualenv when pyproject.toml changes.
 $(STAMP): pyproject.toml
@@ -19,8 +20,13 @@ setup: $(STAMP)
 run: $(STAMP)
 	$(BIN)/romexp $(ARGS)
 
-test: $(STAMP)
+test: $(STAMP) check-install
 	$(BIN)/python -m pytest -q $(ARGS)
+
+# The wheel of this checkout in a fresh venv (deps from the package index and pip's cache),
+# run from an unrelated directory: --help of both commands, a tiny run, a user's component.
+check-install: $(STAMP)
+	ROMEXP_CHECK_INSTALL=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_install.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py $(ARGS)
