@@ -63,8 +63,8 @@ def test_bad_values_fail_before_work(override, match):
         build(compose_cfg([override]))
 
 
-def _run_cli(args, tmp_path, timeout=600):
-    env = dict(os.environ, ROMEXP_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg")
+def _run_cli(args, tmp_path, timeout=600, **extra_env):
+    env = dict(os.environ, ROMEXP_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg", **extra_env)
     env.pop("MLFLOW_TRACKING_URI", None)
     exe = Path(sys.executable).parent / "romexp"
     return subprocess.run([str(exe), *args, f"tracking.root={tmp_path}", f"hydra.run.dir={tmp_path}/run",
@@ -96,3 +96,59 @@ def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
     assert runs[0].data.metrics["d_f_km"] == pytest.approx(metrics["d_f_km"])
     assert runs[0].data.params["seed"] == "3"
     assert len(c.get_metric_history(runs[0].info.run_id, "series.distance_km")) == 6
+
+
+@pytest.mark.parametrize("args,first,hint", [
+    (["planer=rti"], "romexp: planer=rti: 'planer' is neither a config group nor a key; did you mean planner=rti?",
+     "hint: groups: data, estimator, experiment, flow_model, planner, scenario, tracking"),
+    (["planner=sqpp"], "romexp: planner=sqpp: no option 'sqpp' in group planner; did you mean planner=sqp?",
+     "hint: the options of planner: greedy, hold, oracle, rti, sqp"),
+    (["-m", "planner=sqp,rtii"], "romexp: planner=sqp,rtii: no option 'rtii' in group planner; did you mean planner=rti?",
+     "hint: the options of planner"),
+    (["planner.horizn_h=6"], "romexp: planner.horizn_h=6: planner (sqp) has no key 'horizn_h'; "
+     "did you mean planner.horizon_h?", "hint: the keys of planner: "),
+    (["planner.horizon_h=abc"], "romexp: planner.horizon_h='abc': expected a number (got str)", "hint: romexp --help"),
+    (["data=era5", "data.paths=[/nonexistent/file.nc]"], "romexp: ", "hint: check data.paths"),
+])
+def test_user_errors_print_one_line_and_a_hint(tmp_path, args, first, hint):
+    r = _run_cli(args, tmp_path, timeout=120)
+    lines = [ln for ln in r.stderr.strip().splitlines() if "INFO mlflow" not in ln]  # store creation log
+    assert r.returncode == 1 and len(lines) == 2, r.stderr
+    assert lines[0].startswith(first) and lines[1].startswith(hint)
+    assert "+planer" not in r.stderr and "Traceback" not in r.stderr and "HYDRA_FULL_ERROR=1 for" not in r.stderr
+
+
+def test_full_traceback_only_with_hydra_full_error(tmp_path):
+    r = _run_cli(["planner.horizon_h=abc"], tmp_path, timeout=120)
+    assert "Traceback" not in r.stderr
+    r = _run_cli(["planner.horizon_h=abc"], tmp_path, timeout=120, HYDRA_FULL_ERROR="1")
+    assert r.returncode == 1 and "Traceback (most recent call last)" in r.stderr
+    assert "ConfigTypeError: planner.horizon_h='abc': expected a number" in r.stderr
+
+
+def test_sweep_failing_before_its_first_job_ends_its_parent_failed(tmp_path):
+    # a preset switches the key check off: Hydra finds the typo while composing the first job
+    r = _run_cli(["-m", "+experiment=paper_table", "planner.horizn_h=0.5,1", *TINY], tmp_path, timeout=120)
+    assert r.returncode != 0
+    from mlflow.tracking import MlflowClient
+
+    c = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
+    runs = c.search_runs([c.get_experiment_by_name("romexp").experiment_id])
+    parents = [x for x in runs if x.data.tags.get("romexp.kind") == "sweep"]
+    assert len(parents) == 1 and parents[0].info.status == "FAILED", [(x.info.run_name, x.info.status) for x in runs]
+
+
+def test_override_check_reads_the_searchpath_and_stands_aside_when_it_cannot(tmp_path):
+    from romexp.errors import check_overrides
+
+    (tmp_path / "planner").mkdir()
+    (tmp_path / "planner" / "climb.yaml").write_text("_target_: my.Climb\nrate_mps: 0.5\n")
+    sp = f"hydra.searchpath=[file://{tmp_path}]"
+    check_overrides([sp, "planner=climb", "planner.rate_mps=1"], CONF_DIR)
+    with pytest.raises(SystemExit, match=r"no option 'climbb' in group planner; did you mean planner=climb\?"):
+        check_overrides([sp, "planner=climbb"], CONF_DIR)
+    with pytest.raises(SystemExit, match=r"planner \(climb\) has no key 'rate'; did you mean planner.rate_mps\?"):
+        check_overrides([sp, "planner=climb", "planner.rate=1"], CONF_DIR)
+    check_overrides(["hydra.searchpath=[pkg://no.such.module]", "planner=anything"], CONF_DIR)  # Hydra decides
+    check_overrides(["seed=1", "+newkey=1", "~figures", "hydra/launcher=joblib", "planner=sqp,rti",
+                     "+experiment=paper_table", "planner.horizon_h=6", "-m"], CONF_DIR)

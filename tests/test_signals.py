@@ -20,8 +20,15 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from conftest import ScriptedPlanner, dataset_from_basis, rotating_rom
+from romexp import interrupts
+from romexp.data.contract import FlowData
+from romexp.estimators import EKFEstimator
+from romexp.interfaces import PlanResult
+from romexp.sim import Scenario, run_closed_loop
 from romexp_cli import (FAST, all_runs, romexp_cmd, romexp_env, seed_store, split_runs, store_template,  # noqa: F401
                         tiny_cache)
 
@@ -107,3 +114,64 @@ def test_sweep_terminated_starts_no_further_job_and_kills_its_parent(interrupted
     multi = o["root"] / "multi"
     assert sorted(p.name for p in multi.iterdir() if p.is_dir()) == ["0"]
     assert not (multi / "0" / "metrics.json").exists() and not (multi / "0" / "error.txt").exists()
+
+
+@pytest.fixture
+def handlers():
+    old = {s: signal.getsignal(s) for s in interrupts.SIGNALS}
+    for s in interrupts.SIGNALS:
+        signal.signal(s, signal.SIG_DFL if s == signal.SIGTERM else signal.default_int_handler)
+    yield
+    for s, h in old.items():
+        signal.signal(s, h)
+    interrupts.reset()
+
+
+def test_the_handler_raises_once_and_check_raises_it_again(handlers):
+    assert interrupts.install()
+    with pytest.raises(interrupts.Interrupted) as info:
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)
+    assert info.value.exit_code == 143 and interrupts.pending() == signal.SIGTERM
+    os.kill(os.getpid(), signal.SIGINT)  # a second signal: no raise, the cleanup is not cut short
+    time.sleep(0.01)
+    with pytest.raises(interrupts.Interrupted, match="SIGTERM") as again:
+        interrupts.check(RuntimeError("solver stopped"))  # what a solver made of it
+    assert isinstance(again.value.__cause__, RuntimeError)
+    interrupts.reset()
+    interrupts.check()  # nothing pending: no raise
+
+
+class _SwallowingPlanner(ScriptedPlanner):
+    """Receives the signal during call 2 and, like CasADi, reports a failed solve (or raises)."""
+
+    def __init__(self, raise_instead: bool):
+        super().__init__(horizon_h=1.0, u=0.1)
+        self.raise_instead = raise_instead
+
+    def plan(self, x0, t, coeffs):
+        if self.calls == 2:
+            self.calls += 1
+            interrupts._state["signum"] = signal.SIGINT  # what the handler records
+            if self.raise_instead:
+                raise RuntimeError("KeyboardInterruptException")
+            return PlanResult(u=np.zeros(self.ctx.n_steps), x=np.zeros((self.ctx.n_steps + 1, 3)), success=False)
+        return super().plan(x0, t, coeffs)
+
+
+@pytest.mark.parametrize("raise_instead", [False, True])
+def test_the_loop_turns_a_swallowed_signal_into_the_interrupt(basis, raise_instead):
+    interrupts.reset()
+    model = rotating_rom(basis)
+    ds = dataset_from_basis(basis, model.forecast(np.sqrt(basis.energies), 3600.0, 5))
+    sc = Scenario(duration_h=2.0, dt_min=10.0, start_km=(0.0, 0.0), start_alt_km=20.0, n_sensors=3)
+    planner = _SwallowingPlanner(raise_instead)
+    try:
+        with pytest.raises(interrupts.Interrupted, match="SIGINT"):
+            run_closed_loop(FlowData(ds, ds), model, EKFEstimator(), planner, sc)
+    finally:
+        interrupts.reset()
+    assert planner.calls == 3  # stopped right after the interrupted solve, no further step
+    interrupts.reset()
+    ok = run_closed_loop(FlowData(ds, ds), model, EKFEstimator(), ScriptedPlanner(u=0.1, fail_on={2}), sc)
+    assert int((~ok.success).sum()) == 1  # without a signal the same failure is a solver failure
