@@ -53,7 +53,16 @@ def load_runs(uri: str, experiment: str, sweep: str = "latest", extra_filter: st
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="romexp-report", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="romexp-report", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Table I: mean ± std over the runs of each group (reads FINISHED runs only; KILLED and FAILED\n"
+               "runs are left out).\n"
+               "  d_f_km     distance to the target at the end (km)    twr50      fraction of states within 50 km\n"
+               "  gamma_bar  mean cos(agent velocity, estimated wind)  u_rms_mps  RMS vertical speed command\n"
+               "  runtime_s  wall time of the closed loop (RT)\n"
+               "Any metric of the runs can be given to --metrics (j_cl, solve_p95_ms, field_rmse_mps, ...):\n"
+               "the glossary is in `romexp --help` and the README (Metrics glossary).\n"
+               "Example: romexp-report --by planner planner.horizon_h --metrics d_f_km twr50 j_cl")
     p.add_argument("--uri", default=None, help="tracking URI: sqlite:///path/mlflow.db or a server http://host:5000 "
                                                "(default: $MLFLOW_TRACKING_URI, else sqlite store outputs/mlflow.db)")
     p.add_argument("--experiment", default="romexp")
