@@ -161,10 +161,7 @@ def check_overrides(argv: list[str], conf_dir: str | os.PathLike, config_name: s
     if dirs is None:
         return
     groups = _groups(dirs)
-    primary = OmegaConf.load(Path(conf_dir) / f"{config_name}.yaml")
-    keys = {str(k) for k in primary.keys() if k != "defaults"} | {"hydra"}
-    choices = {next(iter(d)): [str(v) for v in d.values()] for d in primary.get("defaults", [])
-               if isinstance(d, dict) or OmegaConf.is_dict(d)}
+    keys, choices = _primary(Path(conf_dir), config_name)
     choices.update({o.key_or_group: _values(o) for o in parsed if o.key_or_group in groups and not o.package})
     presets = any(o.key_or_group == "experiment" for o in parsed)  # a preset may change the choices
     for o, tok in zip(parsed, tokens):
@@ -195,6 +192,24 @@ def check_overrides(argv: list[str], conf_dir: str | os.PathLike, config_name: s
                          + f"\nhint: groups: {', '.join(top)}; keys: {', '.join(sorted(keys - {'hydra'}))}")
 
 
+def _primary(conf_dir: Path, name: str, depth: int = 0) -> tuple[set[str], dict[str, list[str]]]:
+    """Root keys and default group choices of a primary config, through the root configs its
+    defaults list includes (``skill.yaml``: ``- config``)."""
+    from omegaconf import OmegaConf
+
+    node = OmegaConf.load(conf_dir / f"{name}.yaml")
+    keys, choices = {"hydra"}, {}
+    for d in node.get("defaults", []) or []:
+        if isinstance(d, str) and d != "_self_" and depth < 5 and (conf_dir / f"{d}.yaml").is_file():
+            k, c = _primary(conf_dir, d, depth + 1)
+            keys |= k
+            choices.update(c)
+        elif OmegaConf.is_dict(d) or isinstance(d, dict):
+            choices.update({str(g): [str(v)] for g, v in d.items()})
+    keys |= {str(k) for k in node.keys() if k != "defaults"}
+    return keys, choices
+
+
 def _check_group_key(tok: str, group: str, key: str, options: list[str], dirs: list[Path], app: str) -> None:
     """``planner.horizn_h=1``: a key that none of the group's chosen options has (options
     with a defaults list of their own are left to Hydra)."""
@@ -206,8 +221,8 @@ def _check_group_key(tok: str, group: str, key: str, options: list[str], dirs: l
         node = OmegaConf.load(path) if path is not None else None
         if node is None or not OmegaConf.is_dict(node) or "defaults" in node:
             return
-        known |= {str(k) for k in node.keys() if not str(k).startswith("_")}
-    if not known or key in known:
+        known |= {str(k) for k in node.keys()}
+    if not known or key in known or (key.startswith("_") and key.endswith("_")):  # _target_, _convert_
         return
     near = _nearest(key, known)
     raise SystemExit(f"{app}: {tok}: {group} ({', '.join(options)}) has no key '{key}'"

@@ -117,7 +117,8 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         status = "FINISHED"
         return metrics
     except BaseException as exc:
-        if interrupts.is_interrupt(exc):  # Ctrl-C / SIGTERM: KILLED, and nothing left that looks like a result
+        if interrupts.is_interrupt(exc) or interrupts.pending() is not None:  # Ctrl-C / SIGTERM (also as a
+            # solver error): KILLED, and nothing left that looks like a result
             status, reason = "KILLED", interrupts.reason(exc)
             (run_dir / "metrics.json").unlink(missing_ok=True)
         else:
