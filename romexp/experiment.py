@@ -102,7 +102,7 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         for name in ("metrics.json", "config.yaml", "trajectory.nc", "forecast_skill.csv"):
             if (run_dir / name).exists():
                 tracker.log_artifact(run_dir / name)
-        if cfg.get("figures", True):
+        if per_run_extra(cfg.get("figures", None)):
             from romexp.plots import figures_for_run
 
             for fig in figures_for_run(result, model.basis_, TrueWind(data.test, model.basis_.components),
@@ -122,10 +122,25 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         tracker.end(status)
 
 
+def per_run_extra(value) -> bool:
+    """The per-run figures and forecast skill (config ``figures``, ``skill.enabled``): true/false
+    as given; null (the default) = on for a single run, off for the jobs of a multirun sweep,
+    where they cost more than a short job's closed loop (``make bench``, overhead rows)."""
+    if value is not None:
+        return bool(value)
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        return HydraConfig.get().mode != RunMode.MULTIRUN
+    except Exception:  # not inside a Hydra job (run_experiment from Python): a single run
+        return True
+
+
 def _forecast_skill(cfg: DictConfig, model, data, dt: float):
     """Forecast RMSE vs lead on the test span (config key ``skill``; None when switched off)."""
     sk = cfg.get("skill", {}) or {}
-    if not sk.get("enabled", True):
+    if not per_run_extra(sk.get("enabled", None)):
         return None
     span_h = float(data.test["time"].values[-1] - data.test["time"].values[0]) / 3600.0
     max_lead = min(float(sk.get("max_lead_h", 12.0)), span_h)

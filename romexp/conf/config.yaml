@@ -10,9 +10,9 @@ defaults:
 
 seed: 0          # sensor noise (and nothing else): same config + seed -> same numbers
 progress: false  # tqdm bar over the closed loop
-figures: true    # the paper's per-run figures into <run dir>/figures and MLflow
+figures: null    # the paper's per-run figures into <run dir>/figures and MLflow (null: single runs only, not sweeps)
 skill:           # forecast RMSE vs lead time on the test span, model beside persistence
-  enabled: true
+  enabled: null  # null: single runs only; true/false for every run
   max_lead_h: 12.0
   lead_step_h: 1.0
   n_starts: 8

@@ -572,6 +572,10 @@ def plot_sweep(df, x: str = "horizon_h", metrics=("d_f_km", "twr50", "u_rms_mps"
     missing = [c for c in [x, *metrics] + ([hue] if hue else []) if c not in df.columns]
     if missing:
         raise KeyError(f"plot_sweep: columns {missing} not in the sweep table (have {list(df.columns)})")
+    cats = None
+    if pd.to_numeric(df[x], errors="coerce").isna().any():  # categories (planner=sqp,rti): positions 0..k-1
+        cats = sorted(df[x].astype(str).unique())
+        df = df.assign(**{x: df[x].astype(str).map({c: i for i, c in enumerate(cats)})})
     groups = list(df.groupby(hue, sort=True)) if hue else [(None, df)]
     ncol = 1 if len(metrics) == 1 else 2
     nrow = int(np.ceil(len(metrics) / ncol))
@@ -592,7 +596,9 @@ def plot_sweep(df, x: str = "horizon_h", metrics=("d_f_km", "twr50", "u_rms_mps"
             ax.set_ylabel(S.label_for(m))
             ax.grid(True)
             xs = np.unique(pd.to_numeric(df[x], errors="coerce").dropna())
-            if 1 <= xs.size <= 8:
+            if cats is not None:
+                ax.set_xticks(np.arange(len(cats)), cats)
+            elif 1 <= xs.size <= 8:
                 ax.set_xticks(xs, [f"{v:g}" for v in xs])
             if j >= len(metrics) - ncol:
                 ax.set_xlabel(S.label_for(x))

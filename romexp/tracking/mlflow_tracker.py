@@ -4,6 +4,12 @@ The default store is an embedded SQLite database ``outputs/mlflow.db`` (artifact
 ``outputs/mlartifacts``), relative to the directory romexp is started from; ``uri`` may name
 any MLflow tracking URI (``http://host:5000`` for a shared server). The store is checked when
 the run starts, so an unreachable server is reported before any work is done.
+
+The experiment is ``experiment`` when set (``tracking.experiment=name``), else the name of the
+``+experiment=`` preset the job was composed with (``paper_table``; ``paper_era5+paper_table``
+for a list), else ``romexp``. Every run carries MLflow's source/user tags, the versions of the
+key packages (``romexp.version.*``), the kernel path (``romexp.kernels``) and the artifact
+``environment.txt`` (every installed package, ``romexp.tracking.provenance``).
 """
 
 from __future__ import annotations
@@ -12,14 +18,18 @@ import contextlib
 import json
 import os
 import socket
-import subprocess
 import time
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from romexp.tracking.provenance import environment_text, git_commit, kernel_tag, source_tags, version_tags
+from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, view_columns, view_tag
+
 MAX_PARAM_LEN = 500  # the smallest limit across MLflow versions and stores
+EXPERIMENT_KIND = {"mlflow.experimentKind": "custom_model_development"}
+"""MLflow 3's experiment type: a classical ML experiment (runs), not a GenAI app (traces)."""
 
 
 def flatten_config(cfg: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
@@ -37,14 +47,6 @@ def flatten_config(cfg: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
                 s = s[: MAX_PARAM_LEN - len(tail)] + tail
             out[key] = s
     return out
-
-
-def git_commit(path: Path | None = None) -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=path or Path(__file__).parent,
-                              capture_output=True, text=True, timeout=5).stdout.strip() or "unknown"
-    except Exception:
-        return "unknown"
 
 
 def default_uri(root: str | os.PathLike = "outputs") -> str:
@@ -92,6 +94,27 @@ def _has_tables(db: Path) -> bool:
         return False
 
 
+def experiment_name(configured: str | None = None) -> str:
+    """``configured`` if given, else the job's ``+experiment=`` preset(s) (Hydra's choice), else 'romexp'."""
+    if configured:
+        return str(configured)
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return preset_experiment(HydraConfig.get().runtime.choices.get("experiment"))
+    except Exception:  # not inside a Hydra job
+        return "romexp"
+
+
+def preset_experiment(choice) -> str:
+    """The experiment name of a preset choice: 'paper_table', '[paper_era5,paper_table]' -> 'paper_era5+paper_table'."""
+    if choice is None:
+        return "romexp"
+    items = list(choice) if isinstance(choice, (list, tuple)) else str(choice).strip("[]").split(",")
+    items = [str(i).strip().strip("'\"") for i in items if str(i).strip()]
+    return "+".join(items) or "romexp"
+
+
 class TrackingStoreError(ConnectionError):
     """The tracking store cannot be reached or opened (reported when a run starts)."""
 
@@ -99,7 +122,7 @@ class TrackingStoreError(ConnectionError):
 class MLflowTracker:
     """Logs one job to MLflow. ``enabled=False`` turns tracking off (nothing is imported)."""
 
-    def __init__(self, uri: str | None = None, experiment: str = "romexp", run_name: str | None = None,
+    def __init__(self, uri: str | None = None, experiment: str | None = None, run_name: str | None = None,
                  enabled: bool = True, root: str = "outputs", series_batch: int = 900,
                  retries: int = 8):
         self.uri = uri
@@ -115,9 +138,9 @@ class MLflowTracker:
         """Open the run (checking the store first); returns its id."""
         if not self.enabled:
             return None
-        import mlflow
         from mlflow.tracking import MlflowClient
 
+        self.experiment_ = experiment_name(self.experiment)
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
         uri = self.uri or default_uri(self.root)
@@ -127,30 +150,39 @@ class MLflowTracker:
                 # for a SQLite store this creates the tables (MLflow's migrations) on first use:
                 # serialized, or concurrent first jobs break each other's migrations
                 self.client_ = MlflowClient(tracking_uri=uri)
-            exp = self._retry(self.client_.get_experiment_by_name, self.experiment)
+            exp = self._retry(self.client_.get_experiment_by_name, self.experiment_)
         except Exception as exc:
             raise TrackingStoreError(f"tracking.uri={uri!r}: cannot reach the MLflow store ({type(exc).__name__}: "
                                      f"{exc}); start the server, fix the URI, or set tracking.enabled=false") from exc
         if exp is None:
             loc = None
             if uri.startswith("sqlite:"):
-                loc = (Path(self.root).resolve() / "mlartifacts" / self.experiment).as_uri()
+                loc = (Path(self.root).resolve() / "mlartifacts" / self.experiment_).as_uri()
             try:
-                exp_id = self._retry(self.client_.create_experiment, self.experiment, artifact_location=loc)
+                exp_id = self._retry(self.client_.create_experiment, self.experiment_, artifact_location=loc,
+                                     tags={**EXPERIMENT_KIND, VIEW_TAG: view_tag(view_columns())})
             except Exception:  # created concurrently by another job
-                exp_id = self._retry(self.client_.get_experiment_by_name, self.experiment).experiment_id
+                exp_id = self._retry(self.client_.get_experiment_by_name, self.experiment_).experiment_id
         else:
             exp_id = exp.experiment_id
+            missing = {k: v for k, v in EXPERIMENT_KIND.items() if exp.tags.get(k) != v}
+            if VIEW_TAG not in exp.tags:  # an experiment made by an older romexp, or by hand
+                missing[VIEW_TAG] = view_tag(view_columns())
+            for k, v in missing.items():
+                self._retry(self.client_.set_experiment_tag, exp_id, k, v)
+        self.experiment_id_ = exp_id
         self._mark_dead_runs(exp_id)
-        all_tags = {"romexp.git_commit": git_commit(), "romexp.host": socket.gethostname(),
+        all_tags = {**source_tags(), **version_tags(), "romexp.kernels": kernel_tag(),
+                    "romexp.git_commit": git_commit(), "romexp.host": socket.gethostname(),
                     "romexp.pid": str(os.getpid()), **(tags or {})}
         parent = os.environ.get("ROMEXP_PARENT_RUN_ID")
+        all_tags.setdefault("romexp.kind", "job" if parent else "run")  # 'sweep' for a sweep's parent
         if parent:
             all_tags["mlflow.parentRunId"] = parent
         run = self._retry(self.client_.create_run, exp_id, run_name=self.run_name, tags=all_tags)
         self.run_id_ = run.info.run_id
         self.log_params(params)
-        self._mlflow = mlflow
+        self._retry(self.client_.log_text, self.run_id_, environment_text(), "environment.txt")
         return self.run_id_
 
     def _mark_dead_runs(self, exp_id: str) -> None:
@@ -228,6 +260,17 @@ class MLflowTracker:
     def log_artifact(self, path: str | os.PathLike, subdir: str | None = None) -> None:
         if self.enabled:
             self._retry(self.client_.log_artifact, self.run_id_, str(path), subdir)
+
+    def add_view_columns(self, swept) -> None:
+        """Add the swept config keys as columns of the experiment's saved runs view (romexp.tracking.ui_view)."""
+        if self.enabled:
+            exp = self._retry(self.client_.get_experiment, self.experiment_id_)
+            self._retry(self.client_.set_experiment_tag, self.experiment_id_, VIEW_TAG,
+                        merged_view_tag(exp.tags.get(VIEW_TAG), swept))
+
+    def set_description(self, markdown: str) -> None:
+        """The run's description in the UI (MLflow's ``mlflow.note.content`` tag, markdown)."""
+        self.set_tags({"mlflow.note.content": markdown})
 
     def set_tags(self, tags: Mapping[str, str]) -> None:
         if self.enabled:

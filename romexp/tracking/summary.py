@@ -2,18 +2,25 @@
 
 ``runs_frame`` turns MLflow runs into one row per run with columns ``run_id``, ``run_name``,
 ``status``, the params (config keys, e.g. ``planner.horizon_h``), the metrics and the
-``romexp.*`` tags. ``aggregate`` groups rows by config keys and gives mean and std per metric
-(``resolve_keys`` maps a config group such as ``planner`` to its tag ``romexp.planner``).
+``romexp.*`` tags. ``aggregate`` groups rows by config keys and gives mean, std (ddof = 1) and
+standard error sem = std / sqrt(n) per metric (``resolve_keys`` maps a config group such as
+``planner`` to its tag ``romexp.planner``). ``group_metrics`` turns an aggregate into flat
+metric names for a sweep's parent run (``twr50_mean/h_6``, ``twr50_sem/h_6``), and
+``plot_axes`` picks the x axis and line colour of the sweep plot from the swept keys.
 """
 
 from __future__ import annotations
 
 from typing import Iterable, Sequence
 
+import re
+
 import numpy as np
 import pandas as pd
 
 TABLE_METRICS = ("d_f_km", "gamma_bar", "u_rms_mps", "runtime_s", "twr50")
+KEY_METRICS = ("d_f_km", "twr50", "gamma_bar", "u_rms_mps", "j_cl", "runtime_s")
+"""The runs table's metric columns (the shared view the tracker stores on the experiment)."""
 
 
 def runs_frame(runs: Iterable) -> pd.DataFrame:
@@ -50,10 +57,59 @@ def aggregate(df: pd.DataFrame, by: Sequence[str], metrics: Sequence[str] = TABL
         df[k] = _as_number(df[k])
     present = [m for m in metrics if m in df.columns]
     g = df.groupby(list(by), sort=True)
-    out = g[present].agg(["mean", "std"])
+    out = g[present].agg(["mean", "std", "count"])
+    for m in present:
+        out[(m, "sem")] = out[(m, "std")] / np.sqrt(out[(m, "count")])
+    out = out[[(m, s) for m in present for s in ("mean", "std", "sem")]]
     out.columns = [f"{m}_{s}" for m, s in out.columns]
     out["n_runs"] = g.size()
     return out.reset_index()
+
+
+def _is_numeric(s: pd.Series) -> bool:
+    return bool(len(s)) and pd.to_numeric(s, errors="coerce").notna().all()
+
+
+def group_label(row, keys: Sequence[str], short: dict[str, str]) -> str:
+    """'h_6', 'planner_rti h_6': a group's values under the keys' short names, in the characters
+    MLflow allows in metric names on every platform (letters, digits, _ - . / and space)."""
+    parts = []
+    for k in keys:
+        v = row[k]
+        v = f"{v:g}" if isinstance(v, (int, float, np.number)) else str(v)
+        parts.append(f"{short.get(k, k)}_{v}")
+    return re.sub(r"[^\w.\- /]", "_", " ".join(parts))
+
+
+def group_metrics(agg: pd.DataFrame, keys: Sequence[str], short: dict[str, str],
+                  metrics: Sequence[str] = TABLE_METRICS) -> dict[str, float]:
+    """{'<metric>_mean/<group>': mean, '<metric>_sem/<group>': sem} for every group of an aggregate
+    (the sem of a single-run group is NaN and so not logged)."""
+    out = {}
+    for _, row in agg.iterrows():
+        label = group_label(row, keys, short)
+        for m in metrics:
+            for stat in ("mean", "sem"):
+                col = f"{m}_{stat}"
+                if col in agg.columns and np.isfinite(row[col]):
+                    out[f"{m}_{stat}/{label}"] = float(row[col])
+    return out
+
+
+def plot_axes(df: pd.DataFrame, keys: Sequence[str], swept: Sequence[str]) -> tuple[str, str | None]:
+    """(x, hue) of the sweep plot: the first numeric group key on x, a categorical one (or the
+    second numeric one) as the line colour; a sweep over seeds only plots against the seed; a
+    sweep over categories only puts the first category on x."""
+    keys = [k for k in keys if k in df.columns]
+    varying = [k for k in keys if df[k].nunique() > 1]
+    numeric = [k for k in varying if _is_numeric(df[k])]
+    cats = [k for k in varying if k not in numeric]
+    if numeric:
+        rest = cats + numeric[1:]
+        return numeric[0], (rest[0] if rest else None)
+    if "seed" in swept and "seed" in df.columns:
+        return "seed", (cats[0] if cats else None)
+    return (cats[0] if cats else keys[0]), (cats[1] if len(cats) > 1 else None)
 
 
 def markdown_table(df: pd.DataFrame, by: Sequence[str], metrics: Sequence[str] = TABLE_METRICS,

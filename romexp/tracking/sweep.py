@@ -26,6 +26,9 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from romexp.tracking.mlflow_tracker import preset_experiment
+from romexp.tracking.ui_view import runs_url
+
 PARENT_ENV = "ROMEXP_PARENT_RUN_ID"
 KEYS_ENV = "ROMEXP_SWEEP_KEYS"
 
@@ -50,11 +53,37 @@ def _swept_keys(config: DictConfig) -> list[str]:
     return [k for k, v in swept.items() if v]
 
 
+SHORT_KEYS = {"horizon_h": "h"}
+"""Run names use the last part of a swept key, shortened further where listed ('planner.horizon_h' -> 'h')."""
+
+
+def short_keys(keys) -> dict[str, str]:
+    """{swept key: short name}: the key's last dotted part (or its SHORT_KEYS alias); a name that
+    two keys share keeps more parts ('data.nx', 'rom.nx')."""
+    keys = list(keys)
+    out = {}
+    for k in keys:
+        parts = k.lstrip("+~").split(".")
+        for n in range(1, len(parts) + 1):
+            cand = ".".join(parts[-n:])
+            cand = SHORT_KEYS.get(cand, cand) if n == 1 else cand
+            clash = [o for o in keys if o != k and o.lstrip("+~").split(".")[-n:] == parts[-n:]]
+            if not clash:
+                break
+        out[k] = cand
+    return out
+
+
 def job_name(task_overrides, keys) -> str | None:
-    """'planner.horizon_h=0.5,seed=2': a job's values of the swept ``keys`` (None if none)."""
-    keys = set(keys)
-    picked = sorted(str(o) for o in task_overrides if str(o).lstrip("+~").partition("=")[0] in keys)
-    return ",".join(picked) or None
+    """'h=0.5,seed=2': a job's values of the swept ``keys`` under their short names (None if none)."""
+    keys = [k for k in keys if k]
+    short = short_keys(keys)
+    picked = []
+    for o in task_overrides:
+        k, _, v = str(o).lstrip("+~").partition("=")
+        if k in short:
+            picked.append(f"{short[k]}={v}")
+    return ",".join(sorted(picked)) or None
 
 
 def _pass_env_to_jobs(config: DictConfig, env: dict[str, str]) -> None:
@@ -108,7 +137,10 @@ class SweepCallback(Callback):
             os.environ[KEYS_ENV] = ",".join(keys)
             _pass_env_to_jobs(config, {KEYS_ENV: ",".join(keys)})
             return
-        tracker.run_name = f"sweep:{','.join(keys) or 'multirun'}"
+        tracker.run_name = f"sweep:{','.join(short_keys(keys).values()) or 'multirun'}"
+        if not tracker.experiment:  # the preset's name, as the jobs resolve it from their own config
+            tracker.experiment = preset_experiment(OmegaConf.select(config, "hydra.runtime.choices.experiment",
+                                                                    default=None))
         grid = OmegaConf.select(config, "hydra.sweeper.params", default=None)
         params = {"sweep.overrides": " ".join(OmegaConf.to_container(config.hydra.overrides.task, resolve=False)),
                   "sweep.keys": ",".join(keys),
@@ -119,6 +151,10 @@ class SweepCallback(Callback):
                                                  "romexp.sweep_dir": str(config.hydra.sweep.dir)})
         except Exception as exc:  # e.g. an unreachable server: stop before any job is launched
             raise SystemExit(f"romexp: {exc}") from exc
+        try:
+            tracker.add_view_columns(keys)
+        except Exception:  # the UI view is a convenience; never stops a sweep
+            pass
         env = {PARENT_ENV: run_id, KEYS_ENV: ",".join(keys)}
         os.environ.update(env)          # the basic launcher runs the jobs in this process
         _pass_env_to_jobs(config, env)  # any launcher, any process
@@ -150,7 +186,7 @@ class SweepCallback(Callback):
 
     def _summarize(self, config: DictConfig, tracker) -> tuple[list[tuple[str, str, str]], int]:
         """Log the summary to the parent run, end it; the failed jobs (name, status, error) and the job count."""
-        from romexp.tracking.summary import aggregate, markdown_table, resolve_keys, runs_frame
+        from romexp.tracking.summary import aggregate, group_metrics, markdown_table, plot_axes, resolve_keys, runs_frame
 
         parent = tracker.run_id_
         runs = tracker._retry(tracker.client_.search_runs, [tracker.client_.get_run(parent).info.experiment_id],
@@ -168,18 +204,27 @@ class SweepCallback(Callback):
         keys = [k for k in resolve_keys(ok, [k for k in swept if k != "seed"]) if k in ok.columns]
         if not keys:
             keys = ["romexp.planner"] if "romexp.planner" in ok.columns else ["run_name"]
+        short = short_keys([k.removeprefix("romexp.") for k in keys])
+        short = {k: short[k.removeprefix("romexp.")] for k in keys}
+        overrides = " ".join(OmegaConf.to_container(config.hydra.overrides.task, resolve=False))
+        metrics = {"jobs": n_jobs, "jobs_failed": len(failed)}
         with tempfile.TemporaryDirectory() as tmp:
             tmp = Path(tmp)
             df.to_csv(tmp / "sweep_runs.csv", index=False)
-            lines = [f"# Sweep {parent}", "", f"{n_jobs} jobs, {len(failed)} failed", ""]
+            lines = [f"# {tracker.run_name} ({tracker.experiment_})", "",
+                     f"{n_jobs} jobs, {len(failed)} failed. Mean ± std over the runs of each group "
+                     f"(seeds); the parent's metrics `<metric>_mean/<group>` and `_sem/<group>` hold the same.",
+                     "", f"`romexp -m {overrides}`".replace("`romexp -m `", "`romexp -m`"), ""]
             if len(ok):
                 agg = aggregate(ok, keys)
                 agg.to_csv(tmp / "sweep_summary.csv", index=False)
+                metrics.update(group_metrics(agg, keys, short))
                 lines += [markdown_table(agg, keys), ""]
                 try:
                     from romexp.plots import plot_sweep
 
-                    plot_sweep(ok, x=keys[0], path=tmp / "sweep_metrics.png")
+                    x, hue = plot_axes(ok, keys, swept)
+                    plot_sweep(ok, x=x, hue=hue, path=tmp / "sweep_metrics.png")
                 except Exception as exc:  # a plot never loses the summary
                     lines.append(f"(sweep plot not drawn: {type(exc).__name__}: {exc})")
             if failed:
@@ -187,7 +232,10 @@ class SweepCallback(Callback):
             (tmp / "sweep_summary.md").write_text("\n".join(lines) + "\n")
             for f in sorted(tmp.iterdir()):
                 tracker.log_artifact(f)
-        tracker.log_metrics({"jobs": n_jobs, "jobs_failed": len(failed)})
+        tracker.set_description("\n".join(lines))
+        server = tracker.uri_ if tracker.uri_.startswith("http") else "http://127.0.0.1:5000"  # make ui's address
+        lines += ["", f"MLflow runs table: {runs_url(server, tracker.experiment_id_)}"]
+        tracker.log_metrics(metrics)
         print("\n".join(lines))
         tracker.end("FINISHED" if not failed else "FAILED")
         return failed, n_jobs

@@ -1,0 +1,71 @@
+"""The MLflow UI's runs table as romexp sets it up: a saved view with the key metrics as columns.
+
+MLflow (3.x) shows no metric column in a new runs table (Source, Models and Dataset only) and
+keeps a user's column choice in the browser. What the server can hold is a *saved view*: an
+experiment tag ``mlflow.sharedViewState.<id>`` whose value is ``{"name", "createdAt",
+"updatedAt", "state"}`` with ``state`` the JSON of the runs page's state (columns, filter,
+sort). It appears in the page's "Views" menu and opens from a link,
+``#/experiments/<id>/runs?viewStateShareKey=<id>``. romexp stores one view, "romexp: runs":
+every job and single run (parents of sweeps are left out, so their jobs are not folded under
+them), the columns User, the key metrics and the swept config keys, sorted by d_f.
+
+MLflow 3.x opens an experiment on its GenAI pages unless the UI's global switch is on
+"Model training"; ``workflowType=machine_learning`` in the link sets that switch, and the
+experiment tag ``mlflow.experimentKind=custom_model_development`` records the experiment type
+(read by the experiment's type selector). ``runs_url`` gives the link with both.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import Iterable
+
+from romexp.tracking.summary import KEY_METRICS
+
+VIEW_ID = "romexp-runs"
+VIEW_NAME = "romexp: runs"
+VIEW_TAG = f"mlflow.sharedViewState.{VIEW_ID}"
+RUNS_FILTER = "tags.`romexp.kind` != 'sweep'"
+
+
+def column(kind: str, key: str) -> str:
+    """The UI's column id: ``metrics.`d_f_km```, ``params.`seed```, ``attributes.`User```."""
+    return f"{kind}.`{key}`"
+
+
+def view_columns(swept: Iterable[str] = ()) -> list[str]:
+    """User, the key metrics, then one column per swept key (a config group: its component tag)."""
+    cols = [column("attributes", "User")] + [column("metrics", m) for m in KEY_METRICS]
+    for k in swept:
+        k = k.lstrip("+~")
+        cols.append(column("params", k) if "." in k or k == "seed" else column("tags", f"romexp.{k}"))
+    return list(dict.fromkeys(cols))
+
+
+def view_tag(columns: list[str], now_ms: int | None = None, created_ms: int | None = None) -> str:
+    """The tag value of the saved view with these columns."""
+    state = {"selectedColumns": columns, "searchFilter": RUNS_FILTER,
+             "orderByKey": column("metrics", KEY_METRICS[0]), "orderByAsc": True}
+    now = int(time.time() * 1000) if now_ms is None else int(now_ms)
+    return json.dumps({"name": VIEW_NAME, "createdAt": created_ms or now, "updatedAt": now,
+                       "state": json.dumps(state)})
+
+
+def merged_view_tag(existing: str | None, swept: Iterable[str] = ()) -> str:
+    """The view with the columns it already had plus those of ``swept`` (earlier sweeps keep theirs)."""
+    cols, created = view_columns(swept), None
+    if existing:
+        try:
+            old = json.loads(existing)
+            created = old.get("createdAt")
+            cols = list(dict.fromkeys(json.loads(old["state"]).get("selectedColumns", []) + cols))
+        except (ValueError, KeyError, TypeError):
+            pass
+    return view_tag(cols, created_ms=created)
+
+
+def runs_url(base: str, experiment_id: str) -> str:
+    """The runs table of the experiment in romexp's view, the UI on 'Model training'."""
+    return f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs?workflowType=machine_learning" \
+           f"&viewStateShareKey={VIEW_ID}"
