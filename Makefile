@@ -5,14 +5,34 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
-.PHONY: setup run test bench ui clean
+LOCK   ?= requirements.lock
+LOCK_VENV  ?= $(VENV)/.lock-venv
+LOCK_EXTRA ?=
 
-# (Re)create the project's virtualenv when pyproject.toml changes.
-$(STAMP): pyproject.toml
+.PHONY: setup run test bench ui clean lock
+
+# (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
+# versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
+# fails when pyproject.toml needs a package the lock lacks (then: make lock).
+$(STAMP): pyproject.toml $(LOCK)
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -r $(LOCK)
+	$(BIN)/python -m pip install --quiet --no-deps -e .
+	@$(BIN)/python -m pip check || { echo "$(LOCK) does not satisfy pyproject.toml: run 'make lock'"; exit 1; }
 	@touch $(STAMP)
+
+# Regenerate requirements.lock: a fresh venv gets romexp with its test extra (the newest versions
+# pyproject.toml allows, plus LOCK_EXTRA), and pip freeze pins everything it installed.
+lock:
+	rm -rf $(LOCK_VENV)
+	$(PYTHON) -m venv $(LOCK_VENV)
+	$(LOCK_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(LOCK_VENV)/bin/python -m pip install --quiet '.[test]' $(LOCK_EXTRA)
+	{ echo "# romexp's pinned environment: make installs it (then romexp with --no-deps). Regenerate: make lock"; \
+	  echo "# from pyproject.toml [test] on Python $$($(LOCK_VENV)/bin/python -c 'import platform; print(platform.python_version(), platform.system(), platform.machine())')$(if $(LOCK_EXTRA), + $(LOCK_EXTRA))"; \
+	  $(LOCK_VENV)/bin/python -m pip freeze --exclude romexp --exclude pip; } > $(LOCK)
+	rm -rf $(LOCK_VENV)
 
 setup: $(STAMP)
 

@@ -6,6 +6,7 @@
     .venv/bin/python benchmarks/bench.py --reference run        # compute the missing J_cl references
     .venv/bin/python benchmarks/bench.py --profile rti:12       # cProfile of one closed loop
     .venv/bin/python benchmarks/bench.py --breakdown 72         # pieces of one SQP iteration
+    .venv/bin/python benchmarks/bench.py --overhead             # per-job overhead rows only
 
 What is measured (one table):
 - every row runs the SAME closed loop: the default configuration (romexp/conf/: built-in
@@ -27,6 +28,9 @@ What is measured (one table):
   ``--regenerate-data`` into a temporary folder), POD, Galerkin operators (default data, and a
   paper-sized ERA5-format set: 36 days hourly on the paper's 9 x 9 x 7 grid), EKF step and
   ROM forecast (median per call).
+- per-job overhead (benchmarks/overhead.py): the process time of one 1-h scenario ``romexp``
+  job split into imports, tracking, figures, forecast skill and the loop, and a sweep job's
+  defaults against a single run's.
 Timings are never asserted; the numbers are what this machine gave, with ``uptime`` printed.
 """
 
@@ -302,6 +306,8 @@ def main(argv=None) -> None:
     ap.add_argument("--study", action="store_true",
                     help="J_cl study instead of the table: every planner once per seed of --seeds, against the reference")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], help="seeds of --study")
+    ap.add_argument("--overhead", action="store_true", help="only the per-job overhead rows (benchmarks/overhead.py)")
+    ap.add_argument("--no-overhead", action="store_true", help="skip the per-job overhead rows")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME:GROUP:k=v,...",
                     help="an extra planner, e.g. sqp-w4:sqp:n_starts=0,warm_max_iter=4 (values are Python literals)")
     a = ap.parse_args(argv)
@@ -315,6 +321,11 @@ def main(argv=None) -> None:
         a.repeats, a.horizons, a.no_paper_data = 1, [1.5, 12.0], True
 
     print(f"romexp benchmark, {time.strftime('%Y-%m-%d %H:%M')}, {_uptime()}", flush=True)
+    if a.overhead:
+        from overhead import measure, print_overhead  # benchmarks/overhead.py
+
+        print_overhead(measure(a.repeats))
+        return
     data, dinfo = load_default_data(a.regenerate_data)
     scenario = _conf("scenario", "station_keeping")
     build = build_times(data, 1 if a.quick else a.repeats)
@@ -372,6 +383,10 @@ def main(argv=None) -> None:
               f"Galerkin {paper['galerkin_s']:.3f} s, fit {paper['fit_s']:.3f} s   ({pg})")
     print(f"  EKF step                  {comp['ekf_step_ms']:8.3f} ms")
     print(f"  ROM forecast, {comp['forecast_n']} steps    {comp['forecast_ms']:8.3f} ms")
+    if not a.no_overhead:
+        from overhead import measure, print_overhead  # benchmarks/overhead.py: fresh romexp processes
+
+        print_overhead(measure(1 if a.quick else a.repeats))
     print(f"({_uptime()} at the end)")
 
 

@@ -23,7 +23,7 @@ import pytest
 
 from romexp.tracking.mlflow_tracker import git_commit
 from romexp.tracking.summary import TABLE_METRICS
-from romexp_cli import (FAST, all_runs, client, romexp_env, seed_store, split_runs, store_template,  # noqa: F401
+from romexp_cli import (TINY, all_runs, client, romexp_env, seed_store, split_runs, store_template,  # noqa: F401
                         store_uri, tiny_cache)
 
 SCRIPT = """
@@ -34,15 +34,15 @@ for argv in {argvs!r}:
     sys.argv = ["romexp", *argv]
     main()
 """
-NAMES_A = {"planner.horizon_h=0.5,seed=1", "planner.horizon_h=0.5,seed=2", "planner.horizon_h=1,seed=1",
-           "planner.horizon_h=1,seed=2"}
+NAMES_A = {"h=0.5,seed=1", "h=0.5,seed=2", "h=1,seed=1", "h=1,seed=2"}
+JOB_ARTIFACTS = {"metrics.json", "config.yaml", "trajectory.nc", "environment.txt"}  # no figures, no skill in sweeps
 
 
 @pytest.fixture(scope="module")
 def sweeps(tmp_path_factory, tiny_cache, store_template):
     tmp = tmp_path_factory.mktemp("sweeps")
     a, b = seed_store(tmp / "A", store_template), seed_store(tmp / "B", store_template)
-    common = [*FAST, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
+    common = [*TINY, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]  # figures/skill: the sweep defaults
     argvs = [["-m", *common, "planner.horizon_h=0.5,1", "seed=1,2", f"tracking.root={a}", f"hydra.sweep.dir={a}/multi"],
              ["-m", *common, "seed=3,4", f"tracking.root={b}", f"hydra.sweep.dir={b}/multi"]]
     r = subprocess.run([sys.executable, "-c", SCRIPT.format(argvs=argvs)], capture_output=True, text=True,
@@ -59,8 +59,8 @@ def test_one_parent_four_named_children_with_their_metrics(sweeps):
     parents, children = split_runs(all_runs(sweeps["A"]))
     assert len(parents) == 1 and len(children) == 4
     parent = parents[0]
-    assert parent.info.status == "FINISHED" and parent.info.run_name == "sweep:planner.horizon_h,seed"
-    assert parent.data.metrics == {"jobs": 4.0, "jobs_failed": 0.0}
+    assert parent.info.status == "FINISHED" and parent.info.run_name == "sweep:h,seed"
+    assert parent.data.metrics["jobs"] == 4.0 and parent.data.metrics["jobs_failed"] == 0.0
     assert parent.data.params["sweep.keys"] == "planner.horizon_h,seed"
     assert {r.info.run_name for r in children} == NAMES_A     # only what differs
     c = client(sweeps["A"])
@@ -73,7 +73,8 @@ def test_one_parent_four_named_children_with_their_metrics(sweeps):
         finite = {k: v for k, v in local.items() if math.isfinite(v)}
         assert {k: run.data.metrics[k] for k in finite} == pytest.approx(finite, rel=1e-12)
         assert len(c.get_metric_history(run.info.run_id, "series.distance_km")) == local["n_steps"] == 6
-        assert {a.path for a in c.list_artifacts(run.info.run_id)} == {"metrics.json", "config.yaml", "trajectory.nc"}
+        assert {a.path for a in c.list_artifacts(run.info.run_id)} == JOB_ARTIFACTS
+        assert run.data.tags["romexp.kind"] == "job" and run.data.tags["mlflow.source.type"] == "LOCAL"
 
 
 def test_parent_holds_summary_table_and_plot(sweeps, tmp_path):
@@ -123,7 +124,7 @@ def test_everything_users_filter_by_is_a_param_or_tag(sweeps):
            "and params.`data._target_` = 'romexp.data.synthetic.NavierStokesSource' "
            "and attributes.status = 'FINISHED' and metrics.d_f_km > 0")
     hits = c.search_runs([exp], filter_string=flt)
-    assert [r.info.run_name for r in hits] == ["planner.horizon_h=0.5,seed=2"]
+    assert [r.info.run_name for r in hits] == ["h=0.5,seed=2"]
 
 
 def test_report_reproduces_the_runs_mean_and_std(sweeps, tmp_path, capsys, monkeypatch):
@@ -224,3 +225,64 @@ def test_sweep_keys_ignore_lists_and_see_group_sweeps():
     assert _swept_keys(cfg) == ["planner", "seed"]
     assert job_name(["data.paths=[/a.nc,/b.nc]", "planner=rti", "seed=2", "planner.horizon_h=6"],
                     ["planner", "seed"]) == "planner=rti,seed=2"
+
+
+# -- what the MLflow UI shows --------------------------------------------------------------------
+
+def test_parent_metrics_per_group_and_description(sweeps):
+    parents, children = split_runs(all_runs(sweeps["A"]))
+    parent = parents[0]
+    for h in (0.5, 1.0):
+        vals = np.array([r.data.metrics["twr50"] for r in children if float(r.data.params["planner.horizon_h"]) == h])
+        d_f = np.array([r.data.metrics["d_f_km"] for r in children if float(r.data.params["planner.horizon_h"]) == h])
+        assert parent.data.metrics[f"d_f_km_mean/h_{h:g}"] == pytest.approx(d_f.mean(), rel=1e-12)
+        assert parent.data.metrics[f"d_f_km_sem/h_{h:g}"] == pytest.approx(d_f.std(ddof=1) / np.sqrt(2), rel=1e-9)
+        assert parent.data.metrics[f"twr50_mean/h_{h:g}"] == pytest.approx(vals.mean(), abs=1e-15)
+    note = parent.data.tags["mlflow.note.content"]
+    assert note.startswith("# sweep:h,seed (romexp)") and "4 jobs, 0 failed" in note
+    assert "| planner.horizon_h | d_f_km |" in note and "`romexp -m " in note and "planner.horizon_h=0.5,1" in note
+    # seed-only sweep B: grouped by the planner, and it gets its plot
+    pb, cb = split_runs(all_runs(sweeps["B"]))
+    assert pb[0].info.run_name == "sweep:seed"
+    assert pb[0].data.metrics["d_f_km_mean/planner_sqp"] == pytest.approx(np.mean([r.data.metrics["d_f_km"] for r in cb]))
+    assert "sweep_metrics.png" in {a.path for a in client(sweeps["B"]).list_artifacts(pb[0].info.run_id)}
+    assert "plot not drawn" not in sweeps["stdout"]
+
+
+def test_experiment_kind_and_saved_runs_view(sweeps):
+    from romexp.tracking.ui_view import RUNS_FILTER, VIEW_TAG
+
+    c = client(sweeps["A"])
+    exp = c.get_experiment_by_name("romexp")
+    assert exp.tags["mlflow.experimentKind"] == "custom_model_development"
+    view = json.loads(exp.tags[VIEW_TAG])
+    state = json.loads(view["state"])
+    assert view["name"] == "romexp: runs" and state["searchFilter"] == RUNS_FILTER
+    assert {"metrics.`d_f_km`", "metrics.`twr50`", "params.`planner.horizon_h`", "params.`seed`"} <= set(
+        state["selectedColumns"])
+    # the view's filter is a valid MLflow search that finds the jobs and not their parent
+    hits = c.search_runs([exp.experiment_id], filter_string=RUNS_FILTER)
+    assert {r.info.run_name for r in hits} == NAMES_A
+    assert f"#/experiments/{exp.experiment_id}/runs?workflowType=machine_learning&viewStateShareKey=romexp-runs" \
+        in sweeps["stdout"]
+
+
+def test_runs_record_source_user_versions_kernels_environment(sweeps, tmp_path):
+    import getpass
+
+    from romexp import _native
+
+    _, children = split_runs(all_runs(sweeps["A"]))
+    run = children[0]
+    tags = run.data.tags
+    assert tags["mlflow.user"] == getpass.getuser() and tags["mlflow.source.name"] == "romexp"
+    if git_commit() != "unknown":
+        assert tags["mlflow.source.git.commit"] == git_commit()
+    assert tags["romexp.version.numpy"] == np.__version__ and tags["romexp.version.pandas"] == pd.__version__
+    try:
+        from romexp import kernels
+        assert tags["romexp.kernels"]
+    except ImportError:
+        assert tags["romexp.kernels"] == f"native={_native.lib() is not None}"
+    env = Path(client(sweeps["A"]).download_artifacts(run.info.run_id, "environment.txt", str(tmp_path))).read_text()
+    assert f"numpy=={np.__version__}" in env.splitlines() and f"# kernels {tags['romexp.kernels']}" in env

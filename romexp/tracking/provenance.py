@@ -90,7 +90,7 @@ def _user() -> str:
 def source_tags() -> dict[str, str]:
     """MLflow's standard source tags: the command (``romexp``), LOCAL, the git commit, the user."""
     prog = Path(sys.argv[0]).name if sys.argv and sys.argv[0] else ""
-    prog = prog if prog.startswith("romexp") or prog.endswith(".py") else "romexp"  # e.g. a joblib worker
+    prog = prog if prog.startswith("romexp") else "romexp"  # the command, also in a launcher's worker process
     tags = {"mlflow.source.name": prog, "mlflow.source.type": "LOCAL", "mlflow.user": _user()}
     commit = git_commit()
     if commit != "unknown":

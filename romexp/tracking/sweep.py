@@ -7,7 +7,7 @@ through ``hydra.job.env_set`` of the jobs' configs: Hydra composes each job's co
 sweep's hydra overrides wherever the job runs, so the ids reach joblib/loky workers (also
 reused ones from an earlier sweep in the same process), SLURM jobs and Ray workers on other
 hosts alike. Each job's tracker tags its run ``mlflow.parentRunId``; the app names it by the
-swept values (``planner.horizon_h=0.5,seed=2``).
+swept values under short names (``h=0.5,seed=2``, ``job_name``).
 ``on_multirun_end`` reads the children back, logs the sweep's summary table (CSV and markdown)
 and comparison plots to the parent, says which jobs failed (runs not FINISHED, and jobs that
 failed before their run existed, found by the ``error.txt`` the app writes into their
@@ -212,9 +212,7 @@ class SweepCallback(Callback):
             tmp = Path(tmp)
             df.to_csv(tmp / "sweep_runs.csv", index=False)
             lines = [f"# {tracker.run_name} ({tracker.experiment_})", "",
-                     f"{n_jobs} jobs, {len(failed)} failed. Mean ± std over the runs of each group "
-                     f"(seeds); the parent's metrics `<metric>_mean/<group>` and `_sem/<group>` hold the same.",
-                     "", f"`romexp -m {overrides}`".replace("`romexp -m `", "`romexp -m`"), ""]
+                     f"{n_jobs} jobs, {len(failed)} failed; mean ± std over the runs of each group (seeds)", ""]
             if len(ok):
                 agg = aggregate(ok, keys)
                 agg.to_csv(tmp / "sweep_summary.csv", index=False)
@@ -228,7 +226,9 @@ class SweepCallback(Callback):
                 except Exception as exc:  # a plot never loses the summary
                     lines.append(f"(sweep plot not drawn: {type(exc).__name__}: {exc})")
             if failed:
-                lines += ["## Failed jobs", ""] + [f"- {n} ({st})" + (f": {e}" if e else "") for n, st, e in failed]
+                lines += ["## Failed jobs", ""] + [f"- {n} ({st})" + (f": {e}" if e else "") for n, st, e in failed] + [""]
+            lines += ["The same per group in this run's metrics `<metric>_mean/<group>`, `<metric>_sem/<group>`; "
+                      "the jobs are its child runs. Command:", "", f"`romexp -m {overrides}`"]
             (tmp / "sweep_summary.md").write_text("\n".join(lines) + "\n")
             for f in sorted(tmp.iterdir()):
                 tracker.log_artifact(f)

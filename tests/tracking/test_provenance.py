@@ -1,0 +1,135 @@
+"""Provenance (versions, kernel path, source tags), experiment names, short run names, the UI view."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from romexp.tracking.mlflow_tracker import MLflowTracker, experiment_name, preset_experiment
+from romexp.tracking.provenance import environment_text, kernel_tag, source_tags, version_tags
+from romexp.tracking.summary import aggregate, group_metrics, plot_axes
+from romexp.tracking.sweep import job_name, short_keys
+from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, runs_url, view_columns
+from romexp_cli import seed_store, store_template  # noqa: F401  (an initialized store: no migrations)
+
+
+def test_environment_lists_installed_versions_and_kernel_path():
+    from romexp import _native
+
+    text = environment_text()
+    lines = text.splitlines()
+    assert f"numpy=={np.__version__}" in lines and f"pandas=={pd.__version__}" in lines
+    assert lines[0].startswith("# python ") and f"# kernels {kernel_tag()}" in lines
+    assert version_tags()["romexp.version.numpy"] == np.__version__
+    try:
+        from romexp import kernels  # noqa: F401  (the numba module, where present)
+    except ImportError:
+        assert kernel_tag() == f"native={_native.lib() is not None}"
+    tags = source_tags()
+    assert tags["mlflow.source.type"] == "LOCAL" and tags["mlflow.source.name"] == "romexp" and tags["mlflow.user"]
+
+
+def test_experiment_name_configured_preset_or_romexp():
+    assert experiment_name("mine") == "mine"
+    assert experiment_name(None) == "romexp"          # outside a Hydra job
+    assert preset_experiment(None) == "romexp"
+    assert preset_experiment("paper_table") == "paper_table"
+    assert preset_experiment("[paper_era5,paper_table]") == "paper_era5+paper_table"
+    assert preset_experiment(["paper_era5", "paper_table"]) == "paper_era5+paper_table"
+
+
+def test_short_run_names():
+    assert short_keys(["planner.horizon_h", "seed"]) == {"planner.horizon_h": "h", "seed": "seed"}
+    assert short_keys(["data.nx", "flow_model.nx", "planner"]) == {"data.nx": "data.nx", "flow_model.nx": "flow_model.nx",
+                                                                   "planner": "planner"}
+    assert job_name(["planner.horizon_h=6", "seed=2", "data.nx=8"], ["planner.horizon_h", "seed"]) == "h=6,seed=2"
+    assert job_name(["+planner=rti", "seed=0"], ["planner"]) == "planner=rti"
+    assert job_name(["data.nx=8"], ["seed"]) is None
+
+
+def test_group_metrics_mean_and_sem_per_group():
+    df = pd.DataFrame({"planner.horizon_h": ["6", "6", "6", "1.5"], "romexp.planner": ["sqp"] * 4,
+                       "twr50": [0.2, 0.4, 0.9, 0.1], "d_f_km": [1.0, 2.0, 3.0, 4.0]})
+    agg = aggregate(df, ["planner.horizon_h"], metrics=("twr50", "d_f_km"))
+    m = group_metrics(agg, ["planner.horizon_h"], {"planner.horizon_h": "h"}, metrics=("twr50", "d_f_km"))
+    x = np.array([0.2, 0.4, 0.9])
+    assert m["twr50_mean/h_6"] == pytest.approx(x.mean())
+    assert m["twr50_sem/h_6"] == pytest.approx(x.std(ddof=1) / np.sqrt(3))
+    assert m["d_f_km_mean/h_1.5"] == 4.0 and "d_f_km_sem/h_1.5" not in m   # one run: no sem
+    two = aggregate(df, ["romexp.planner", "planner.horizon_h"], metrics=("twr50",))
+    keys = group_metrics(two, ["romexp.planner", "planner.horizon_h"], {"romexp.planner": "planner",
+                                                                         "planner.horizon_h": "h"}, metrics=("twr50",))
+    assert set(keys) >= {"twr50_mean/planner_sqp h_6", "twr50_mean/planner_sqp h_1.5"}
+
+
+def test_plot_axes_numeric_categorical_and_seed_only():
+    df = pd.DataFrame({"planner.horizon_h": ["1", "2"] * 2, "romexp.planner": ["sqp", "sqp", "rti", "rti"],
+                       "seed": ["0", "0", "1", "1"]})
+    assert plot_axes(df, ["planner.horizon_h", "romexp.planner"], ["planner.horizon_h", "planner"]) == \
+        ("planner.horizon_h", "romexp.planner")
+    assert plot_axes(df[df["romexp.planner"] == "sqp"], ["romexp.planner"], ["seed"]) == ("seed", None)
+    assert plot_axes(df, ["romexp.planner"], ["planner"]) == ("romexp.planner", None)
+
+
+def test_sweep_plot_draws_categories(tmp_path):
+    from romexp.plots import plot_sweep
+
+    df = pd.DataFrame({"romexp.planner": ["sqp", "rti", "sqp", "rti"], "d_f_km": [1.0, 2.0, 3.0, 4.0]})
+    path, fig = plot_sweep(df, x="romexp.planner", metrics=("d_f_km",), path=tmp_path / "s.png", return_fig=True)
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["rti", "sqp"]
+    line = ax.lines[0]
+    assert list(line.get_xdata()) == [0.0, 1.0] and list(line.get_ydata()) == [3.0, 2.0]  # rti mean 3, sqp mean 2
+
+
+def test_view_columns_merge_and_url():
+    cols = view_columns(["planner.horizon_h", "planner", "seed"])
+    assert cols[:2] == ["attributes.`User`", "metrics.`d_f_km`"]
+    assert {"params.`planner.horizon_h`", "tags.`romexp.planner`", "params.`seed`"} <= set(cols)
+    first = json.loads(merged_view_tag(None, ["seed"]))
+    merged = json.loads(merged_view_tag(json.dumps(first), ["flow_model.n_modes"]))
+    got = json.loads(merged["state"])["selectedColumns"]
+    assert "params.`seed`" in got and "params.`flow_model.n_modes`" in got and merged["createdAt"] == first["createdAt"]
+    assert runs_url("http://h:5000/", "3") == \
+        "http://h:5000/#/experiments/3/runs?workflowType=machine_learning&viewStateShareKey=romexp-runs"
+
+
+def test_tracker_sets_kind_view_and_description(tmp_path, store_template):
+    from mlflow.tracking import MlflowClient
+
+    seed_store(tmp_path, store_template)
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    tr = MLflowTracker(uri=uri, experiment="t", run_name="one", root=str(tmp_path))
+    rid = tr.start({"seed": 0})
+    tr.set_description("| a |\n|---|\n| 1 |")
+    tr.end()
+    c = MlflowClient(tracking_uri=uri)
+    exp = c.get_experiment_by_name("t")
+    assert exp.tags["mlflow.experimentKind"] == "custom_model_development" and VIEW_TAG in exp.tags
+    run = c.get_run(rid)
+    assert run.data.tags["mlflow.note.content"].startswith("| a |") and run.data.tags["romexp.kind"] == "run"
+    assert "environment.txt" in {a.path for a in c.list_artifacts(rid)}
+    # an experiment made without them (an older romexp) gets both when a run starts
+    c.create_experiment("old", artifact_location=(tmp_path / "old").as_uri())
+    MLflowTracker(uri=uri, experiment="old", root=str(tmp_path)).start({})
+    old = c.get_experiment_by_name("old")
+    assert old.tags["mlflow.experimentKind"] == "custom_model_development" and VIEW_TAG in old.tags
+
+
+def test_figures_and_skill_default_single_run_on_sweep_off(monkeypatch):
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    from romexp.experiment import per_run_extra
+
+    assert per_run_extra(None) is True and per_run_extra(False) is False and per_run_extra(True) is True
+
+    class Fake:
+        def __init__(self, mode):
+            self.mode = mode
+
+    monkeypatch.setattr(HydraConfig, "get", staticmethod(lambda: Fake(RunMode.MULTIRUN)))
+    assert per_run_extra(None) is False and per_run_extra(True) is True
+    monkeypatch.setattr(HydraConfig, "get", staticmethod(lambda: Fake(RunMode.RUN)))
+    assert per_run_extra(None) is True
