@@ -5,8 +5,9 @@
 Runs the ``romexp`` command in fresh processes on the default data (cached), a 1-h scenario
 (6 replans of the SQP), in variants: nothing optional (``tracking=none figures=false
 skill.enabled=false``), then with tracking, figures or forecast skill switched on alone, the
-single-run defaults (all three on) and a sweep job's defaults (``-m`` with one job: tracking on,
-figures and skill off). The process time (user + system CPU of the child, median over
+single-run defaults (all three on); and one more job of a sweep (``-m seed=0,1,2,3`` minus
+``-m seed=0``, over 3; the basic launcher runs the jobs in one process, so imports are paid once)
+with the defaults (tracking on, figures and skill off) and with figures and skill on. The process time (user + system CPU of the child, median over
 ``--repeats``) is split into imports (``python -c 'import romexp.app, romexp.experiment'``),
 the closed loop (its own ``runtime_s``), and the extra time of each optional part (its variant
 minus the bare one). All variants log into one temporary store, initialized first, so MLflow's
@@ -36,7 +37,10 @@ VARIANTS = {
     "+figures": ["tracking=none", "figures=true", "skill.enabled=false"],
     "+skill": ["tracking=none", "figures=false", "skill.enabled=true"],
     "single-run defaults": [],
-    "sweep-job defaults": None,  # romexp -m with one job, the config's defaults
+}
+SWEEPS = {  # marginal process time of one more job in a sweep (basic launcher: the jobs share a process)
+    "sweep job, figures+skill on": ["figures=true", "skill.enabled=true"],
+    "sweep job, defaults": [],
 }
 
 
@@ -55,10 +59,14 @@ def _cpu(cmd: list[str], cwd: Path) -> tuple[float, float]:
 def job_cmd(name: str, tmp: Path, i: int) -> tuple[list[str], Path]:
     extra = VARIANTS[name]
     out = tmp / f"{name.replace(' ', '_')}_{i}"
-    common = ["scenario.duration_h=1"] + ([] if extra and "tracking=none" in extra else [f"tracking.root={tmp}"])
-    if extra is None:
-        return [ROMEXP, "-m", *common, "seed=0", f"hydra.sweep.dir={out}"], out / "0"
+    common = ["scenario.duration_h=1"] + ([] if "tracking=none" in extra else [f"tracking.root={tmp}"])
     return [ROMEXP, *common, *extra, f"hydra.run.dir={out}"], out
+
+
+def sweep_cmd(name: str, tmp: Path, seeds: str, i: int) -> list[str]:
+    out = tmp / f"sweep_{name.replace(' ', '_').replace(',', '')}_{len(seeds.split(','))}_{i}"
+    return [ROMEXP, "-m", "scenario.duration_h=1", f"tracking.root={tmp}", *SWEEPS[name], f"seed={seeds}",
+            f"hydra.sweep.dir={out}"]
 
 
 def measure(repeats: int = 3) -> dict:
@@ -79,6 +87,10 @@ def measure(repeats: int = 3) -> dict:
                 loop.append(json.loads((run_dir / "metrics.json").read_text())["runtime_s"])
             res[name] = {"cpu_s": float(np.median(cpu)), "wall_s": float(np.median(wall)),
                          "loop_s": float(np.median(loop))}
+        for name in SWEEPS:  # (4 jobs - 1 job) / 3: one more job of a sweep
+            marg = [(_cpu(sweep_cmd(name, tmp, "0,1,2,3", i), ROOT)[0] - _cpu(sweep_cmd(name, tmp, "0", i), ROOT)[0]) / 3
+                    for i in range(repeats)]
+            res[name] = {"cpu_s": float(np.median(marg))}
     return res
 
 
@@ -95,9 +107,9 @@ def print_overhead(res: dict) -> None:
     print("  split: " + ", ".join(f"{k} {v:.2f} s" for k, v in parts.items())
           + f"; the rest of the bare job (Hydra, data load, fit, writing files) "
             f"{bare - parts['imports'] - parts['loop (runtime_s)']:.2f} s")
-    single, sweep = res["single-run defaults"]["cpu_s"], res["sweep-job defaults"]["cpu_s"]
-    print(f"  a sweep job costs {sweep:.2f} s, {sweep / single:.2f} of a single run's {single:.2f} s "
-          f"(figures and skill are off in sweeps unless asked for)")
+    on, dflt = res["sweep job, figures+skill on"]["cpu_s"], res["sweep job, defaults"]["cpu_s"]
+    print(f"  one more job of a sweep (romexp -m seed=0,1,2,3 minus seed=0, / 3): {dflt:.2f} s with the defaults, "
+          f"{on:.2f} s with figures and skill on (ratio {dflt / on:.2f})")
 
 
 def main(argv=None) -> None:

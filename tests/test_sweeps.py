@@ -82,7 +82,7 @@ def test_parent_holds_summary_table_and_plot(sweeps, tmp_path):
     c = client(sweeps["A"])
     pid = parents[0].info.run_id
     assert {a.path for a in c.list_artifacts(pid)} == {"sweep_summary.csv", "sweep_summary.md", "sweep_metrics.png",
-                                                      "sweep_runs.csv"}
+                                                      "sweep_runs.csv", "environment.txt"}
     summary = pd.read_csv(c.download_artifacts(pid, "sweep_summary.csv", str(tmp_path)))
     assert list(summary["planner.horizon_h"]) == [0.5, 1.0] and list(summary["n_runs"]) == [2, 2]
     for _, row in summary.iterrows():

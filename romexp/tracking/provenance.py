@@ -1,7 +1,8 @@
 """What a run needs to be reproduced later: package versions, the kernel path, the source.
 
-``environment_text()`` lists every installed distribution as ``name==version`` (the format of
-``pip freeze`` and of requirements.lock), with the Python version and platform on top; a run
+``environment_text()`` lists every installed distribution but romexp as ``name==version`` (the
+format of ``pip freeze`` and of requirements.lock, so ``pip install -r environment.txt``
+rebuilds it), with the Python version, platform and kernel path as comments on top; a run
 logs it as the artifact ``environment.txt``. ``version_tags()`` gives the key packages as
 tags ``romexp.version.<package>`` (filterable in the UI). ``kernel_tag()`` says which
 implementation of the compiled kernels ran: ``romexp.kernels.info()`` where that module
@@ -48,7 +49,8 @@ def environment_text() -> str:
     head = [f"# python {platform.python_version()} ({sys.executable})",
             f"# platform {platform.platform()}",
             f"# kernels {kernel_tag()}"]
-    return "\n".join(head + [line for _, line in _distributions()]) + "\n"
+    pins = [line for name, line in _distributions() if name != "romexp"]  # romexp itself: the git commit
+    return "\n".join(head + pins) + "\n"
 
 
 def version_tags() -> dict[str, str]:

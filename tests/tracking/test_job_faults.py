@@ -92,7 +92,8 @@ def test_failing_jobs_in_a_sweep(tmp_path, tiny_cache, store_template):
         assert err in (root / "multi" / num / "error.txt").read_text()
 
     [parent] = parents
-    assert parent.info.status == "FAILED" and parent.data.metrics == {"jobs": 4.0, "jobs_failed": 2.0}
+    assert parent.info.status == "FAILED" and {k: v for k, v in parent.data.metrics.items() if "/" not in k} == \
+        {"jobs": 4.0, "jobs_failed": 2.0}
     md = Path(client(root).download_artifacts(parent.info.run_id, "sweep_summary.md", str(tmp_path))).read_text()
     assert "4 jobs, 2 failed" in md
     assert "- seed=2 (FAILED): RuntimeError: injected failure in setup (seed 2)" in md

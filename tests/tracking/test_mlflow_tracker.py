@@ -33,7 +33,7 @@ def test_run_logged_to_sqlite_and_failed_status(tmp_path):
     assert run.data.tags["romexp.planner"] == "sqp"
     hist = c.get_metric_history(rid, "series.distance_km")
     assert len(hist) == 1500 and sorted(h.step for h in hist)[-1] == 1499
-    assert [a.path for a in c.list_artifacts(rid)] == ["metrics.json"]
+    assert [a.path for a in c.list_artifacts(rid)] == ["environment.txt", "metrics.json"]
 
     tr2 = MLflowTracker(uri=uri, experiment="t", run_name="bad", root=str(tmp_path))
     rid2 = tr2.start({})

@@ -21,6 +21,7 @@ def test_environment_lists_installed_versions_and_kernel_path():
     lines = text.splitlines()
     assert f"numpy=={np.__version__}" in lines and f"pandas=={pd.__version__}" in lines
     assert lines[0].startswith("# python ") and f"# kernels {kernel_tag()}" in lines
+    assert not any(line.lower().startswith("romexp==") for line in lines)   # not on an index: the git commit says it
     assert version_tags()["romexp.version.numpy"] == np.__version__
     try:
         from romexp import kernels  # noqa: F401  (the numba module, where present)

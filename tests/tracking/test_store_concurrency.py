@@ -30,7 +30,7 @@ def test_eight_parallel_jobs_on_a_fresh_sqlite_store_lose_nothing(tmp_path, tiny
     assert r.returncode == 0, r.stderr[-3000:]
     assert "locked" not in r.stderr.lower() and "Traceback" not in r.stderr
     parents, children = split_runs(all_runs(root))
-    assert len(parents) == 1 and parents[0].data.metrics == {"jobs": 8.0, "jobs_failed": 0.0}
+    assert len(parents) == 1 and {k: v for k, v in parents[0].data.metrics.items() if "/" not in k} == {"jobs": 8.0, "jobs_failed": 0.0}
     assert len(children) == 8 and len({r.info.run_name for r in children}) == 8
     assert len({r.data.tags["romexp.pid"] for r in children}) == 2   # both workers logged
     c = client(root)
@@ -45,7 +45,8 @@ def test_eight_parallel_jobs_on_a_fresh_sqlite_store_lose_nothing(tmp_path, tiny
         assert run.data.params == params
         for series in ("distance_km", "altitude_km", "u_z_mps", "field_rmse_mps", "solve_time_ms"):
             assert len(c.get_metric_history(run.info.run_id, f"series.{series}")) == local["n_steps"]
-        assert {a.path for a in c.list_artifacts(run.info.run_id)} == {"metrics.json", "config.yaml", "trajectory.nc"}
+        assert {a.path for a in c.list_artifacts(run.info.run_id)} == {"metrics.json", "config.yaml", "trajectory.nc",
+                                                                          "environment.txt"}
 
 
 OPEN = """
