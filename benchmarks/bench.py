@@ -7,6 +7,7 @@
     .venv/bin/python benchmarks/bench.py --profile rti:12       # cProfile of one closed loop
     .venv/bin/python benchmarks/bench.py --breakdown 72         # pieces of one SQP iteration
     .venv/bin/python benchmarks/bench.py --dp                   # single DP plans at 6 h (p50/p95)
+    .venv/bin/python benchmarks/bench.py --overhead             # per-job overhead rows only
 
 What is measured (one table):
 - every row runs the SAME closed loop: the default configuration (romexp/conf/: built-in
@@ -28,6 +29,9 @@ What is measured (one table):
   ``--regenerate-data`` into a temporary folder), POD, Galerkin operators (default data, and a
   paper-sized ERA5-format set: 36 days hourly on the paper's 9 x 9 x 7 grid), EKF step and
   ROM forecast (median per call).
+- per-job overhead (benchmarks/overhead.py): the process time of one 1-h scenario ``romexp``
+  job split into imports, tracking, figures, forecast skill and the loop, and a sweep job's
+  defaults against a single run's.
 Timings are never asserted; the numbers are what this machine gave, with ``uptime`` printed.
 """
 
@@ -360,6 +364,8 @@ def main(argv=None) -> None:
                     help="J_cl study instead of the table: every planner once per seed of --seeds, against the reference")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], help="seeds of --study")
     ap.add_argument("--dp", action="store_true", help="only time single DP plans at a 6-h horizon (planner=dp)")
+    ap.add_argument("--overhead", action="store_true", help="only the per-job overhead rows (benchmarks/overhead.py)")
+    ap.add_argument("--no-overhead", action="store_true", help="skip the per-job overhead rows")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME:GROUP:k=v,...",
                     help="an extra planner, e.g. sqp-w4:sqp:n_starts=0,warm_max_iter=4 (values are Python literals)")
     a = ap.parse_args(argv)
@@ -373,6 +379,11 @@ def main(argv=None) -> None:
         a.repeats, a.horizons, a.no_paper_data = 1, [1.5, 12.0], True
 
     print(f"romexp benchmark, {time.strftime('%Y-%m-%d %H:%M')}, {_uptime()}", flush=True)
+    if a.overhead:
+        from overhead import measure, print_overhead  # benchmarks/overhead.py
+
+        print_overhead(measure(a.repeats))
+        return
     data, dinfo = load_default_data(a.regenerate_data)
     scenario = _conf("scenario", "station_keeping")
     build = build_times(data, 1 if a.quick else a.repeats)
@@ -435,6 +446,10 @@ def main(argv=None) -> None:
     print(f"  ROM forecast, {comp['forecast_n']} steps    {comp['forecast_ms']:8.3f} ms")
     print(f"  wind v, J, H at {comp['forecast_n']} stages {comp['wind_derivs_ms']:8.3f} ms   (WindInterpolant.derivatives)")
     print_dp_timing(dp_timing(model, scenario))
+    if not a.no_overhead:
+        from overhead import measure, print_overhead  # benchmarks/overhead.py: fresh romexp processes
+
+        print_overhead(measure(1 if a.quick else a.repeats))
     print(f"({_uptime()} at the end)")
 
 
