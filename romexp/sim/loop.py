@@ -120,6 +120,55 @@ def _fallback(prev: PlanResult | None, n: int) -> np.ndarray:
     return np.zeros(n)
 
 
+# -- one sampling instant of the navigator (shared with ``romexp.agent``) ------------------------
+def observation(t: float, positions: np.ndarray, y: np.ndarray, ybar: np.ndarray, C: np.ndarray,
+                noise_std: float, truth_coeffs: np.ndarray | None = None) -> Observation:
+    """The estimator's observation y - ybar = C a + noise from measurements ``y`` (2p,) (m/s; the
+    forecast already subtracted for an anchored model) and the basis rows ``ybar`` (2p,), ``C`` (2p, r)."""
+    return Observation(t=t, positions=positions, y=y - ybar, C=C, noise_std=noise_std, truth_coeffs=truth_coeffs)
+
+
+def compose_coeffs(model: FlowModel, pbasis, a_hat: np.ndarray, t: float, dt: float, n: int) -> np.ndarray:
+    """(n + 1, r') planner coefficients at t + i dt: the model's forecast of ``a_hat``, behind the
+    forecast coefficients of the planning basis ``pbasis`` (anchored model) when there is one."""
+    coeffs = model.forecast(a_hat, dt, n)
+    return coeffs if pbasis is None else pbasis.coeffs(t, dt, coeffs)
+
+
+@dataclass
+class Decision:
+    """What the navigator decided at one sampling instant."""
+
+    a_hat: np.ndarray     # (r,) estimated coefficients
+    plan: PlanResult      # the plan kept (the fallback's when the planner failed)
+    ok: bool              # the planner succeeded with finite inputs
+    solve_time: float     # s
+    u: float              # m/s, the applied speed actuator.apply(plan.u[0], z)
+
+
+def decide(model: FlowModel, estimator: Estimator, planner: Planner, actuator, pbasis, obs: Observation | None,
+           x: np.ndarray, t: float, dt: float, n: int, prev: PlanResult | None) -> Decision:
+    """Steps 2-5 of the loop (module docstring): estimate (``obs``; None or r = 0: no estimation),
+    compose the coefficients over the horizon, plan, fall back on failure, apply the actuator."""
+    r = model.basis_.n_modes
+    a_hat = estimator.step(obs) if r else np.zeros(0)
+    if not np.all(np.isfinite(a_hat)):
+        a_hat = np.zeros(r)
+    coeffs = compose_coeffs(model, pbasis, a_hat, t, dt, n)
+    tic = time.perf_counter()
+    try:
+        res = planner.plan(x.copy(), t, coeffs)
+    except Exception as exc:  # a planner bug must not end a night-long sweep
+        res = PlanResult(u=np.full(n, np.nan), x=np.full((n + 1, 3), np.nan), success=False,
+                         message=f"{type(exc).__name__}: {exc}")
+    solve_time = res.solve_time_s or (time.perf_counter() - tic)
+    ok = bool(res.success) and res.u.size >= 1 and bool(np.all(np.isfinite(res.u)))
+    if not ok:
+        res = PlanResult(u=_fallback(prev, n), x=res.x, success=False, message=res.message)
+    u = float(actuator.apply(res.u[0], x[2]))
+    return Decision(a_hat=a_hat, plan=res, ok=ok, solve_time=solve_time, u=u)
+
+
 def planning_context(model: FlowModel, scenario: Scenario, n_steps: int, truth: xr.Dataset | None = None,
                      basis=None, t0: float = 0.0) -> PlanningContext:
     """What a planner needs from a fitted flow model and a scenario (``basis``: the planning
@@ -191,27 +240,10 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
             y_true, ybar, C, pos, v_agent = sim.observe(x[k], t)
             y = y_true + scenario.noise_mps * rng.standard_normal(y_true.size)
             a_true = sim.coeffs(t)
-            obs = Observation(t=t, positions=pos, y=y - ybar, C=C, noise_std=scenario.noise_mps,
-                              truth_coeffs=a_true if uses_truth else None)
-            a_hat = estimator.step(obs) if r else np.zeros(0)
-            if not np.all(np.isfinite(a_hat)):
-                a_hat = np.zeros(r)
-            coeffs = model.forecast(a_hat, dt, N)
-            if pbasis is not None:
-                coeffs = pbasis.coeffs(t, dt, coeffs)
-            tic = time.perf_counter()
-            try:
-                res = planner.plan(x[k].copy(), t, coeffs)
-            except Exception as exc:  # a planner bug must not end a night-long sweep
-                res = PlanResult(u=np.full(N, np.nan), x=np.full((N + 1, 3), np.nan), success=False,
-                                 message=f"{type(exc).__name__}: {exc}")
-            solve_time = res.solve_time_s or (time.perf_counter() - tic)
-            ok = bool(res.success) and res.u.size >= 1 and bool(np.all(np.isfinite(res.u)))
-            if not ok:
-                res = PlanResult(u=_fallback(prev, N), x=res.x, success=False, message=res.message)
-            prev = res
-            plans.append(res.u.copy())
-            u = float(scenario.actuator.apply(res.u[0], x[k, 2]))
+            obs = observation(t, pos, y, ybar, C, scenario.noise_mps, a_true if uses_truth else None)
+            dec = decide(model, estimator, planner, scenario.actuator, pbasis, obs, x[k], t, dt, N, prev)
+            a_hat, prev, ok, solve_time, u = dec.a_hat, dec.plan, dec.ok, dec.solve_time, dec.u
+            plans.append(prev.u.copy())
             vp = sim.predicted_wind(x[k], a_hat, t)
             x[k + 1] = sim.advance(x[k], u, t, dt, scenario.substeps, z_lo, z_hi, scenario.advect_vertical, v_agent)
             for key, val in (("u", u), ("vt", v_agent), ("vp", vp), ("rmse", sim.rmse(a_hat, t)),
@@ -293,6 +325,37 @@ def _stencil(axes: tuple, p) -> tuple[np.ndarray, np.ndarray]:
     return np.array(idx), np.array(wts)
 
 
+def grid_axes(grid) -> tuple[list, list, list]:
+    """(x, y, z) coordinate lists of a grid, the form ``_stencil`` reads."""
+    return grid.x.tolist(), grid.y.tolist(), grid.z.tolist()
+
+
+def field_at_point(axes: tuple, bracket, F: np.ndarray, p, t: float, slot: list) -> np.ndarray:
+    """(3,) wind (u, v, w; absent components 0) at one point ``p`` and time ``t`` of fields ``F``
+    (T, nc, G) on the flattened grid of ``axes``: trilinear in space, linear in time by
+    ``bracket(t) -> (i, j, s)``; component c goes to slot ``slot[c]``."""
+    idx, w = _stencil(axes, p)
+    i, j, s = bracket(t)
+    vi = F[i][:, idx] @ w
+    v = vi if s == 0.0 else (1 - s) * vi + s * (F[j][:, idx] @ w)
+    out = np.zeros(3)
+    out[slot] = v
+    return out
+
+
+def basis_table(basis) -> np.ndarray:
+    """(G, nc, r + 1) basis values per grid point: [mean, mode 1..r] per component."""
+    r, nc = basis.n_modes, len(basis.components)
+    E = np.concatenate([basis.mean[None], basis.modes], axis=0).reshape(r + 1, nc, -1)
+    return np.ascontiguousarray(E.transpose(2, 1, 0))
+
+
+def basis_at_point(axes: tuple, table: np.ndarray, p) -> np.ndarray:
+    """(nc, r + 1) basis values [mean, modes] at one point (trilinear; ``table`` from ``basis_table``)."""
+    idx, w = _stencil(axes, p)
+    return np.tensordot(w, table[idx], axes=(0, 0))
+
+
 class _TabulatedTruth:
     """The fast path: per-snapshot tables interpolated in time (exact; module docstring)."""
 
@@ -324,17 +387,13 @@ class _TabulatedTruth:
         self.Yf = np.stack([samp[:, iu], samp[:, iv]], axis=-1).reshape(T, -1)  # (T, 2p): u1, v1, ...
         self.ybar_f, self.C_f = basis.measurement_matrix(sensors)
         # point sampling of the truth (agent) and of the basis (agent's row, predicted wind)
-        g = wind.grid
-        self.axes_t = (g.x.tolist(), g.y.tolist(), g.z.tolist())
-        bg = basis.grid
-        self.axes_b = (bg.x.tolist(), bg.y.tolist(), bg.z.tolist())
+        self.axes_t = grid_axes(wind.grid)
+        self.axes_b = grid_axes(basis.grid)
         self.same_grid = self.axes_t == self.axes_b
         self.Ft = Fv.reshape(T, len(comps), -1)
         self.Fr = None if ref is None else ref.fields.reshape(T, len(comps), -1)
         self.slot = [("u", "v", "w").index(c) for c in comps]
-        # basis values per grid point: rows (G, nc * (r + 1)): [mean, mode 1..r] per component
-        E = np.concatenate([basis.mean[None], basis.modes], axis=0).reshape(r + 1, len(comps), -1)
-        self.Bt = np.ascontiguousarray(E.transpose(2, 1, 0))  # (G, nc, r + 1)
+        self.Bt = basis_table(basis)  # (G, nc, r + 1): [mean, mode 1..r] per component
         self.iu, self.iv = iu, iv
         self.iw = comps.index("w") if "w" in comps else None
         self._last = None  # (x_k, basis values at x_k)
@@ -359,21 +418,13 @@ class _TabulatedTruth:
 
     def truth3(self, p, t: float, fields: np.ndarray | None = None) -> np.ndarray:
         """velocity3 of the truth (or of ``fields``, e.g. the forecast) at one point (3,)."""
-        F = self.Ft if fields is None else fields
-        idx, w = _stencil(self.axes_t, p)
-        i, j, s = self._bracket(t)
-        vi = F[i][:, idx] @ w
-        v = vi if s == 0.0 else (1 - s) * vi + s * (F[j][:, idx] @ w)
-        out = np.zeros(3)
-        out[self.slot] = v
-        return out
+        return field_at_point(self.axes_t, self._bracket, self.Ft if fields is None else fields, p, t, self.slot)
 
     def _basis_at(self, xk: np.ndarray) -> np.ndarray:
         """(nc, r + 1) basis values [mean, modes] at the agent (cached for the step)."""
         if self._last is not None and np.array_equal(self._last[0], xk):
             return self._last[1]
-        idx, w = _stencil(self.axes_b, xk)
-        vals = np.tensordot(w, self.Bt[idx], axes=(0, 0))
+        vals = basis_at_point(self.axes_b, self.Bt, xk)
         self._last = (xk.copy(), vals)
         return vals
 
