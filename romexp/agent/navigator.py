@@ -1,0 +1,242 @@
+"""romexp's navigator behind a small API, for a simulator that is not romexp's closed loop.
+
+What the caller passes (converted once, at the boundary, to romexp's SI frame):
+    t                 s, on the forecast's time axis (contract layout: its ``time`` coordinate;
+                      ERA5 layout: seconds since its first valid time);
+    position          (x, y, alt): x east and y north of the STATION in ``position_units``
+                      ("m", default, or "km"); alt the altitude in m (``altitude="m"``, default)
+                      or the pressure in hPa (``altitude="hPa"``: ICAO standard atmosphere,
+                      ``romexp.data.era5_geometry.standard_atmosphere_altitude``);
+    station           (x, y) of the station in the data's frame (same ``position_units``;
+                      (0, 0) = the domain centre for built-in and ERA5 data);
+    alt_limits        the altitude band's two ends, in the ``altitude`` unit (any order);
+    measured_wind     (u, v) m/s, east and north, measured at the position (noise included).
+Returned: ``Command(u_mps, index, plan, success, solve_time_s)``: the vertical speed to apply
+for the next dt (m/s, up positive, already within the actuator's limits), the index of that
+command in ``actuator.commands(z)`` = (down, stay, up) for a discrete actuator (else None), and
+the plan over the horizon.
+
+One ``act`` is the closed loop's step (``romexp.sim.loop``), the same functions: with the
+model's basis at the position (mean ubar, modes C; for an anchored model the error mean ebar
+and error modes), y = measured - forecast(x, t) - ebar(x) (anchored) or measured - ubar(x);
+``decide``: estimator.step, planner coefficients [forecast coefficients, error forecast] over
+the horizon on the planning basis built once by ``reset``, planner.plan, fallback to the
+previous plan shifted (else u = 0) on failure, actuator.apply. So the navigator's commands are
+run_closed_loop's with the agent as the only sensor (tests/test_agent.py checks it step by step).
+No Hydra or MLflow on this path; ``Navigator.from_config`` (``romexp.agent.config``) imports
+Hydra inside itself only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from romexp.agent.forecast import prepare_forecast
+from romexp.conventions import HOUR, KM
+from romexp.data.era5_geometry import standard_atmosphere_altitude
+from romexp.estimators.noise import initial_covariance
+from romexp.interfaces import PlanResult
+from romexp.sim.actuator import Symmetric
+from romexp.sim.loop import basis_at_point, basis_table, decide, field_at_point, grid_axes, observation, planning_context
+from romexp.sim.scenario import Scenario
+from romexp.sim.truth import TrueWind
+
+POSITION_UNITS = {"m": 1.0, "km": KM}
+ALTITUDE_UNITS = ("m", "hPa")
+
+
+class NavigatorError(ValueError):
+    """A navigator argument is not usable; the message names it and the fix."""
+
+
+@dataclass(frozen=True)
+class Command:
+    """The navigator's decision at one call of ``act``."""
+
+    u_mps: float              # vertical speed to apply for the next dt (m/s, up positive)
+    index: int | None         # discrete actuator: index in actuator.commands(z) = (down, stay, up)
+    plan: np.ndarray          # (N,) planned vertical speeds over the horizon (m/s, as requested)
+    success: bool             # the planner succeeded (else the fallback plan was used)
+    solve_time_s: float
+
+
+def _number(name: str, v, positive: bool = True) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not np.isfinite(v) \
+            or (positive and not v > 0) or (not positive and v < 0):
+        raise NavigatorError(f"{name}={v!r}: must be a {'positive' if positive else 'non-negative'} number")
+    return float(v)
+
+
+def _vector(name: str, v, sizes: tuple[int, ...], unit: str) -> np.ndarray:
+    try:
+        a = np.asarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
+    if a.size not in sizes or not np.all(np.isfinite(a)):
+        raise NavigatorError(f"{name}={v!r}: must be {' or '.join(map(str, sizes))} finite numbers ({unit})")
+    return a
+
+
+class Navigator:
+    """Estimator + planner on a fitted flow model, driven one sampling instant at a time.
+
+    flow_model, estimator, planner: romexp components (``romexp.interfaces``); the model may be
+        fitted already, else call ``fit(train)``.
+    actuator: ``romexp.sim.actuator`` (Symmetric(u_max_mps) when None); ``reset`` may replace it.
+    dt_s: the sampling step (s): ``act`` is meant to be called every dt_s; the planner's
+        horizon must be a whole number of steps.
+    radius_km: the station's radius (planners' TWR cost); noise_mps: the wind sensor's noise std.
+    position_units, altitude: what the caller passes (module docstring).
+    """
+
+    def __init__(self, flow_model, estimator, planner, actuator=None, dt_s: float = 600.0,
+                 radius_km: float = 50.0, noise_mps: float = 0.5, u_max_mps: float = 1.0,
+                 position_units: str = "m", altitude: str = "m"):
+        for name, obj, meth in (("flow_model", flow_model, "forecast"), ("estimator", estimator, "step"),
+                                ("planner", planner, "plan")):
+            if not callable(getattr(obj, meth, None)):
+                raise NavigatorError(f"{name}={obj!r}: has no {meth}(); pass a romexp {name.replace('_', ' ')}")
+        if getattr(estimator, "uses_truth", False):
+            raise NavigatorError(f"estimator={type(estimator).__name__}: it reads the true wind (an oracle); a "
+                                 "navigator has measurements only: choose ekf, ukf, gp or open_loop")
+        if position_units not in POSITION_UNITS:
+            raise NavigatorError(f"position_units={position_units!r}: must be one of {sorted(POSITION_UNITS)}")
+        if altitude not in ALTITUDE_UNITS:
+            raise NavigatorError(f"altitude={altitude!r}: must be one of {list(ALTITUDE_UNITS)} (m or pressure in hPa)")
+        self.flow_model, self.estimator, self.planner = flow_model, estimator, planner
+        self.actuator = actuator
+        self.dt_s = _number("dt_s", dt_s)
+        self.radius_km = _number("radius_km", radius_km)
+        self.noise_mps = _number("noise_mps", noise_mps, positive=False)
+        self.u_max_mps = _number("u_max_mps", u_max_mps)
+        self.position_units, self.altitude = position_units, altitude
+        n = float(planner.horizon_h) * HOUR / self.dt_s
+        if not (n > 0 and abs(n - round(n)) < 1e-6):
+            raise NavigatorError(f"dt_s={self.dt_s:g}: planner.horizon_h={planner.horizon_h!r} must be a positive "
+                                 f"whole multiple of it ({self.dt_s / HOUR:g} h)")
+        self.n_steps = int(round(n))
+        self.source = None          # a data source (from_config): fit() without data loads its train span
+        self.origin_ = None         # (lat0, lon0) of the training data, when they are ERA5's
+
+    # ------------------------------------------------------------------ building
+    @classmethod
+    def from_config(cls, overrides=(), config_dir=None, **kwargs) -> "Navigator":
+        """Compose romexp's Hydra configs (``romexp.agent.config``; Hydra is imported there only)."""
+        from romexp.agent.config import navigator_from_config
+
+        return navigator_from_config(cls, overrides, config_dir, **kwargs)
+
+    def fit(self, train: xr.Dataset | None = None) -> "Navigator":
+        """Fit the flow model on ``train`` (contract layout), or on the config's data source's train span."""
+        if train is None:
+            if self.source is None:
+                raise NavigatorError("fit(train=None): no training data; pass train (a contract Dataset) "
+                                     "or build the navigator with from_config (it knows the data group)")
+            train = self.source.load().train
+        self.flow_model.fit(train)
+        if "lat0" in train.attrs and "lon0" in train.attrs:
+            self.origin_ = (float(train.attrs["lat0"]), float(train.attrs["lon0"]))
+        return self
+
+    def _to_m(self, xy) -> np.ndarray:
+        return np.asarray(xy, float) * POSITION_UNITS[self.position_units]
+
+    def _alt_m(self, z) -> np.ndarray:
+        z = np.atleast_1d(np.asarray(z, float))
+        return z if self.altitude == "m" else standard_atmosphere_altitude(z * 100.0)
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, forecast: xr.Dataset | None = None, station=(0.0, 0.0), alt_limits=None, actuator=None,
+              t0: float = 0.0, t_end: float | None = None) -> "Navigator":
+        """Start an episode at time ``t0`` (s) that lasts to ``t_end`` (default t0 + one horizon).
+
+        ``forecast``: the coming episode's forecast (``romexp.agent.forecast``: contract or ERA5
+        layout; put on the model's grid); required by an anchored model, ignored otherwise.
+        Builds the planning basis, resets the estimator and sets the planner up, once."""
+        model = self.flow_model
+        basis = getattr(model, "basis_", None)
+        if basis is None:
+            raise NavigatorError("reset: the flow model is not fitted; call fit(train) first or pass a fitted model")
+        grid = basis.grid
+        if isinstance(t0, bool) or not isinstance(t0, (int, float, np.floating, np.integer)) or not np.isfinite(t0):
+            raise NavigatorError(f"t0={t0!r}: must be a finite time in s")
+        t0 = float(t0)
+        t_end = t0 + self.n_steps * self.dt_s if t_end is None else float(t_end)
+        if not np.isfinite(t_end) or t_end < t0:
+            raise NavigatorError(f"t_end={t_end!r}: must be a time (s) >= t0={t0:g}")
+        st = self._to_m(_vector("station", station, (2,), self.position_units))
+        z = np.array([grid.z[0], grid.z[-1]]) if alt_limits is None else \
+            self._alt_m(_vector("alt_limits", alt_limits, (2,), self.altitude))
+        z_lo, z_hi = float(min(z)), float(max(z))
+        if not (grid.z[0] - 1e-6 <= z_lo < z_hi <= grid.z[-1] + 1e-6):
+            raise NavigatorError(f"alt_limits={alt_limits!r} ({self.altitude}): the band [{z_lo:.0f}, {z_hi:.0f}] m "
+                                 f"must be a non-empty part of the model's altitudes [{grid.z[0]:.0f}, {grid.z[-1]:.0f}] m")
+        if not np.all(grid.contains(np.array([[st[0], st[1], z_lo]]))):
+            raise NavigatorError(f"station={tuple(station)!r} ({self.position_units}): outside the model's domain "
+                                 f"x [{grid.x[0]:.0f}, {grid.x[-1]:.0f}] m, y [{grid.y[0]:.0f}, {grid.y[-1]:.0f}] m")
+        act = actuator if actuator is not None else self.actuator
+        act = Symmetric(self.u_max_mps) if act is None else act
+        scenario = Scenario(duration_h=self.dt_s / HOUR, dt_min=self.dt_s / 60.0, radius_km=self.radius_km,
+                            u_max_mps=act.u_max_mps if isinstance(act, Symmetric) else self.u_max_mps,
+                            target_km=(st[0] / KM, st[1] / KM), alt_min_km=z_lo / KM, alt_max_km=z_hi / KM,
+                            n_sensors=0, agent_is_sensor=True, noise_mps=self.noise_mps, actuator=act)
+        comps = tuple(basis.components)
+        self.pbasis_, self._fc = None, None
+        if getattr(model, "anchored", False):
+            if forecast is None:
+                raise NavigatorError("reset: forecast=None, but the flow model is anchored on a forecast: pass the "
+                                     "episode's forecast (contract or ERA5 layout)")
+            ds = prepare_forecast(forecast, grid, comps, t0, t_end, self.origin_)
+            self.forecast_ = ds
+            fc = TrueWind(ds, comps, forecast=True)
+            self._fc = (fc._bracket, fc.fields.reshape(fc.fields.shape[0], len(comps), -1))
+            self.pbasis_ = model.planning_basis(ds)
+        self.scenario_, self.station_ = scenario, st
+        self.actuator_ = act
+        self._axes, self._table = grid_axes(grid), basis_table(basis)
+        self._slot = [("u", "v", "w").index(c) for c in comps]
+        self._iuv = [comps.index("u"), comps.index("v")]
+        self._z = (z_lo, z_hi)
+        self.planner.setup(planning_context(model, scenario, self.n_steps, None,
+                                            basis=None if self.pbasis_ is None else self.pbasis_.basis, t0=t0))
+        r = basis.n_modes
+        if r:
+            self.estimator.reset(model, np.zeros(r), initial_covariance(basis), self.dt_s)
+        self._prev: PlanResult | None = None
+        self.t0_ = t0
+        return self
+
+    # ------------------------------------------------------------------ one sampling instant
+    def position_m(self, position) -> np.ndarray:
+        """(3,) position in the data's frame (m) of a caller's ``position`` (module docstring)."""
+        p = _vector("position", position, (3,), f"x, y in {self.position_units}, altitude in {self.altitude}")
+        out = np.empty(3)
+        out[:2] = self.station_ + self._to_m(p[:2])
+        out[2] = p[2] if self.altitude == "m" else self._alt_m(p[2])[0]
+        return out
+
+    def act(self, t: float, position, measured_wind) -> Command:
+        """The command for the next dt from the measurement at ``position`` and time ``t`` (module docstring)."""
+        if not hasattr(self, "scenario_"):
+            raise NavigatorError("act: call reset(forecast, ...) first")
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.floating, np.integer)) or not np.isfinite(t):
+            raise NavigatorError(f"t={t!r}: must be a finite time in s")
+        x = self.position_m(position)
+        meas = _vector("measured_wind", measured_wind, (2, 3), "u, v in m/s")[:2]
+        b = basis_at_point(self._axes, self._table, x)
+        y = meas
+        if self._fc is not None:
+            y = meas - field_at_point(self._axes, self._fc[0], self._fc[1], x, float(t), self._slot)[:2]
+        iu, iv = self._iuv
+        obs = observation(float(t), x[None], y, b[[iu, iv], 0], b[[iu, iv], 1:], self.noise_mps)
+        dec = decide(self.flow_model, self.estimator, self.planner, self.actuator_, self.pbasis_, obs, x,
+                     float(t), self.dt_s, self.n_steps, self._prev)
+        self._prev = dec.plan
+        index = None
+        if getattr(self.actuator_, "discrete", False):
+            index = int(np.argmin(np.abs(np.asarray(self.actuator_.commands(x[2]), float).reshape(-1) - dec.u)))
+        self.a_hat_ = dec.a_hat
+        return Command(u_mps=dec.u, index=index, plan=dec.plan.u.copy(), success=dec.ok, solve_time_s=dec.solve_time)
