@@ -13,6 +13,10 @@ Arrays
     gridded fields are ordered (time, z, y, x); a stack of velocity components is
     (component, z, y, x) with components in the order ``COMPONENTS``; a position is
     the vector (x, y, z) in metres.
+Navigator inputs (``romexp.agent``)
+    an external simulator passes t in s, positions east/north of its station in m (or km) and
+    the altitude in m (or the pressure in hPa, ICAO standard atmosphere), winds in m/s; they
+    are converted to the frame above once, in ``Navigator.act`` (``romexp.agent.navigator``).
 Config
     names that are not SI carry their unit: ``*_km``, ``*_h``, ``*_min``, ``*_mps``
     (m/s) is SI but kept explicit for speeds. They are converted to SI when a component

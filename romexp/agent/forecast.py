@@ -53,6 +53,10 @@ def era5_to_contract(ds: xr.Dataset, components: tuple[str, ...], origin: tuple[
     if names["time"] is None:
         _fail(f"ERA5 layout without a time dimension (looked for {DIM_ALIASES['time']}; dims {dict(ds.sizes)})")
     ds = ds.rename({v: k for k, v in names.items() if v != k})
+    extra = [d for d in ds.dims if d not in DIM_ALIASES and ds.sizes[d] != 1]
+    if extra:
+        _fail(f"extra dimension(s) {extra} (an ensemble?); select one member first")
+    ds = ds.isel({d: 0 for d in ds.dims if d not in DIM_ALIASES}, drop=True)
     if "w" in components:
         _fail("the model uses the vertical wind w; an ERA5-layout forecast gives omega (Pa/s): convert it "
               "to w (m/s) and pass the contract layout, or fit a model on u and v")
@@ -80,6 +84,7 @@ def era5_to_contract(ds: xr.Dataset, components: tuple[str, ...], origin: tuple[
     lat = np.asarray(ds["latitude"].values, float)
     lon = np.asarray(ds["longitude"].values, float)
     lat0, lon0 = origin if origin is not None else ((lat.min() + lat.max()) / 2, (lon.min() + lon.max()) / 2)
+    lon = (lon - lon0 + 180.0) % 360.0 - 180.0 + lon0      # 0..360 or -180..180: around lon0 either way
     x, _ = project(lat0, lon, lat0, lon0)
     _, y = project(lat, lon0, lat0, lon0)
     t = np.asarray(ds["time"].values)
@@ -117,8 +122,13 @@ def contract_forecast(ds: xr.Dataset, components: tuple[str, ...]) -> xr.Dataset
     return out.sortby(list(DIMS))
 
 
+COVER_TOL = 1e-3
+"""A forecast may fall short of the model's grid by this fraction of the grid's extent per axis
+(e.g. altitudes of the same levels from another file's geopotential): held at its edge there."""
+
+
 def _covers(have: np.ndarray, lo: float, hi: float) -> bool:
-    tol = 1e-6 * max(abs(hi - lo), 1.0)
+    tol = COVER_TOL * max(abs(hi - lo), 1.0)
     return have.size > 0 and have.min() <= lo + tol and have.max() >= hi - tol
 
 
@@ -134,18 +144,22 @@ def prepare_forecast(forecast, grid: Grid, components: tuple[str, ...], t0: floa
     else:
         _fail(f"dims {dict(forecast.sizes)} are neither the contract layout {DIMS} (m, s) nor the ERA5 "
               "layout (time, pressure_level, latitude, longitude)")
-    for d, unit in (("x", KM), ("y", KM), ("z", KM)):
-        have, need = np.asarray(ds[d].values, float), grid.coord(d)
+    for d in ("x", "y", "z"):
+        have, need = np.asarray(ds[d].values, float) / KM, grid.coord(d) / KM
         if not _covers(have, need[0], need[-1]):
-            _fail(f"covers {d} [{have.min() / unit:g}, {have.max() / unit:g}] km but the model's grid needs "
-                  f"[{need[0] / unit:g}, {need[-1] / unit:g}] km; give a forecast over the model's domain")
+            _fail(f"covers {d} [{have.min():.6g}, {have.max():.6g}] km but the model's grid needs "
+                  f"[{need[0]:.6g}, {need[-1]:.6g}] km; give a forecast over the model's domain")
     times = np.asarray(ds["time"].values, float)
     if not _covers(times, t0, t_end):
         _fail(f"covers times [{times.min():g}, {times.max():g}] s but the episode needs [{t0:g}, {t_end:g}] s "
               "(reset's t0 and t_end); give a forecast over the episode")
     same = all(ds.sizes[d] == grid.coord(d).size and np.allclose(ds[d].values, grid.coord(d), rtol=0, atol=1e-6)
                for d in ("x", "y", "z"))
-    ds = ds.assign_coords(x=grid.x, y=grid.y, z=grid.z) if same else ds.interp(x=grid.x, y=grid.y, z=grid.z)
+    if same:
+        ds = ds.assign_coords(x=grid.x, y=grid.y, z=grid.z)
+    else:   # linear; the grid's points within COVER_TOL past the forecast's edge take the edge's value
+        at = {d: np.clip(grid.coord(d), float(ds[d].min()), float(ds[d].max())) for d in ("x", "y", "z")}
+        ds = ds.interp(at).assign_coords(x=grid.x, y=grid.y, z=grid.z)
     for name in ds.data_vars:
         if not np.all(np.isfinite(ds[name].values)):
             _fail(f"{name} has NaN or infinite values on the model's grid; fill them or crop the forecast")
