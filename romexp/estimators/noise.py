@@ -41,8 +41,15 @@ def representation_std(basis: ModalBasis) -> float:
     return float(np.sqrt(discarded / len(basis.components)))
 
 
+R_FLOOR = 1e-12
+"""m2 s-2: the smallest measurement variance. Noise-free sensors and a basis with no discarded
+energy give R = 0, and then S = C P C^T + R is singular whenever the rows outnumber the modes
+(filterpy inverts S); 1e-12 m2 s-2 is a micrometre per second, far below any real sensor."""
+
+
 def measurement_noise(n: int, noise_std: float, rep_std: float) -> np.ndarray:
-    return np.eye(n) * (noise_std**2 + rep_std**2)
+    """R = max(sigma^2 + sigma_rep^2, R_FLOOR) I (n x n), m2 s-2."""
+    return np.eye(n) * max(noise_std**2 + rep_std**2, R_FLOOR)
 
 
 def initial_covariance(basis: ModalBasis, scale: float = 1.0) -> np.ndarray:
