@@ -17,6 +17,15 @@ QP is retried once with CasADi daqp. The problem picks a wind layer, so it is no
 ``_multistart`` solves from the warm start and the cold profiles (hold, climb, descend, levels)
 and keeps the cheapest. Why not casadi ``nlpsol`` and the timing history: benchmarks/NOTES.md.
 
+Actuation: ``context.actuator`` (``romexp.sim.actuator``) bounds the inputs by altitude; the QP
+box is frozen at each iterate's altitudes and every iterate is projected by a forward sweep
+(``CondensedProblem.feasible``), so at convergence the bounds hold at the plan's own altitudes;
+u~ = u / u_max with u_max = ``context.u_max``. The symmetric actuator (or None) takes the closed
+forms, unchanged. ``cost`` "quadratic" (above) or "twr" (the smoothed time outside the station
+radius, ``smooth_km``, ``w_shape``; ``romexp.planners.costs``). ``initial``: a planner (e.g.
+``romexp.planners.dp.DPPlanner``) set up on the same context whose plan is one more start
+("initial") wherever the cold starts are solved; it is never screened out.
+
 ``plan`` never raises: on any failure it returns ``success=False`` with the shifted previous
 plan (or u = 0), rolled out with non-finite coefficients replaced by 0. BLAS is limited to one
 thread inside ``plan`` (``romexp.threads``).
@@ -38,6 +47,7 @@ import numpy as np
 from romexp.conventions import HOUR, KM
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.planners.condensed import HESSIANS, PROFILES, CondensedProblem
+from romexp.planners.costs import COSTS
 from romexp.planners.qp import QPSolver, resolve_qp
 from romexp.planners.wind import WindInterpolant
 from romexp.threads import single_thread_blas
@@ -63,6 +73,30 @@ def check_float(key: str, value, lo: float, strict: bool) -> float:
     return v
 
 
+def resolve_initial(value, key: str = "initial"):
+    """The start planner: None, "dp" -> ``DPPlanner()``, a ``{_target_: ...}`` mapping (built),
+    or an object with ``setup(context, wind)`` and ``plan(x0, t, coeffs)``; else a ValueError naming ``key``."""
+    if value is None:
+        return None
+    if isinstance(value, str):
+        if value != "dp":
+            raise ValueError(f"{key}={value!r}: not a start planner; use null, dp or a component "
+                             "{_target_: romexp.planners.dp.DPPlanner, ...}")
+        from romexp.planners.dp import DPPlanner
+
+        return DPPlanner()
+    if isinstance(value, dict) or hasattr(value, "_target_") and hasattr(value, "keys"):
+        from hydra.utils import instantiate
+
+        if "_target_" not in value:
+            raise ValueError(f"{key}: a start planner mapping needs a _target_ (e.g. romexp.planners.dp.DPPlanner)")
+        value = instantiate(value, _convert_="all")
+    if not (callable(getattr(value, "setup", None)) and callable(getattr(value, "plan", None))):
+        raise ValueError(f"{key}={value!r}: not a planner (needs setup(context, wind) and plan(x0, t, coeffs)); "
+                         "use null, dp or {_target_: romexp.planners.dp.DPPlanner, ...}")
+    return value
+
+
 @dataclass
 class Solution:
     u: np.ndarray  # (N,) normalised inputs
@@ -84,7 +118,10 @@ class MPCBase:
     in u / u_max), ``tol_cost`` (>= 0, relative cost decrease), ``hessian`` "exact" |
     "vertical" | "gauss-newton", ``qp`` the QP component (``romexp.planners.qp``, or a
     shorthand string), ``length_scale_km`` (> 0) the horizontal unit, ``spline_degree``
-    (1..3) of the wind interpolant.
+    (1..3) of the wind interpolant; ``cost`` "quadratic" | "twr", ``smooth_km`` (> 0, twr: the
+    logistic's width s), ``w_shape`` (>= 0, twr: weight of (d - R)_+ / L, smoothed); ``initial``
+    null, "dp" (``DPPlanner()``), a ``{_target_: ...}`` planner mapping or a planner instance
+    (what Hydra passes after building the mapping) used as one more start.
     """
 
     horizon_h: float = 6.0
@@ -100,6 +137,10 @@ class MPCBase:
     qp: QPSolver | str = "ipm"
     length_scale_km: float = 100.0
     spline_degree: int = 3
+    cost: str = "quadratic"
+    smooth_km: float = 10.0
+    w_shape: float = 0.1
+    initial: str | dict | None = None
 
     def __post_init__(self) -> None:
         self.horizon_h = check_float("horizon_h", self.horizon_h, 0.0, strict=True)
@@ -113,6 +154,11 @@ class MPCBase:
         self.spline_degree = check_int("spline_degree", self.spline_degree, 1, 3)
         self.hessian = self._check_hessian("hessian", self.hessian)
         self.qp = resolve_qp(self.qp, "qp")
+        if self.cost not in COSTS:
+            raise ValueError(f"cost must be one of {', '.join(COSTS)}, got {self.cost!r}")
+        self.smooth_km = check_float("smooth_km", self.smooth_km, 0.0, strict=True)
+        self.w_shape = check_float("w_shape", self.w_shape, 0.0, strict=False)
+        self.initial = resolve_initial(self.initial, "initial")
 
     @staticmethod
     def _check_hessian(key: str, value) -> str:
@@ -137,7 +183,13 @@ class MPCBase:
         self.wind = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
         self.r = self.wind.n_modes
         self.problem_ = CondensedProblem(self.wind, N, dt, self.z_min, self.z_max, self.u_max, context.target,
-                                         self.L, self.w_p, self.w_u, self.w_terminal)
+                                         self.L, self.w_p, self.w_u, self.w_terminal, cost=self.cost,
+                                         radius=float(context.radius), smooth=self.smooth_km * KM,
+                                         w_shape=self.w_shape, actuator=context.actuator)
+        if self.initial is not None:  # shares the interpolant when it is the same spline
+            same = getattr(self.initial, "spline_degree", None) == self.spline_degree
+            self.initial.setup(context, self.wind if same else None)
+        self._call: tuple = (None, 0.0)  # (x0 m, t) of the current plan, for the start planner
         self.c = self.problem_.c
         # one QP solver per start: a hot-starting solver's previous working set is a good guess
         # only for the same start's next iteration (or next plan), not another start's
@@ -148,7 +200,7 @@ class MPCBase:
         self._prev: np.ndarray | None = None  # normalised u of the last plan
         self._fresh = True  # no successful plan since setup / reset / a failure
         self.stats = {"plans": 0, "failures": 0, "multistart_runs": 0, "multistart_changed": 0,
-                      "winner": {}, "iterations": [], "qp_failures": 0,
+                      "winner": {}, "iterations": [], "qp_failures": 0, "initial_failures": 0,
                       "qp_backend": getattr(self._qp_for("warm"), "backend_", type(self.qp).__name__)}
 
     def _qp_for(self, slot: str) -> QPSolver:
@@ -165,6 +217,19 @@ class MPCBase:
     def _profile(self, name: str, z0: float) -> np.ndarray:
         return self.problem_.profile(name, z0, self.n_levels)
 
+    def _initial_start(self, x0n, A) -> dict[str, np.ndarray]:
+        """{"initial": the start planner's plan in u / u_max, projected} (empty without one or
+        when it fails)."""
+        if self.initial is None:
+            return {}
+        x0, t = self._call
+        res = self.initial.plan(x0, t, A.T)
+        u = np.asarray(res.u, float)
+        if not (res.success and u.shape == (self.N,) and np.all(np.isfinite(u))):
+            self.stats["initial_failures"] += 1
+            return {}
+        return {"initial": self.problem_.feasible(u / self.u_max, float(x0n[2]))}
+
     def _shifted(self, z0: float) -> np.ndarray | None:
         if self._prev is None:
             return None
@@ -176,13 +241,12 @@ class MPCBase:
         grad, H = P.gradient_hessian(X, u, A, hess)
         if not (np.all(np.isfinite(grad)) and np.all(np.isfinite(H))):
             return None, 0.0, "non-finite derivatives"
-        lb, ub = P.zbounds(z0)
-        zc = z0 + self.c * np.cumsum(u)
+        lbx, ubx, lba, uba = P.qp_bounds(u, z0)
         status = "?"
         for qp in (self._qp_for(slot), self._qp_backup):
             if qp is None:
                 continue
-            res = qp.solve(H, grad, -1.0 - u, 1.0 - u, lb - zc, ub - zc)
+            res = qp.solve(H, grad, lbx, ubx, lba, uba)
             if res.ok and np.all(np.isfinite(res.x)):
                 return res.x, float(grad @ res.x), "ok"
             status = res.status
@@ -210,7 +274,7 @@ class MPCBase:
                 break
             alpha, accepted = 1.0, False
             for _ in range(11):
-                un = np.clip(u + alpha * du, -1.0, 1.0)
+                un = P.step_project(u + alpha * du, z0)
                 Xn, fn = P.rollout(x0n, un, A)
                 if math.isfinite(fn) and fn <= f + 1e-4 * alpha * slope:
                     accepted = True
@@ -231,7 +295,8 @@ class MPCBase:
         """Solve from the warm start (if any) and the cold profiles; keep the cheapest. With a warm
         start and 0 < n_screen < #cold starts, only the n_screen cold starts of lowest rollout
         cost are solved. (Screening after a few iterations was tried and dropped: on the
-        built-in Navier-Stokes wind a cold start needed 10-22 iterations to beat the warm one.)"""
+        built-in Navier-Stokes wind a cold start needed 10-22 iterations to beat the warm one.)
+        The start planner's plan (``initial``) is always solved."""
         z0 = float(x0n[2])
         sols: dict[str, Solution] = {}
         if warm is not None:
@@ -243,7 +308,7 @@ class MPCBase:
             screened = {name: self.problem_.rollout(x0n, u0, A)[1] for name, u0 in starts.items()}
             keep = sorted(screened, key=lambda k: screened[k] if math.isfinite(screened[k]) else math.inf)
             starts = {name: starts[name] for name in keep[:n_screen]}
-        for name, u0 in starts.items():
+        for name, u0 in {**self._initial_start(x0n, A), **starts}.items():
             sols[name] = self._iterate(u0, x0n, A, max_iter, hess, name)
         ok = {k: s for k, s in sols.items() if s.ok and math.isfinite(s.cost)}
         info = {"iterations_per_start": {k: s.iterations for k, s in sols.items()},
@@ -313,6 +378,7 @@ class MPCBase:
             A = self._coeff_matrix(coeffs)
             if not (np.all(np.isfinite(x0n)) and np.all(np.isfinite(A))):
                 return self._fallback(x0, coeffs, t_start, "non-finite x0 or coeffs")
+            self._call = (np.asarray(x0, float).reshape(3).copy(), float(t))
             with single_thread_blas():
                 sol, info = self._solve(x0n, A)
         except Exception as exc:  # never raise into the closed loop

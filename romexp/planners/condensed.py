@@ -16,6 +16,20 @@ and ``hessian="exact"`` adds sum_i S_i' (lambda_{i+1} . d2 dv_i/dx~2) S_i ("vert
 the d2/dz~2 term), eigenvalue-clipped by ``convexify`` to keep the QP convex.
 The rollout is a CasADi ``mapaccum`` over the spline (one call node); the derivatives come from
 the NumPy/compiled B-spline (``WindInterpolant.derivatives``), equal to CasADi's to round-off.
+
+Cost ``"twr"`` (``romexp.planners.costs``): ||x~_h,i - x~_ref||^2 becomes the smoothed time outside
+the radius l(e_i) = sigma((d - R) / s) + w_shape (s / L) softplus((d - R) / s) with the TWR weights
+q_0 = 0, q_i = 1 / N, q_N = 1 / N + w_terminal; then dJ/dx~_h,i = q_i dl/de and the Gauss-Newton
+Hessian is the generalised one, sum_i q_i Sh_i' [d2l/de2]_+ Sh_i (the stage curvature of l with
+its eigenvalues clipped at 0); "exact" and "vertical" use d2l/de2 itself (then ``convexify``).
+
+Actuator (``romexp.sim.actuator``; ``None`` or the symmetric |u| <= u_max: the closed forms
+above, unchanged): the input bounds depend on the altitude, lo(z_i) / u_max <= u~_i <= hi(z_i) /
+u_max with z_i the altitude the input is applied from. The SQP's QP keeps the box + cumsum form
+with the box frozen at the iterate's altitudes (``qp_bounds``); ``feasible`` projects by one
+forward sweep (clip u~_i to the bounds at z_i, clip z_{i+1} into the relaxed band, advance),
+the cold profiles are sweeps at the actuator's rate (``profile``). A discrete actuator is planned
+as its continuous relaxation in [lo(z), hi(z)] (the loop maps to the nearest command).
 """
 
 from __future__ import annotations
@@ -24,7 +38,9 @@ import casadi as ca
 import numpy as np
 from scipy.linalg.lapack import dtbtrs
 
+from romexp.planners.costs import COSTS, StationCost, twr_terms
 from romexp.planners.wind import WindInterpolant
+from romexp.sim.actuator import Symmetric
 
 PROFILES = ("hold", "climb", "descend")
 HESSIANS = ("exact", "vertical", "gauss-newton")
@@ -78,7 +94,9 @@ class CondensedProblem:
     """
 
     def __init__(self, wind: WindInterpolant, N: int, dt: float, z_min: float, z_max: float, u_max: float,
-                 target_xy: np.ndarray, length_scale: float, w_p: float, w_u: float, w_terminal: float) -> None:
+                 target_xy: np.ndarray, length_scale: float, w_p: float, w_u: float, w_terminal: float,
+                 cost: str = "quadratic", radius: float = 5e4, smooth: float = 1e4, w_shape: float = 0.1,
+                 actuator=None) -> None:
         self.wind, self.N, self.dt = wind, int(N), float(dt)
         self.z_min, self.u_max = float(z_min), float(u_max)
         self.L = L = float(length_scale)
@@ -94,8 +112,20 @@ class CondensedProblem:
         self._roll = step.mapaccum("roll", N)  # (x0, U 1xN, A rxN) -> X 3xN (x_1..x_N)
         self._scale = np.array([L, L, Hz])  # d pos / d x~
         self._dm_cache: tuple | None = None
-        self.q = np.full(N + 1, float(w_p) / N)  # weights of ||x~_h,i - x~_ref||^2, i = 0..N
-        self.q[N] = float(w_terminal)
+        if cost not in COSTS:
+            raise ValueError(f"cost={cost!r}: one of {', '.join(COSTS)}")
+        self.kind = cost
+        if cost == "quadratic":
+            self.q = np.full(N + 1, float(w_p) / N)  # weights of ||x~_h,i - x~_ref||^2, i = 0..N
+            self.q[N] = float(w_terminal)
+        else:  # the time outside the radius, in units of L (module docstring)
+            self.q = StationCost(kind=cost, n_steps=N, target=self.target_n, radius=float(radius), u_max=self.u_max,
+                                 w_terminal=float(w_terminal), length_scale=L, w_shape=float(w_shape),
+                                 smooth=float(smooth)).weights
+            self.radius_n, self.smooth_n, self.shape_n = float(radius) / L, float(smooth) / L, float(w_shape)
+        # altitude-dependent input bounds unless the actuator is the symmetric |u| <= u_max
+        self.actuator = None if actuator is None or (isinstance(actuator, Symmetric)
+                                                     and actuator.u_max == self.u_max) else actuator
         self.ru = float(w_u) / N
         self._Hu = 2.0 * self.ru * np.eye(N)
         self.Sz = self.c * np.tri(N + 1, N, -1)  # S_z[i, j] = d z~_i / d u~_j = c [j < i]
@@ -115,7 +145,9 @@ class CondensedProblem:
         X[:, 0] = x0n
         X[:, 1:] = np.asarray(self._roll(x0n, u[None, :], self._dm(A)))
         e = X[:2] - self.target_n[:, None]
-        return X, float(self.q @ np.sum(e * e, axis=0) + self.ru * (u @ u))
+        if self.kind == "quadratic":
+            return X, float(self.q @ np.sum(e * e, axis=0) + self.ru * (u @ u))
+        return X, float(self.q @ twr_terms(e.T, self.radius_n, self.smooth_n, self.shape_n) + self.ru * (u @ u))
 
     # ------------------------------------------------------------ derivatives
     def stage_derivatives(self, X: np.ndarray, A: np.ndarray, order: int):
@@ -144,10 +176,17 @@ class CondensedProblem:
         Sh = _banded_solve(band, rhs, trans=False)
         Sh = np.concatenate([np.zeros((1, 2, N)), Sh.reshape(N, 2, N)], axis=0)  # (N+1, 2, N)
         e = X[:2] - self.target_n[:, None]  # (2, N+1)
-        ge = 2.0 * (self.q[:, None] * e.T)  # dJ/dx~_h,i  (N+1, 2)
+        if self.kind == "quadratic":
+            ge = 2.0 * (self.q[:, None] * e.T)  # dJ/dx~_h,i  (N+1, 2)
+            Q2 = (np.sqrt(self.q)[:, None, None] * Sh).reshape(2 * (N + 1), N)
+            H = 2.0 * (Q2.T @ Q2) + self._Hu
+        else:
+            _, gl, Hl, Hp = twr_terms(e.T, self.radius_n, self.smooth_n, self.shape_n, order=2)
+            ge = self.q[:, None] * gl
+            M = self.q[:, None, None] * (Hp if hess == "gauss-newton" else Hl)  # (N+1, 2, 2)
+            H = Sh.reshape(-1, N).T @ np.einsum("ikl,iln->ikn", M, Sh).reshape(-1, N)
+            H = 0.5 * (H + H.T) + self._Hu
         grad = np.einsum("ikn,ik->n", Sh, ge) + 2.0 * self.ru * u
-        Q2 = (np.sqrt(self.q)[:, None, None] * Sh).reshape(2 * (N + 1), N)
-        H = 2.0 * (Q2.T @ Q2) + self._Hu
         if hess == "gauss-newton":
             return grad, H
         lam = _banded_solve(band, ge[1:].reshape(2 * N, 1), trans=True).reshape(N, 2)  # lambda_1..N
@@ -163,13 +202,74 @@ class CondensedProblem:
         return grad, convexify(0.5 * (H + H.T))
 
     # ------------------------------------------------------------ constraints and starts
+    def input_bounds(self, z) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) of u~ at normalised altitudes z: the actuator's bounds / u_max (symmetric: -1, 1)."""
+        z = np.asarray(z, float)
+        if self.actuator is None:
+            return np.full(z.shape, -1.0), np.full(z.shape, 1.0)
+        lo, hi = self.actuator.bounds(self.z_min + self.Hz * z)
+        return np.asarray(lo, float) / self.u_max, np.asarray(hi, float) / self.u_max
+
     def zbounds(self, z0: float) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds of z~_1..z~_N, relaxed (only if x0 is outside the band) to stay reachable."""
+        """Bounds of z~_1..z~_N, relaxed (only if x0 is outside the band) to stay reachable: by
+        the full-rate return (at the actuator's rates when they depend on the altitude)."""
         i = np.arange(1, self.N + 1)
-        return np.minimum(0.0, z0 + i * self.c), np.maximum(1.0, z0 - i * self.c)
+        if self.actuator is None:
+            return np.minimum(0.0, z0 + i * self.c), np.maximum(1.0, z0 - i * self.c)
+        if 0.0 <= z0 <= 1.0:
+            return np.zeros(self.N), np.ones(self.N)
+        lb, ub = np.zeros(self.N), np.ones(self.N)
+        if z0 < 0.0:
+            lb = np.minimum(0.0, self._sweep(z0, level=1.0, clip_band=False)[1])
+        else:
+            ub = np.maximum(1.0, self._sweep(z0, level=0.0, clip_band=False)[1])
+        return lb, ub
+
+    def _sweep(self, z0: float, u: np.ndarray | None = None, level: float | None = None, clip_band: bool = True):
+        """Forward projection: from z = z0, u~_i = clip(request_i, lo(z), hi(z)) with request_i the
+        given u~_i or the rate (level - z) / c that reaches ``level`` this step; then z_{i+1} is
+        clipped into the relaxed band (``clip_band``); z advances. Returns (u~, z~_1..z~_N). The
+        prefix already within the bounds is kept as it is (a vectorised check finds it)."""
+        N, c = self.N, self.c
+        k, z = 0, float(z0)
+        out = np.empty(N)
+        if u is not None:
+            out[:] = u
+            zs = z0 + c * np.concatenate([[0.0], np.cumsum(out[:-1])])
+            lo, hi = self.input_bounds(zs)
+            zn = zs + c * out
+            bad = (out < lo) | (out > hi)
+            if clip_band:
+                lb, ub = self.zbounds(z0)
+                bad |= (zn < lb) | (zn > ub)
+            if not bad.any():
+                return out, zn
+            k = int(np.argmax(bad))
+            z = float(zs[k])
+        elif clip_band:
+            lb, ub = self.zbounds(z0)
+        zout = np.empty(N)
+        if k:
+            zout[:k] = z0 + c * np.cumsum(out[:k])
+        act, zmin, Hz, um = self.actuator, self.z_min, self.Hz, self.u_max
+        for i in range(k, N):
+            blo, bhi = act.bounds(zmin + Hz * z)
+            lo, hi = float(blo) / um, float(bhi) / um
+            ui = out[i] if level is None else (level - z) / c
+            ui = min(max(ui, lo), hi)
+            if clip_band:
+                zi = min(max(z + c * ui, lb[i]), ub[i])
+                ui = min(max((zi - z) / c, lo), hi)
+            out[i] = ui
+            z = z + c * ui
+            zout[i] = z
+        return out, zout
 
     def feasible(self, u: np.ndarray, z0: float) -> np.ndarray:
-        """Project an input sequence onto the constraints by clipping the altitude sequentially."""
+        """Project an input sequence onto the constraints: symmetric, clip the inputs, then the
+        altitude sequentially; else the forward sweep ``_sweep``."""
+        if self.actuator is not None:
+            return self._sweep(z0, np.asarray(u, float))[0]
         lb, ub = self.zbounds(z0)
         out = np.clip(np.asarray(u, float), -1.0, 1.0)
         zc = z0 + self.c * np.cumsum(out)
@@ -183,14 +283,36 @@ class CondensedProblem:
             z = zn
         return np.clip(out, -1.0, 1.0)
 
+    def step_project(self, u: np.ndarray, z0: float) -> np.ndarray:
+        """A trial point of the line search made feasible: symmetric, the input box (the QP
+        keeps the altitudes in the band); else the projection ``feasible``."""
+        if self.actuator is None:
+            return np.clip(u, -1.0, 1.0)
+        return self.feasible(u, z0)
+
+    def qp_bounds(self, u: np.ndarray, z0: float):
+        """(lbx, ubx, lba, uba) of the QP in the step du at the iterate u: the input box, at
+        the iterate's altitudes z_0..z_{N-1} (frozen), and the band on c cumsum(du). Relaxed so
+        that du = 0 stays feasible (it is, up to round-off, as u is projected)."""
+        lb, ub = self.zbounds(z0)
+        zc = z0 + self.c * np.cumsum(u)
+        if self.actuator is None:
+            return -1.0 - u, 1.0 - u, lb - zc, ub - zc
+        lo, hi = self.input_bounds(np.concatenate([[z0], zc[:-1]]))
+        return (np.minimum(lo - u, 0.0), np.maximum(hi - u, 0.0), np.minimum(lb - zc, 0.0),
+                np.maximum(ub - zc, 0.0))
+
     def profile(self, name: str, z0: float, n_levels: int = 0) -> np.ndarray:
         """Cold start ``name``: hold; climb / descend at full rate (to the band's edge, then hold);
-        ``levelk``: full rate to the altitude k / (n_levels + 1) of the band, then hold."""
+        ``levelk``: full rate to the altitude k / (n_levels + 1) of the band, then hold. Full rate
+        is the actuator's at each altitude."""
         if name == "hold":
             return self.feasible(np.zeros(self.N), z0)
         zl = {"climb": 1.0, "descend": 0.0}.get(name)
         if zl is None:
             zl = int(name[5:]) / (n_levels + 1)
+        if self.actuator is not None:
+            return self._sweep(z0, level=zl)[0]
         # closed form of the sequentially clipped full-rate profile (from outside the band it
         # returns into it at full rate, which the relaxed bounds allow)
         steps = np.clip(abs(zl - z0) / self.c - np.arange(self.N), 0.0, 1.0)

@@ -13,6 +13,11 @@ Both costs are sums over the states x_0..x_N of a path and its inputs u_0..u_{N-
     linear shaping term w_shape (d - R)_+ / L ranks paths that stay outside the whole horizon
     (the indicator alone is flat there); w_terminal weights being inside at the horizon's end,
     i.e. the time after it.
+Smoothed for a gradient-based NLP (``smooth`` = s > 0, ``twr_terms``): the whole l is C-infinity,
+    l(e) = sigma(t) + w_shape (s / L) softplus(t),   t = (d_s - R) / s,   d_s = sqrt(||e||^2 + (s/10)^2)
+(softplus(t) = log(1 + e^t), so s softplus(t) -> (d - R)_+ and sigma -> 1[d > R] as s -> 0; the
+regularised distance d_s removes the cone of ||e|| at the target and moves the radius by
+s^2 / (200 R), 10 m at s = 10 km, R = 50 km).
 """
 
 from __future__ import annotations
@@ -31,6 +36,43 @@ def outside(d, radius: float, smooth: float = 0.0) -> np.ndarray:
     if smooth <= 0:
         return (d > radius).astype(float)
     return expit((d - radius) / smooth)
+
+
+def twr_terms(e, radius: float, smooth: float, shape: float, order: int = 0):
+    """The smoothed TWR position cost l (module docstring) at offsets e (n, 2) from the target and,
+    for ``order`` >= 1, dl/de (n, 2), for ``order`` 2 also d2l/de2 (n, 2, 2) and the same Hessian
+    with its eigenvalues clipped at 0 (the generalised Gauss-Newton curvature).
+
+    Units: e, ``radius`` and ``smooth`` (> 0) in one length unit, ``shape`` (= w_shape / L) per
+    that unit. Derivatives: with a = dl/dd = sigma'(t) / s + shape sigma(t) and
+    a' = sigma''(t) / s^2 + shape sigma'(t) / s, dl/de = a e / d_s and
+    d2l/de2 = a' n n' + (a / d_s) (I - n n'), n = e / d_s; its eigenvalues are a / d_s > 0 (along
+    the tangent) and a' |n|^2 + (a / d_s)(1 - |n|^2) (along n; a' < 0 just outside the radius).
+    """
+    e = np.asarray(e, float)
+    d = np.sqrt(np.sum(e * e, axis=-1) + (0.1 * smooth) ** 2)
+    t = (d - radius) / smooth
+    sig = outside(d, radius, smooth)
+    ell = sig + shape * smooth * np.logaddexp(0.0, t)
+    if order == 0:
+        return ell
+    s1 = sig * (1.0 - sig)  # sigma'(t)
+    a = s1 / smooth + shape * sig
+    g = (a / d)[..., None] * e
+    if order == 1:
+        return ell, g
+    a1 = s1 * (1.0 - 2.0 * sig) / smooth**2 + shape * s1 / smooth
+    n = e / d[..., None]
+    nn = n[..., :, None] * n[..., None, :]
+    eye = np.eye(2)
+    H = a1[..., None, None] * nn + (a / d)[..., None, None] * (eye - nn)
+    # eigen-decomposition of H: the tangent t = n-perp is an eigenvector (eigenvalue a / d); in the
+    # plane the radial direction n has a1 |n|^2 + (a / d) (1 - |n|^2) (|n| < 1 by the regularisation)
+    m2 = np.sum(n * n, axis=-1)
+    lam_r = a1 * m2 + (a / d) * (1.0 - m2)
+    P = nn / np.where(m2 > 0, m2, 1.0)[..., None, None]  # projector onto n (0 when e = 0)
+    Hp = np.maximum(lam_r, 0.0)[..., None, None] * P + (a / d)[..., None, None] * (eye - P)
+    return ell, g, H, Hp
 
 
 @dataclass(frozen=True)
@@ -75,6 +117,8 @@ class StationCost:
         e = np.asarray(xh, float)[..., :2] - np.asarray(self.target, float)[:2]
         if self.kind == "quadratic":
             return np.sum(e * e, axis=-1) / self.length_scale**2
+        if self.smooth > 0:
+            return twr_terms(e, self.radius, self.smooth, self.w_shape / self.length_scale)
         d = np.hypot(e[..., 0], e[..., 1])
         return outside(d, self.radius, self.smooth) + self.w_shape * np.maximum(d - self.radius, 0.0) / self.length_scale
 

@@ -4,9 +4,11 @@ First call (and after ``reset`` or a failed plan): a converged multistart SQP (`
 iterations per start, Hessian ``first_hessian``). Later calls: ``rti_iter`` Gauss-Newton QP
 steps around the shifted previous solution, rolled out from the current x0 (in the condensed
 form the linearisation must include the new x0, so there is no separate preparation phase),
-with Armijo halving. Cheap globalisation: the rollout costs of the cold profiles are compared
-with the RTI iterate and, if a profile is cheaper, the same steps are taken from it
-(``stats['profile_switch']``).
+with Armijo halving. Cheap globalisation: the rollout costs of the cold profiles (and of the
+start planner's plan, ``initial``, planned anew at every call) are compared with the RTI
+iterate and, if one is cheaper, the same steps are taken from it (``stats['profile_switch']``).
+The box of the QP comes from the altitudes of the shifted previous solution (its iterate),
+then every step is projected on the actuator's bounds (``romexp.planners.base``).
 """
 
 import math
@@ -44,8 +46,8 @@ class RTIPlanner(MPCBase):
             return self._multistart(x0n, A, warm, self.max_iter, self.first_hessian)
         sol = self._iterate(warm, x0n, A, self.rti_iter, self.hessian)
         winner = "warm"
-        for name in self._cold_names():
-            u0 = self._profile(name, z0)
+        cands = {**self._initial_start(x0n, A), **{name: self._profile(name, z0) for name in self._cold_names()}}
+        for name, u0 in cands.items():
             _, f0 = self.problem_.rollout(x0n, u0, A)
             if math.isfinite(f0) and (not sol.ok or f0 < sol.cost):
                 cand = self._iterate(u0, x0n, A, self.rti_iter, self.hessian, name)

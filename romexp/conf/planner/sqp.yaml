@@ -30,3 +30,7 @@ qp:                  # the QP solver component (romexp.planners.qp): this struct
   max_iter: 50
 length_scale_km: 100.0
 spline_degree: 3     # the wind interpolant (B-spline degree per axis)
+cost: quadratic      # quadratic: the paper's (above) | twr: the time outside radius_km, smoothed (smooth_km)
+smooth_km: 10.0      # twr: width s of sigma((d - R) / s)
+w_shape: 0.1         # twr: + w_shape (d - R)_+ / L (smoothed), ranks paths that stay outside
+initial: null        # a start planner solved from at every multistart, e.g. planner/sqp_dp.yaml's DP
