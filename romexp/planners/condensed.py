@@ -229,7 +229,7 @@ class CondensedProblem:
         """Forward projection: from z = z0, u~_i = clip(request_i, lo(z), hi(z)) with request_i the
         given u~_i or the rate (level - z) / c that reaches ``level`` this step; then z_{i+1} is
         clipped into the relaxed band (``clip_band``); z advances. Returns (u~, z~_1..z~_N). The
-        prefix already within the bounds is kept as it is (a vectorised check finds it)."""
+        prefix already within the bounds (to 1e-12) is kept as it is (a vectorised check finds it)."""
         N, c = self.N, self.c
         k, z = 0, float(z0)
         out = np.empty(N)
@@ -238,10 +238,11 @@ class CondensedProblem:
             zs = z0 + c * np.concatenate([[0.0], np.cumsum(out[:-1])])
             lo, hi = self.input_bounds(zs)
             zn = zs + c * out
-            bad = (out < lo) | (out > hi)
+            tol = 1e-12  # the sweep's own output passes (its altitudes carry round-off)
+            bad = (out < lo - tol) | (out > hi + tol)
             if clip_band:
                 lb, ub = self.zbounds(z0)
-                bad |= (zn < lb) | (zn > ub)
+                bad |= (zn < lb - tol) | (zn > ub + tol)
             if not bad.any():
                 return out, zn
             k = int(np.argmax(bad))
