@@ -236,11 +236,11 @@ class MPCBase:
         return self.problem_.feasible(np.concatenate([self._prev[1:], self._prev[-1:]]), z0)
 
     # ------------------------------------------------------------- SQP
-    def _qp_step(self, X, u, A, z0, hess, slot: str = "warm") -> tuple[np.ndarray | None, float, str]:
+    def _qp_step(self, X, u, A, z0, hess, slot: str = "warm") -> tuple[np.ndarray | None, float, str, object]:
         P = self.problem_
         grad, H = P.gradient_hessian(X, u, A, hess)
         if not (np.all(np.isfinite(grad)) and np.all(np.isfinite(H))):
-            return None, 0.0, "non-finite derivatives"
+            return None, 0.0, "non-finite derivatives", None
         lbx, ubx, lba, uba = P.qp_bounds(u, z0)
         status = "?"
         for qp in (self._qp_for(slot), self._qp_backup):
@@ -248,10 +248,10 @@ class MPCBase:
                 continue
             res = qp.solve(H, grad, lbx, ubx, lba, uba)
             if res.ok and np.all(np.isfinite(res.x)):
-                return res.x, float(grad @ res.x), "ok"
+                return res.x, float(grad @ res.x), "ok", P.qp_pins(res.x, lbx, ubx)
             status = res.status
             self.stats["qp_failures"] += 1
-        return None, 0.0, f"QP failed ({status})"
+        return None, 0.0, f"QP failed ({status})", None
 
     def _iterate(self, u0, x0n, A, max_iter, hess, slot: str = "warm") -> Solution:
         """Condensed SQP from u0 (made feasible); at most ``max_iter`` QP steps, Armijo
@@ -265,7 +265,7 @@ class MPCBase:
             return Solution(u, X, f, 0, "non-finite rollout", False, hist)
         it, status = 0, "max_iter"
         for it in range(1, max_iter + 1):
-            du, slope, msg = self._qp_step(X, u, A, z0, hess, slot)
+            du, slope, msg, pin = self._qp_step(X, u, A, z0, hess, slot)
             if du is None:
                 return Solution(u, X, f, it, msg, False, hist)
             step = float(np.max(np.abs(du)))
@@ -274,7 +274,7 @@ class MPCBase:
                 break
             alpha, accepted = 1.0, False
             for _ in range(11):
-                un = P.step_project(u + alpha * du, z0)
+                un = P.step_project(u + alpha * du, z0, pin)
                 Xn, fn = P.rollout(x0n, un, A)
                 if math.isfinite(fn) and fn <= f + 1e-4 * alpha * slope:
                     accepted = True

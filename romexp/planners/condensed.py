@@ -225,11 +225,13 @@ class CondensedProblem:
             ub = np.maximum(1.0, self._sweep(z0, level=0.0, clip_band=False)[1])
         return lb, ub
 
-    def _sweep(self, z0: float, u: np.ndarray | None = None, level: float | None = None, clip_band: bool = True):
+    def _sweep(self, z0: float, u: np.ndarray | None = None, level: float | None = None, clip_band: bool = True,
+               pin: np.ndarray | None = None):
         """Forward projection: from z = z0, u~_i = clip(request_i, lo(z), hi(z)) with request_i the
-        given u~_i or the rate (level - z) / c that reaches ``level`` this step; then z_{i+1} is
-        clipped into the relaxed band (``clip_band``); z advances. Returns (u~, z~_1..z~_N). The
-        prefix already within the bounds (to 1e-12) is kept as it is (a vectorised check finds it)."""
+        given u~_i or the rate (level - z) / c that reaches ``level`` this step, or, where
+        ``pin``_i = -1 / +1, the bound lo(z) / hi(z) itself; then z_{i+1} is clipped into the
+        relaxed band (``clip_band``); z advances. Returns (u~, z~_1..z~_N). The prefix already
+        within the bounds (to 1e-12) and not pinned is kept as it is (a vectorised check finds it)."""
         N, c = self.N, self.c
         k, z = 0, float(z0)
         out = np.empty(N)
@@ -243,6 +245,8 @@ class CondensedProblem:
             if clip_band:
                 lb, ub = self.zbounds(z0)
                 bad |= (zn < lb - tol) | (zn > ub + tol)
+            if pin is not None:
+                bad |= pin != 0
             if not bad.any():
                 return out, zn
             k = int(np.argmax(bad))
@@ -257,6 +261,8 @@ class CondensedProblem:
             blo, bhi = act.bounds(zmin + Hz * z)
             lo, hi = float(blo) / um, float(bhi) / um
             ui = out[i] if level is None else (level - z) / c
+            if pin is not None and pin[i]:
+                ui = hi if pin[i] > 0 else lo
             ui = min(max(ui, lo), hi)
             if clip_band:
                 zi = min(max(z + c * ui, lb[i]), ub[i])
@@ -284,12 +290,25 @@ class CondensedProblem:
             z = zn
         return np.clip(out, -1.0, 1.0)
 
-    def step_project(self, u: np.ndarray, z0: float) -> np.ndarray:
+    def step_project(self, u: np.ndarray, z0: float, pin: np.ndarray | None = None) -> np.ndarray:
         """A trial point of the line search made feasible: symmetric, the input box (the QP
-        keeps the altitudes in the band); else the projection ``feasible``."""
+        keeps the altitudes in the band); else the forward sweep with the inputs ``pin`` = -1 / +1
+        (those the QP step keeps at a bound, ``qp_pins``) held at that bound at their new altitude."""
         if self.actuator is None:
             return np.clip(u, -1.0, 1.0)
-        return self.feasible(u, z0)
+        return self._sweep(z0, np.asarray(u, float), pin=pin)[0]
+
+    def qp_pins(self, du: np.ndarray, lbx: np.ndarray, ubx: np.ndarray, tol: float = 1e-7) -> np.ndarray | None:
+        """-1 / +1 where the iterate sits at its lower / upper input bound and the QP step keeps it
+        there, else 0 (None for the symmetric actuator). The bound moves with the altitude, which
+        the frozen box does not see; holding such an input at its bound (max climb stays max
+        climb) is the first-order consistent reading of the step."""
+        if self.actuator is None:
+            return None
+        pin = np.zeros(du.size, dtype=np.int8)
+        pin[(ubx <= tol) & (du >= ubx - tol)] = 1
+        pin[(lbx >= -tol) & (du <= lbx + tol)] = -1
+        return pin
 
     def qp_bounds(self, u: np.ndarray, z0: float):
         """(lbx, ubx, lba, uba) of the QP in the step du at the iterate u: the input box, at
