@@ -114,6 +114,28 @@ def test_projection_is_the_forward_sweep_and_idempotent(table):
     assert descend[0] == pytest.approx(-0.38) and 18e3 + DT * descend.sum() == pytest.approx(Z_MIN)
 
 
+def test_inputs_the_qp_keeps_at_a_bound_follow_the_bound_to_their_new_altitude(table):
+    act = RateTable(str(table))
+    P = planner("sqp", ctx(act)).problem_
+    z0m = 18e3
+    z0 = (z0m - Z_MIN) / (Z_MAX - Z_MIN)
+    u = P.profile("climb", z0)  # every input at its upper bound
+    lbx, ubx, _, _ = P.qp_bounds(u, z0)
+    np.testing.assert_allclose(ubx, 0.0, atol=1e-12)
+    du = np.zeros(N)
+    du[0] = -0.3  # climb less at first: every later altitude is lower, where the climb is faster
+    pin = P.qp_pins(du, lbx, ubx)
+    np.testing.assert_array_equal(pin, [0] + [1] * (N - 1))
+    v = P.step_project(u + du, z0, pin)
+    assert v[0] == pytest.approx(u[0] - 0.3)
+    z = z0m + DT * np.concatenate([[0.0], np.cumsum(v)])
+    np.testing.assert_allclose(v[1:], act.bounds(z[1:-1])[1], atol=1e-12)  # still full climb there
+    assert np.all(v[1:] > u[1:])  # ... which is faster than at the old altitudes
+    # without the pins the sweep would keep the old (now interior) speeds
+    w = P.step_project(u + du, z0)
+    np.testing.assert_allclose(w, u + du, atol=1e-12)
+
+
 def test_outside_the_band_it_returns_at_the_actuators_rate(table):
     act = RateTable(str(table))
     p = planner("sqp", ctx(act))
