@@ -141,12 +141,13 @@ def test_full_traceback_only_with_hydra_full_error(tmp_path):
 
 def test_sweep_failing_before_its_first_job_ends_its_parent_failed(tmp_path):
     # a preset switches the key check off: Hydra finds the typo while composing the first job
+    # (runs of a preset go to the experiment named after it)
     r = _run_cli(["-m", "+experiment=paper_table", "planner.horizn_h=0.5,1", *TINY], tmp_path, timeout=120)
     assert r.returncode != 0
     from mlflow.tracking import MlflowClient
 
     c = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
-    runs = c.search_runs([c.get_experiment_by_name("romexp").experiment_id])
+    runs = c.search_runs([c.get_experiment_by_name("paper_table").experiment_id])
     parents = [x for x in runs if x.data.tags.get("romexp.kind") == "sweep"]
     assert len(parents) == 1 and parents[0].info.status == "FAILED", [(x.info.run_name, x.info.status) for x in runs]
 
