@@ -1,12 +1,14 @@
 """``romexp-report``: the paper's Table I from the runs in a tracking store.
 
-    romexp-report [--experiment romexp] [--uri sqlite:///.../mlflow.db | http://host:5000]
-                  [--by planner.horizon_h ...] [--sweep latest|RUN_ID] [--filter MLFLOW_FILTER]
-                  [--out table.csv]
+    romexp-report [--experiment NAME] [--uri sqlite:///.../mlflow.db | http://host:5000]
+                  [--by planner.horizon_h ...] [--sweep latest|all|RUN_ID] [--filter MLFLOW_FILTER]
+                  [--metrics ...] [--stat std|sem] [--out table.csv]
 
-Reads the finished runs (by default the child runs of the latest sweep of the experiment, or
-all runs with ``--sweep all``) into pandas, groups them by the given config keys and prints
-mean ± std of d_f (km), gamma_bar, u_rms (m/s), RT (s) and TWR50 as markdown; writes CSV.
+Reads the finished runs (by default the child runs of the latest sweep, in the experiment
+that holds it unless ``--experiment`` names one; all runs with ``--sweep all``) into pandas,
+groups them by the given config keys and prints mean ± std (``--stat sem``: ± the standard
+error of the mean, for results over episodes) of d_f (km), gamma_bar, u_rms (m/s), RT (s) and
+TWR50 as markdown; writes CSV.
 ``--uri`` takes any MLflow tracking URI: the embedded store (default ``$MLFLOW_TRACKING_URI``,
 else ``sqlite:///<cwd>/outputs/mlflow.db``) or a server, ``--uri http://host:5000``.
 A config group given to ``--by`` (``--by planner``) groups by its component name.
@@ -23,12 +25,17 @@ from romexp.tracking.mlflow_tracker import default_uri
 from romexp.tracking.summary import TABLE_METRICS, aggregate, markdown_table, resolve_keys, runs_frame
 
 
-def load_runs(uri: str, experiment: str, sweep: str = "latest", extra_filter: str | None = None):
+def load_runs(uri: str, experiment: str | None, sweep: str = "latest", extra_filter: str | None = None):
     from mlflow.tracking import MlflowClient
 
     if uri.startswith("sqlite:///") and not Path(uri[len("sqlite:///"):]).is_file():
         raise SystemExit(f"romexp-report: no tracking store at {uri} (run romexp first, or give --uri)")
     client = MlflowClient(tracking_uri=uri)
+    if experiment is None:  # the experiment of the latest sweep in the store (presets name their own)
+        latest = client.search_runs([e.experiment_id for e in client.search_experiments()],
+                                    filter_string="tags.`romexp.kind` = 'sweep'",
+                                    order_by=["attributes.start_time DESC"], max_results=1)
+        experiment = client.get_experiment(latest[0].info.experiment_id).name if latest else "romexp"
     exp = client.get_experiment_by_name(experiment)
     if exp is None:
         names = [e.name for e in client.search_experiments()]
@@ -55,7 +62,7 @@ def load_runs(uri: str, experiment: str, sweep: str = "latest", extra_filter: st
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="romexp-report", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="Table I: mean ± std over the runs of each group (reads FINISHED runs only; KILLED and FAILED\n"
+        epilog="Table I: mean ± std (--stat sem: ± standard error) over the runs of each group (reads FINISHED runs only; KILLED and FAILED\n"
                "runs are left out).\n"
                "  d_f_km     distance to the target at the end (km)    twr50      fraction of states within 50 km\n"
                "  gamma_bar  mean cos(agent velocity, estimated wind)  u_rms_mps  RMS vertical speed command\n"
@@ -65,7 +72,10 @@ def main(argv: list[str] | None = None) -> int:
                "Example: romexp-report --by planner planner.horizon_h --metrics d_f_km twr50 j_cl")
     p.add_argument("--uri", default=None, help="tracking URI: sqlite:///path/mlflow.db or a server http://host:5000 "
                                                "(default: $MLFLOW_TRACKING_URI, else sqlite store outputs/mlflow.db)")
-    p.add_argument("--experiment", default="romexp")
+    p.add_argument("--experiment", default=None,
+                   help="experiment name (default: the one holding the latest sweep, else 'romexp')")
+    p.add_argument("--stat", choices=("std", "sem"), default="std",
+                   help="spread after ±: std over the runs (default) or sem, the standard error of the mean")
     p.add_argument("--by", nargs="+", default=["planner.horizon_h"], help="config keys to group by")
     p.add_argument("--sweep", default="latest", help="'latest' (default), 'all', or a parent run id")
     p.add_argument("--filter", default=None, help="extra MLflow filter, e.g. \"tags.`romexp.planner` = 'sqp'\"")
@@ -79,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     by = resolve_keys(df, a.by)
     agg = aggregate(df, by, a.metrics)
-    print(markdown_table(agg, by, a.metrics))
+    print(markdown_table(agg, by, a.metrics, stat=a.stat))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     agg.to_csv(a.out, index=False)
     print(f"\n({len(df)} runs; table written to {a.out})")

@@ -151,6 +151,12 @@ def test_report_reproduces_the_runs_mean_and_std(sweeps, tmp_path, capsys, monke
     assert report(["--by", "planner", "--out", str(tmp_path / "t2.csv")]) == 0
     t2 = pd.read_csv(tmp_path / "t2.csv")
     assert list(t2["romexp.planner"]) == ["sqp"] and list(t2["n_runs"]) == [4]
+    # --stat sem prints the standard error of the mean over the runs of a group
+    assert report(["--by", "planner.horizon_h", "--stat", "sem", "--out", str(tmp_path / "t4.csv")]) == 0
+    printed = capsys.readouterr().out
+    for _, row in table.iterrows():
+        sem = row["d_f_km_std"] / np.sqrt(row["n_runs"])
+        assert f"| {row['planner.horizon_h']:g} | {row['d_f_km_mean']:.3g} ± {sem:.2g} |" in printed
     with pytest.raises(SystemExit, match="no tracking store at"):
         report(["--uri", store_uri(tmp_path / "nowhere"), "--out", str(tmp_path / "t3.csv")])
     assert not (tmp_path / "nowhere").exists()

@@ -113,15 +113,18 @@ def plot_axes(df: pd.DataFrame, keys: Sequence[str], swept: Sequence[str]) -> tu
 
 
 def markdown_table(df: pd.DataFrame, by: Sequence[str], metrics: Sequence[str] = TABLE_METRICS,
-                   digits: int = 3) -> str:
-    """Markdown of an ``aggregate`` frame: 'mean ± std' cells (std omitted for single runs)."""
+                   digits: int = 3, stat: str = "std") -> str:
+    """Markdown of an ``aggregate`` frame: 'mean ± std' (or 'mean ± sem', the standard error of
+    the mean, with ``stat="sem"``) cells; the spread is omitted for single runs."""
+    if stat not in ("std", "sem"):
+        raise ValueError(f"stat={stat!r}: 'std' or 'sem'")
     present = [m for m in metrics if f"{m}_mean" in df.columns]
     head = list(by) + present + ["n"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for _, row in df.iterrows():
         cells = [f"{row[k]:g}" if isinstance(row[k], (int, float, np.number)) else str(row[k]) for k in by]
         for m in present:
-            mu, sd = row[f"{m}_mean"], row[f"{m}_std"]
+            mu, sd = row[f"{m}_mean"], row[f"{m}_{stat}"]
             cells.append(f"{mu:.{digits}g}" + (f" ± {sd:.2g}" if np.isfinite(sd) and row["n_runs"] > 1 else ""))
         cells.append(str(int(row["n_runs"])))
         lines.append("| " + " | ".join(cells) + " |")

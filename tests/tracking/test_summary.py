@@ -16,6 +16,11 @@ def test_aggregate_mean_std_over_seeds():
     md = markdown_table(agg, ["planner.horizon_h"], metrics=("d_f_km", "twr50"))
     assert "| 6 | 12 ± 2.8 | 0.6 ± 0.14 | 2 |" in md
     assert "| 1.5 | 50 | 0.1 | 1 |" in md
+    # the standard error of the mean: std / sqrt(n) = 2.83 / sqrt(2) = 2
+    sem = markdown_table(agg, ["planner.horizon_h"], metrics=("d_f_km", "twr50"), stat="sem")
+    assert "| 6 | 12 ± 2 | 0.6 ± 0.1 | 2 |" in sem
+    with pytest.raises(ValueError, match="stat"):
+        markdown_table(agg, ["planner.horizon_h"], stat="var")
 
 
 def test_unknown_group_key_names_available_ones():
