@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
-.PHONY: setup run test check-install bench ui clean
+.PHONY: setup run test lint check-install bench ui clean
 
 # (Re)create the project's virtualenv when pyproject.toml changes.
 $(STAMP): pyproject.toml
@@ -23,6 +23,12 @@ run: $(STAMP)
 test: $(STAMP) check-install
 	$(BIN)/python -m pytest -q $(ARGS)
 
+# ruff (lint rules and formatting) and mypy, configured in pyproject.toml; mypy's cache is .mypy_cache.
+lint: $(STAMP)
+	$(BIN)/ruff check romexp tests benchmarks
+	$(BIN)/ruff format --check romexp tests benchmarks
+	$(BIN)/mypy romexp
+
 # The wheel of this checkout in a fresh venv (deps from the package index and pip's cache),
 # run from an unrelated directory: --help of both commands, a tiny run, a user's component.
 check-install: $(STAMP)
@@ -36,4 +42,4 @@ ui: $(STAMP)
 	$(BIN)/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/outputs/mlflow.db --port 5000
 
 clean:
-	rm -rf outputs/runs outputs/multirun .pytest_cache
+	rm -rf outputs/runs outputs/multirun .pytest_cache .mypy_cache .ruff_cache

@@ -59,11 +59,14 @@ def test_the_wheel_ships_every_config_and_the_venv_imports_it(installed):
     names = set(zipfile.ZipFile(installed["wheel"]).namelist())
     confs = {p.relative_to(REPO).as_posix() for p in (REPO / "romexp" / "conf").rglob("*.yaml")}
     assert len(confs) > 20 and confs <= names
-    r = subprocess.run([str(installed["py"]), "-c", "import romexp, romexp.app as a; print(romexp.__file__, a.CONF_DIR)"],
+    code = ("import importlib.metadata as md, romexp, romexp.app as a;"
+            "print(romexp.__file__, a.CONF_DIR, romexp.__version__, md.version('romexp'))")
+    r = subprocess.run([str(installed["py"]), "-c", code],
                        capture_output=True, text=True, cwd=installed["cwd"], env=installed["env"])
-    mod, conf = r.stdout.split()
+    mod, conf, version, dist_version = r.stdout.split()
     assert str(installed["bin"].parent) in mod and Path(conf).is_dir()   # the installed copy, not the checkout
     assert str(REPO) not in mod
+    assert version == dist_version and version.count(".") >= 1   # one version: the wheel's metadata is __version__
 
 
 def test_help_of_both_commands(installed):
