@@ -36,8 +36,11 @@ def hydra_main(cfg: DictConfig) -> float:
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN
     # a sweep's job is named by what the sweep varies ('planner.horizon_h=0.5,seed=2')
-    name = (job_name(hc.overrides.task, os.environ.get(KEYS_ENV, "").split(",")) if multirun else None) \
-        or hc.job.override_dirname or "default"
+    name = (
+        (job_name(hc.overrides.task, os.environ.get(KEYS_ENV, "").split(",")) if multirun else None)
+        or hc.job.override_dirname
+        or "default"
+    )
     if "run_name" in cfg.tracking and cfg.tracking.get("run_name") is None:
         cfg.tracking.run_name = name
     out = Path(hc.runtime.output_dir)

@@ -26,8 +26,15 @@ class ConfigTypeError(ValueError):
     """A config value has the wrong type or a key is unknown; the message says what is allowed."""
 
 
-_NAMES = {float: "a number", int: "an integer", bool: "true or false", str: "a string",
-          tuple: "a list", list: "a list", dict: "a mapping"}
+_NAMES = {
+    float: "a number",
+    int: "an integer",
+    bool: "true or false",
+    str: "a string",
+    tuple: "a list",
+    list: "a list",
+    dict: "a mapping",
+}
 
 
 # what typing.get_origin returns for list[X], tuple[X, ...], Sequence[X] (collections.abc's,
@@ -74,8 +81,7 @@ def _describe(hint: Any) -> str:
         return " or ".join("null" if h is type(None) else _describe(h) for h in typing.get_args(hint))
     if origin in _SEQUENCES or hint in _SEQUENCES:
         args = [a for a in typing.get_args(hint) if a is not Ellipsis]
-        return f"a list of {_describe(args[0]).removeprefix('a ').removeprefix('an ')}s" \
-            if len(args) == 1 else "a list"
+        return f"a list of {_describe(args[0]).removeprefix('a ').removeprefix('an ')}s" if len(args) == 1 else "a list"
     return _NAMES.get(origin or hint, getattr(hint, "__name__", str(hint)))
 
 
@@ -109,5 +115,4 @@ def check_node(group: str, node: DictConfig) -> None:
             continue
         hint = hints.get(key, params[key].annotation)
         if _fits(value, hint) is False:
-            raise ConfigTypeError(f"{group}.{key}={value!r}: expected {_describe(hint)} "
-                                  f"(got {type(value).__name__})")
+            raise ConfigTypeError(f"{group}.{key}={value!r}: expected {_describe(hint)} (got {type(value).__name__})")

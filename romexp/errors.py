@@ -70,8 +70,21 @@ def friendly_errors(task=None, *, app: str = "romexp"):
 
 
 # -- overrides ---------------------------------------------------------------------------------
-_VALUE_FLAGS = {"-cd", "--config-dir", "-cp", "--config-path", "-cn", "--config-name", "-p", "--package",
-                "-c", "--cfg", "--experimental-rerun", "-i", "--info"}
+_VALUE_FLAGS = {
+    "-cd",
+    "--config-dir",
+    "-cp",
+    "--config-path",
+    "-cn",
+    "--config-name",
+    "-p",
+    "--package",
+    "-c",
+    "--cfg",
+    "--experimental-rerun",
+    "-i",
+    "--info",
+}
 
 
 def _sources(tokens: list[str], conf_dir: Path) -> list[Path] | None:
@@ -89,12 +102,12 @@ def _sources(tokens: list[str], conf_dir: Path) -> list[Path] | None:
             for e in entries if isinstance(entries, list) else [entries]:
                 e = str(e)
                 if e.startswith("file://"):
-                    dirs.append(Path(e[len("file://"):]))
+                    dirs.append(Path(e[len("file://") :]))
                 elif e.startswith("pkg://"):
                     try:
                         from importlib.resources import files
 
-                        dirs.append(Path(str(files(e[len("pkg://"):].replace("/", ".")))))
+                        dirs.append(Path(str(files(e[len("pkg://") :].replace("/", ".")))))
                     except Exception:
                         return None
                 else:
@@ -134,11 +147,15 @@ def _nearest(name: str, candidates) -> str | None:
     return m[0] if m else None
 
 
-def check_overrides(argv: list[str], conf_dir: str | os.PathLike, config_name: str = "config",
-                    app: str = "romexp") -> None:
+def check_overrides(
+    argv: list[str], conf_dir: str | os.PathLike, config_name: str = "config", app: str = "romexp"
+) -> None:
     """Raise SystemExit with one line (+ hint) for a group or option that does not exist."""
-    if any(t in ("-cp", "--config-path", "-cn", "--config-name", "--shell-completion", "-sc") or
-           t.startswith(("--config-path=", "--config-name=")) for t in argv):
+    if any(
+        t in ("-cp", "--config-path", "-cn", "--config-name", "--shell-completion", "-sc")
+        or t.startswith(("--config-path=", "--config-name="))
+        for t in argv
+    ):
         return  # another primary config: Hydra's own checks
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from omegaconf import OmegaConf
@@ -172,9 +189,11 @@ def check_overrides(argv: list[str], conf_dir: str | os.PathLike, config_name: s
             for v in _values(o):
                 if v not in groups[key]:
                     near = _nearest(v, groups[key])
-                    raise SystemExit(f"{app}: {tok}: no option '{v}' in group {key}"
-                                     + (f"; did you mean {key}={near}?" if near else "")
-                                     + f"\nhint: the options of {key}: {', '.join(sorted(groups[key]))}")
+                    raise SystemExit(
+                        f"{app}: {tok}: no option '{v}' in group {key}"
+                        + (f"; did you mean {key}={near}?" if near else "")
+                        + f"\nhint: the options of {key}: {', '.join(sorted(groups[key]))}"
+                    )
             continue
         if o.is_add() or o.is_force_add():  # a new key: the typed-config check names a wrong one
             continue
@@ -186,10 +205,15 @@ def check_overrides(argv: list[str], conf_dir: str | os.PathLike, config_name: s
         near = _nearest(head, [*groups, *keys])
         value = tok.split("=", 1)[1]
         top = sorted(g for g in groups if "/" not in g)
-        raise SystemExit(f"{app}: {tok}: '{head}' is neither a config group nor a key"
-                         + (f"; did you mean {near}{'.' + rest if rest else ''}={value}?" if near else
-                            f" (to add a new key: +{tok})")
-                         + f"\nhint: groups: {', '.join(top)}; keys: {', '.join(sorted(keys - {'hydra'}))}")
+        raise SystemExit(
+            f"{app}: {tok}: '{head}' is neither a config group nor a key"
+            + (
+                f"; did you mean {near}{'.' + rest if rest else ''}={value}?"
+                if near
+                else f" (to add a new key: +{tok})"
+            )
+            + f"\nhint: groups: {', '.join(top)}; keys: {', '.join(sorted(keys - {'hydra'}))}"
+        )
 
 
 def _primary(conf_dir: Path, name: str, depth: int = 0) -> tuple[set[str], dict[str, list[str]]]:
@@ -225,9 +249,11 @@ def _check_group_key(tok: str, group: str, key: str, options: list[str], dirs: l
     if not known or key in known or (key.startswith("_") and key.endswith("_")):  # _target_, _convert_
         return
     near = _nearest(key, known)
-    raise SystemExit(f"{app}: {tok}: {group} ({', '.join(options)}) has no key '{key}'"
-                     + (f"; did you mean {group}.{near}?" if near else f" (to add one: +{tok})")
-                     + f"\nhint: the keys of {group}: {', '.join(sorted(known))}")
+    raise SystemExit(
+        f"{app}: {tok}: {group} ({', '.join(options)}) has no key '{key}'"
+        + (f"; did you mean {group}.{near}?" if near else f" (to add one: +{tok})")
+        + f"\nhint: the keys of {group}: {', '.join(sorted(known))}"
+    )
 
 
 # -- the console script ------------------------------------------------------------------------

@@ -1,11 +1,11 @@
 """One experiment job, from a composed config to logged metrics (no Hydra needed here).
 
-    run_experiment(cfg, run_dir) instantiates every component (cheap; constructors validate
-    their parameters), opens the tracking run (checking the store), loads and validates the
-    data, fits the flow model, runs the closed loop, writes metrics.json, trajectory.nc and
-    config.yaml into ``run_dir`` and logs them. Any failure ends the tracking run as FAILED, an
-    interrupt (Ctrl-C, SIGTERM; ``romexp.interrupts``) as KILLED without metrics.json; the
-    reason is the run's tag ``romexp.end_reason``.
+run_experiment(cfg, run_dir) instantiates every component (cheap; constructors validate
+their parameters), opens the tracking run (checking the store), loads and validates the
+data, fits the flow model, runs the closed loop, writes metrics.json, trajectory.nc and
+config.yaml into ``run_dir`` and logs them. Any failure ends the tracking run as FAILED, an
+interrupt (Ctrl-C, SIGTERM; ``romexp.interrupts``) as KILLED without metrics.json; the
+reason is the run's tag ``romexp.end_reason``.
 """
 
 from __future__ import annotations
@@ -89,11 +89,24 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         t1 = time.perf_counter()
         model.fit(data.train)
         t_fit = time.perf_counter() - t1
-        result = run_closed_loop(data, model, parts["estimator"], parts["planner"], parts["scenario"],
-                                 seed=int(cfg.get("seed", 0)), progress=bool(cfg.get("progress", False)))
+        result = run_closed_loop(
+            data,
+            model,
+            parts["estimator"],
+            parts["planner"],
+            parts["scenario"],
+            seed=int(cfg.get("seed", 0)),
+            progress=bool(cfg.get("progress", False)),
+        )
         metrics = compute_metrics(result)
-        metrics.update({"data_time_s": t_data, "fit_time_s": t_fit, "n_modes": int(model.basis_.n_modes),
-                        "horizon_steps": int(result.plans[0].size) if result.plans else 0})
+        metrics.update(
+            {
+                "data_time_s": t_data,
+                "fit_time_s": t_fit,
+                "n_modes": int(model.basis_.n_modes),
+                "horizon_steps": int(result.plans[0].size) if result.plans else 0,
+            }
+        )
         skill = _forecast_skill(cfg, model, data, parts["scenario"].dt)
         if skill is not None:
             metrics.update(skill_metrics(skill))
@@ -103,8 +116,15 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         result.to_dataset().to_netcdf(run_dir / "trajectory.nc")
         tracker.log_metrics(metrics)
         d = np.linalg.norm(result.x[:, :2] - result.target[None], axis=1) / 1e3
-        tracker.log_series({"distance_km": d[1:], "altitude_km": result.x[1:, 2] / 1e3, "u_z_mps": result.u,
-                            "field_rmse_mps": result.field_rmse, "solve_time_ms": result.solve_time * 1e3})
+        tracker.log_series(
+            {
+                "distance_km": d[1:],
+                "altitude_km": result.x[1:, 2] / 1e3,
+                "u_z_mps": result.u,
+                "field_rmse_mps": result.field_rmse,
+                "solve_time_ms": result.solve_time * 1e3,
+            }
+        )
         for name in ("metrics.json", "config.yaml", "trajectory.nc", "forecast_skill.csv"):
             if (run_dir / name).exists():
                 tracker.log_artifact(run_dir / name)
@@ -112,10 +132,12 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
             from romexp.data.contract import error_dataset, has_forecast
             from romexp.plots import figures_for_run
 
-            shown = error_dataset(data.test) if getattr(model, "anchored", False) and has_forecast(data.test) \
-                else data.test   # an anchored model's basis describes the forecast error
-            for fig in figures_for_run(result, model.basis_, TrueWind(shown, model.basis_.components),
-                                       run_dir / "figures", skill_df=skill):
+            shown = (
+                error_dataset(data.test) if getattr(model, "anchored", False) and has_forecast(data.test) else data.test
+            )  # an anchored model's basis describes the forecast error
+            for fig in figures_for_run(
+                result, model.basis_, TrueWind(shown, model.basis_.components), run_dir / "figures", skill_df=skill
+            ):
                 tracker.log_artifact(fig, "figures")
         if not quiet:
             print(format_table(metrics, title=f"romexp metrics ({run_dir})"))
@@ -144,5 +166,11 @@ def _forecast_skill(cfg: DictConfig, model, data, dt: float):
         return None
     span_h = float(data.test["time"].values[-1] - data.test["time"].values[0]) / 3600.0
     max_lead = min(float(sk.get("max_lead_h", 12.0)), span_h)
-    return forecast_skill(model, data.test, max_lead_h=max_lead, lead_step_h=float(sk.get("lead_step_h", 1.0)),
-                          n_starts=int(sk.get("n_starts", 8)), dt_s=dt)
+    return forecast_skill(
+        model,
+        data.test,
+        max_lead_h=max_lead,
+        lead_step_h=float(sk.get("lead_step_h", 1.0)),
+        n_starts=int(sk.get("n_starts", 8)),
+        dt_s=dt,
+    )

@@ -38,8 +38,9 @@ def run_skill(cfg: DictConfig, run_dir: Path, flow_model_name: str = "flow_model
         check_node(g, cfg[g])
     source, model, tracker = (instantiate(cfg[g], _convert_="all") for g in ("data", "flow_model", "tracking"))
     dt = float(cfg.scenario.dt_min) * 60.0
-    tracker.start(OmegaConf.to_container(cfg, resolve=True), tags={"romexp.kind": "skill",
-                                                                    "romexp.flow_model": flow_model_name})
+    tracker.start(
+        OmegaConf.to_container(cfg, resolve=True), tags={"romexp.kind": "skill", "romexp.flow_model": flow_model_name}
+    )
     status, reason = "FAILED", None
     try:
         data = source.load()
@@ -50,9 +51,14 @@ def run_skill(cfg: DictConfig, run_dir: Path, flow_model_name: str = "flow_model
         fit_s = time.perf_counter() - t0
         sk = cfg.get("skill", {}) or {}
         span_h = float(data.test["time"].values[-1] - data.test["time"].values[0]) / 3600.0
-        df = forecast_skill(model, data.test, max_lead_h=min(float(sk.get("max_lead_h", 12.0)), span_h),
-                            lead_step_h=float(sk.get("lead_step_h", 1.0)), n_starts=int(sk.get("n_starts", 8)),
-                            dt_s=dt)
+        df = forecast_skill(
+            model,
+            data.test,
+            max_lead_h=min(float(sk.get("max_lead_h", 12.0)), span_h),
+            lead_step_h=float(sk.get("lead_step_h", 1.0)),
+            n_starts=int(sk.get("n_starts", 8)),
+            dt_s=dt,
+        )
         run_dir.mkdir(parents=True, exist_ok=True)
         df.to_csv(run_dir / "forecast_skill.csv", index=False)
         plot_forecast_skill({flow_model_name: df}, run_dir / "fig_forecast_skill.png")
@@ -63,8 +69,10 @@ def run_skill(cfg: DictConfig, run_dir: Path, flow_model_name: str = "flow_model
             tracker.log_artifact(run_dir / f)
         print(f"forecast skill of {flow_model_name} ({model.basis_.n_modes} modes), field RMSE (m/s):")
         if "forecast_rmse_mps" in df.columns:
-            print("anchored on the forecast: model = forecast + ROM of its error, persistence = forecast + "
-                  "frozen error, forecast_rmse = the forecast alone")
+            print(
+                "anchored on the forecast: model = forecast + ROM of its error, persistence = forecast + "
+                "frozen error, forecast_rmse = the forecast alone"
+            )
         print(df.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
         status = "FINISHED"
         return metrics

@@ -11,12 +11,16 @@ from romexp.rom.quadratic import QuadraticROM
 
 
 def small_grid(nx=9, ny=9, nz=7, half_km=500.0, zlo_km=15.0, zhi_km=30.0) -> Grid:
-    return Grid(x=np.linspace(-half_km, half_km, nx) * 1e3, y=np.linspace(-half_km, half_km, ny) * 1e3,
-                z=np.linspace(zlo_km, zhi_km, nz) * 1e3)
+    return Grid(
+        x=np.linspace(-half_km, half_km, nx) * 1e3,
+        y=np.linspace(-half_km, half_km, ny) * 1e3,
+        z=np.linspace(zlo_km, zhi_km, nz) * 1e3,
+    )
 
 
-def smooth_orthonormal_basis(grid: Grid, r: int, seed: int = 0, components=("u", "v"),
-                             mean_speed: float = 10.0) -> ModalBasis:
+def smooth_orthonormal_basis(
+    grid: Grid, r: int, seed: int = 0, components=("u", "v"), mean_speed: float = 10.0
+) -> ModalBasis:
     """Smooth random modes (low Fourier content), orthonormal in the basis inner product."""
     rng = np.random.default_rng(seed)
     nz, ny, nx = grid.shape
@@ -28,8 +32,12 @@ def smooth_orthonormal_basis(grid: Grid, r: int, seed: int = 0, components=("u",
             for _ in range(3):
                 kx, ky, kz = rng.integers(0, 3, size=3)
                 ph = rng.uniform(0, 2 * np.pi, size=3)
-                raw[i, c] += rng.normal() * np.cos(np.pi * kx * X + ph[0]) * np.cos(np.pi * ky * Y + ph[1]) \
+                raw[i, c] += (
+                    rng.normal()
+                    * np.cos(np.pi * kx * X + ph[0])
+                    * np.cos(np.pi * ky * Y + ph[1])
                     * np.cos(np.pi * kz * Z + ph[2])
+                )
     weights = np.ones(nc)
     quad = weights[:, None, None, None] * (grid.cell_volume / grid.volume)[None]
     sq = np.sqrt(quad).reshape(-1)
@@ -39,8 +47,15 @@ def smooth_orthonormal_basis(grid: Grid, r: int, seed: int = 0, components=("u",
     mean[0] = mean_speed * np.cos(2 * np.pi * Z)
     mean[1] = mean_speed * np.sin(2 * np.pi * Z)
     energies = np.sort(rng.uniform(1.0, 10.0, r))[::-1]
-    return ModalBasis(grid=grid, components=tuple(components), component_weights=weights, mean=mean,
-                      modes=modes, energies=energies, spectrum=np.concatenate([energies, [0.1, 0.05]]))
+    return ModalBasis(
+        grid=grid,
+        components=tuple(components),
+        component_weights=weights,
+        mean=mean,
+        modes=modes,
+        energies=energies,
+        spectrum=np.concatenate([energies, [0.1, 0.05]]),
+    )
 
 
 class KnownROM(QuadraticROM):
@@ -86,8 +101,15 @@ def dataset_from_basis(basis: ModalBasis, coeffs: np.ndarray, dt_s: float = 3600
     g = basis.grid
     t = np.arange(coeffs.shape[0]) * dt_s
     data = {c: (("time", "z", "y", "x"), fields[:, i], {"units": "m s-1"}) for i, c in enumerate(basis.components)}
-    return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "z": ("z", g.z, {"units": "m"}),
-                                    "y": ("y", g.y, {"units": "m"}), "x": ("x", g.x, {"units": "m"})})
+    return xr.Dataset(
+        data,
+        coords={
+            "time": ("time", t, {"units": "s"}),
+            "z": ("z", g.z, {"units": "m"}),
+            "y": ("y", g.y, {"units": "m"}),
+            "x": ("x", g.x, {"units": "m"}),
+        },
+    )
 
 
 class ScriptedPlanner:

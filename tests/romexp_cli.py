@@ -38,15 +38,27 @@ def romexp_env(cache: Path, pythonpath: Path | None = None, **extra) -> dict:
 def romexp_cmd(args, root: Path, tracked: bool = True) -> list[str]:
     """``romexp <args>`` with its store (``tracking.root``, unless ``tracked=False``, as for
     tracking=none), run and sweep directories under ``root``."""
-    return [str(BIN / "romexp"), *args, *([f"tracking.root={root}"] if tracked else []),
-            f"hydra.run.dir={root}/run", f"hydra.sweep.dir={root}/multi"]
+    return [
+        str(BIN / "romexp"),
+        *args,
+        *([f"tracking.root={root}"] if tracked else []),
+        f"hydra.run.dir={root}/run",
+        f"hydra.sweep.dir={root}/multi",
+    ]
 
 
-def run_romexp(args, root: Path, cache: Path, timeout: float = 300, pythonpath: Path | None = None,
-               tracked: bool = True, **env) -> subprocess.CompletedProcess:
+def run_romexp(
+    args, root: Path, cache: Path, timeout: float = 300, pythonpath: Path | None = None, tracked: bool = True, **env
+) -> subprocess.CompletedProcess:
     root.mkdir(parents=True, exist_ok=True)
-    return subprocess.run(romexp_cmd(args, root, tracked), capture_output=True, text=True, timeout=timeout, cwd=root,
-                          env=romexp_env(cache, pythonpath, **env))
+    return subprocess.run(
+        romexp_cmd(args, root, tracked),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=root,
+        env=romexp_env(cache, pythonpath, **env),
+    )
 
 
 def store_uri(root: Path) -> str:

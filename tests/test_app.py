@@ -15,9 +15,19 @@ from romexp.experiment import GROUPS, ConfigError, build
 
 CONF = Path(CONF_DIR)
 EXTRA = {("data", "era5"): ["data.paths=[/nonexistent/file.nc]"]}
-TINY = ["data.nx=8", "data.ny=8", "data.nz=8", "data.spinup_h=12", "data.train_days=0.5", "data.test_hours=4",
-        "data.gap_h=1", "data.progress=false", "scenario.duration_h=1", "planner.horizon_h=0.5",
-        "flow_model.n_modes=4"]
+TINY = [
+    "data.nx=8",
+    "data.ny=8",
+    "data.nz=8",
+    "data.spinup_h=12",
+    "data.train_days=0.5",
+    "data.test_hours=4",
+    "data.gap_h=1",
+    "data.progress=false",
+    "scenario.duration_h=1",
+    "planner.horizon_h=0.5",
+    "flow_model.n_modes=4",
+]
 
 
 def options(group):
@@ -37,6 +47,7 @@ def test_every_option_composes_and_builds(group, option):
     from hydra.utils import get_class
 
     from romexp.interfaces import Estimator, Planner
+
     for g, part in parts.items():
         assert type(part) is get_class(cfg[g]["_target_"]), (g, type(part))
         # the yaml's scalar values reach the component (stored under their own names)
@@ -59,18 +70,21 @@ def test_every_model_estimator_planner_combination_builds():
 def test_experiment_presets_compose():
     for preset in options("experiment"):
         paths = ["data.paths=[/x.nc]"] if "paths" in compose_cfg([f"+experiment={preset}"]).data.keys() else []
-        build(compose_cfg([f"+experiment={preset}", *paths]))   # ERA5 presets need files
+        build(compose_cfg([f"+experiment={preset}", *paths]))  # ERA5 presets need files
 
 
-@pytest.mark.parametrize("override,match", [
-    ("planner.horizon_h=-1", "horizon_h"),
-    ("planner.horizon_h=0.25", "horizon_h"),
-    ("scenario.u_max_mps=0", "u_max_mps"),
-    ("scenario.dt_min=0", "dt_min"),
-    ("planner.horizon_h=abc", r"planner.horizon_h='abc': expected a number"),
-    ("+planner.horizon=6", r"planner.horizon: not a parameter of SQPPlanner; valid keys: horizon_h"),
-    ("flow_model.n_modes=2.5", r"flow_model.n_modes=2.5"),
-])
+@pytest.mark.parametrize(
+    "override,match",
+    [
+        ("planner.horizon_h=-1", "horizon_h"),
+        ("planner.horizon_h=0.25", "horizon_h"),
+        ("scenario.u_max_mps=0", "u_max_mps"),
+        ("scenario.dt_min=0", "dt_min"),
+        ("planner.horizon_h=abc", r"planner.horizon_h='abc': expected a number"),
+        ("+planner.horizon=6", r"planner.horizon: not a parameter of SQPPlanner; valid keys: horizon_h"),
+        ("flow_model.n_modes=2.5", r"flow_model.n_modes=2.5"),
+    ],
+)
 def test_bad_values_fail_before_work(override, match):
     with pytest.raises((ConfigError, ValueError), match=match):
         build(compose_cfg([override]))
@@ -80,9 +94,20 @@ def _run_cli(args, tmp_path, timeout=600, **extra_env):
     env = dict(os.environ, ROMEXP_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg", **extra_env)
     env.pop("MLFLOW_TRACKING_URI", None)
     exe = Path(sys.executable).parent / "romexp"
-    return subprocess.run([str(exe), *args, f"tracking.root={tmp_path}", f"hydra.run.dir={tmp_path}/run",
-                           f"hydra.sweep.dir={tmp_path}/multi"],
-                          capture_output=True, text=True, timeout=timeout, cwd=tmp_path, env=env)
+    return subprocess.run(
+        [
+            str(exe),
+            *args,
+            f"tracking.root={tmp_path}",
+            f"hydra.run.dir={tmp_path}/run",
+            f"hydra.sweep.dir={tmp_path}/multi",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=tmp_path,
+        env=env,
+    )
 
 
 def test_unknown_option_lists_valid_ones(tmp_path):
@@ -95,8 +120,18 @@ def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
     r = _run_cli(TINY + ["seed=3"], tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    for key in ("d_f_km", "gamma_bar", "u_rms_mps", "runtime_s", "twr50", "mean_dist_km", "solve_p50_ms",
-                "solve_p95_ms", "solver_failures", "field_rmse_mps"):
+    for key in (
+        "d_f_km",
+        "gamma_bar",
+        "u_rms_mps",
+        "runtime_s",
+        "twr50",
+        "mean_dist_km",
+        "solve_p50_ms",
+        "solve_p95_ms",
+        "solver_failures",
+        "field_rmse_mps",
+    ):
         assert key in metrics
     assert metrics["n_steps"] == 6
     assert "twr50" in r.stdout  # the table is printed
@@ -111,18 +146,37 @@ def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
     assert len(c.get_metric_history(runs[0].info.run_id, "series.distance_km")) == 6
 
 
-@pytest.mark.parametrize("args,first,hint", [
-    (["planer=rti"], "romexp: planer=rti: 'planer' is neither a config group nor a key; did you mean planner=rti?",
-     "hint: groups: data, estimator, experiment, flow_model, planner, scenario, tracking"),
-    (["planner=sqpp"], "romexp: planner=sqpp: no option 'sqpp' in group planner; did you mean planner=sqp?",
-     "hint: the options of planner: " + ", ".join(options("planner"))),
-    (["-m", "planner=sqp,rtii"], "romexp: planner=sqp,rtii: no option 'rtii' in group planner; did you mean planner=rti?",
-     "hint: the options of planner"),
-    (["planner.horizn_h=6"], "romexp: planner.horizn_h=6: planner (sqp) has no key 'horizn_h'; "
-     "did you mean planner.horizon_h?", "hint: the keys of planner: "),
-    (["planner.horizon_h=abc"], "romexp: planner.horizon_h='abc': expected a number (got str)", "hint: romexp --help"),
-    (["data=era5", "data.paths=[/nonexistent/file.nc]"], "romexp: ", "hint: check data.paths"),
-])
+@pytest.mark.parametrize(
+    "args,first,hint",
+    [
+        (
+            ["planer=rti"],
+            "romexp: planer=rti: 'planer' is neither a config group nor a key; did you mean planner=rti?",
+            "hint: groups: data, estimator, experiment, flow_model, planner, scenario, tracking",
+        ),
+        (
+            ["planner=sqpp"],
+            "romexp: planner=sqpp: no option 'sqpp' in group planner; did you mean planner=sqp?",
+            "hint: the options of planner: " + ", ".join(options("planner")),
+        ),
+        (
+            ["-m", "planner=sqp,rtii"],
+            "romexp: planner=sqp,rtii: no option 'rtii' in group planner; did you mean planner=rti?",
+            "hint: the options of planner",
+        ),
+        (
+            ["planner.horizn_h=6"],
+            "romexp: planner.horizn_h=6: planner (sqp) has no key 'horizn_h'; did you mean planner.horizon_h?",
+            "hint: the keys of planner: ",
+        ),
+        (
+            ["planner.horizon_h=abc"],
+            "romexp: planner.horizon_h='abc': expected a number (got str)",
+            "hint: romexp --help",
+        ),
+        (["data=era5", "data.paths=[/nonexistent/file.nc]"], "romexp: ", "hint: check data.paths"),
+    ],
+)
 def test_user_errors_print_one_line_and_a_hint(tmp_path, args, first, hint):
     r = _run_cli(args, tmp_path, timeout=120)
     lines = [ln for ln in r.stderr.strip().splitlines() if "INFO mlflow" not in ln]  # store creation log
@@ -163,5 +217,16 @@ def test_override_check_reads_the_searchpath_and_stands_aside_when_it_cannot(tmp
     with pytest.raises(SystemExit, match=r"planner \(climb\) has no key 'rate'; did you mean planner.rate_mps\?"):
         check_overrides([sp, "planner=climb", "planner.rate=1"], CONF_DIR)
     check_overrides(["hydra.searchpath=[pkg://no.such.module]", "planner=anything"], CONF_DIR)  # Hydra decides
-    check_overrides(["seed=1", "+newkey=1", "~figures", "hydra/launcher=joblib", "planner=sqp,rti",
-                     "+experiment=paper_table", "planner.horizon_h=6", "-m"], CONF_DIR)
+    check_overrides(
+        [
+            "seed=1",
+            "+newkey=1",
+            "~figures",
+            "hydra/launcher=joblib",
+            "planner=sqp,rti",
+            "+experiment=paper_table",
+            "planner.horizon_h=6",
+            "-m",
+        ],
+        CONF_DIR,
+    )

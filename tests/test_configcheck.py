@@ -14,14 +14,17 @@ def test_good_values_pass():
     check_node("scenario", node(duration_h=24, dt_min=10.0, alt_min_km=None, start_km=[1.0, 2.0], n_sensors=3))
 
 
-@pytest.mark.parametrize("kw,match", [
-    ({"duration_h": "abc"}, r"scenario.duration_h='abc': expected a number"),
-    ({"n_sensors": 2.5}, r"scenario.n_sensors=2.5: expected an integer"),
-    ({"agent_is_sensor": "yes"}, r"expected true or false"),
-    ({"alt_min_km": "low"}, r"expected a number or null"),
-    ({"start_km": 5.0}, r"scenario.start_km=5.0: expected .*list"),
-    ({"durations_h": 24}, r"scenario.durations_h: not a parameter of Scenario; valid keys: duration_h"),
-])
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        ({"duration_h": "abc"}, r"scenario.duration_h='abc': expected a number"),
+        ({"n_sensors": 2.5}, r"scenario.n_sensors=2.5: expected an integer"),
+        ({"agent_is_sensor": "yes"}, r"expected true or false"),
+        ({"alt_min_km": "low"}, r"expected a number or null"),
+        ({"start_km": 5.0}, r"scenario.start_km=5.0: expected .*list"),
+        ({"durations_h": 24}, r"scenario.durations_h: not a parameter of Scenario; valid keys: duration_h"),
+    ],
+)
 def test_bad_values_name_key_value_and_what_is_allowed(kw, match):
     with pytest.raises(ConfigTypeError, match=match):
         check_node("scenario", node(**kw))
@@ -33,8 +36,12 @@ def test_unimportable_target():
 
 
 class _Seq:
-    def __init__(self, gammas: "Sequence[float]" = (1.0,), names: "list[str] | None" = None,
-                 pair: "tuple[float, float]" = (0.0, 1.0)):
+    def __init__(
+        self,
+        gammas: "Sequence[float]" = (1.0,),
+        names: "list[str] | None" = None,
+        pair: "tuple[float, float]" = (0.0, 1.0),
+    ):
         pass
 
 
@@ -74,5 +81,7 @@ def test_nested_component_is_checked_against_its_own_class():
     with pytest.raises(ConfigTypeError, match=r"planner.inner.gammas="):
         check_node("planner", OmegaConf.create({"_target_": f"{__name__}._Outer", "inner": inner}))
     with pytest.raises(ConfigTypeError, match=r"planner.inner.nope: not a parameter of _Seq"):
-        check_node("planner", OmegaConf.create({"_target_": f"{__name__}._Outer",
-                                                 "inner": {"_target_": f"{__name__}._Seq", "nope": 1}}))
+        check_node(
+            "planner",
+            OmegaConf.create({"_target_": f"{__name__}._Outer", "inner": {"_target_": f"{__name__}._Seq", "nope": 1}}),
+        )

@@ -25,8 +25,14 @@ EXACT = ("n_modes", "horizon_steps", "solver_failures", "rom_blowups")
 
 
 def _run(tmp_path: Path) -> dict:
-    p = subprocess.run(romexp_cmd(ARGS, tmp_path, tracked=False), cwd=tmp_path, env=romexp_env(tmp_path / "cache"),
-                       capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        romexp_cmd(ARGS, tmp_path, tracked=False),
+        cwd=tmp_path,
+        env=romexp_env(tmp_path / "cache"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     return {k: v for k, v in m.items() if not is_timing(k)}

@@ -24,8 +24,10 @@ from test_app import TINY
 from test_user_components import PLANNER
 
 REPO = Path(__file__).resolve().parents[1]
-pytestmark = pytest.mark.skipif(os.environ.get("ROMEXP_CHECK_INSTALL") != "1",
-                                reason="the wheel/fresh-venv check runs in `make check-install` (part of `make test`)")
+pytestmark = pytest.mark.skipif(
+    os.environ.get("ROMEXP_CHECK_INSTALL") != "1",
+    reason="the wheel/fresh-venv check runs in `make check-install` (part of `make test`)",
+)
 
 
 def _pip(*args, timeout=900):
@@ -51,22 +53,31 @@ def installed(tmp_path_factory):
 
 
 def _run(inst, exe, *args, timeout=300, **extra_env):
-    return subprocess.run([str(inst["bin"] / exe), *args], capture_output=True, text=True, cwd=inst["cwd"],
-                          env={**inst["env"], **extra_env}, timeout=timeout)
+    return subprocess.run(
+        [str(inst["bin"] / exe), *args],
+        capture_output=True,
+        text=True,
+        cwd=inst["cwd"],
+        env={**inst["env"], **extra_env},
+        timeout=timeout,
+    )
 
 
 def test_the_wheel_ships_every_config_and_the_venv_imports_it(installed):
     names = set(zipfile.ZipFile(installed["wheel"]).namelist())
     confs = {p.relative_to(REPO).as_posix() for p in (REPO / "romexp" / "conf").rglob("*.yaml")}
     assert len(confs) > 20 and confs <= names
-    code = ("import importlib.metadata as md, romexp, romexp.app as a;"
-            "print(romexp.__file__, a.CONF_DIR, romexp.__version__, md.version('romexp'))")
-    r = subprocess.run([str(installed["py"]), "-c", code],
-                       capture_output=True, text=True, cwd=installed["cwd"], env=installed["env"])
+    code = (
+        "import importlib.metadata as md, romexp, romexp.app as a;"
+        "print(romexp.__file__, a.CONF_DIR, romexp.__version__, md.version('romexp'))"
+    )
+    r = subprocess.run(
+        [str(installed["py"]), "-c", code], capture_output=True, text=True, cwd=installed["cwd"], env=installed["env"]
+    )
     mod, conf, version, dist_version = r.stdout.split()
-    assert str(installed["bin"].parent) in mod and Path(conf).is_dir()   # the installed copy, not the checkout
+    assert str(installed["bin"].parent) in mod and Path(conf).is_dir()  # the installed copy, not the checkout
     assert str(REPO) not in mod
-    assert version == dist_version and version.count(".") >= 1   # one version: the wheel's metadata is __version__
+    assert version == dist_version and version.count(".") >= 1  # one version: the wheel's metadata is __version__
 
 
 def test_help_of_both_commands(installed):
@@ -80,7 +91,7 @@ def test_help_of_both_commands(installed):
 
 
 def test_a_tiny_run_from_an_unrelated_directory(installed):
-    r = _run(installed, "romexp", *TINY, "tracking.root=store")   # scenario.duration_h=1 is in TINY
+    r = _run(installed, "romexp", *TINY, "tracking.root=store")  # scenario.duration_h=1 is in TINY
     assert r.returncode == 0, r.stderr[-3000:]
     (run_dir,) = (installed["cwd"] / "outputs" / "runs").glob("*/*")
     m = json.loads((run_dir / "metrics.json").read_text())
@@ -93,7 +104,15 @@ def test_a_users_component_through_the_searchpath(installed, tmp_path):
     conf = tmp_path / "myconf" / "planner"
     conf.mkdir(parents=True)
     (conf / "climb.yaml").write_text("_target_: my_planners.ClimbPlanner\nhorizon_h: 0.5\nrate_mps: 0.5\n")
-    r = _run(installed, "romexp", f"hydra.searchpath=[file://{tmp_path / 'myconf'}]", "planner=climb", *FAST,
-             "tracking=none", f"hydra.run.dir={tmp_path}/run", PYTHONPATH=str(tmp_path))
+    r = _run(
+        installed,
+        "romexp",
+        f"hydra.searchpath=[file://{tmp_path / 'myconf'}]",
+        "planner=climb",
+        *FAST,
+        "tracking=none",
+        f"hydra.run.dir={tmp_path}/run",
+        PYTHONPATH=str(tmp_path),
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["u_rms_mps"] == pytest.approx(0.5, abs=1e-12)

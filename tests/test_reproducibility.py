@@ -18,9 +18,17 @@ ARGS = [a for a in FAST if a != "skill.enabled=false"] + ["tracking=none", "skil
 
 def test_same_seed_same_metrics_other_seed_other_noise(tmp_path):
     runs = {"a": 3, "b": 3, "c": 4}
-    procs = {k: subprocess.Popen(romexp_cmd([*ARGS, f"seed={s}"], tmp_path / k, tracked=False), cwd=tmp_path,
-                                 env=romexp_env(tmp_path / k / "cache"), stdout=subprocess.DEVNULL,
-                                 stderr=subprocess.PIPE, text=True) for k, s in runs.items()}
+    procs = {
+        k: subprocess.Popen(
+            romexp_cmd([*ARGS, f"seed={s}"], tmp_path / k, tracked=False),
+            cwd=tmp_path,
+            env=romexp_env(tmp_path / k / "cache"),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for k, s in runs.items()
+    }
     errs = {k: p.communicate(timeout=300)[1] for k, p in procs.items()}
     assert all(p.returncode == 0 for p in procs.values()), {k: e[-2000:] for k, e in errs.items()}
     m = {k: json.loads((tmp_path / k / "run" / "metrics.json").read_text()) for k in runs}
@@ -32,7 +40,7 @@ def test_same_seed_same_metrics_other_seed_other_noise(tmp_path):
         return x == y or (isinstance(x, float) and math.isnan(x) and math.isnan(y))
 
     differ = [k for k in m["a"] if k not in timing and not same(m["a"][k], m["b"][k])]
-    assert differ == [], {k: (m["a"][k], m["b"][k]) for k in differ}      # bit-identical
+    assert differ == [], {k: (m["a"][k], m["b"][k]) for k in differ}  # bit-identical
     noisy = [k for k in m["a"] if k not in timing and not same(m["a"][k], m["c"][k])]
-    assert {"d_f_km", "field_rmse_mps", "u_rms_mps"} <= set(noisy)       # sensor noise moved the loop
-    assert m["a"]["forecast_rmse_1h"] == m["c"]["forecast_rmse_1h"]      # model and data do not depend on it
+    assert {"d_f_km", "field_rmse_mps", "u_rms_mps"} <= set(noisy)  # sensor noise moved the loop
+    assert m["a"]["forecast_rmse_1h"] == m["c"]["forecast_rmse_1h"]  # model and data do not depend on it

@@ -29,8 +29,16 @@ from romexp.data.contract import FlowData
 from romexp.estimators import EKFEstimator
 from romexp.interfaces import PlanResult
 from romexp.sim import Scenario, run_closed_loop
-from romexp_cli import (FAST, all_runs, romexp_cmd, romexp_env, seed_store, split_runs, store_template,  # noqa: F401
-                        tiny_cache)
+from romexp_cli import (
+    FAST,
+    all_runs,
+    romexp_cmd,
+    romexp_env,
+    seed_store,
+    split_runs,
+    store_template,  # noqa: F401
+    tiny_cache,
+)
 
 PLANNERS = Path(__file__).parent / "signal_planners"
 CASES = {  # name: (planner mode, signal, sweep)
@@ -46,13 +54,20 @@ def _start(name: str, tmp: Path, cache: Path, template: Path):
     conf = root / "conf" / "planner"
     conf.mkdir(parents=True)
     marker = root / "solving"
-    (conf / "long.yaml").write_text(f"_target_: signal_planners.LongSolvePlanner\nhorizon_h: 0.5\nmode: {mode}\n"
-                                    f"marker: {marker}\nat_call: 1\n")
+    (conf / "long.yaml").write_text(
+        f"_target_: signal_planners.LongSolvePlanner\nhorizon_h: 0.5\nmode: {mode}\nmarker: {marker}\nat_call: 1\n"
+    )
     args = [f"hydra.searchpath=[file://{root / 'conf'}]", "planner=long", *FAST]
     if sweep:
         args = ["-m", *args, "seed=1,2,3"]
-    proc = subprocess.Popen(romexp_cmd(args, root), cwd=root, env=romexp_env(cache, PLANNERS),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        romexp_cmd(args, root),
+        cwd=root,
+        env=romexp_env(cache, PLANNERS),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     return proc, root, marker
 
 
@@ -93,7 +108,7 @@ def test_signal_during_a_solve_ends_the_run_killed(interrupted, name):
     assert f"interrupted by {sig.name}" in o["stderr"]
     assert "Traceback" not in o["stderr"]
     assert not (o["root"] / "run" / "metrics.json").exists()  # never recorded as a result
-    assert "solver_failures" not in o["stdout"]                # no metrics table printed
+    assert "solver_failures" not in o["stdout"]  # no metrics table printed
     (run,) = all_runs(o["root"])
     assert run.info.status == "KILLED"
     assert run.data.tags["romexp.end_reason"] == sig.name
@@ -107,9 +122,9 @@ def test_sweep_terminated_starts_no_further_job_and_kills_its_parent(interrupted
     parents, children = split_runs(all_runs(o["root"]))
     assert len(parents) == 1 and parents[0].info.status == "KILLED"
     assert parents[0].data.tags["romexp.end_reason"] == "SIGTERM"
-    assert len(children) == 1 and children[0].info.status == "KILLED"   # jobs 1 and 2 never started
+    assert len(children) == 1 and children[0].info.status == "KILLED"  # jobs 1 and 2 never started
     assert children[0].data.tags["romexp.end_reason"] == "SIGTERM"
-    assert "romexp.error" not in children[0].data.tags                  # not a failed job
+    assert "romexp.error" not in children[0].data.tags  # not a failed job
     assert children[0].data.tags["mlflow.parentRunId"] == parents[0].info.run_id
     multi = o["root"] / "multi"
     assert sorted(p.name for p in multi.iterdir() if p.is_dir()) == ["0"]

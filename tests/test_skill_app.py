@@ -13,8 +13,14 @@ def test_romexp_skill_scores_a_model_without_a_closed_loop(tmp_path):
     env = dict(os.environ, ROMEXP_CACHE_DIR=str(tmp_path / "cache"))
     exe = Path(sys.executable).parent / "romexp-skill"
     overrides = [o for o in TINY if not o.startswith(("scenario.", "planner."))]
-    r = subprocess.run([str(exe), *overrides, "skill.max_lead_h=2", "tracking=none", f"hydra.run.dir={tmp_path}/run"],
-                       capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
+    r = subprocess.run(
+        [str(exe), *overrides, "skill.max_lead_h=2", "tracking=none", f"hydra.run.dir={tmp_path}/run"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     df = pd.read_csv(tmp_path / "run" / "forecast_skill.csv")
     assert list(df.lead_h) == [0.0, 1.0, 2.0]

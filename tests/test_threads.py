@@ -8,9 +8,11 @@ from romexp.threads import blas_depth, quiet_stdout, single_thread_blas
 
 
 def test_importing_the_simulator_does_not_load_casadi_or_the_planners():
-    code = ("import sys, romexp.sim.loop; "
-            "bad = [m for m in sys.modules if m == 'casadi' or m.startswith('romexp.planners')]; "
-            "print(bad); sys.exit(1 if bad else 0)")
+    code = (
+        "import sys, romexp.sim.loop; "
+        "bad = [m for m in sys.modules if m == 'casadi' or m.startswith('romexp.planners')]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stdout + out.stderr
 

@@ -61,15 +61,19 @@ def validate_dataset(ds: xr.Dataset, name: str = "dataset", min_times: int = 2) 
         _fail(name, f"expected an xarray.Dataset, got {type(ds).__name__}")
     for var in ("u", "v"):
         if var not in ds.data_vars:
-            _fail(name, f"variable '{var}' is missing (have {sorted(ds.data_vars)}); "
-                        "u and v are required, w is optional")
+            _fail(
+                name, f"variable '{var}' is missing (have {sorted(ds.data_vars)}); u and v are required, w is optional"
+            )
     for var in ("u", "v", "w"):
         if var not in ds.data_vars:
             continue
         da = ds[var]
         if tuple(da.dims) != DIMS:
-            _fail(name, f"variable '{var}' has dims {tuple(da.dims)}; expected {DIMS} "
-                        "(transpose with ds.transpose('time', 'z', 'y', 'x'))")
+            _fail(
+                name,
+                f"variable '{var}' has dims {tuple(da.dims)}; expected {DIMS} "
+                "(transpose with ds.transpose('time', 'z', 'y', 'x'))",
+            )
         units = da.attrs.get("units")
         if units is not None and units not in VELOCITY_UNITS:
             _fail(name, f"variable '{var}' has units '{units}'; expected m/s ('m s-1')")
@@ -80,13 +84,17 @@ def validate_dataset(ds: xr.Dataset, name: str = "dataset", min_times: int = 2) 
         if c.ndim != 1:
             _fail(name, f"coordinate '{dim}' must be 1-D")
         if not np.issubdtype(c.dtype, np.number):
-            _fail(name, f"coordinate '{dim}' has dtype {c.dtype}; expected numbers "
-                        f"({'seconds' if dim == 'time' else 'metres'})")
+            _fail(
+                name,
+                f"coordinate '{dim}' has dtype {c.dtype}; expected numbers "
+                f"({'seconds' if dim == 'time' else 'metres'})",
+            )
         if not np.all(np.isfinite(c)):
             _fail(name, f"coordinate '{dim}' has non-finite values")
         if c.size > 1 and not np.all(np.diff(c) > 0):
-            _fail(name, f"coordinate '{dim}' is not strictly increasing; sort it "
-                        f"(ds.sortby('{dim}')) and drop duplicates")
+            _fail(
+                name, f"coordinate '{dim}' is not strictly increasing; sort it (ds.sortby('{dim}')) and drop duplicates"
+            )
     for dim in ("x", "y", "z"):
         if ds.sizes[dim] < 2:
             _fail(name, f"dimension '{dim}' has {ds.sizes[dim]} point(s); at least 2 are needed")
@@ -96,8 +104,7 @@ def validate_dataset(ds: xr.Dataset, name: str = "dataset", min_times: int = 2) 
         if var in ds.data_vars:
             bad = int(np.count_nonzero(~np.isfinite(ds[var].values)))
             if bad:
-                _fail(name, f"variable '{var}' has {bad} NaN or infinite values; "
-                            "fill or crop them before use")
+                _fail(name, f"variable '{var}' has {bad} NaN or infinite values; fill or crop them before use")
     if "segment" in ds.coords and ds["segment"].dims != ("time",):
         _fail(name, "coordinate 'segment' must lie along 'time'")
     _validate_forecast(ds, name)
@@ -108,31 +115,39 @@ def _validate_forecast(ds: xr.Dataset, name: str) -> None:
     """The optional forecast variables obey the same rules as u, v, w (module docstring)."""
     if "forecast_issue" in ds.coords:
         fi = ds["forecast_issue"]
-        if fi.dims != ("time",) or not np.issubdtype(fi.dtype, np.number) \
-                or not np.all(np.isfinite(fi.values)):
+        if fi.dims != ("time",) or not np.issubdtype(fi.dtype, np.number) or not np.all(np.isfinite(fi.values)):
             _fail(name, "coordinate 'forecast_issue' must lie along 'time' and hold finite seconds")
     present = [c for c in ("u", "v", "w") if FORECAST_PREFIX + c in ds.data_vars]
     if not present:
         return
     for c in ("u", "v"):
         if c not in present:
-            _fail(name, f"variable 'forecast_{c}' is missing (have {sorted(ds.data_vars)}); a forecast "
-                        "needs forecast_u and forecast_v (forecast_w optional)")
+            _fail(
+                name,
+                f"variable 'forecast_{c}' is missing (have {sorted(ds.data_vars)}); a forecast "
+                "needs forecast_u and forecast_v (forecast_w optional)",
+            )
     if "forecast_w" in ds.data_vars and "w" not in ds.data_vars:
         _fail(name, "variable 'forecast_w' is present but 'w' is not; drop forecast_w or add w")
     for c in present:
         var = FORECAST_PREFIX + c
         da = ds[var]
         if tuple(da.dims) != DIMS:
-            _fail(name, f"variable '{var}' has dims {tuple(da.dims)}; expected {DIMS}, the same grid "
-                        "and times as the truth (pair the forecast with the truth by time first)")
+            _fail(
+                name,
+                f"variable '{var}' has dims {tuple(da.dims)}; expected {DIMS}, the same grid "
+                "and times as the truth (pair the forecast with the truth by time first)",
+            )
         units = da.attrs.get("units")
         if units is not None and units not in VELOCITY_UNITS:
             _fail(name, f"variable '{var}' has units '{units}'; expected m/s ('m s-1')")
         bad = int(np.count_nonzero(~np.isfinite(da.values)))
         if bad:
-            _fail(name, f"variable '{var}' has {bad} NaN or infinite values; the forecast must cover "
-                        "every grid point and time of the truth")
+            _fail(
+                name,
+                f"variable '{var}' has {bad} NaN or infinite values; the forecast must cover "
+                "every grid point and time of the truth",
+            )
     issue = ds.attrs.get("forecast_issue_time")
     if issue is not None:
         try:
@@ -151,8 +166,7 @@ def has_forecast(ds: xr.Dataset) -> bool:
 def require_forecast(ds: xr.Dataset, name: str, why: str) -> None:
     """Raise ``DatasetError`` (one line naming ``name`` and ``why``) unless ``ds`` has a forecast."""
     if not has_forecast(ds):
-        _fail(name, f"has no forecast (variables forecast_u, forecast_v; have {sorted(ds.data_vars)}); "
-                    f"{why}")
+        _fail(name, f"has no forecast (variables forecast_u, forecast_v; have {sorted(ds.data_vars)}); {why}")
 
 
 def forecast_fields(ds: xr.Dataset, components: tuple[str, ...] | None = None) -> np.ndarray:
@@ -179,8 +193,10 @@ def error_dataset(ds: xr.Dataset) -> xr.Dataset:
     """
     require_forecast(ds, "dataset", "error_dataset needs the forecast paired with the truth")
     comps = forecast_components(ds)
-    out = ds.drop_vars([v for v in ds.data_vars if v.startswith(FORECAST_PREFIX)]
-                       + [c for c in velocity_components(ds) if c not in comps])
+    out = ds.drop_vars(
+        [v for v in ds.data_vars if v.startswith(FORECAST_PREFIX)]
+        + [c for c in velocity_components(ds) if c not in comps]
+    )
     for c in comps:
         out[c] = ds[c] - ds[FORECAST_PREFIX + c]
         out[c].attrs = dict(ds[c].attrs)

@@ -62,15 +62,26 @@ from romexp.data.era5_forecast import check_forecast_grid, forecast_for, issue_t
 from romexp.data.era5_geometry import G0, R_D, R_EARTH, cell_volumes, omega_to_w, project, standard_atmosphere_altitude
 from romexp.data.era5_read import MIN_POINTS, ERA5Error, Selection, expand_paths, fail, read_all, when
 
-__all__ = ["ERA5Error", "ERA5Source", "G0", "R_D", "R_EARTH", "PAPER_AREA", "PAPER_LEVELS_HPA", "cell_volumes",
-           "expand_paths", "project", "standard_atmosphere_altitude"]
+__all__ = [
+    "ERA5Error",
+    "ERA5Source",
+    "G0",
+    "R_D",
+    "R_EARTH",
+    "PAPER_AREA",
+    "PAPER_LEVELS_HPA",
+    "cell_volumes",
+    "expand_paths",
+    "project",
+    "standard_atmosphere_altitude",
+]
 
 log = logging.getLogger(__name__)
 
-DEFAULT_EDDY_VISCOSITY = (5.0e3, 5.0e3, 1.0)   # m2/s (x, y, z), see the module doc
+DEFAULT_EDDY_VISCOSITY = (5.0e3, 5.0e3, 1.0)  # m2/s (x, y, z), see the module doc
 
-PAPER_AREA = (50.0, -82.0, 48.0, -80.0)        # [N, W, S, E]: 2 x 2 degrees around 49 N, 81 W
-PAPER_LEVELS_HPA = (10, 20, 30, 50, 70, 100, 125)   # the ERA5 levels in [10, 125] hPa
+PAPER_AREA = (50.0, -82.0, 48.0, -80.0)  # [N, W, S, E]: 2 x 2 degrees around 49 N, 81 W
+PAPER_LEVELS_HPA = (10, 20, 30, 50, 70, 100, 125)  # the ERA5 levels in [10, 125] hPa
 
 _fail = fail
 
@@ -105,14 +116,24 @@ class ERA5Source:
         passes ${scenario.*}); checked against the data before the model is fitted.
     """
 
-    segment_by_file = False   # sources of separate episodes (one per file) set True
+    segment_by_file = False  # sources of separate episodes (one per file) set True
 
-    def __init__(self, paths, area: Sequence[float] | None = None, levels_hpa: Sequence[float] | None = None,
-                 train_dates: Sequence[str] | None = None, test_dates: Sequence[str] | None = None,
-                 hours: Sequence[int] | None = None,
-                 eddy_viscosity_m2ps: Sequence[float] = DEFAULT_EDDY_VISCOSITY, vertical_wind: bool = True,
-                 check_radius_km: float | None = None, check_altitudes_km: Sequence[float | None] | None = None,
-                 check_duration_h: float | None = None, forecast_paths=None, steady: bool = False):
+    def __init__(
+        self,
+        paths,
+        area: Sequence[float] | None = None,
+        levels_hpa: Sequence[float] | None = None,
+        train_dates: Sequence[str] | None = None,
+        test_dates: Sequence[str] | None = None,
+        hours: Sequence[int] | None = None,
+        eddy_viscosity_m2ps: Sequence[float] = DEFAULT_EDDY_VISCOSITY,
+        vertical_wind: bool = True,
+        check_radius_km: float | None = None,
+        check_altitudes_km: Sequence[float | None] | None = None,
+        check_duration_h: float | None = None,
+        forecast_paths=None,
+        steady: bool = False,
+    ):
         self.paths = paths
         self.forecast_paths = forecast_paths if forecast_paths not in ("", []) else None
         self.area = None if area is None else tuple(float(a) for a in area)
@@ -124,8 +145,10 @@ class ERA5Source:
                 raise ERA5Error(f"data.area={list(area)}: expected [N, W, S, E] with S < N (degrees)")
         self.levels_hpa = None if levels_hpa is None else tuple(float(x) for x in levels_hpa)
         if self.levels_hpa is not None and len(set(self.levels_hpa)) < MIN_POINTS:
-            raise ERA5Error(f"data.levels_hpa={list(levels_hpa)}: at least {MIN_POINTS} distinct levels are "
-                            "needed (the Galerkin model takes second-order derivatives in altitude)")
+            raise ERA5Error(
+                f"data.levels_hpa={list(levels_hpa)}: at least {MIN_POINTS} distinct levels are "
+                "needed (the Galerkin model takes second-order derivatives in altitude)"
+            )
         self.train_dates = None if train_dates is None else [_parse_date(d, "train_dates") for d in train_dates]
         self.test_dates = None if test_dates is None else [_parse_date(d, "test_dates") for d in test_dates]
         if self.train_dates and self.test_dates and set(self.train_dates) & set(self.test_dates):
@@ -136,8 +159,10 @@ class ERA5Source:
             raise ERA5Error(f"data.hours={list(hours)}: UTC hours must lie in 0..23")
         nu = np.asarray(eddy_viscosity_m2ps, dtype=float).reshape(-1)
         if nu.size != 3 or np.any(~np.isfinite(nu)) or np.any(nu < 0):
-            raise ERA5Error(f"data.eddy_viscosity_m2ps={list(np.atleast_1d(eddy_viscosity_m2ps))}: "
-                            "expected three values (x, y, z) >= 0 in m2/s")
+            raise ERA5Error(
+                f"data.eddy_viscosity_m2ps={list(np.atleast_1d(eddy_viscosity_m2ps))}: "
+                "expected three values (x, y, z) >= 0 in m2/s"
+            )
         self.eddy_viscosity_m2ps = tuple(nu.tolist())
         self.vertical_wind = bool(vertical_wind)
         self.steady = bool(steady)
@@ -145,9 +170,11 @@ class ERA5Source:
         self.check_altitudes_km = check_altitudes_km
         self.check_duration_h = check_duration_h
         if self.steady and (check_duration_h is None or not float(check_duration_h) > 0):
-            raise ERA5Error("data.steady=true holds the test snapshot over the scenario's duration: set "
-                            f"data.check_duration_h > 0 (got {check_duration_h!r}; the config passes "
-                            "${scenario.duration_h})")
+            raise ERA5Error(
+                "data.steady=true holds the test snapshot over the scenario's duration: set "
+                f"data.check_duration_h > 0 (got {check_duration_h!r}; the config passes "
+                "${scenario.duration_h})"
+            )
 
     # -- pipeline ---------------------------------------------------------------------------------
     def _selection(self, forecast: bool = False) -> Selection:
@@ -164,11 +191,19 @@ class ERA5Source:
         self._check_extent(ds, names)
         if ds.sizes["time"] < 2:
             if self.steady:
-                fail(names, ds.attrs["time_name"], f"data.steady=true: the files hold one time "
-                     f"({when(ds['time'].values[0])}), the steady test wind; the flow model needs training "
-                     "snapshots at other times: add files of other dates to data.paths")
-            fail(names, ds.attrs["time_name"], f"a single time step ({np.datetime_as_string(ds['time'].values[0], unit='m')}); "
-                 "at least 2 are needed (hourly snapshots over several days), or set data.steady=true to hold it")
+                fail(
+                    names,
+                    ds.attrs["time_name"],
+                    f"data.steady=true: the files hold one time "
+                    f"({when(ds['time'].values[0])}), the steady test wind; the flow model needs training "
+                    "snapshots at other times: add files of other dates to data.paths",
+                )
+            fail(
+                names,
+                ds.attrs["time_name"],
+                f"a single time step ({np.datetime_as_string(ds['time'].values[0], unit='m')}); "
+                "at least 2 are needed (hourly snapshots over several days), or set data.steady=true to hold it",
+            )
         return ds
 
     def read_forecast(self, truth: xr.Dataset) -> xr.Dataset | None:
@@ -194,9 +229,13 @@ class ERA5Source:
         half = min(wx, wy) / 2
         if float(self.check_radius_km) >= half:
             var = "longitude" if wx <= wy else "latitude"
-            fail(names, var, f"the domain (lat {lat[0]:g} to {lat[-1]:g}, lon {lon[0]:g} to {lon[-1]:g}) is "
-                             f"{wx:.0f} km x {wy:.0f} km: its half-width {half:.0f} km is not larger than "
-                             f"scenario.radius_km={self.check_radius_km:g}; enlarge data.area or lower the radius")
+            fail(
+                names,
+                var,
+                f"the domain (lat {lat[0]:g} to {lat[-1]:g}, lon {lon[0]:g} to {lon[-1]:g}) is "
+                f"{wx:.0f} km x {wy:.0f} km: its half-width {half:.0f} km is not larger than "
+                f"scenario.radius_km={self.check_radius_km:g}; enlarge data.area or lower the radius",
+            )
 
     def altitudes(self, ds: xr.Dataset) -> tuple[np.ndarray, str]:
         """Altitude (m) of each level of ``ds`` (read()), and where it came from."""
@@ -205,9 +244,13 @@ class ERA5Source:
             alt = ds["z"].mean(("time", "latitude", "longitude")).values / G0
             src = "geopotential"
             if np.any(np.diff(alt) <= 0):
-                fail(", ".join(ds.attrs["files"][:3]), "z", f"mean geopotential height "
-                     f"{np.round(alt).tolist()} m does not increase as pressure decreases "
-                     f"({np.round(p / 100, 3).tolist()} hPa)")
+                fail(
+                    ", ".join(ds.attrs["files"][:3]),
+                    "z",
+                    f"mean geopotential height "
+                    f"{np.round(alt).tolist()} m does not increase as pressure decreases "
+                    f"({np.round(p / 100, 3).tolist()} hPa)",
+                )
         else:
             alt = standard_atmosphere_altitude(p)
             src = "standard_atmosphere"
@@ -220,8 +263,10 @@ class ERA5Source:
         elif "w" not in ds:
             log.info("ERA5: no vertical velocity in the files; the model uses u and v only")
         elif "t" not in ds:
-            log.info("ERA5: vertical velocity w (Pa/s) dropped: temperature t is needed to convert it "
-                     "to m/s (w = -omega R_d T / (p g)); the model uses u and v only")
+            log.info(
+                "ERA5: vertical velocity w (Pa/s) dropped: temperature t is needed to convert it "
+                "to m/s (w = -omega R_d T / (p g)); the model uses u and v only"
+            )
         else:
             comps.append("w")
         return comps
@@ -231,8 +276,10 @@ class ERA5Source:
         dates = np.unique(ds["time"].values.astype("datetime64[D]"))
         train, test = self._split(dates, names)
         day = ds["time"].values.astype("datetime64[D]")
-        return {k: (np.flatnonzero(np.isin(day, d)), ",".join(str(x) for x in d))
-                for k, d in (("train", train), ("test", test))}
+        return {
+            k: (np.flatnonzero(np.isin(day, d)), ",".join(str(x) for x in d))
+            for k, d in (("train", train), ("test", test))
+        }
 
     def load(self) -> FlowData:
         ds = self.read()
@@ -243,10 +290,14 @@ class ERA5Source:
             lo, hi = alt[0] / 1e3, alt[-1] / 1e3
             for a in self.check_altitudes_km:
                 if a is not None and not lo - 1e-6 <= float(a) <= hi + 1e-6:
-                    fail(names, ds.attrs["level_name"], f"the levels {np.round(ds['level'].values / 100, 3).tolist()} hPa span "
-                         f"{lo:.2f} to {hi:.2f} km ({alt_src.replace('_', ' ')}); the scenario's "
-                         f"altitude {float(a):g} km is outside it: add levels (data.levels_hpa) "
-                         "or change the scenario's altitudes")
+                    fail(
+                        names,
+                        ds.attrs["level_name"],
+                        f"the levels {np.round(ds['level'].values / 100, 3).tolist()} hPa span "
+                        f"{lo:.2f} to {hi:.2f} km ({alt_src.replace('_', ' ')}); the scenario's "
+                        f"altitude {float(a):g} km is outside it: add levels (data.levels_hpa) "
+                        "or change the scenario's altitudes",
+                    )
         comps = self._components(ds)
         t_all = ds["time"].values
         dt = float(np.median(np.diff(t_all).astype("timedelta64[s]").astype(float)))
@@ -259,8 +310,16 @@ class ERA5Source:
                 fail(names, "time", f"the {key} span ({label}) has {idx.size} time step(s); at least 2 are needed")
             sub = ds.isel(time=idx)
             f = None if fc is None else forecast_for(fc, sub["time"].values, tuple(comps), key)
-            spans[key] = self._contract(sub, f, comps, geo, dt, alt_src, label,
-                                        steady_h=self.check_duration_h if key == "test" and self.steady else None)
+            spans[key] = self._contract(
+                sub,
+                f,
+                comps,
+                geo,
+                dt,
+                alt_src,
+                label,
+                steady_h=self.check_duration_h if key == "test" and self.steady else None,
+            )
             validate_dataset(spans[key], f"ERA5 {key} span ({names})")
         self._log_summary(ds, spans, comps, dt, alt_src, names, geo)
         return FlowData(train=spans["train"], test=spans["test"])
@@ -268,23 +327,41 @@ class ERA5Source:
     def _log_summary(self, ds, spans, comps, dt, alt_src, names, geo) -> None:
         segs_test = int(spans["test"]["segment"].values.max()) + 1
         if segs_test > 1:
-            log.warning("ERA5: the test span (%s) has %d separate pieces; the closed loop runs from its start "
-                        "and interpolates the truth across the gaps: choose contiguous test dates",
-                        spans["test"].attrs["dates"], segs_test)
+            log.warning(
+                "ERA5: the test span (%s) has %d separate pieces; the closed loop runs from its start "
+                "and interpolates the truth across the gaps: choose contiguous test dates",
+                spans["test"].attrs["dates"],
+                segs_test,
+            )
         if self.check_duration_h is not None:
             span_h = float(spans["test"]["time"].values[-1]) / 3600.0
             if span_h + 1e-6 < float(self.check_duration_h):
                 short = span_h + dt / 3600.0 + 1e-6 < float(self.check_duration_h)
-                log.log(logging.WARNING if short else logging.INFO, "ERA5: the test span covers %.1f h, less than "
-                        "scenario.duration_h=%g: the truth is held at its last snapshot for the rest", span_h,
-                        float(self.check_duration_h))
+                log.log(
+                    logging.WARNING if short else logging.INFO,
+                    "ERA5: the test span covers %.1f h, less than "
+                    "scenario.duration_h=%g: the truth is held at its last snapshot for the rest",
+                    span_h,
+                    float(self.check_duration_h),
+                )
         lat, lon = geo["lat"], geo["lon"]
-        log.info("ERA5: %d file(s), %d x %d x %d grid (lat x lon x levels %s hPa), train %s / %d snapshots in %d "
-                 "segment(s), test %s, w %s, altitude from %s, forecast %s%s", len(ds.attrs["files"]), lat.size,
-                 lon.size, geo["alt"].size, np.round(ds["level"].values / 100, 3).tolist(), spans["train"].attrs["dates"],
-                 spans["train"].sizes["time"], int(spans["train"]["segment"].values.max()) + 1,
-                 spans["test"].attrs["dates"], "kept" if "w" in comps else "dropped", alt_src.replace("_", " "),
-                 "paired" if "forecast_u" in spans["test"] else "none", ", steady test wind" if self.steady else "")
+        log.info(
+            "ERA5: %d file(s), %d x %d x %d grid (lat x lon x levels %s hPa), train %s / %d snapshots in %d "
+            "segment(s), test %s, w %s, altitude from %s, forecast %s%s",
+            len(ds.attrs["files"]),
+            lat.size,
+            lon.size,
+            geo["alt"].size,
+            np.round(ds["level"].values / 100, 3).tolist(),
+            spans["train"].attrs["dates"],
+            spans["train"].sizes["time"],
+            int(spans["train"]["segment"].values.max()) + 1,
+            spans["test"].attrs["dates"],
+            "kept" if "w" in comps else "dropped",
+            alt_src.replace("_", " "),
+            "paired" if "forecast_u" in spans["test"] else "none",
+            ", steady test wind" if self.steady else "",
+        )
 
     def _split(self, dates: np.ndarray, names: str) -> tuple[np.ndarray, np.ndarray]:
         dates = np.asarray(dates, dtype="datetime64[D]")
@@ -294,8 +371,12 @@ class ERA5Source:
             if req is not None:
                 missing = req[~np.isin(req, dates)]
                 if missing.size:
-                    fail(names, "time", f"data.{key} {[str(d) for d in missing]} not in the files (they hold "
-                                        f"{[str(d) for d in dates]})")
+                    fail(
+                        names,
+                        "time",
+                        f"data.{key} {[str(d) for d in missing]} not in the files (they hold "
+                        f"{[str(d) for d in dates]})",
+                    )
         if req_test is not None:
             test = req_test
         else:
@@ -305,10 +386,14 @@ class ERA5Source:
             test = rest[-1:]
         train = req_train if req_train is not None else dates[~np.isin(dates, test)]
         if train.size == 0:
-            if self.steady:   # one date: its first snapshot is the steady test wind, the rest trains
+            if self.steady:  # one date: its first snapshot is the steady test wind, the rest trains
                 return dates, dates
-            fail(names, "time", f"the files hold only {[str(d) for d in dates]}, all used for testing; "
-                                "give at least two dates (train and test)")
+            fail(
+                names,
+                "time",
+                f"the files hold only {[str(d) for d in dates]}, all used for testing; "
+                "give at least two dates (train and test)",
+            )
         return train, test
 
     @staticmethod
@@ -317,8 +402,16 @@ class ERA5Source:
         lat0, lon0 = float((lat[0] + lat[-1]) / 2), float((lon[0] + lon[-1]) / 2)
         x, _ = project(lat0, lon, lat0, lon0)
         _, y = project(lat, lon0, lat0, lon0)
-        return {"lat": lat, "lon": lon, "lat0": lat0, "lon0": lon0, "x": x, "y": y, "alt": alt,
-                "vol": cell_volumes(lat, lon, alt)}
+        return {
+            "lat": lat,
+            "lon": lon,
+            "lat0": lat0,
+            "lon0": lon0,
+            "x": x,
+            "y": y,
+            "alt": alt,
+            "vol": cell_volumes(lat, lon, alt),
+        }
 
     def _contract(self, ds, fc, comps, geo, dt, alt_src, label, steady_h=None) -> xr.Dataset:
         t = ds["time"].values
@@ -333,7 +426,7 @@ class ERA5Source:
         fields = {c: (omega_to_w(ds["w"].values, ds["t"].values, p) if c == "w" else ds[c].values) for c in comps}
         if fc is not None:
             fields.update({f"forecast_{c}": fc[c] for c in comps})
-        if steady_h is not None:      # the first snapshot held over the span
+        if steady_h is not None:  # the first snapshot held over the span
             ts = np.arange(0.0, float(steady_h) * 3600.0 + 0.5 * dt, dt)
             if ts[-1] < float(steady_h) * 3600.0 - 1e-6:
                 ts = np.append(ts, float(steady_h) * 3600.0)
@@ -344,20 +437,28 @@ class ERA5Source:
             c = k.rsplit("_", 1)[-1]
             name = long[c] if k == c else f"forecast of the {long[c]}"
             data[k] = (("time", "z", "y", "x"), np.asarray(a, float), {"units": "m s-1", "long_name": name})
-        data["cell_volume"] = (("z", "y", "x"), geo["vol"], {"units": "m3", "long_name": "true cell volume "
-                                                              "R^2 cos(lat) dlambda dphi dz (trapezoid widths)"})
+        data["cell_volume"] = (
+            ("z", "y", "x"),
+            geo["vol"],
+            {"units": "m3", "long_name": "true cell volume R^2 cos(lat) dlambda dphi dz (trapezoid widths)"},
+        )
         nu = self.eddy_viscosity_m2ps
         lat0, lon0 = geo["lat0"], geo["lon0"]
         attrs = {
             "t0": np.datetime_as_string(t0, unit="s"),
             "source": "era5",
-            "lat0": lat0, "lon0": lon0,
-            "projection": (f"local equirectangular about lat0={lat0:g}, lon0={lon0:g} degrees: "
-                           f"x = R cos(lat0) (lon - lon0) pi/180, y = R (lat - lat0) pi/180, R = {R_EARTH:g} m"),
+            "lat0": lat0,
+            "lon0": lon0,
+            "projection": (
+                f"local equirectangular about lat0={lat0:g}, lon0={lon0:g} degrees: "
+                f"x = R cos(lat0) (lon - lon0) pi/180, y = R (lat - lat0) pi/180, R = {R_EARTH:g} m"
+            ),
             "altitude_source": alt_src,
             "dates": label,
             "files": ",".join(Path(ds.attrs["files"][i]).name for i in np.unique(ds["file_id"].values)),
-            "viscosity_x": nu[0], "viscosity_y": nu[1], "viscosity_z": nu[2],
+            "viscosity_x": nu[0],
+            "viscosity_y": nu[1],
+            "viscosity_z": nu[2],
         }
         coords = {
             "time": ("time", ts, {"units": "s", "long_name": f"seconds since {attrs['t0']}"}),
@@ -379,6 +480,9 @@ class ERA5Source:
             if np.unique(issue).size == 1:
                 attrs["forecast_issue_time"] = float(issue[0])
             else:
-                coords["forecast_issue"] = ("time", issue, {"units": "s", "long_name": f"forecast issue time, "
-                                                            f"seconds since {attrs['t0']}"})
+                coords["forecast_issue"] = (
+                    "time",
+                    issue,
+                    {"units": "s", "long_name": f"forecast issue time, seconds since {attrs['t0']}"},
+                )
         return xr.Dataset(data, coords=coords, attrs=attrs)

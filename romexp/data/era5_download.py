@@ -32,8 +32,45 @@ from romexp.data.era5 import PAPER_AREA, PAPER_LEVELS_HPA
 DATASET = "reanalysis-era5-pressure-levels"
 VARIABLES = ("u_component_of_wind", "v_component_of_wind", "vertical_velocity", "temperature", "geopotential")
 CDS_HOME = "https://cds.climate.copernicus.eu"
-ERA5_LEVELS_HPA = (1, 2, 3, 5, 7, 10, 20, 30, 50, 70, 100, 125, 150, 175, 200, 225, 250, 300, 350, 400, 450,
-                   500, 550, 600, 650, 700, 750, 775, 800, 825, 850, 875, 900, 925, 950, 975, 1000)
+ERA5_LEVELS_HPA = (
+    1,
+    2,
+    3,
+    5,
+    7,
+    10,
+    20,
+    30,
+    50,
+    70,
+    100,
+    125,
+    150,
+    175,
+    200,
+    225,
+    250,
+    300,
+    350,
+    400,
+    450,
+    500,
+    550,
+    600,
+    650,
+    700,
+    750,
+    775,
+    800,
+    825,
+    850,
+    875,
+    900,
+    925,
+    950,
+    975,
+    1000,
+)
 
 
 class DownloadError(RuntimeError):
@@ -55,14 +92,15 @@ def _dates(days) -> list[dt.date]:
     return sorted(set(out))
 
 
-def build_request(days, hours=range(24), area=PAPER_AREA, levels_hpa=PAPER_LEVELS_HPA,
-                  variables=VARIABLES) -> dict:
+def build_request(days, hours=range(24), area=PAPER_AREA, levels_hpa=PAPER_LEVELS_HPA, variables=VARIABLES) -> dict:
     """The cdsapi request for ``days`` (all in one month: CDS requests are year x month x day products)."""
     ds = _dates(days)
     months = sorted({(d.year, d.month) for d in ds})
     if len(months) > 1:
-        raise DownloadError(f"days span {len(months)} months {months}: a CDS request is the product "
-                            "year x month x day, so make one request per month (plan_requests does)")
+        raise DownloadError(
+            f"days span {len(months)} months {months}: a CDS request is the product "
+            "year x month x day, so make one request per month (plan_requests does)"
+        )
     hours = sorted({int(h) for h in hours})
     if not hours or any(not 0 <= h <= 23 for h in hours):
         raise DownloadError(f"hours {hours}: UTC hours must lie in 0..23")
@@ -87,14 +125,17 @@ def build_request(days, hours=range(24), area=PAPER_AREA, levels_hpa=PAPER_LEVEL
     }
 
 
-def plan_requests(days, hours=range(24), area=PAPER_AREA, levels_hpa=PAPER_LEVELS_HPA,
-                  variables=VARIABLES) -> list[tuple[str, dict]]:
+def plan_requests(
+    days, hours=range(24), area=PAPER_AREA, levels_hpa=PAPER_LEVELS_HPA, variables=VARIABLES
+) -> list[tuple[str, dict]]:
     """(file name, request) per month of ``days``."""
     by_month: OrderedDict = OrderedDict()
     for d in _dates(days):
         by_month.setdefault((d.year, d.month), []).append(d)
-    return [(f"era5_{y:04d}-{m:02d}.nc", build_request(group, hours, area, levels_hpa, variables))
-            for (y, m), group in by_month.items()]
+    return [
+        (f"era5_{y:04d}-{m:02d}.nc", build_request(group, hours, area, levels_hpa, variables))
+        for (y, m), group in by_month.items()
+    ]
 
 
 def random_days(n: int, start: str, end: str, seed: int = 0) -> list[dt.date]:
@@ -156,7 +197,8 @@ def find_credentials() -> tuple[str, str]:
         raise DownloadError(
             f"no CDS credentials: {rc} is missing or incomplete and CDSAPI_URL/CDSAPI_KEY are not set. "
             f"Register at {CDS_HOME}, accept the ERA5 licence, then write {rc} with two lines\n"
-            f"    url: {CDS_HOME}/api\n    key: <your personal access token>")
+            f"    url: {CDS_HOME}/api\n    key: <your personal access token>"
+        )
     return url, key
 
 
@@ -169,16 +211,19 @@ def check_reachable(url: str, timeout_s: float = 10.0) -> None:
     try:
         socket.create_connection((host, port), timeout=timeout_s).close()
     except OSError as exc:
-        raise DownloadError(f"cannot reach {host}:{port} ({exc}); check the network (proxy, firewall) "
-                            "and try again") from None
+        raise DownloadError(
+            f"cannot reach {host}:{port} ({exc}); check the network (proxy, firewall) and try again"
+        ) from None
 
 
 def download(requests: list[tuple[str, dict]], out: Path, overwrite: bool = False) -> list[Path]:
     try:
         import cdsapi
     except ImportError:
-        raise DownloadError("cdsapi is not installed: pip install 'romexp[era5]' (or pip install cdsapi), "
-                            "or use --dry-run to print the requests") from None
+        raise DownloadError(
+            "cdsapi is not installed: pip install 'romexp[era5]' (or pip install cdsapi), "
+            "or use --dry-run to print the requests"
+        ) from None
     url, key = find_credentials()
     check_reachable(url)
     out.mkdir(parents=True, exist_ok=True)
@@ -202,17 +247,33 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(
         prog="romexp-era5",
         description="Download ERA5 pressure-level winds (u, v, w, t, geopotential) for romexp from the "
-                    "Copernicus Climate Data Store (needs cdsapi and your CDS credentials).")
-    p.add_argument("--days", nargs="+", default=["random:36:2023-01-01:2023-06-30"],
-                   help="dates YYYY-MM-DD, ranges START/END, or random:N:START:END (the paper: 36 random days "
-                        "over 6 months; default %(default)s)")
+        "Copernicus Climate Data Store (needs cdsapi and your CDS credentials).",
+    )
+    p.add_argument(
+        "--days",
+        nargs="+",
+        default=["random:36:2023-01-01:2023-06-30"],
+        help="dates YYYY-MM-DD, ranges START/END, or random:N:START:END (the paper: 36 random days "
+        "over 6 months; default %(default)s)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of random:N:... day picks (default %(default)s)")
     p.add_argument("--hours", nargs="+", default=["0-23"], help="UTC hours, e.g. 0-23 or 0,6,12,18 (default 0-23)")
     p.add_argument("--out", default="data/era5", help="output folder (default %(default)s)")
-    p.add_argument("--area", nargs=4, type=float, metavar=("N", "W", "S", "E"), default=list(PAPER_AREA),
-                   help="box in degrees (default the paper's 2x2 degrees around 49 N, 81 W: %(default)s)")
-    p.add_argument("--levels", nargs="+", type=float, default=list(PAPER_LEVELS_HPA),
-                   help="pressure levels in hPa (default the ERA5 levels from 125 to 10 hPa: %(default)s)")
+    p.add_argument(
+        "--area",
+        nargs=4,
+        type=float,
+        metavar=("N", "W", "S", "E"),
+        default=list(PAPER_AREA),
+        help="box in degrees (default the paper's 2x2 degrees around 49 N, 81 W: %(default)s)",
+    )
+    p.add_argument(
+        "--levels",
+        nargs="+",
+        type=float,
+        default=list(PAPER_LEVELS_HPA),
+        help="pressure levels in hPa (default the ERA5 levels from 125 to 10 hPa: %(default)s)",
+    )
     p.add_argument("--dry-run", action="store_true", help="print the requests as JSON and exit")
     p.add_argument("--overwrite", action="store_true", help="fetch files that already exist")
     args = p.parse_args(argv)
@@ -220,15 +281,24 @@ def main(argv=None) -> int:
         days = parse_days(args.days, args.seed)
         reqs = plan_requests(days, parse_hours(args.hours), args.area, args.levels)
         if args.dry_run:
-            print(json.dumps({"dataset": DATASET, "requests": [{"target": str(Path(args.out) / n), "request": r}
-                                                               for n, r in reqs]}, indent=2))
+            print(
+                json.dumps(
+                    {
+                        "dataset": DATASET,
+                        "requests": [{"target": str(Path(args.out) / n), "request": r} for n, r in reqs],
+                    },
+                    indent=2,
+                )
+            )
             return 0
         files = download(reqs, Path(args.out), overwrite=args.overwrite)
     except (DownloadError, ValueError) as exc:
         print(f"romexp-era5: error: {exc}", file=sys.stderr)
         return 2
-    print(f"romexp-era5: {len(files)} file(s) in {args.out}; run\n"
-          f"    romexp +experiment=paper_era5 data.paths='{Path(args.out) / '*.nc'}'")
+    print(
+        f"romexp-era5: {len(files)} file(s) in {args.out}; run\n"
+        f"    romexp +experiment=paper_era5 data.paths='{Path(args.out) / '*.nc'}'"
+    )
     return 0
 
 

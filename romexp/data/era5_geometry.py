@@ -13,9 +13,9 @@ import numpy as np
 
 from romexp.data.grid import trapezoid_widths
 
-R_EARTH = 6371.0e3          # m, mean Earth radius (projection and cell volumes)
-G0 = 9.80665                # m s-2, standard gravity (geopotential -> geopotential height)
-R_D = 287.05                # J kg-1 K-1, dry air gas constant (omega -> w)
+R_EARTH = 6371.0e3  # m, mean Earth radius (projection and cell volumes)
+G0 = 9.80665  # m s-2, standard gravity (geopotential -> geopotential height)
+R_D = 287.05  # J kg-1 K-1, dry air gas constant (omega -> w)
 
 # ICAO standard atmosphere layers: base geopotential altitude (m), base temperature (K),
 # lapse rate (K/m), base pressure (Pa). Valid to 71 km (about 0.04 hPa).
@@ -35,8 +35,9 @@ def standard_atmosphere_altitude(p_pa) -> np.ndarray:
     """Geopotential altitude (m) of pressures (Pa) in the ICAO standard atmosphere (0 to 71 km)."""
     p = np.atleast_1d(np.asarray(p_pa, dtype=float))
     if np.any(~np.isfinite(p)) or np.any(p <= _ISA_LAYERS[-1][3]) or np.any(p > 1.2e5):
-        raise ValueError(f"pressures {p.tolist()} Pa outside the standard atmosphere's range "
-                         f"({_ISA_LAYERS[-1][3]:g} Pa, 120000 Pa]")
+        raise ValueError(
+            f"pressures {p.tolist()} Pa outside the standard atmosphere's range ({_ISA_LAYERS[-1][3]:g} Pa, 120000 Pa]"
+        )
     out = np.empty_like(p)
     for i, pi in enumerate(p):
         k = max(j for j, layer in enumerate(_ISA_LAYERS) if pi <= layer[3] or j == 0)

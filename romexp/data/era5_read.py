@@ -52,19 +52,32 @@ VAR_ALIASES = {
 _MPS = {"m s**-1": 1.0, "m s-1": 1.0, "m/s": 1.0, "m s^-1": 1.0, "m.s-1": 1.0}
 # factor to the SI unit the reader works in (m/s, Pa/s, K, geopotential m2 s-2)
 UNITS = {
-    "u": _MPS, "v": _MPS,
+    "u": _MPS,
+    "v": _MPS,
     "w": {"Pa s**-1": 1.0, "Pa s-1": 1.0, "Pa/s": 1.0, "Pa s^-1": 1.0, "Pa.s-1": 1.0},
     "t": {"K": 1.0, "kelvin": 1.0, "Kelvin": 1.0},
     # geopotential in m2 s-2, or a geopotential height in m (GRIB 'gh', units 'gpm'): times g
-    "z": {"m**2 s**-2": 1.0, "m2 s-2": 1.0, "m^2 s^-2": 1.0, "m**2/s**2": 1.0, "m2/s2": 1.0,
-          "m": G0, "gpm": G0},
+    "z": {"m**2 s**-2": 1.0, "m2 s-2": 1.0, "m^2 s^-2": 1.0, "m**2/s**2": 1.0, "m2/s2": 1.0, "m": G0, "gpm": G0},
 }
-_HEIGHT_NAMES = ("gh", "geopotential_height")     # without units: a geopotential height in m
-_PRESSURE_UNITS = {"hPa": 100.0, "hpa": 100.0, "millibars": 100.0, "millibar": 100.0, "mbar": 100.0,
-                   "mb": 100.0, "hectopascal": 100.0, "hectopascals": 100.0, "Pa": 1.0, "pa": 1.0,
-                   "pascal": 1.0, "pascals": 1.0}
-_DEGREE_UNITS = {"latitude": {"degrees_north", "degree_north", "degrees_N", "degreeN", "degrees", "degree"},
-                 "longitude": {"degrees_east", "degree_east", "degrees_E", "degreeE", "degrees", "degree"}}
+_HEIGHT_NAMES = ("gh", "geopotential_height")  # without units: a geopotential height in m
+_PRESSURE_UNITS = {
+    "hPa": 100.0,
+    "hpa": 100.0,
+    "millibars": 100.0,
+    "millibar": 100.0,
+    "mbar": 100.0,
+    "mb": 100.0,
+    "hectopascal": 100.0,
+    "hectopascals": 100.0,
+    "Pa": 1.0,
+    "pa": 1.0,
+    "pascal": 1.0,
+    "pascals": 1.0,
+}
+_DEGREE_UNITS = {
+    "latitude": {"degrees_north", "degree_north", "degrees_N", "degreeN", "degrees", "degree"},
+    "longitude": {"degrees_east", "degree_east", "degrees_E", "degreeE", "degrees", "degree"},
+}
 
 
 class ERA5Error(DatasetError):
@@ -83,8 +96,7 @@ def when(t) -> str:
 def expand_paths(paths, key: str = "data.paths") -> list[Path]:
     """Files of ``paths``: a path, a glob, a folder (its .nc/.grib files) or a list of those."""
     if paths is None or (isinstance(paths, str) and not paths.strip()):
-        raise ERA5Error(f"{key}: not set; give the ERA5 files, e.g. {key}='era5/*.nc' "
-                        "(download them with romexp-era5)")
+        raise ERA5Error(f"{key}: not set; give the ERA5 files, e.g. {key}='era5/*.nc' (download them with romexp-era5)")
     items = [paths] if isinstance(paths, (str, os.PathLike)) else list(paths)
     out: list[Path] = []
     for item in items:
@@ -115,18 +127,25 @@ def _open(path: Path) -> xr.Dataset:
     with open(path, "rb") as fh:
         magic = fh.read(4)
     if magic[:2] == b"PK":
-        fail(str(path), None, "is a zip archive (the CDS zips multi-file requests); unzip it and "
-                              "give the .nc files inside")
+        fail(
+            str(path),
+            None,
+            "is a zip archive (the CDS zips multi-file requests); unzip it and give the .nc files inside",
+        )
     engine = None
     if path.suffix.lower() in GRIB_SUFFIXES or magic == b"GRIB":
         try:
             import cfgrib  # noqa: F401
         except ImportError:
-            fail(str(path), None, "is a GRIB file and cfgrib is not installed; pip install 'romexp[era5]' "
-                                  "(cfgrib, eccodes), or download NetCDF (romexp-era5 does)")
+            fail(
+                str(path),
+                None,
+                "is a GRIB file and cfgrib is not installed; pip install 'romexp[era5]' "
+                "(cfgrib, eccodes), or download NetCDF (romexp-era5 does)",
+            )
         engine = "cfgrib"
     try:
-        kw = {"backend_kwargs": {"indexpath": ""}} if engine == "cfgrib" else {}   # no .idx files
+        kw = {"backend_kwargs": {"indexpath": ""}} if engine == "cfgrib" else {}  # no .idx files
         return xr.open_dataset(path, engine=engine, mask_and_scale=True, decode_times=True, **kw)
     except Exception as exc:
         fail(str(path), None, f"cannot be read as {'GRIB' if engine else 'NetCDF'}: {type(exc).__name__}: {exc}")
@@ -152,7 +171,7 @@ def _issue_time(ds: xr.Dataset, where: str):
     """The forecast's issue (reference) time recorded in the file, or None."""
     t = _scalar_time(ds, "forecast_reference_time")
     if t is None and ("valid_time" in ds.dims or "valid_time" in ds.coords):
-        t = _scalar_time(ds, "time")              # GRIB: time = reference, valid_time = time + step
+        t = _scalar_time(ds, "time")  # GRIB: time = reference, valid_time = time + step
     for key in ("issue_time", "forecast_reference_time"):
         if t is None and key in ds.attrs:
             try:
@@ -179,8 +198,12 @@ def _find_dim(ds: xr.Dataset, where: str, canon: str) -> str:
     for name in DIM_ALIASES[canon]:
         if name in ds.dims:
             return name
-    fail(where, None, f"no {canon} dimension (looked for {', '.join(DIM_ALIASES[canon])}; the "
-                      f"file has dims {dict(ds.sizes)}); expected an ERA5 pressure-level file")
+    fail(
+        where,
+        None,
+        f"no {canon} dimension (looked for {', '.join(DIM_ALIASES[canon])}; the "
+        f"file has dims {dict(ds.sizes)}); expected an ERA5 pressure-level file",
+    )
     raise AssertionError
 
 
@@ -189,8 +212,12 @@ def _check_monotonic(values: np.ndarray, where: str, name: str) -> None:
     if d.size and not (np.all(d > 0) or np.all(d < 0)):
         i = int(np.flatnonzero(d <= 0)[0] if d[0] > 0 else np.flatnonzero(d >= 0)[0])
         kind = "repeats a value" if d[i] == 0 else "is not monotonic"
-        fail(where, name, f"coordinate {kind} (index {i}: {values[i]} then {values[i + 1]}); "
-                          "coordinates must be strictly increasing or decreasing")
+        fail(
+            where,
+            name,
+            f"coordinate {kind} (index {i}: {values[i]} then {values[i + 1]}); "
+            "coordinates must be strictly increasing or decreasing",
+        )
 
 
 @dataclass
@@ -199,7 +226,7 @@ class Selection:
     levels_hpa: tuple[float, ...] | None
     hours: tuple[int, ...] | None
     dates: frozenset | None
-    variables: tuple[str, ...] = ALL_VARS       # what to check and load (u, v always)
+    variables: tuple[str, ...] = ALL_VARS  # what to check and load (u, v always)
 
 
 def _variables(ds: xr.Dataset, where: str, want: tuple[str, ...]) -> tuple[xr.Dataset, dict]:
@@ -210,8 +237,12 @@ def _variables(ds: xr.Dataset, where: str, want: tuple[str, ...]) -> tuple[xr.Da
             found.update({canon: a for a in aliases if a in ds.data_vars and canon not in found})
     for req in ("u", "v"):
         if req not in found:
-            fail(where, req, f"missing (the file has {sorted(map(str, ds.data_vars))}); the eastward "
-                             "and northward winds u and v are required")
+            fail(
+                where,
+                req,
+                f"missing (the file has {sorted(map(str, ds.data_vars))}); the eastward "
+                "and northward winds u and v are required",
+            )
     ds = ds[[found[c] for c in found]].rename({found[c]: c for c in found if found[c] != c})
     ds = ds.reset_coords(drop=True)
     factors = {}
@@ -244,35 +275,52 @@ def read_file(path: Path, sel: Selection) -> xr.Dataset | None:
     ds = ds.rename({v: k for k, v in names.items() if v != k})
     for extra in [d for d in ds.dims if d not in DIM_ALIASES]:
         if ds.sizes[extra] != 1:
-            fail(where, None, f"has an extra dimension {extra!r} of size {ds.sizes[extra]} "
-                              "(an ensemble?); select one member first")
+            fail(
+                where,
+                None,
+                f"has an extra dimension {extra!r} of size {ds.sizes[extra]} (an ensemble?); select one member first",
+            )
         ds = ds.isel({extra: 0}, drop=True)
     ds, factors = _variables(ds, where, tuple(sel.variables))
 
     t = np.asarray(ds["time"].values)
     if t.dtype.kind != "M":
-        fail(where, names["time"], f"time coordinate was not decoded to dates (dtype {t.dtype}, "
-                                   f"units {ds['time'].attrs.get('units')!r}); expected CF time units")
+        fail(
+            where,
+            names["time"],
+            f"time coordinate was not decoded to dates (dtype {t.dtype}, "
+            f"units {ds['time'].attrs.get('units')!r}); expected CF time units",
+        )
     for canon in AXES:
         _check_monotonic(np.asarray(ds[canon].values), where, names[canon])
     for canon in ("latitude", "longitude"):
         units = ds[canon].attrs.get("units")
         if units is not None and units not in _DEGREE_UNITS[canon]:
-            fail(where, names[canon], f"coordinate has units {units!r}; expected degrees "
-                                      f"({sorted(_DEGREE_UNITS[canon])[0]})")
+            fail(
+                where,
+                names[canon],
+                f"coordinate has units {units!r}; expected degrees ({sorted(_DEGREE_UNITS[canon])[0]})",
+            )
     lat = np.asarray(ds["latitude"].values, float)
     if np.any(np.abs(lat) > 90):
         fail(where, names["latitude"], f"coordinate has values outside [-90, 90]: {lat.min()}..{lat.max()}")
     punits = ds["level"].attrs.get("units")
     if punits is None:
-        fail(where, names["level"], "pressure coordinate has no units attribute; expected 'hPa' "
-                                    "(or 'Pa'); set ds[...].attrs['units']")
+        fail(
+            where,
+            names["level"],
+            "pressure coordinate has no units attribute; expected 'hPa' (or 'Pa'); set ds[...].attrs['units']",
+        )
     if punits not in _PRESSURE_UNITS:
         fail(where, names["level"], f"pressure coordinate has units {punits!r}; expected hPa (millibars) or Pa")
     p_pa = np.asarray(ds["level"].values, float) * _PRESSURE_UNITS[punits]
     if np.any(p_pa <= 0) or np.any(p_pa > 1.2e5):
-        fail(where, names["level"], f"pressure values {np.round(p_pa / 100, 3).tolist()} hPa are not "
-                                    f"atmospheric pressures (units {punits!r} wrong?)")
+        fail(
+            where,
+            names["level"],
+            f"pressure values {np.round(p_pa / 100, 3).tolist()} hPa are not "
+            f"atmospheric pressures (units {punits!r} wrong?)",
+        )
     ds = ds.assign_coords(level=("level", p_pa))
 
     # longitudes around the area's centre (or in [-180, 180))
@@ -284,7 +332,7 @@ def read_file(path: Path, sel: Selection) -> xr.Dataset | None:
         ref = 0.0 if lon.max() > 180 else None
     if ref is not None:
         lon = (lon - ref + 180.0) % 360.0 - 180.0 + ref
-    ds = ds.assign_coords(longitude=("longitude", lon), latitude=("latitude", lat))   # float64
+    ds = ds.assign_coords(longitude=("longitude", lon), latitude=("latitude", lat))  # float64
     ds = ds.sortby(["latitude", "longitude"]).sortby("level", ascending=False).sortby("time")
     if np.any(np.diff(ds["longitude"].values) <= 0):
         fail(where, names["longitude"], "coordinate repeats a longitude after wrapping to 360 degrees")
@@ -294,32 +342,48 @@ def read_file(path: Path, sel: Selection) -> xr.Dataset | None:
         if e < w:
             e += 360.0
         la, lo = ds["latitude"].values, ds["longitude"].values
-        ds = ds.isel(latitude=np.flatnonzero((la >= s - 1e-6) & (la <= n + 1e-6)),
-                     longitude=np.flatnonzero((lo >= w - 1e-6) & (lo <= e + 1e-6)))
+        ds = ds.isel(
+            latitude=np.flatnonzero((la >= s - 1e-6) & (la <= n + 1e-6)),
+            longitude=np.flatnonzero((lo >= w - 1e-6) & (lo <= e + 1e-6)),
+        )
         for canon in ("latitude", "longitude"):
             if ds.sizes[canon] < MIN_POINTS:
                 vals = la if canon == "latitude" else lo
-                fail(where, names[canon], f"the area [N, W, S, E] = {list(sel.area)} keeps "
-                                          f"{ds.sizes[canon]} {canon} point(s) of the file ({vals.min():g} to "
-                                          f"{vals.max():g}); at least {MIN_POINTS} are needed (the Galerkin model "
-                                          "takes second-order derivatives): widen data.area")
+                fail(
+                    where,
+                    names[canon],
+                    f"the area [N, W, S, E] = {list(sel.area)} keeps "
+                    f"{ds.sizes[canon]} {canon} point(s) of the file ({vals.min():g} to "
+                    f"{vals.max():g}); at least {MIN_POINTS} are needed (the Galerkin model "
+                    "takes second-order derivatives): widen data.area",
+                )
     if sel.levels_hpa is not None:
         have = np.asarray(ds["level"].values) / 100.0
         idx = []
         for lev in sel.levels_hpa:
             hit = np.flatnonzero(np.isclose(have, lev, rtol=0, atol=1e-6))
             if not hit.size:
-                fail(where, names["level"], f"pressure level {lev:g} hPa requested by data.levels_hpa is "
-                                            f"not in the file (it has {np.round(have, 3).tolist()} hPa)")
+                fail(
+                    where,
+                    names["level"],
+                    f"pressure level {lev:g} hPa requested by data.levels_hpa is "
+                    f"not in the file (it has {np.round(have, 3).tolist()} hPa)",
+                )
             idx.append(int(hit[0]))
         ds = ds.isel(level=sorted(set(idx)))
-    for canon, what, key in (("level", "pressure level", "data.levels_hpa (or give files with more levels)"),
-                             ("latitude", "latitude", "data.area (or give a larger box)"),
-                             ("longitude", "longitude", "data.area (or give a larger box)")):
+    for canon, what, key in (
+        ("level", "pressure level", "data.levels_hpa (or give files with more levels)"),
+        ("latitude", "latitude", "data.area (or give a larger box)"),
+        ("longitude", "longitude", "data.area (or give a larger box)"),
+    ):
         if ds.sizes[canon] < MIN_POINTS:
-            fail(where, names[canon], f"{ds.sizes[canon]} {what}(s) selected; at least {MIN_POINTS} are needed "
-                                      f"(the Galerkin model takes second-order derivatives on each axis): "
-                                      f"change {key}")
+            fail(
+                where,
+                names[canon],
+                f"{ds.sizes[canon]} {what}(s) selected; at least {MIN_POINTS} are needed "
+                f"(the Galerkin model takes second-order derivatives on each axis): "
+                f"change {key}",
+            )
     tt = ds["time"].values
     keep = np.ones(tt.size, bool)
     if sel.hours is not None:
@@ -330,8 +394,9 @@ def read_file(path: Path, sel: Selection) -> xr.Dataset | None:
         ds.close()
         return None
     ds = ds.isel(time=np.flatnonzero(keep))
-    return ds.transpose(*AXES).assign_attrs(file=where, time_name=names["time"], level_name=names["level"],
-                                            factors=factors, issue_time=issue)
+    return ds.transpose(*AXES).assign_attrs(
+        file=where, time_name=names["time"], level_name=names["level"], factors=factors, issue_time=issue
+    )
 
 
 def load_checked(ds: xr.Dataset) -> xr.Dataset:
@@ -343,12 +408,18 @@ def load_checked(ds: xr.Dataset) -> xr.Dataset:
         bad = ~np.isfinite(a)
         if bad.any():
             i = np.unravel_index(int(np.flatnonzero(bad)[0]), a.shape)
-            first = (f"first at time {np.datetime_as_string(ds['time'].values[i[0]], unit='m')}, "
-                     f"{ds['level'].values[i[1]] / 100:g} hPa, lat {ds['latitude'].values[i[2]]:g}, "
-                     f"lon {ds['longitude'].values[i[3]]:g}")
+            first = (
+                f"first at time {np.datetime_as_string(ds['time'].values[i[0]], unit='m')}, "
+                f"{ds['level'].values[i[1]] / 100:g} hPa, lat {ds['latitude'].values[i[2]]:g}, "
+                f"lon {ds['longitude'].values[i[3]]:g}"
+            )
             hint = " or set data.vertical_wind=false" if var in ("w", "t") else ""
-            fail(where, var, f"has {int(bad.sum())} NaN or missing value(s) in the selected domain "
-                             f"({first}); crop the area, levels or times, or fill them{hint}")
+            fail(
+                where,
+                var,
+                f"has {int(bad.sum())} NaN or missing value(s) in the selected domain "
+                f"({first}); crop the area, levels or times, or fill them{hint}",
+            )
         out[var] = (AXES, a)
     keep = ("file", "time_name", "level_name", "issue_time")
     res = xr.Dataset(out, coords={c: ds[c].values for c in AXES}, attrs={k: ds.attrs[k] for k in keep})
@@ -356,15 +427,22 @@ def load_checked(ds: xr.Dataset) -> xr.Dataset:
     return res
 
 
-def same_axes(a: xr.Dataset, b: xr.Dataset, what: str = "all files must share one grid (use data.area / "
-                                                           "data.levels_hpa to cut them alike)") -> None:
+def same_axes(
+    a: xr.Dataset,
+    b: xr.Dataset,
+    what: str = "all files must share one grid (use data.area / data.levels_hpa to cut them alike)",
+) -> None:
     """Refuse ``b`` unless its level, latitude and longitude coordinates are those of ``a``."""
     for c in ("level", "latitude", "longitude"):
         ca, cb = a[c].values, b[c].values
         if ca.shape != cb.shape or not np.allclose(ca, cb, rtol=0, atol=1e-6 * max(1.0, np.abs(ca).max())):
             show = (lambda v: np.round(v / 100, 3).tolist()) if c == "level" else (lambda v: np.round(v, 4).tolist())
-            fail(f"{b.attrs['file']}", c, f"coordinate differs from {a.attrs['file']} ({show(cb)} vs "
-                                          f"{show(ca)}{' hPa' if c == 'level' else ''}); {what}")
+            fail(
+                f"{b.attrs['file']}",
+                c,
+                f"coordinate differs from {a.attrs['file']} ({show(cb)} vs "
+                f"{show(ca)}{' hPa' if c == 'level' else ''}); {what}",
+            )
 
 
 def combine(parts: list[xr.Dataset]) -> xr.Dataset:
@@ -378,11 +456,15 @@ def combine(parts: list[xr.Dataset]) -> xr.Dataset:
         dropped = sorted(set(p.data_vars) - common)
         if dropped:
             log.warning("ERA5: %s dropped from %s: not in every file", ", ".join(dropped), p.attrs["file"])
-    parts = [p[sorted(common, key="uvwtz".index)].assign_coords(file_id=("time", np.full(p.sizes["time"], i)),
-                                                               level=ref["level"].values,
-                                                               latitude=ref["latitude"].values,
-                                                               longitude=ref["longitude"].values)
-             for i, p in enumerate(parts)]
+    parts = [
+        p[sorted(common, key="uvwtz".index)].assign_coords(
+            file_id=("time", np.full(p.sizes["time"], i)),
+            level=ref["level"].values,
+            latitude=ref["latitude"].values,
+            longitude=ref["longitude"].values,
+        )
+        for i, p in enumerate(parts)
+    ]
     ds = xr.concat(parts, dim="time", combine_attrs="drop")
     ds = ds.isel(time=np.argsort(ds["time"].values, kind="stable"))
     t, files = ds["time"].values, ds["file_id"].values

@@ -55,8 +55,13 @@ class Grid:
     def from_dataset(cls, ds: xr.Dataset) -> "Grid":
         periodic = frozenset(str(ds.attrs.get("periodic", "")).split())
         vol = np.asarray(ds["cell_volume"].values, dtype=float) if "cell_volume" in ds else None
-        return cls(x=np.asarray(ds["x"].values, float), y=np.asarray(ds["y"].values, float),
-                   z=np.asarray(ds["z"].values, float), periodic=periodic, cell_volume=vol)
+        return cls(
+            x=np.asarray(ds["x"].values, float),
+            y=np.asarray(ds["y"].values, float),
+            z=np.asarray(ds["z"].values, float),
+            periodic=periodic,
+            cell_volume=vol,
+        )
 
     @property
     def shape(self) -> tuple[int, int, int]:

@@ -70,9 +70,8 @@ class SpectralGrid:
         kx = np.fft.rfftfreq(nx, 1.0 / nx)[None, None, :]
         k2 = kx**2 + ky**2 + kz**2
         inv_k2 = np.where(k2 > 0, 1.0 / np.where(k2 > 0, k2, 1.0), 0.0)
-        dealias = ((np.abs(kz) < nz / 3.0) & (np.abs(ky) < ny / 3.0) & (np.abs(kx) < nx / 3.0))
-        return cls(shape=(nz, ny, nx), kz=kz, ky=ky, kx=kx, k2=k2, inv_k2=inv_k2,
-                   dealias=dealias.astype(float))
+        dealias = (np.abs(kz) < nz / 3.0) & (np.abs(ky) < ny / 3.0) & (np.abs(kx) < nx / 3.0)
+        return cls(shape=(nz, ny, nx), kz=kz, ky=ky, kx=kx, k2=k2, inv_k2=inv_k2, dealias=dealias.astype(float))
 
     @property
     def spectral_shape(self) -> tuple[int, int, int]:
@@ -133,13 +132,12 @@ def divergence(grid: SpectralGrid, uh: np.ndarray, spectral: bool = True) -> np.
 
 def curl(grid: SpectralGrid, uh: np.ndarray) -> np.ndarray:
     """Spectral vorticity ω̂ = i k × û (3, ...)."""
-    return 1j * np.stack([grid.ky * uh[2] - grid.kz * uh[1],
-                          grid.kz * uh[0] - grid.kx * uh[2],
-                          grid.kx * uh[1] - grid.ky * uh[0]])
+    return 1j * np.stack(
+        [grid.ky * uh[2] - grid.kz * uh[1], grid.kz * uh[0] - grid.kx * uh[2], grid.kx * uh[1] - grid.ky * uh[0]]
+    )
 
 
-def taylor_green(grid: SpectralGrid, amplitude: float = 1.0, kind: str = "2d",
-                 plane: str = "xy") -> np.ndarray:
+def taylor_green(grid: SpectralGrid, amplitude: float = 1.0, kind: str = "2d", plane: str = "xy") -> np.ndarray:
     """Taylor–Green vortex, physical velocity (3, nz, ny, nx).
 
     ``kind="2d"`` (an exact NS solution): in the plane (a, b) given by ``plane``,
@@ -177,8 +175,10 @@ def helical_forcing(k: int, amplitude: float, grid: SpectralGrid) -> np.ndarray:
     if int(k) != k or k < 1:
         raise ValueError(f"forcing k={k!r}: must be a positive integer (periodic box)")
     if not k < grid.shape[0] / 3.0:
-        raise ValueError(f"forcing k={k!r}: must be < nz/3 = {grid.shape[0] / 3.0:.3g} "
-                         "to survive 2/3 dealiasing; raise nz or lower k")
+        raise ValueError(
+            f"forcing k={k!r}: must be < nz/3 = {grid.shape[0] / 3.0:.3g} "
+            "to survive 2/3 dealiasing; raise nz or lower k"
+        )
     z, _, _ = grid.mesh()
     out = np.zeros((3, *grid.shape))
     out[0] = amplitude * np.sin(k * z)
@@ -194,8 +194,7 @@ def helical_laminar(k: int, amplitude: float, viscosity: float, grid: SpectralGr
     return helical_forcing(k, amplitude / (viscosity * k * k), grid)
 
 
-def ns_rhs(uh: np.ndarray, grid: SpectralGrid, viscosity: float,
-           force_hat: np.ndarray | None = None) -> np.ndarray:
+def ns_rhs(uh: np.ndarray, grid: SpectralGrid, viscosity: float, force_hat: np.ndarray | None = None) -> np.ndarray:
     """dû/dt = P[ D(û × ω) + f̂ ] − ν̂ |k|² û for a spectral state ``uh`` (3, nz, ny, nx//2+1).
 
     ``uh`` must already be dealiased (states from ``prepare``/``rk4_step`` are); ``force_hat``
@@ -210,9 +209,12 @@ def ns_rhs(uh: np.ndarray, grid: SpectralGrid, viscosity: float,
     u, v, w, ox, oy, oz = sfft.irfftn(fields, s=g.shape, axes=_AXES, overwrite_x=True)
     n = np.empty((3, *g.shape))
     tmp = np.empty(g.shape)
-    np.multiply(v, oz, out=n[0]); n[0] -= np.multiply(w, oy, out=tmp)
-    np.multiply(w, ox, out=n[1]); n[1] -= np.multiply(u, oz, out=tmp)
-    np.multiply(u, oy, out=n[2]); n[2] -= np.multiply(v, ox, out=tmp)
+    np.multiply(v, oz, out=n[0])
+    n[0] -= np.multiply(w, oy, out=tmp)
+    np.multiply(w, ox, out=n[1])
+    n[1] -= np.multiply(u, oz, out=tmp)
+    np.multiply(u, oy, out=n[2])
+    n[2] -= np.multiply(v, ox, out=tmp)
     nh = sfft.rfftn(n, axes=_AXES, overwrite_x=True)
     nh *= g.dealias
     nh[:, 0, 0, 0] = 0.0
@@ -226,8 +228,9 @@ def ns_rhs(uh: np.ndarray, grid: SpectralGrid, viscosity: float,
     return nh
 
 
-def rk4_step(uh: np.ndarray, dt: float, grid: SpectralGrid, viscosity: float,
-             force_hat: np.ndarray | None = None) -> np.ndarray:
+def rk4_step(
+    uh: np.ndarray, dt: float, grid: SpectralGrid, viscosity: float, force_hat: np.ndarray | None = None
+) -> np.ndarray:
     """One classical RK4 step of ``ns_rhs`` over dt (nondimensional):
     û_{n+1} = û_n + dt/6 (k1 + 2 k2 + 2 k3 + k4)."""
     k1 = ns_rhs(uh, grid, viscosity, force_hat)
@@ -240,8 +243,7 @@ def rk4_step(uh: np.ndarray, dt: float, grid: SpectralGrid, viscosity: float,
     return uh + (dt / 6.0) * k1
 
 
-def cfl_dt(uh: np.ndarray, grid: SpectralGrid, viscosity: float, cfl: float = 0.5,
-           dt_max: float = np.inf) -> float:
+def cfl_dt(uh: np.ndarray, grid: SpectralGrid, viscosity: float, cfl: float = 0.5, dt_max: float = np.inf) -> float:
     """A stable RK4 step for the spectral state ``uh``.
 
     Advective limit: dt · Σ_i max|û_i| / Δ_i ≤ cfl with Δ_i = 2π/N_i (the spectral
@@ -250,8 +252,7 @@ def cfl_dt(uh: np.ndarray, grid: SpectralGrid, viscosity: float, cfl: float = 0.
     on the negative real axis up to ≈ 2.785).
     """
     u = grid.ifft(uh)
-    rate = sum(float(np.max(np.abs(u[i]))) / d
-               for i, d in zip((2, 1, 0), grid.spacing))
+    rate = sum(float(np.max(np.abs(u[i]))) / d for i, d in zip((2, 1, 0), grid.spacing))
     dt_adv = cfl / rate if rate > 0 else np.inf
     kmax2 = float(sum(k * k for k in grid.k_max))
     dt_visc = 2.0 / (viscosity * kmax2) if viscosity > 0 else np.inf
@@ -261,8 +262,14 @@ def cfl_dt(uh: np.ndarray, grid: SpectralGrid, viscosity: float, cfl: float = 0.
     return float(dt)
 
 
-def integrate(uh: np.ndarray, duration: float, grid: SpectralGrid, viscosity: float,
-              force_hat: np.ndarray | None = None, cfl: float = 0.5) -> tuple[np.ndarray, int]:
+def integrate(
+    uh: np.ndarray,
+    duration: float,
+    grid: SpectralGrid,
+    viscosity: float,
+    force_hat: np.ndarray | None = None,
+    cfl: float = 0.5,
+) -> tuple[np.ndarray, int]:
     """Advance ``uh`` by exactly ``duration`` with n equal RK4 steps, n from ``cfl_dt`` at the
     start; returns (state, n). Short durations (a snapshot interval) keep the step adaptive."""
     if duration <= 0:

@@ -60,12 +60,15 @@ def episodes(folder: Path) -> list[tuple[str, Path, Path]]:
             d = m.group(1)
             fc = folder / f"forecast_{d}.nc"
             if not fc.is_file():
-                raise ERA5Error(f"{p}: episode {d} has no forecast file {fc.name} beside it; every truth_YYYYMMDD.nc "
-                                "needs its forecast_YYYYMMDD.nc")
+                raise ERA5Error(
+                    f"{p}: episode {d} has no forecast file {fc.name} beside it; every truth_YYYYMMDD.nc "
+                    "needs its forecast_YYYYMMDD.nc"
+                )
             out.append((f"{d[:4]}-{d[4:6]}-{d[6:]}", p, fc))
     if not out:
-        raise ERA5Error(f"data.dir: {folder} holds no truth_YYYYMMDD.nc file; point data.dir (or ${ENV_DIR}) at "
-                        "the strato data set")
+        raise ERA5Error(
+            f"data.dir: {folder} holds no truth_YYYYMMDD.nc file; point data.dir (or ${ENV_DIR}) at the strato data set"
+        )
     return out
 
 
@@ -73,8 +76,10 @@ def _pick(spec, dates: list[str], key: str) -> int:
     """Index of an episode given as an index or a date ('YYYY-MM-DD' or 'YYYYMMDD')."""
     if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
         if not 0 <= int(spec) < len(dates):
-            raise ERA5Error(f"data.{key}={spec}: episode index out of range 0..{len(dates) - 1} "
-                            f"({len(dates)} episodes, {dates[0]} to {dates[-1]})")
+            raise ERA5Error(
+                f"data.{key}={spec}: episode index out of range 0..{len(dates) - 1} "
+                f"({len(dates)} episodes, {dates[0]} to {dates[-1]})"
+            )
         return int(spec)
     s = str(spec).strip()
     if s.isdigit() and len(s) == 8:
@@ -97,21 +102,39 @@ class StratoSource(ERA5Source):
 
     segment_by_file = True
 
-    def __init__(self, dir: str | None = None, train_episodes: Sequence | None = None, test_episode=DEFAULT_TRAIN,
-                 area: Sequence[float] | None = None, levels_hpa: Sequence[float] | None = None,
-                 hours: Sequence[int] | None = None, eddy_viscosity_m2ps: Sequence[float] = DEFAULT_EDDY_VISCOSITY,
-                 vertical_wind: bool = True, check_radius_km: float | None = None,
-                 check_altitudes_km: Sequence[float | None] | None = None, check_duration_h: float | None = None):
-        super().__init__(paths=None, area=area, levels_hpa=levels_hpa, hours=hours,
-                         eddy_viscosity_m2ps=eddy_viscosity_m2ps, vertical_wind=vertical_wind,
-                         check_radius_km=check_radius_km, check_altitudes_km=check_altitudes_km,
-                         check_duration_h=check_duration_h)
+    def __init__(
+        self,
+        dir: str | None = None,
+        train_episodes: Sequence | None = None,
+        test_episode=DEFAULT_TRAIN,
+        area: Sequence[float] | None = None,
+        levels_hpa: Sequence[float] | None = None,
+        hours: Sequence[int] | None = None,
+        eddy_viscosity_m2ps: Sequence[float] = DEFAULT_EDDY_VISCOSITY,
+        vertical_wind: bool = True,
+        check_radius_km: float | None = None,
+        check_altitudes_km: Sequence[float | None] | None = None,
+        check_duration_h: float | None = None,
+    ):
+        super().__init__(
+            paths=None,
+            area=area,
+            levels_hpa=levels_hpa,
+            hours=hours,
+            eddy_viscosity_m2ps=eddy_viscosity_m2ps,
+            vertical_wind=vertical_wind,
+            check_radius_km=check_radius_km,
+            check_altitudes_km=check_altitudes_km,
+            check_duration_h=check_duration_h,
+        )
         if isinstance(train_episodes, (str, int)):
             train_episodes = [train_episodes]
         if train_episodes is not None and not len(train_episodes):
             raise ERA5Error("data.train_episodes: empty; give at least one episode (a date or an index), or null")
         if isinstance(test_episode, bool) or not isinstance(test_episode, (str, int, np.integer)):
-            raise ERA5Error(f"data.test_episode={test_episode!r}: expected one episode, a date 'YYYY-MM-DD' or an index")
+            raise ERA5Error(
+                f"data.test_episode={test_episode!r}: expected one episode, a date 'YYYY-MM-DD' or an index"
+            )
         self.dir = dir
         self.train_episodes = None if train_episodes is None else list(train_episodes)
         self.test_episode = test_episode
@@ -122,10 +145,19 @@ class StratoSource(ERA5Source):
         Sets ``dir_``, ``train_episodes_``, ``test_episode_`` and the truth / forecast files read."""
         folder = strato_dir(self.dir)
         if not folder.is_dir():
-            how = "data.dir" if self.dir not in (None, "") else (
-                f"${ENV_DIR}" if os.environ.get(ENV_DIR) else "the default ../shared/data/strato beside the repository")
-            raise ERA5Error(f"data.dir: {folder} ({how}) is not a directory; set data.dir=/path/to/strato "
-                            f"or the environment variable {ENV_DIR}")
+            how = (
+                "data.dir"
+                if self.dir not in (None, "")
+                else (
+                    f"${ENV_DIR}"
+                    if os.environ.get(ENV_DIR)
+                    else "the default ../shared/data/strato beside the repository"
+                )
+            )
+            raise ERA5Error(
+                f"data.dir: {folder} ({how}) is not a directory; set data.dir=/path/to/strato "
+                f"or the environment variable {ENV_DIR}"
+            )
         eps = episodes(folder)
         dates = [e[0] for e in eps]
         test = _pick(self.test_episode, dates, "test_episode")
@@ -134,8 +166,10 @@ class StratoSource(ERA5Source):
         else:
             train = sorted({_pick(s, dates, "train_episodes") for s in self.train_episodes})
         if test in train:
-            raise ERA5Error(f"data.test_episode={self.test_episode!r} ({dates[test]}) is also a training episode "
-                            f"(data.train_episodes); choose another test episode or leave it out of training")
+            raise ERA5Error(
+                f"data.test_episode={self.test_episode!r} ({dates[test]}) is also a training episode "
+                f"(data.train_episodes); choose another test episode or leave it out of training"
+            )
         if not train:
             raise ERA5Error("data.train_episodes: no training episode left; give at least one")
         self.dir_ = str(folder)
@@ -152,5 +186,7 @@ class StratoSource(ERA5Source):
     def spans(self, ds: xr.Dataset, names: str) -> dict[str, tuple[np.ndarray, str]]:
         """Train: the times of the training episodes' files; test: those of the test episode's file."""
         episode = np.array([self._episode_of[str(f)] for f in ds.attrs["files"]])[np.asarray(ds["file_id"].values)]
-        return {"train": (np.flatnonzero(np.isin(episode, self.train_episodes_)), ",".join(self.train_episodes_)),
-                "test": (np.flatnonzero(episode == self.test_episode_), self.test_episode_)}
+        return {
+            "train": (np.flatnonzero(np.isin(episode, self.train_episodes_)), ",".join(self.train_episodes_)),
+            "test": (np.flatnonzero(episode == self.test_episode_), self.test_episode_),
+        }

@@ -261,16 +261,21 @@ class NavierStokesSource:
         real("cfl", lambda x: 0 < x <= _MAX_CFL, f"must be in (0, {_MAX_CFL}] (RK4 stability)")
         k = self.forcing_k
         if not _is_int(k) or k < 1 or not k < self.nz / 3:
-            raise _bad("forcing_k", k, f"must be an integer with 1 <= k < nz/3 = {self.nz / 3:.3g} "
-                                       "(periodic and kept by 2/3 dealiasing)")
+            raise _bad(
+                "forcing_k",
+                k,
+                f"must be an integer with 1 <= k < nz/3 = {self.nz / 3:.3g} (periodic and kept by 2/3 dealiasing)",
+            )
         dt = real("snapshot_dt_min", *pos) * MINUTE
         for name, unit in (("train_days", DAY), ("test_hours", HOUR)):
             span = real(name, *pos) * unit
             n = round(span / dt)
             if n < 1 or abs(n * dt - span) > 1e-6 * span:
-                raise _bad(name, getattr(self, name),
-                           f"must be a positive whole multiple of snapshot_dt_min = "
-                           f"{self.snapshot_dt_min!r} min")
+                raise _bad(
+                    name,
+                    getattr(self, name),
+                    f"must be a positive whole multiple of snapshot_dt_min = {self.snapshot_dt_min!r} min",
+                )
         if not _is_int(self.seed):
             raise _bad("seed", self.seed, "must be an integer")
         if not isinstance(self.forecast, bool):
@@ -279,8 +284,11 @@ class NavierStokesSource:
             every = real("forecast_every_h", *pos) * HOUR
             n = round(every / dt)
             if n < 1 or abs(n * dt - every) > 1e-6 * every:
-                raise _bad("forecast_every_h", self.forecast_every_h,
-                           f"must be a positive whole multiple of snapshot_dt_min = {self.snapshot_dt_min!r} min")
+                raise _bad(
+                    "forecast_every_h",
+                    self.forecast_every_h,
+                    f"must be a positive whole multiple of snapshot_dt_min = {self.snapshot_dt_min!r} min",
+                )
             real("forecast_init_error_mps", *nonneg)
             for name in ("forecast_viscosity_error", "forecast_forcing_error"):
                 real(name, lambda x: x > -1, "must be a relative error > -1 (e.g. 0.05 for +5 %)")
@@ -293,16 +301,37 @@ class NavierStokesSource:
     def numeric_params(self) -> dict:
         """Every parameter that affects the generated numbers, normalised (the cache key input)."""
         ints = ("nx", "ny", "nz", "forcing_k", "seed")
-        floats = ("half_width_km", "alt_min_km", "alt_max_km", "speed_scale_mps",
-                  "forcing_amplitude", "viscosity", "perturbation", "spinup_h", "train_days",
-                  "test_hours", "gap_h", "snapshot_dt_min", "cfl")
+        floats = (
+            "half_width_km",
+            "alt_min_km",
+            "alt_max_km",
+            "speed_scale_mps",
+            "forcing_amplitude",
+            "viscosity",
+            "perturbation",
+            "spinup_h",
+            "train_days",
+            "test_hours",
+            "gap_h",
+            "snapshot_dt_min",
+            "cfl",
+        )
         out = {n: int(getattr(self, n)) for n in ints}
         out.update({n: float(getattr(self, n)) for n in floats})
         if self.forecast:  # absent when off, so the default data keep their cache key
             out["forecast"] = 1
             out.update({n: int(getattr(self, n)) for n in ("forecast_perturbation_kmax", "forecast_seed")})
-            out.update({n: float(getattr(self, n)) for n in ("forecast_every_h", "forecast_init_error_mps",
-                                                             "forecast_viscosity_error", "forecast_forcing_error")})
+            out.update(
+                {
+                    n: float(getattr(self, n))
+                    for n in (
+                        "forecast_every_h",
+                        "forecast_init_error_mps",
+                        "forecast_viscosity_error",
+                        "forecast_forcing_error",
+                    )
+                }
+            )
         return out
 
     def cache_key(self) -> str:
@@ -314,9 +343,15 @@ class NavierStokesSource:
 
     def scaling(self) -> PhysicalScaling:
         L = 2 * float(self.half_width_km) * KM
-        return PhysicalScaling(Lx=L, Ly=L, Lz=(float(self.alt_max_km) - float(self.alt_min_km)) * KM,
-                               U=float(self.speed_scale_mps), x0=-L / 2, y0=-L / 2,
-                               z0=float(self.alt_min_km) * KM)
+        return PhysicalScaling(
+            Lx=L,
+            Ly=L,
+            Lz=(float(self.alt_max_km) - float(self.alt_min_km)) * KM,
+            U=float(self.speed_scale_mps),
+            x0=-L / 2,
+            y0=-L / 2,
+            z0=float(self.alt_min_km) * KM,
+        )
 
     def spectral_grid(self) -> ns.SpectralGrid:
         return ns.make_grid(self.nx, self.ny, self.nz)
@@ -334,14 +369,14 @@ class NavierStokesSource:
                 log.info("navier_stokes: cache hit %s", path)
                 return data
             except Exception as exc:  # unreadable, truncated, stale or invalid: regenerate
-                log.warning("navier_stokes: cache file %s is unusable (%s: %s); regenerating",
-                            path, type(exc).__name__, exc)
+                log.warning(
+                    "navier_stokes: cache file %s is unusable (%s: %s); regenerating", path, type(exc).__name__, exc
+                )
         data = self.generate()
         try:
             _write_atomic(path, data)
         except OSError as exc:  # read-only or full disk: still deliver the data
-            log.warning("navier_stokes: could not write the cache file %s (%s); continuing without it",
-                        path, exc)
+            log.warning("navier_stokes: could not write the cache file %s (%s); continuing without it", path, exc)
             return data
         return _read(path, self.cache_key())
 
@@ -374,16 +409,18 @@ class NavierStokesSource:
             rest = total_s - n * dt_s
             return [dt_s] * n + ([rest] if rest > 1e-9 * dt_s else [])
 
-        plan = ([("spinup", d) for d in chunks(spin_s)]
-                + [("train", dt_s)] * n_train + [("gap", d) for d in chunks(gap_s)]
-                + [("test", dt_s)] * n_test)
+        plan = (
+            [("spinup", d) for d in chunks(spin_s)]
+            + [("train", dt_s)] * n_train
+            + [("gap", d) for d in chunks(gap_s)]
+            + [("test", dt_s)] * n_test
+        )
         snaps: dict[str, list[np.ndarray]] = {"train": [], "test": []}
         starts: dict[str, float] = {}
         t_s, steps = 0.0, 0
         cfl = float(self.cfl)
         twin = _Twin(self, grid, sc, force, dt_s) if self.forecast else None
-        bar = tqdm(total=len(plan), desc="navier_stokes", unit="chunk", disable=not self.progress,
-                   leave=False)
+        bar = tqdm(total=len(plan), desc="navier_stokes", unit="chunk", disable=not self.progress, leave=False)
         try:
             prev = None
             for phase, dur in plan:
@@ -401,8 +438,9 @@ class NavierStokesSource:
                         twin.advance(dur / sc.T, cfl)
                         twin.sample(phase, uh, len(snaps[phase]) - 1)
                 if not np.all(np.isfinite(uh)):
-                    raise FloatingPointError(f"navier_stokes: the simulation blew up at t = {t_s:.0f} s; "
-                                             "lower cfl or raise viscosity")
+                    raise FloatingPointError(
+                        f"navier_stokes: the simulation blew up at t = {t_s:.0f} s; lower cfl or raise viscosity"
+                    )
                 prev = phase
                 bar.update(1)
                 bar.set_postfix(phase=phase, steps=steps, refresh=False)
@@ -437,22 +475,35 @@ class NavierStokesSource:
             n = vel.shape[0]
             vdims = ("time", "z", "y", "x")
             data = {c: (vdims, vel[:, i], {"units": "m s-1"}) for i, c in enumerate(("u", "v", "w"))}
-            data.update({f"force_{c}": (("z", "y", "x"), force_phys[i], {"units": "m s-2"})
-                         for i, c in enumerate(("u", "v", "w"))})
+            data.update(
+                {
+                    f"force_{c}": (("z", "y", "x"), force_phys[i], {"units": "m s-2"})
+                    for i, c in enumerate(("u", "v", "w"))
+                }
+            )
             t_off = starts[phase]
             extra = {}
             if twin:
                 fc = sc.velocity_to_physical(np.stack(twin.snaps[phase]))
-                data.update({f"forecast_{c}": (vdims, fc[:, i], {"units": "m s-1"})
-                             for i, c in enumerate(("u", "v", "w"))})
+                data.update(
+                    {f"forecast_{c}": (vdims, fc[:, i], {"units": "m s-1"}) for i, c in enumerate(("u", "v", "w"))}
+                )
                 extra = {"forecast_issue": ("time", np.asarray(twin.issue[phase]) * dt_s, {"units": "s"})}
             ds = xr.Dataset(
                 data,
-                coords={**extra, "time": ("time", np.arange(n) * dt_s, {"units": "s"}),
-                        "z": ("z", z, {"units": "m"}), "y": ("y", y, {"units": "m"}),
-                        "x": ("x", x, {"units": "m"})},
-                attrs={**attrs, "span": phase, "t_offset_s": float(t_off),
-                       "t0": f"navier_stokes simulation start + {t_off / HOUR:g} h"},
+                coords={
+                    **extra,
+                    "time": ("time", np.arange(n) * dt_s, {"units": "s"}),
+                    "z": ("z", z, {"units": "m"}),
+                    "y": ("y", y, {"units": "m"}),
+                    "x": ("x", x, {"units": "m"}),
+                },
+                attrs={
+                    **attrs,
+                    "span": phase,
+                    "t_offset_s": float(t_off),
+                    "t0": f"navier_stokes simulation start + {t_off / HOUR:g} h",
+                },
             )
             if twin:
                 ds.attrs.update(twin.attrs())
@@ -465,17 +516,17 @@ class NavierStokesSource:
 class _Twin:
     """The identical-twin forecast run beside the truth (module docstring), sampled per snapshot."""
 
-    def __init__(self, src: NavierStokesSource, grid: ns.SpectralGrid, sc: PhysicalScaling,
-                 force: np.ndarray, dt_s: float):
+    def __init__(
+        self, src: NavierStokesSource, grid: ns.SpectralGrid, sc: PhysicalScaling, force: np.ndarray, dt_s: float
+    ):
         self.grid, self.src = grid, src
         self.nu = float(src.viscosity) * (1.0 + float(src.forecast_viscosity_error))
-        self.force_hat = ns.project(grid, grid.fft(force * (1.0 + float(src.forecast_forcing_error)))
-                                    * grid.dealias)
+        self.force_hat = ns.project(grid, grid.fft(force * (1.0 + float(src.forecast_forcing_error))) * grid.dealias)
         self.every = round(float(src.forecast_every_h) * HOUR / dt_s)
         self.rng = np.random.default_rng((int(src.seed), int(src.forecast_seed), 24))
         km = int(src.forecast_perturbation_kmax)
         self.mask = ((np.abs(grid.kz) <= km) & (np.abs(grid.ky) <= km) & (np.abs(grid.kx) <= km)).astype(float)
-        self.mask[0, 0, 0] = 0.0   # no uniform offset: the domain-mean wind is conserved, never an error
+        self.mask[0, 0, 0] = 0.0  # no uniform offset: the domain-mean wind is conserved, never an error
         self.amp, self.vf = float(src.forecast_init_error_mps), sc.velocity_factors
         self.uf: np.ndarray | None = None
         self.snaps: dict[str, list[np.ndarray]] = {"train": [], "test": []}
@@ -502,17 +553,21 @@ class _Twin:
         self.uf, n = ns.integrate(self.uf, duration, self.grid, self.nu, self.force_hat, cfl)
         self.steps += n
         if not np.all(np.isfinite(self.uf)):
-            raise FloatingPointError("navier_stokes: the twin forecast blew up; lower cfl or the "
-                                     "forecast_*_error settings")
+            raise FloatingPointError(
+                "navier_stokes: the twin forecast blew up; lower cfl or the forecast_*_error settings"
+            )
 
     def attrs(self) -> dict:
         s = self.src
-        return {"forecast_issue_time": 0.0, "forecast_kind": "identical twin",
-                "forecast_every_h": float(s.forecast_every_h),
-                "forecast_init_error_mps": float(s.forecast_init_error_mps),
-                "forecast_viscosity_error": float(s.forecast_viscosity_error),
-                "forecast_forcing_error": float(s.forecast_forcing_error),
-                "forecast_rk4_steps": int(self.steps)}
+        return {
+            "forecast_issue_time": 0.0,
+            "forecast_kind": "identical twin",
+            "forecast_every_h": float(s.forecast_every_h),
+            "forecast_init_error_mps": float(s.forecast_init_error_mps),
+            "forecast_viscosity_error": float(s.forecast_viscosity_error),
+            "forecast_forcing_error": float(s.forecast_forcing_error),
+            "forecast_rk4_steps": int(self.steps),
+        }
 
 
 # ---------------------------------------------------------------------- cache I/O
@@ -535,14 +590,16 @@ def _write_atomic(path: Path, data: FlowData) -> None:
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        enc = {v: {"dtype": "float64"} for v in ("u", "v", "w", "force_u", "force_v", "force_w",
-                                                 "forecast_u", "forecast_v", "forecast_w")
-               if v in data.train.variables}
+        enc = {
+            v: {"dtype": "float64"}
+            for v in ("u", "v", "w", "force_u", "force_v", "force_w", "forecast_u", "forecast_v", "forecast_w")
+            if v in data.train.variables
+        }
         data.train.to_netcdf(tmp, mode="w", group="train", engine="netcdf4", encoding=enc)
         data.test.to_netcdf(tmp, mode="a", group="test", engine="netcdf4", encoding=enc)
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; a cache is meant to be shared
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a cache is meant to be shared
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -37,6 +37,7 @@ _DISABLED = bool(jit_disabled_reason())
 def njit(fn: F | None = None, **options):
     """``numba.njit(cache=True, error_model="numpy", **options)``, or ``fn`` itself when the JIT
     is off; usable bare (``@njit``) or with numba options (``@njit(fastmath={"contract"})``)."""
+
     def wrap(f: F) -> F:
         if _DISABLED:
             return f

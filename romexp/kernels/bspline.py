@@ -49,7 +49,7 @@ def _basis_ders(t, k, q, nder, ders, ndu, left, right, a):
         right[j] = t[mu + j] - q
         saved = 0.0
         for r in range(j):
-            ndu[j, r] = right[r + 1] + left[j - r]   # knot differences (lower triangle)
+            ndu[j, r] = right[r + 1] + left[j - r]  # knot differences (lower triangle)
             temp = ndu[r, j - 1] / ndu[j, r]
             ndu[r, j] = saved + right[r + 1] * temp  # basis values (upper triangle)
             saved = left[j - r] * temp

@@ -38,8 +38,18 @@ import numpy as np
 
 from romexp.metrics.estimation import estimation_metrics
 
-REQUIRED_KEYS = ("d_f_km", "gamma_bar", "u_rms_mps", "runtime_s", "twr50", "mean_dist_km",
-                 "solve_p50_ms", "solve_p95_ms", "solver_failures", "field_rmse_mps")
+REQUIRED_KEYS = (
+    "d_f_km",
+    "gamma_bar",
+    "u_rms_mps",
+    "runtime_s",
+    "twr50",
+    "mean_dist_km",
+    "solve_p50_ms",
+    "solve_p95_ms",
+    "solver_failures",
+    "field_rmse_mps",
+)
 
 
 def distances(result) -> np.ndarray:
@@ -76,9 +86,13 @@ def effort(result, tol_frac: float = 0.01) -> dict[str, float]:
     tol = tol_frac * float(result.u_max)
     up, down = u > tol, u < -tol
     n = max(u.size, 1)
-    return {"climb_h": float(np.sum(dt[up]) / 3600.0), "sink_h": float(np.sum(dt[down]) / 3600.0),
-            "climb_frac": float(np.count_nonzero(up) / n), "sink_frac": float(np.count_nonzero(down) / n),
-            "mean_abs_u_mps": float(np.mean(np.abs(u))) if u.size else 0.0}
+    return {
+        "climb_h": float(np.sum(dt[up]) / 3600.0),
+        "sink_h": float(np.sum(dt[down]) / 3600.0),
+        "climb_frac": float(np.count_nonzero(up) / n),
+        "sink_frac": float(np.count_nonzero(down) / n),
+        "mean_abs_u_mps": float(np.mean(np.abs(u))) if u.size else 0.0,
+    }
 
 
 def compute_metrics(result) -> dict[str, float]:
@@ -109,10 +123,22 @@ def compute_metrics(result) -> dict[str, float]:
     }
 
 
-SUMMARY_KEYS = REQUIRED_KEYS + ("path_wind_rmse_mps", "solve_max_ms", "min_dist_km", "out_of_domain_frac", "rom_blowups",
-                                 "forecast_rmse_1h", "persistence_rmse_1h", "forecast_rmse_6h",
-                                 "persistence_rmse_6h", "data_time_s", "fit_time_s", "climb_h", "sink_h",
-                                 "mean_abs_u_mps")
+SUMMARY_KEYS = REQUIRED_KEYS + (
+    "path_wind_rmse_mps",
+    "solve_max_ms",
+    "min_dist_km",
+    "out_of_domain_frac",
+    "rom_blowups",
+    "forecast_rmse_1h",
+    "persistence_rmse_1h",
+    "forecast_rmse_6h",
+    "persistence_rmse_6h",
+    "data_time_s",
+    "fit_time_s",
+    "climb_h",
+    "sink_h",
+    "mean_abs_u_mps",
+)
 
 
 def format_table(metrics: dict[str, float], title: str = "romexp metrics", keys=SUMMARY_KEYS) -> str:

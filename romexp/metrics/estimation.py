@@ -38,8 +38,7 @@ def rmse_vs_time(result, bin_h: float = 1.0) -> pd.DataFrame:
     t = t - t[0] if t.size else t
     field, path = np.asarray(result.field_rmse, float), path_wind_error(result)
     idx = np.floor(t / (bin_h * HOUR) + 1e-9).astype(int)
-    rows = [(b * bin_h, _rms(field[idx == b]), _rms(path[idx == b]), int(np.sum(idx == b)))
-            for b in np.unique(idx)]
+    rows = [(b * bin_h, _rms(field[idx == b]), _rms(path[idx == b]), int(np.sum(idx == b))) for b in np.unique(idx)]
     return pd.DataFrame(rows, columns=["t_h", "field_rmse_mps", "path_wind_rmse_mps", "n_steps"])
 
 
@@ -47,5 +46,8 @@ def estimation_metrics(result) -> dict[str, float]:
     """path_wind_rmse_mps (whole run), and *_late_mps over the last quarter of the steps."""
     field, path = np.asarray(result.field_rmse, float), path_wind_error(result)
     late = slice(int(np.floor(0.75 * path.size)), None)
-    return {"path_wind_rmse_mps": _rms(path), "path_wind_rmse_late_mps": _rms(path[late]),
-            "field_rmse_late_mps": _rms(field[late])}
+    return {
+        "path_wind_rmse_mps": _rms(path),
+        "path_wind_rmse_late_mps": _rms(path[late]),
+        "field_rmse_late_mps": _rms(field[late]),
+    }

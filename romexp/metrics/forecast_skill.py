@@ -27,8 +27,9 @@ from romexp.sim.loop import horizontal_rmse
 from romexp.sim.truth import TrueWind
 
 
-def forecast_skill(model, test: xr.Dataset, max_lead_h: float = 12.0, lead_step_h: float = 1.0,
-                   n_starts: int = 8, dt_s: float = 600.0) -> pd.DataFrame:
+def forecast_skill(
+    model, test: xr.Dataset, max_lead_h: float = 12.0, lead_step_h: float = 1.0, n_starts: int = 8, dt_s: float = 600.0
+) -> pd.DataFrame:
     """DataFrame with columns lead_h, model_rmse_mps, persistence_rmse_mps (mean over starts), n_starts,
     and forecast_rmse_mps for an anchored model (module docstring)."""
     basis = model.basis_
@@ -45,8 +46,10 @@ def forecast_skill(model, test: xr.Dataset, max_lead_h: float = 12.0, lead_step_
         if last >= ts[0]:
             starts.extend(np.linspace(ts[0], last, max(1, n_starts)).tolist())
     if not starts:
-        raise ValueError(f"forecast skill: the test span ({(t[-1] - t[0]) / HOUR:g} h) is shorter than "
-                         f"max_lead_h={max_lead_h}; lower max_lead_h")
+        raise ValueError(
+            f"forecast skill: the test span ({(t[-1] - t[0]) / HOUR:g} h) is shorter than "
+            f"max_lead_h={max_lead_h}; lower max_lead_h"
+        )
     if len(starts) > n_starts:
         starts = list(np.asarray(starts)[np.linspace(0, len(starts) - 1, n_starts).round().astype(int)])
     steps_per_lead = leads / dt_s

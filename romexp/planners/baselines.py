@@ -84,8 +84,15 @@ class _BaselineBase:
                 raise FloatingPointError("non-finite x0 or coeffs")
             u, x = self._plan(x0, C)
             # cost stays NaN: the baselines optimise nothing comparable to the MPC cost
-            return PlanResult(u=u, x=x, success=True, solve_time_s=time.perf_counter() - t0, iterations=0,
-                              message="ok", info={"final_distance_km": self._final_km(x)})
+            return PlanResult(
+                u=u,
+                x=x,
+                success=True,
+                solve_time_s=time.perf_counter() - t0,
+                iterations=0,
+                message="ok",
+                info={"final_distance_km": self._final_km(x)},
+            )
         except Exception as exc:  # never raise into the closed loop
             try:
                 x0f = np.nan_to_num(np.asarray(x0, float).reshape(3))
@@ -94,8 +101,14 @@ class _BaselineBase:
             except Exception:
                 u = np.zeros(self.N)
                 x = np.repeat(np.nan_to_num(np.asarray(x0, float)).reshape(1, 3), self.N + 1, axis=0)
-            return PlanResult(u=u, x=x, success=False, solve_time_s=time.perf_counter() - t0,
-                              message=f"{type(exc).__name__}: {exc}", info={"fallback": True})
+            return PlanResult(
+                u=u,
+                x=x,
+                success=False,
+                solve_time_s=time.perf_counter() - t0,
+                message=f"{type(exc).__name__}: {exc}",
+                info={"fallback": True},
+            )
 
     def _plan(self, x0: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
@@ -112,8 +125,15 @@ class HoldPlanner(_BaselineBase):
 class GreedyPlanner(_BaselineBase):
     """One-step greedy altitude choice by velocity made good toward the target (module docstring)."""
 
-    def __init__(self, horizon_h: float = 6.0, n_levels: int = 11, calm_inside: bool = True,
-                 tie_mps: float = 1e-3, search: str = "step", spline_degree: int = 3) -> None:
+    def __init__(
+        self,
+        horizon_h: float = 6.0,
+        n_levels: int = 11,
+        calm_inside: bool = True,
+        tie_mps: float = 1e-3,
+        search: str = "step",
+        spline_degree: int = 3,
+    ) -> None:
         super().__init__(horizon_h=horizon_h, spline_degree=spline_degree)
         self.n_levels = int(n_levels)
         if self.n_levels < 2:

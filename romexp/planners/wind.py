@@ -75,8 +75,9 @@ def _fit_axis(coord: np.ndarray, values: np.ndarray, axis: int, degree: int) -> 
     return t, np.moveaxis(c, 0, axis)
 
 
-def fit_bspline(axes: list[np.ndarray], values: np.ndarray,
-                degree: int = 3) -> tuple[list[np.ndarray], np.ndarray, list[int]]:
+def fit_bspline(
+    axes: list[np.ndarray], values: np.ndarray, degree: int = 3
+) -> tuple[list[np.ndarray], np.ndarray, list[int]]:
     """Tensor-product interpolating B-spline of ``values`` (n0, n1, n2, m) on ``axes`` (3 arrays).
 
     Returns knots per axis, coefficients (c0, c1, c2, m) and the degree used per axis
@@ -104,8 +105,8 @@ class WindInterpolant:
     hi: np.ndarray
     n_modes: int
     degree: tuple[int, ...]
-    knots: tuple | None = None         # per axis (x, y, z), scipy/CasADi convention
-    coef: np.ndarray | None = None     # (cx, cy, cz, r + 1, 2): [mean, modes] x (u, v)
+    knots: tuple | None = None  # per axis (x, y, z), scipy/CasADi convention
+    coef: np.ndarray | None = None  # (cx, cy, cz, r + 1, 2): [mean, modes] x (u, v)
 
     @classmethod
     def build(cls, basis: ModalBasis, degree: int = 3, name: str = "wind") -> "WindInterpolant":
@@ -135,9 +136,16 @@ class WindInterpolant:
         table = ca.Function(f"{name}_table", [pos], [tab], ["pos"], ["table"])
         w = ca.mtimes(tab, ca.vertcat(1, a))
         function = ca.Function(name, [pos, a], [w], ["pos", "a"], ["wind"])
-        return cls(function=function, table=table, lo=lo, hi=hi, n_modes=r, degree=tuple(int(d) for d in degs),
-                   knots=tuple(np.ascontiguousarray(k, dtype=np.float64) for k in knots),
-                   coef=np.ascontiguousarray(coef.reshape(coef.shape[:3] + (r + 1, 2))))
+        return cls(
+            function=function,
+            table=table,
+            lo=lo,
+            hi=hi,
+            n_modes=r,
+            degree=tuple(int(d) for d in degs),
+            knots=tuple(np.ascontiguousarray(k, dtype=np.float64) for k in knots),
+            coef=np.ascontiguousarray(coef.reshape(coef.shape[:3] + (r + 1, 2))),
+        )
 
     def derivatives(self, points: np.ndarray, ext: np.ndarray, order: int = 2):
         """Wind, its Jacobian and Hessian w.r.t. position at n points (``kernels.bspline_wind``).
@@ -153,8 +161,10 @@ class WindInterpolant:
         P = np.ascontiguousarray(np.atleast_2d(np.asarray(points, dtype=np.float64)))
         E = np.ascontiguousarray(np.atleast_2d(np.asarray(ext, dtype=np.float64)))
         if P.shape[1] != 3 or E.shape != (P.shape[0], self.n_modes + 1):
-            raise ValueError(f"WindInterpolant.derivatives: points must be (n, 3) and ext (n, {self.n_modes + 1}), "
-                             f"got {P.shape} and {E.shape}")
+            raise ValueError(
+                f"WindInterpolant.derivatives: points must be (n, 3) and ext (n, {self.n_modes + 1}), "
+                f"got {P.shape} and {E.shape}"
+            )
         (tx, ty, tz), (kx, ky, kz) = self.knots, self.degree
         v, J, H = bspline_wind(P, self.lo, self.hi, E, tx, kx, ty, ky, tz, kz, self.coef, int(order))
         return v, (J if order >= 1 else None), (H if order >= 2 else None)

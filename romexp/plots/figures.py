@@ -75,8 +75,12 @@ def _profile_arrays(wp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     """(t s, z m, u (T, nz), v (T, nz)) from a dict or an xarray Dataset with dims (time, z)."""
     if isinstance(wp, Mapping):
         t = wp["t"] if "t" in wp else wp["time"]
-        return (np.asarray(t, float), np.asarray(wp["z"], float), np.asarray(wp["u"], float),
-                np.asarray(wp["v"], float))
+        return (
+            np.asarray(t, float),
+            np.asarray(wp["z"], float),
+            np.asarray(wp["u"], float),
+            np.asarray(wp["v"], float),
+        )
     # xarray.Dataset
     tname = "time" if "time" in wp.coords else "t"
     u = wp["u"].transpose(tname, "z").values
@@ -168,8 +172,9 @@ def plot_field_slices(basis, a_hat, true_field, hour, path, levels=None, *, retu
         for row, (name, f) in enumerate((("Predicted", pred), ("Actual", true))):
             for col, k in enumerate(lev):
                 ax = axes[row, col]
-                mesh = ax.pcolormesh(xk, yk, f[k], cmap=S.CMAP_SEQUENTIAL, vmin=vmin, vmax=vmax,
-                                     shading="nearest", rasterized=True)
+                mesh = ax.pcolormesh(
+                    xk, yk, f[k], cmap=S.CMAP_SEQUENTIAL, vmin=vmin, vmax=vmax, shading="nearest", rasterized=True
+                )
                 ax.set_aspect("equal")
                 ax.tick_params(length=2, pad=1.5)
                 if row == 0:
@@ -178,8 +183,12 @@ def plot_field_slices(basis, a_hat, true_field, hour, path, levels=None, *, retu
                     ax.set_xlabel("$x$ (km)", labelpad=1)
                 if col == 0:
                     ax.set_ylabel(f"{name}\n$y$ (km)", labelpad=1)
-        xl = (xk[0] - 0.5 * (xk[1] - xk[0]), xk[-1] + 0.5 * (xk[-1] - xk[-2])) if xk.size > 1 else (xk[0] - 1, xk[0] + 1)
-        yl = (yk[0] - 0.5 * (yk[1] - yk[0]), yk[-1] + 0.5 * (yk[-1] - yk[-2])) if yk.size > 1 else (yk[0] - 1, yk[0] + 1)
+        xl = (
+            (xk[0] - 0.5 * (xk[1] - xk[0]), xk[-1] + 0.5 * (xk[-1] - xk[-2])) if xk.size > 1 else (xk[0] - 1, xk[0] + 1)
+        )
+        yl = (
+            (yk[0] - 0.5 * (yk[1] - yk[0]), yk[-1] + 0.5 * (yk[-1] - yk[-2])) if yk.size > 1 else (yk[0] - 1, yk[0] + 1)
+        )
         axes[0, 0].set_xticks(_interior_ticks(*xl, n=3))
         axes[0, 0].set_yticks(_interior_ticks(*yl, n=4))
         axes[0, 0].set_xlim(*xl)
@@ -231,8 +240,19 @@ def plot_field_rmse(t_s, field_rmse, path, others=None, *, label: str = "Estimat
 # 3. 3-D trajectory (paper Figs. 4-5)
 
 
-def plot_trajectory_3d(x, target, radius, domain_box, path, title=None, *, return_fig: bool = False,
-                       elev: float = 24.0, azim: float = -58.0, extent: str = "domain"):
+def plot_trajectory_3d(
+    x,
+    target,
+    radius,
+    domain_box,
+    path,
+    title=None,
+    *,
+    return_fig: bool = False,
+    elev: float = 24.0,
+    azim: float = -58.0,
+    extent: str = "domain",
+):
     """The 3-D path (x, y, altitude in km) with the domain box, the radius cylinder and the target.
 
     ``x`` (K+1, 3) m; ``target`` (2,) m; ``radius`` m; ``domain_box`` a Grid / ModalBasis or
@@ -259,20 +279,25 @@ def plot_trajectory_3d(x, target, radius, domain_box, path, title=None, *, retur
         th = np.linspace(0, 2 * np.pi, 73)
         zz = np.array([z0, z1])
         TH, ZZ = np.meshgrid(th, zz)
-        ax.plot_surface(tx + r * np.cos(TH), ty + r * np.sin(TH), ZZ, color=S.C_RADIUS, alpha=0.18,
-                        linewidth=0, shade=False, zorder=2)
+        ax.plot_surface(
+            tx + r * np.cos(TH),
+            ty + r * np.sin(TH),
+            ZZ,
+            color=S.C_RADIUS,
+            alpha=0.18,
+            linewidth=0,
+            shade=False,
+            zorder=2,
+        )
         for zc in (z0, z1):
-            ax.plot(tx + r * np.cos(th), ty + r * np.sin(th), np.full_like(th, zc), color=S.C_RADIUS,
-                    lw=0.6, alpha=0.8)
+            ax.plot(tx + r * np.cos(th), ty + r * np.sin(th), np.full_like(th, zc), color=S.C_RADIUS, lw=0.6, alpha=0.8)
         # target
         ax.plot([tx, tx], [ty, ty], [z0, z1], color=S.C_TARGET, ls="--", lw=1.2, zorder=4)
         # ground track and path
         ax.plot(p[:, 0], p[:, 1], np.full(p.shape[0], z0), color=S.C_TRACK, lw=0.6, zorder=3)
         ax.plot(p[:, 0], p[:, 1], p[:, 2], color=S.C_PATH, lw=1.1, zorder=5)
-        ax.scatter(*p[0], color=S.C_START, marker="o", s=14, depthshade=False, zorder=6,
-                   edgecolors="k", linewidths=0.4)
-        ax.scatter(*p[-1], color=S.C_END, marker="s", s=14, depthshade=False, zorder=6,
-                   edgecolors="k", linewidths=0.4)
+        ax.scatter(*p[0], color=S.C_START, marker="o", s=14, depthshade=False, zorder=6, edgecolors="k", linewidths=0.4)
+        ax.scatter(*p[-1], color=S.C_END, marker="s", s=14, depthshade=False, zorder=6, edgecolors="k", linewidths=0.4)
         lo = np.minimum(b[:, 0], p.min(0))
         hi = np.maximum(b[:, 1], p.max(0))
         lo[:2] = np.minimum(lo[:2], [tx - r, ty - r])
@@ -302,20 +327,27 @@ def plot_trajectory_3d(x, target, radius, domain_box, path, title=None, *, retur
         corner = -90.0 < azim < 0.0
         ax.xaxis.set_major_locator(MaxNLocator(nbins=4, prune="upper" if corner else None))
         ax.yaxis.set_major_locator(MaxNLocator(nbins=4, prune="lower" if corner else None))
-        handles = [Line2D([], [], color=S.C_PATH, lw=1.1, label="Path"),
-                   Line2D([], [], color=S.C_START, marker="o", ls="", mec="k", mew=0.4, label="Start"),
-                   Line2D([], [], color=S.C_END, marker="s", ls="", mec="k", mew=0.4, label="End"),
-                   Line2D([], [], color=S.C_TARGET, ls="--", lw=1.2, label="Target"),
-                   Patch(facecolor=S.C_RADIUS, alpha=0.3, edgecolor=S.C_RADIUS, lw=0.5,
-                         label=f"{r:g} km radius"),
-                   Line2D([], [], color=S.C_BOX, lw=0.6, label="Domain"),
-                   Line2D([], [], color=S.C_TRACK, lw=0.6, label="Ground track")]
+        handles = [
+            Line2D([], [], color=S.C_PATH, lw=1.1, label="Path"),
+            Line2D([], [], color=S.C_START, marker="o", ls="", mec="k", mew=0.4, label="Start"),
+            Line2D([], [], color=S.C_END, marker="s", ls="", mec="k", mew=0.4, label="End"),
+            Line2D([], [], color=S.C_TARGET, ls="--", lw=1.2, label="Target"),
+            Patch(facecolor=S.C_RADIUS, alpha=0.3, edgecolor=S.C_RADIUS, lw=0.5, label=f"{r:g} km radius"),
+            Line2D([], [], color=S.C_BOX, lw=0.6, label="Domain"),
+            Line2D([], [], color=S.C_TRACK, lw=0.6, label="Ground track"),
+        ]
         top = 1.0
         if title:
             fig.text(0.5, 1.0, title, ha="center", va="top", fontsize=S.RC["axes.titlesize"])
             top = 0.95
-        fig.legend(handles=handles, loc="upper center", ncols=4, bbox_to_anchor=(0.5, top),
-                   columnspacing=1.0, handletextpad=0.4)
+        fig.legend(
+            handles=handles,
+            loc="upper center",
+            ncols=4,
+            bbox_to_anchor=(0.5, top),
+            columnspacing=1.0,
+            handletextpad=0.4,
+        )
     return S.save(fig, path, return_fig, bbox_inches=_content_bbox_3d)
 
 
@@ -352,8 +384,19 @@ def _box_edges(b: np.ndarray):
 # 4. performance: altitude over wind direction, u_z, distance (paper Figs. 6-7)
 
 
-def plot_performance(t_s, x, u, target, wind_profile, path, radius=None, *, u_max=None,
-                     show_bearing: bool = True, return_fig: bool = False):
+def plot_performance(
+    t_s,
+    x,
+    u,
+    target,
+    wind_profile,
+    path,
+    radius=None,
+    *,
+    u_max=None,
+    show_bearing: bool = True,
+    return_fig: bool = False,
+):
     """Altitude (km), vertical speed command u_z (m/s) and distance to target (km) vs time (h).
 
     ``t_s`` (K+1,) s and ``x`` (K+1, 3) m the states, ``u`` (K,) m/s the applied inputs (held
@@ -379,8 +422,16 @@ def plot_performance(t_s, x, u, target, wind_profile, path, radius=None, *, u_ma
         fig = S.new_figure(S.COLUMN_WIDTH_IN, 3.8)
         axes = list(fig.subplots(3, 1, sharex=True, height_ratios=(1.5, 1.0, 1.0)))
         ax = axes[0]
-        mesh = ax.pcolormesh(wt / HOUR, wz / KM, direction.T, cmap=S.CMAP_CYCLIC, vmin=0.0, vmax=360.0,
-                             shading="nearest", rasterized=True)
+        mesh = ax.pcolormesh(
+            wt / HOUR,
+            wz / KM,
+            direction.T,
+            cmap=S.CMAP_CYCLIC,
+            vmin=0.0,
+            vmax=360.0,
+            shading="nearest",
+            rasterized=True,
+        )
         ax.plot(th, p[:, 2] / KM, color="k", lw=1.3, path_effects=_halo(2.6), label="Altitude")
         ax.set_ylabel("Altitude (km)")
         ax.set_ylim(wz[0] / KM, wz[-1] / KM)
@@ -388,14 +439,29 @@ def plot_performance(t_s, x, u, target, wind_profile, path, radius=None, *, u_ma
         strip = None
         if show_bearing:
             strip = ax.inset_axes((0.0, 1.0, 1.0, 0.075), sharex=ax)
-            strip.pcolormesh(_edges(th[: bearing.size]), [0.0, 1.0], bearing[None, :], cmap=S.CMAP_CYCLIC,
-                             vmin=0.0, vmax=360.0, shading="flat", rasterized=True)
+            strip.pcolormesh(
+                _edges(th[: bearing.size]),
+                [0.0, 1.0],
+                bearing[None, :],
+                cmap=S.CMAP_CYCLIC,
+                vmin=0.0,
+                vmax=360.0,
+                shading="flat",
+                rasterized=True,
+            )
             strip.set_yticks([])
             strip.tick_params(axis="x", length=0, labelbottom=False)
-            strip.text(0.006, 0.5, "bearing to target", transform=strip.transAxes, fontsize=6, ha="left",
-                       va="center", path_effects=_halo(1.8))
-        cb = fig.colorbar(mesh, ax=ax, location="top", aspect=35, pad=0.1 if show_bearing else 0.02,
-                          fraction=0.08)
+            strip.text(
+                0.006,
+                0.5,
+                "bearing to target",
+                transform=strip.transAxes,
+                fontsize=6,
+                ha="left",
+                va="center",
+                path_effects=_halo(1.8),
+            )
+        cb = fig.colorbar(mesh, ax=ax, location="top", aspect=35, pad=0.1 if show_bearing else 0.02, fraction=0.08)
         cb.set_ticks([0, 90, 180, 270, 360])
         cb.set_ticklabels(["0° N", "90° E", "180° S", "270° W", "360° N"])
         cb.ax.tick_params(length=2, pad=1)
@@ -415,8 +481,7 @@ def plot_performance(t_s, x, u, target, wind_profile, path, radius=None, *, u_ma
         ax = axes[2]
         ax.plot(th[: d.size], d, color=S.PALETTE[1])
         if radius is not None:
-            ax.axhline(float(radius) / KM, color=S.C_RADIUS, ls="--", lw=0.9,
-                       label=f"Radius {float(radius) / KM:g} km")
+            ax.axhline(float(radius) / KM, color=S.C_RADIUS, ls="--", lw=0.9, label=f"Radius {float(radius) / KM:g} km")
             ax.legend(loc="best")
         ax.set_ylabel("Distance (km)")
         ax.set_ylim(bottom=0)
@@ -431,8 +496,9 @@ def plot_performance(t_s, x, u, target, wind_profile, path, radius=None, *, u_ma
 # 5. POD energy spectrum
 
 
-def plot_energy_spectrum(energies_or_spectrum, path, n_kept=None, *, max_modes: int | None = None,
-                         return_fig: bool = False):
+def plot_energy_spectrum(
+    energies_or_spectrum, path, n_kept=None, *, max_modes: int | None = None, return_fig: bool = False
+):
     """POD eigenvalue per mode (m^2/s^2, log scale) and cumulative energy fraction (%).
 
     ``energies_or_spectrum``: an array of eigenvalues (largest first) or a ``ModalBasis`` (its
@@ -465,8 +531,17 @@ def plot_energy_spectrum(energies_or_spectrum, path, n_kept=None, *, max_modes: 
         ax_e.semilogy(idx[pos], e[pos], color="0.6", lw=0.7, zorder=1)
         ax_e.plot(idx[kept & pos], e[kept & pos], "o", ms=ms, color=S.PALETTE[0], label="Kept", zorder=3)
         if np.any(~kept & pos) and not dense:
-            ax_e.plot(idx[~kept & pos], e[~kept & pos], "o", ms=ms, mfc="white", mec="0.45", mew=0.6,
-                      label="Discarded", zorder=2)
+            ax_e.plot(
+                idx[~kept & pos],
+                e[~kept & pos],
+                "o",
+                ms=ms,
+                mfc="white",
+                mec="0.45",
+                mew=0.6,
+                label="Discarded",
+                zorder=2,
+            )
         elif np.any(~kept & pos):
             ax_e.plot([], [], color="0.6", lw=0.7, label="Discarded")
         ax_e.set_ylabel(r"$\lambda_i$ (" + S.U_MS2 + ")")
@@ -495,10 +570,17 @@ def plot_energy_spectrum(energies_or_spectrum, path, n_kept=None, *, max_modes: 
             dec = 1
             while dec < 6 and frac < 100.0 and round(frac, dec) >= 100.0:
                 dec += 1
-            ax_c.annotate(f"$r$ = {int(n_kept)}: {frac:.{dec}f} %", xy=(k + 0.5, 0.5 * (cum[0] + 100.0)),
-                          xytext=(-4 if right else 4, 0), textcoords="offset points", fontsize=7,
-                          color=S.C_TARGET, ha="right" if right else "left", va="center",
-                          path_effects=_halo(2.0))
+            ax_c.annotate(
+                f"$r$ = {int(n_kept)}: {frac:.{dec}f} %",
+                xy=(k + 0.5, 0.5 * (cum[0] + 100.0)),
+                xytext=(-4 if right else 4, 0),
+                textcoords="offset points",
+                fontsize=7,
+                color=S.C_TARGET,
+                ha="right" if right else "left",
+                va="center",
+                path_effects=_halo(2.0),
+            )
             ax_e.legend(loc="upper right")
         ax_c.set_xlim(lo_x, hi_x)
         if n_show <= 30:
@@ -539,8 +621,7 @@ def plot_forecast_skill(df_or_dict, path, *, return_fig: bool = False):
             lead = np.asarray(tb["lead_h"], float)
             ax.plot(lead, np.asarray(tb["model_rmse_mps"], float), "-o", color=c, ms=2.5, label=name)
             if not shared:
-                ax.plot(lead, np.asarray(tb["persistence_rmse_mps"], float), "--", color=c,
-                        label=f"{name} persistence")
+                ax.plot(lead, np.asarray(tb["persistence_rmse_mps"], float), "--", color=c, label=f"{name} persistence")
         if shared:
             first = next(iter(tables.values()))
             ax.plot(np.asarray(first["lead_h"], float), pers[0], "--", color="k", label="Persistence")
@@ -557,8 +638,15 @@ def plot_forecast_skill(df_or_dict, path, *, return_fig: bool = False):
 # 7. sweep
 
 
-def plot_sweep(df, x: str = "horizon_h", metrics=("d_f_km", "twr50", "u_rms_mps", "runtime_s"), hue=None,
-               path=None, *, return_fig: bool = False):
+def plot_sweep(
+    df,
+    x: str = "horizon_h",
+    metrics=("d_f_km", "twr50", "u_rms_mps", "runtime_s"),
+    hue=None,
+    path=None,
+    *,
+    return_fig: bool = False,
+):
     """Small multiples of sweep metrics against ``x`` (mean +- std over repeated rows, e.g. seeds).
 
     ``df`` one row per run with column ``x``, the ``metrics`` and optionally ``hue`` (one line
@@ -587,8 +675,18 @@ def plot_sweep(df, x: str = "horizon_h", metrics=("d_f_km", "twr50", "u_rms_mps"
                 lab = None if hv is None else f"{S.label_for(hue).split(' (')[0]} = {hv}"
                 xv = np.asarray(st[x], float)
                 yv = np.asarray(st["mean"], float)
-                ax.errorbar(xv, yv, yerr=None if np.all(np.isnan(err)) else err, fmt="-o", ms=2.8,
-                            color=c, capsize=1.5, elinewidth=0.6, capthick=0.6, label=lab)
+                ax.errorbar(
+                    xv,
+                    yv,
+                    yerr=None if np.all(np.isnan(err)) else err,
+                    fmt="-o",
+                    ms=2.8,
+                    color=c,
+                    capsize=1.5,
+                    elinewidth=0.6,
+                    capthick=0.6,
+                    label=lab,
+                )
             ax.set_ylabel(S.label_for(m))
             ax.grid(True)
             xs = np.unique(pd.to_numeric(df[x], errors="coerce").dropna())
@@ -597,7 +695,7 @@ def plot_sweep(df, x: str = "horizon_h", metrics=("d_f_km", "twr50", "u_rms_mps"
             if j >= len(metrics) - ncol:
                 ax.set_xlabel(S.label_for(x))
                 ax.xaxis.set_tick_params(labelbottom=True)
-        for ax in axes[len(metrics):]:
+        for ax in axes[len(metrics) :]:
             ax.set_visible(False)
         if hue:
             h, lab = axes[0].get_legend_handles_labels()

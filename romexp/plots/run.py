@@ -7,9 +7,15 @@ from pathlib import Path
 import numpy as np
 
 from romexp.conventions import HOUR
-from romexp.plots.figures import (plot_energy_spectrum, plot_field_rmse, plot_field_slices,
-                                  plot_forecast_skill, plot_performance, plot_trajectory_3d,
-                                  wind_profile_along)
+from romexp.plots.figures import (
+    plot_energy_spectrum,
+    plot_field_rmse,
+    plot_field_slices,
+    plot_forecast_skill,
+    plot_performance,
+    plot_trajectory_3d,
+    wind_profile_along,
+)
 
 FIGURE_FILES = {
     "fields": "fig_fields_pred_vs_true.png",
@@ -47,18 +53,33 @@ def figures_for_run(result, basis, truth, out_dir, skill_df=None, hour=None) -> 
     paths: list[Path] = []
     k = snapshot_step(result, hour)
     t_k = float(result.t[k])
-    paths.append(plot_field_slices(basis, result.a_hat[k], truth.field(t_k), t_k / HOUR,
-                                   out / FIGURE_FILES["fields"]))
+    paths.append(plot_field_slices(basis, result.a_hat[k], truth.field(t_k), t_k / HOUR, out / FIGURE_FILES["fields"]))
     n = len(result.field_rmse)
     floor = np.array([horizontal_rmse(basis, result.a_true[i], truth.field(float(result.t[i]))) for i in range(n)])
-    paths.append(plot_field_rmse(result.t[:n], result.field_rmse, out / FIGURE_FILES["field_rmse"],
-                                 others={"Projection of truth (POD floor)": floor}))
-    paths.append(plot_trajectory_3d(result.x, result.target, result.radius, basis.grid,
-                                    out / FIGURE_FILES["trajectory"]))
+    paths.append(
+        plot_field_rmse(
+            result.t[:n],
+            result.field_rmse,
+            out / FIGURE_FILES["field_rmse"],
+            others={"Projection of truth (POD floor)": floor},
+        )
+    )
+    paths.append(
+        plot_trajectory_3d(result.x, result.target, result.radius, basis.grid, out / FIGURE_FILES["trajectory"])
+    )
     profile = wind_profile_along(truth, result.x, result.t)
-    paths.append(plot_performance(result.t, result.x, result.u, result.target, profile,
-                                  out / FIGURE_FILES["performance"], radius=result.radius,
-                                  u_max=getattr(result, "u_max", None)))
+    paths.append(
+        plot_performance(
+            result.t,
+            result.x,
+            result.u,
+            result.target,
+            profile,
+            out / FIGURE_FILES["performance"],
+            radius=result.radius,
+            u_max=getattr(result, "u_max", None),
+        )
+    )
     paths.append(plot_energy_spectrum(basis, out / FIGURE_FILES["pod_energy"]))
     if skill_df is not None:
         paths.append(plot_forecast_skill(skill_df, out / FIGURE_FILES["forecast_skill"]))

@@ -135,8 +135,7 @@ def label_for(name: str) -> str:
     }
     if name in known:
         return known[name]
-    units = (("_mps", U_MPS), ("_km", "km"), ("_ms", "ms"), ("_min", "min"), ("_h", "h"), ("_s", "s"),
-             ("_m", "m"))
+    units = (("_mps", U_MPS), ("_km", "km"), ("_ms", "ms"), ("_min", "min"), ("_h", "h"), ("_s", "s"), ("_m", "m"))
     for suffix, unit in units:
         if name.endswith(suffix):
             base = name[: -len(suffix)].replace("_", " ")

@@ -57,25 +57,45 @@ class CalibratedGalerkin(PODGalerkin):
     calibrated and of the Galerkin model against the training time derivatives).
     """
 
-    def __init__(self, n_modes: int | None = 10, energy: float | None = None, viscosity_m2ps=None,
-                 gamma: float | Sequence[float] = DEFAULT_GAMMAS, holdout_frac: float = 0.2,
-                 max_substep_s: float = 600.0, bound_factor: float = 3.0):
+    def __init__(
+        self,
+        n_modes: int | None = 10,
+        energy: float | None = None,
+        viscosity_m2ps=None,
+        gamma: float | Sequence[float] = DEFAULT_GAMMAS,
+        holdout_frac: float = 0.2,
+        max_substep_s: float = 600.0,
+        bound_factor: float = 3.0,
+    ):
         # the parent validates the truncation, viscosity and integration settings
-        super().__init__(n_modes=n_modes, energy=energy, viscosity_m2ps=viscosity_m2ps,
-                         max_substep_s=max_substep_s, bound_factor=bound_factor)
+        super().__init__(
+            n_modes=n_modes,
+            energy=energy,
+            viscosity_m2ps=viscosity_m2ps,
+            max_substep_s=max_substep_s,
+            bound_factor=bound_factor,
+        )
         self.gamma = check_grid(gamma, "gamma", allow_inf=True)
         self.holdout_frac = check_holdout(holdout_frac)
 
     def fit(self, train: xr.Dataset) -> "CalibratedGalerkin":
-        super().fit(train)                                   # basis_, Galerkin b_, L_, Q_, train_coeffs_
+        super().fit(train)  # basis_, Galerkin b_, L_, Q_, train_coeffs_
         prior = (self.b_.copy(), self.L_.copy(), self.Q_.copy())
         self.b_galerkin_, self.L_galerkin_, self.Q_galerkin_ = prior
         coeffs = self.train_coeffs_
         t = np.asarray(train["time"].values, dtype=float)
         segs = dataset_segments(train)
         if len(self.gamma) > 1:
-            sel = select_regularizer(coeffs, t, segs, self.gamma, self.holdout_frac, prior=prior,
-                                     max_substep_s=self.max_substep_s, bound_factor=self.bound_factor)
+            sel = select_regularizer(
+                coeffs,
+                t,
+                segs,
+                self.gamma,
+                self.holdout_frac,
+                prior=prior,
+                max_substep_s=self.max_substep_s,
+                bound_factor=self.bound_factor,
+            )
             self.gamma_, self.validation_errors_, self.validation_ = sel.best, sel.errors, sel.validation
         else:
             self.gamma_, self.validation_errors_, self.validation_ = self.gamma[0], {}, "none"

@@ -39,8 +39,13 @@ def _check_slices(segments: Sequence[slice] | None, n: int) -> list[slice]:
     return out
 
 
-def time_derivatives(a: np.ndarray, t: np.ndarray, segments: Sequence[slice] | None = None,
-                     min_samples: int = 3, return_index: bool = False):
+def time_derivatives(
+    a: np.ndarray,
+    t: np.ndarray,
+    segments: Sequence[slice] | None = None,
+    min_samples: int = 3,
+    return_index: bool = False,
+):
     """(a_samples, da_dt_samples) of trajectories ``a`` (n, r) at times ``t`` (n,), per segment.
 
     ``segments`` are index slices along the first axis (e.g. ``contract.segments(ds)``;
@@ -58,8 +63,10 @@ def time_derivatives(a: np.ndarray, t: np.ndarray, segments: Sequence[slice] | N
     if t.shape != (a.shape[0],):
         raise ValueError(f"t has shape {t.shape}; expected ({a.shape[0]},), one time per row of a")
     if int(min_samples) < 3:
-        raise ValueError(f"min_samples={min_samples} must be >= 3 (second-order one-sided "
-                         "differences at the segment ends need 3 samples)")
+        raise ValueError(
+            f"min_samples={min_samples} must be >= 3 (second-order one-sided "
+            "differences at the segment ends need 3 samples)"
+        )
     r = a.shape[1]
     xs, ds, idx = [], [], []
     for s in _check_slices(segments, a.shape[0]):
@@ -67,8 +74,7 @@ def time_derivatives(a: np.ndarray, t: np.ndarray, segments: Sequence[slice] | N
         if ts.size < min_samples:
             continue
         if not np.all(np.isfinite(ts)) or not np.all(np.diff(ts) > 0):
-            raise ValueError(f"times of segment {s.start}:{s.stop} are not finite and strictly "
-                             "increasing")
+            raise ValueError(f"times of segment {s.start}:{s.stop} are not finite and strictly increasing")
         xs.append(as_)
         ds.append(np.gradient(as_, ts, axis=0, edge_order=2))
         idx.append(np.arange(s.start, s.stop))

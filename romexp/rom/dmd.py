@@ -82,8 +82,10 @@ def sampling_step(t: np.ndarray, segs: Sequence[slice], rtol: float = 1e-6) -> f
         raise ValueError("no segment has 2 samples: DMD needs snapshot pairs inside segments")
     dt = float(np.median(steps))
     if not dt > 0 or np.any(np.abs(steps - dt) > rtol * dt):
-        raise ValueError(f"DMD needs one sampling step inside segments; steps range from "
-                         f"{steps.min()} to {steps.max()} s (resample the data uniformly)")
+        raise ValueError(
+            f"DMD needs one sampling step inside segments; steps range from "
+            f"{steps.min()} to {steps.max()} s (resample the data uniformly)"
+        )
     return dt
 
 
@@ -103,8 +105,15 @@ def _stabilize(A: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray, int
     return A_new, np.linalg.eigvals(A_new), n
 
 
-def fit_dmd(a: np.ndarray, dt: float, segs: Sequence[slice] | None = None, rank: int | None = None,
-            affine: bool = True, stabilize: bool = True, max_substep_s: float = 600.0) -> DMDFit:
+def fit_dmd(
+    a: np.ndarray,
+    dt: float,
+    segs: Sequence[slice] | None = None,
+    rank: int | None = None,
+    affine: bool = True,
+    stabilize: bool = True,
+    max_substep_s: float = 600.0,
+) -> DMDFit:
     """DMD of coefficient trajectories ``a`` (n, r) sampled every ``dt`` s, pairs inside ``segs``."""
     X, Y = snapshot_pairs(a, segs)
     m, r = X.shape
@@ -116,7 +125,7 @@ def fit_dmd(a: np.ndarray, dt: float, segs: Sequence[slice] | None = None, rank:
         k = int(rank)
     Xz, Yz = X @ U, Y @ U
     Z = np.concatenate([Xz, np.ones((m, 1))], axis=1) if affine else Xz
-    W = np.linalg.lstsq(Z, Yz, rcond=None)[0]              # Yz = Z W
+    W = np.linalg.lstsq(Z, Yz, rcond=None)[0]  # Yz = Z W
     Az = W[:k].T
     cz = W[k] if affine else np.zeros(k)
     lam_raw = np.linalg.eigvals(Az)
@@ -131,15 +140,18 @@ def fit_dmd(a: np.ndarray, dt: float, segs: Sequence[slice] | None = None, rank:
         G = scipy.linalg.logm(K)
     G = np.real(np.asarray(G)) / dt
     if not np.all(np.isfinite(G)):
-        raise ValueError("the DMD map is singular (an eigenvalue is 0), so it has no continuous "
-                         "generator; use stabilize=True or a smaller rank")
+        raise ValueError(
+            "the DMD map is singular (an eigenvalue is 0), so it has no continuous "
+            "generator; use stabilize=True or a smaller rank"
+        )
     Lz, bz = G[:k, :k], (G[:k, k] if affine else np.zeros(k))
     L = U @ Lz @ U.T
     b = U @ bz
     A = U @ Az @ U.T + (np.eye(r) - U @ U.T)
     c = U @ cz
-    return DMDFit(b=b, L=L, A=A, c=c, dt=float(dt), eigenvalues=lam, eigenvalues_raw=lam_raw,
-                  n_stabilized=n_stab, rank=k)
+    return DMDFit(
+        b=b, L=L, A=A, c=c, dt=float(dt), eigenvalues=lam, eigenvalues_raw=lam_raw, n_stabilized=n_stab, rank=k
+    )
 
 
 class DMDModel(QuadraticROM):
@@ -155,9 +167,16 @@ class DMDModel(QuadraticROM):
     (the ``DMDFit``: A, c, eigenvalues before/after stabilization), ``dt_`` (data step, s).
     """
 
-    def __init__(self, n_modes: int | None = 10, energy: float | None = None, rank: int | None = None,
-                 affine: bool = True, stabilize: bool = True, max_substep_s: float = 600.0,
-                 bound_factor: float = 3.0):
+    def __init__(
+        self,
+        n_modes: int | None = 10,
+        energy: float | None = None,
+        rank: int | None = None,
+        affine: bool = True,
+        stabilize: bool = True,
+        max_substep_s: float = 600.0,
+        bound_factor: float = 3.0,
+    ):
         check_truncation(n_modes, energy)
         if rank is not None and (isinstance(rank, bool) or not isinstance(rank, numbers.Integral) or rank < 1):
             raise ValueError(f"rank={rank!r}: must be a positive integer (<= the number of modes) or None")
@@ -177,8 +196,7 @@ class DMDModel(QuadraticROM):
         if self.rank is not None and self.rank > r:
             raise ValueError(f"rank={self.rank} exceeds the number of POD modes ({r}); allowed 1..{r}")
         self.dt_ = sampling_step(t, segs)
-        self.dmd_ = fit_dmd(coeffs, self.dt_, segs, self.rank, self.affine, self.stabilize,
-                            self.max_substep_s)
+        self.dmd_ = fit_dmd(coeffs, self.dt_, segs, self.rank, self.affine, self.stabilize, self.max_substep_s)
         self.b_, self.L_ = self.dmd_.b, self.dmd_.L
         self.Q_ = np.zeros((r, r, r))
         self.train_coeffs_ = coeffs

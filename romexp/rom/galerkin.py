@@ -115,8 +115,9 @@ def ns_rhs_field(basis: ModalBasis, v: np.ndarray, viscosity, force: np.ndarray 
     return out
 
 
-def galerkin_operators(basis: ModalBasis, viscosity=(0.0, 0.0, 0.0),
-                       force: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def galerkin_operators(
+    basis: ModalBasis, viscosity=(0.0, 0.0, 0.0), force: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(b, L, Q) of the Galerkin projection of the NS equations on ``basis`` (see module doc).
 
     ``viscosity`` is (nu_x, nu_y, nu_z) in m2/s (or one number for all axes); ``force`` is
@@ -129,24 +130,25 @@ def galerkin_operators(basis: ModalBasis, viscosity=(0.0, 0.0, 0.0),
     if force is not None:
         force = np.asarray(force, dtype=float)
         if force.shape != shape:
-            raise ValueError(f"force has shape {force.shape}; expected {shape} (n_comp, z, y, x) "
-                             f"for components {comps}")
+            raise ValueError(
+                f"force has shape {force.shape}; expected {shape} (n_comp, z, y, x) for components {comps}"
+            )
     # extended set: index 0 is the mean field, 1..r the modes
-    E = np.concatenate([basis.mean[None], basis.modes], axis=0)           # (r+1, nc, z, y, x)
-    grad = gradients(basis, E)                                             # (r+1, nc, 3, z, y, x)
-    adv = advecting_velocity(E, comps)                                     # (r+1, 3, z, y, x)
-    W = (basis.modes * basis.quadrature).reshape(r, -1)                    # weighted test functions
+    E = np.concatenate([basis.mean[None], basis.modes], axis=0)  # (r+1, nc, z, y, x)
+    grad = gradients(basis, E)  # (r+1, nc, 3, z, y, x)
+    adv = advecting_velocity(E, comps)  # (r+1, 3, z, y, x)
+    W = (basis.modes * basis.quadrature).reshape(r, -1)  # weighted test functions
 
     # T[k, i, j] = < (e_i . grad) e_j, phi_k >  for i, j over the extended set
     T = np.empty((r, r + 1, r + 1))
     n_ext = r + 1
     for i in range(n_ext):
-        Ai = adv[i]                                                        # (3, z, y, x)
+        Ai = adv[i]  # (3, z, y, x)
         conv = Ai[0] * grad[:, :, 0] + Ai[1] * grad[:, :, 1] + Ai[2] * grad[:, :, 2]  # (r+1, nc, z, y, x)
         T[:, i, :] = W @ conv.reshape(n_ext, -1).T
 
-    visc = viscous_term(basis, E, nu)                                      # (r+1, nc, z, y, x)
-    Dproj = W @ visc.reshape(n_ext, -1).T                                  # (r, r+1): <D e_j, phi_k>
+    visc = viscous_term(basis, E, nu)  # (r+1, nc, z, y, x)
+    Dproj = W @ visc.reshape(n_ext, -1).T  # (r, r+1): <D e_j, phi_k>
 
     b = -T[:, 0, 0] + Dproj[:, 0]
     if force is not None:
@@ -163,9 +165,11 @@ def dataset_viscosity(ds: xr.Dataset, viscosity_m2ps=None) -> np.ndarray:
     keys = ("viscosity_x", "viscosity_y", "viscosity_z")
     missing = [k for k in keys if k not in ds.attrs]
     if missing:
-        raise ValueError(f"the training dataset has no {', '.join(missing)} attribute(s) and "
-                         "viscosity_m2ps is None: give an eddy viscosity (m2/s), e.g. "
-                         "flow_model.viscosity_m2ps=50.0 or [50.0, 50.0, 0.5]")
+        raise ValueError(
+            f"the training dataset has no {', '.join(missing)} attribute(s) and "
+            "viscosity_m2ps is None: give an eddy viscosity (m2/s), e.g. "
+            "flow_model.viscosity_m2ps=50.0 or [50.0, 50.0, 0.5]"
+        )
     return _viscosity_triplet([float(ds.attrs[k]) for k in keys], "viscosity_x/y/z attributes")
 
 
@@ -194,8 +198,14 @@ class PODGalerkin(QuadraticROM):
     max_substep_s, bound_factor: RK4 substep and blow-up bound of ``QuadraticROM``.
     """
 
-    def __init__(self, n_modes: int | None = 10, energy: float | None = None,
-                 viscosity_m2ps=None, max_substep_s: float = 600.0, bound_factor: float = 3.0):
+    def __init__(
+        self,
+        n_modes: int | None = 10,
+        energy: float | None = None,
+        viscosity_m2ps=None,
+        max_substep_s: float = 600.0,
+        bound_factor: float = 3.0,
+    ):
         check_truncation(n_modes, energy)
         self.n_modes_requested = n_modes
         self.energy = energy

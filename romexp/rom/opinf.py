@@ -50,9 +50,15 @@ class OpInf(QuadraticROM):
     on all training derivatives).
     """
 
-    def __init__(self, n_modes: int | None = 10, energy: float | None = None,
-                 regularizers: Sequence[float] = DEFAULT_REGULARIZERS, holdout_frac: float = 0.2,
-                 max_substep_s: float = 600.0, bound_factor: float = 3.0):
+    def __init__(
+        self,
+        n_modes: int | None = 10,
+        energy: float | None = None,
+        regularizers: Sequence[float] = DEFAULT_REGULARIZERS,
+        holdout_frac: float = 0.2,
+        max_substep_s: float = 600.0,
+        bound_factor: float = 3.0,
+    ):
         check_truncation(n_modes, energy)
         self.n_modes_requested = n_modes
         self.energy = energy
@@ -62,8 +68,15 @@ class OpInf(QuadraticROM):
 
     def fit(self, train: xr.Dataset) -> "OpInf":
         self.basis_, coeffs, t, segs = projected_training_data(train, self.n_modes_requested, self.energy)
-        sel = select_regularizer(coeffs, t, segs, self.regularizers, self.holdout_frac,
-                                 max_substep_s=self.max_substep_s, bound_factor=self.bound_factor)
+        sel = select_regularizer(
+            coeffs,
+            t,
+            segs,
+            self.regularizers,
+            self.holdout_frac,
+            max_substep_s=self.max_substep_s,
+            bound_factor=self.bound_factor,
+        )
         self.reg_ = sel.best
         self.validation_errors_ = sel.errors
         self.validation_ = sel.validation

@@ -23,8 +23,13 @@ class Persistence(QuadraticROM):
     only matter for the blow-up guard, which never triggers from a training-sized state).
     """
 
-    def __init__(self, n_modes: int | None = 10, energy: float | None = None,
-                 max_substep_s: float = 600.0, bound_factor: float = 3.0):
+    def __init__(
+        self,
+        n_modes: int | None = 10,
+        energy: float | None = None,
+        max_substep_s: float = 600.0,
+        bound_factor: float = 3.0,
+    ):
         check_truncation(n_modes, energy)
         self.n_modes_requested = n_modes
         self.energy = energy

@@ -58,10 +58,12 @@ def build_planning_basis(test: xr.Dataset, error_basis: ModalBasis, tol_mps: flo
     """The planning basis of ``error_basis`` on the forecast of ``test`` (module docstring)."""
     require_forecast(test, "test span", "an anchored flow model plans in the forecast of the test span")
     comps = tuple(error_basis.components)
-    F = forecast_fields(test, comps)                                   # (T, nc, z, y, x)
+    F = forecast_fields(test, comps)  # (T, nc, z, y, x)
     if tuple(F.shape[2:]) != tuple(error_basis.grid.shape):
-        raise ValueError(f"test span: forecast grid {F.shape[2:]} differs from the model's grid "
-                         f"{error_basis.grid.shape} (z, y, x); fit and test on the same grid")
+        raise ValueError(
+            f"test span: forecast grid {F.shape[2:]} differs from the model's grid "
+            f"{error_basis.grid.shape} (z, y, x); fit and test on the same grid"
+        )
     times = np.asarray(test["time"].values, float)
     T = F.shape[0]
     fbar = F.mean(axis=0)
@@ -70,8 +72,8 @@ def build_planning_basis(test: xr.Dataset, error_basis: ModalBasis, tol_mps: flo
     c = np.zeros((T, 0))
     err = float(np.max(np.abs(D))) if D.size else 0.0
     if T >= 2 and err > tol_mps:
-        pod = fit_pod(F, error_basis.grid, comps, error_basis.component_weights)   # every mode of non-zero energy
-        c_all = pod.project(F)                                                     # (T, rank)
+        pod = fit_pod(F, error_basis.grid, comps, error_basis.component_weights)  # every mode of non-zero energy
+        c_all = pod.project(F)  # (T, rank)
         P = pod.modes.reshape(pod.n_modes, -1)
         R = D.copy()
         r_f = pod.n_modes
@@ -87,6 +89,13 @@ def build_planning_basis(test: xr.Dataset, error_basis: ModalBasis, tol_mps: flo
         fbar = pod.mean
     modes = np.concatenate([psi, error_basis.modes], axis=0)
     energies = np.concatenate([np.mean(c**2, axis=0), np.asarray(error_basis.energies, float)])
-    basis = ModalBasis(grid=error_basis.grid, components=comps, component_weights=error_basis.component_weights,
-                       mean=fbar + error_basis.mean, modes=modes, energies=energies, spectrum=None)
+    basis = ModalBasis(
+        grid=error_basis.grid,
+        components=comps,
+        component_weights=error_basis.component_weights,
+        mean=fbar + error_basis.mean,
+        modes=modes,
+        energies=energies,
+        spectrum=None,
+    )
     return PlanningBasis(basis=basis, times=times, c=c, n_forecast_modes=int(psi.shape[0]), max_error_mps=err)

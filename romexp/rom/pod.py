@@ -64,9 +64,14 @@ def n_modes_for_energy(spectrum: np.ndarray, energy: float) -> int:
     return int(min(np.searchsorted(frac, float(energy) - 1e-12, side="left") + 1, lam.size))
 
 
-def fit_pod(snapshots: np.ndarray, grid: Grid, components: tuple[str, ...],
-            component_weights=None, n_modes: int | None = None,
-            energy: float | None = None) -> ModalBasis:
+def fit_pod(
+    snapshots: np.ndarray,
+    grid: Grid,
+    components: tuple[str, ...],
+    component_weights=None,
+    n_modes: int | None = None,
+    energy: float | None = None,
+) -> ModalBasis:
     """POD basis of ``snapshots`` (m, n_comp, nz, ny, nx), m/s, by the method of snapshots.
 
     Truncation: ``n_modes`` keeps that many modes; ``energy`` in (0, 1] keeps the fewest
@@ -84,8 +89,7 @@ def fit_pod(snapshots: np.ndarray, grid: Grid, components: tuple[str, ...],
     if m < 2:
         raise ValueError(f"snapshots has m={m} snapshot(s); at least 2 are needed (the mean is removed)")
     if len(components) != nc:
-        raise ValueError(f"components={components} names {len(components)} component(s) "
-                         f"but snapshots has n_comp={nc}")
+        raise ValueError(f"components={components} names {len(components)} component(s) but snapshots has n_comp={nc}")
     if tuple(X.shape[2:]) != tuple(grid.shape):
         raise ValueError(f"snapshots spatial shape {X.shape[2:]} does not match the grid {grid.shape} (z, y, x)")
     if component_weights is None:
@@ -93,23 +97,24 @@ def fit_pod(snapshots: np.ndarray, grid: Grid, components: tuple[str, ...],
     else:
         cw = np.asarray(component_weights, dtype=float).reshape(-1)
     if cw.shape != (nc,):
-        raise ValueError(f"component_weights={cw.tolist()} must have one weight per component "
-                         f"({nc}: {components})")
+        raise ValueError(f"component_weights={cw.tolist()} must have one weight per component ({nc}: {components})")
     if not np.all(np.isfinite(cw)) or np.any(cw <= 0):
         raise ValueError(f"component_weights={cw.tolist()} must be finite and > 0")
     if not np.all(np.isfinite(X)):
         raise ValueError(f"snapshots has {int(np.count_nonzero(~np.isfinite(X)))} NaN or infinite values")
     _check_truncation(n_modes, energy)
     if n_modes is not None and n_modes > m - 1:
-        raise ValueError(f"n_modes={n_modes} exceeds the number of snapshots - 1; allowed range "
-                         f"is 1..{m - 1} for m={m} snapshots (the mean is removed)")
+        raise ValueError(
+            f"n_modes={n_modes} exceeds the number of snapshots - 1; allowed range "
+            f"is 1..{m - 1} for m={m} snapshots (the mean is removed)"
+        )
 
     mean = X.mean(axis=0)
     Xf = (X - mean).reshape(m, -1)
     q = (cw[:, None, None, None] * (grid.cell_volume / grid.volume)[None]).reshape(-1)
     sq = np.sqrt(q)
-    Xw = Xf * sq                                  # <u_i, u_j> = Xw_i . Xw_j
-    U = (Xw @ Xw.T) / m                           # (eig)
+    Xw = Xf * sq  # <u_i, u_j> = Xw_i . Xw_j
+    U = (Xw @ Xw.T) / m  # (eig)
     lam, C = scipy.linalg.eigh(U)
     order = np.argsort(lam)[::-1]
     lam, C = lam[order], C[:, order]
@@ -117,8 +122,9 @@ def fit_pod(snapshots: np.ndarray, grid: Grid, components: tuple[str, ...],
     rank = int(np.count_nonzero(lam > RANK_RTOL * lam_max)) if lam_max > 0 else 0
     spectrum = np.where(np.arange(m) < rank, lam, 0.0)
     if rank == 0:
-        raise ValueError("snapshots carry no fluctuation energy (all snapshots equal the mean); "
-                         "POD needs varying snapshots")
+        raise ValueError(
+            "snapshots carry no fluctuation energy (all snapshots equal the mean); POD needs varying snapshots"
+        )
 
     if energy is not None:
         r = n_modes_for_energy(spectrum[:rank], energy)
@@ -127,13 +133,15 @@ def fit_pod(snapshots: np.ndarray, grid: Grid, components: tuple[str, ...],
     elif n_modes is not None:
         r = int(n_modes)
         if r > rank:
-            raise ValueError(f"n_modes={n_modes} exceeds the numerical rank of the snapshots: only "
-                             f"{rank} mode(s) carry non-zero energy (allowed range 1..{rank})")
+            raise ValueError(
+                f"n_modes={n_modes} exceeds the numerical rank of the snapshots: only "
+                f"{rank} mode(s) carry non-zero energy (allowed range 1..{rank})"
+            )
     else:
         r = rank
 
     # modes (eq. modes), normalized: <phi_l, phi_l> = c_l^T (m U) c_l = m lambda_l
-    Phi = (C[:, :r] / np.sqrt(m * lam[:r])).T @ Xf          # (r, N)
+    Phi = (C[:, :r] / np.sqrt(m * lam[:r])).T @ Xf  # (r, N)
     # one Cholesky Gram–Schmidt sweep in the weighted inner product (a no-op up to round-off
     # for strong modes; removes the amplified round-off of weak ones)
     G = (Phi * q) @ Phi.T
@@ -141,8 +149,15 @@ def fit_pod(snapshots: np.ndarray, grid: Grid, components: tuple[str, ...],
     Phi = scipy.linalg.solve_triangular(Lc, Phi, lower=True)
 
     modes = Phi.reshape((r,) + X.shape[1:])
-    return ModalBasis(grid=grid, components=components, component_weights=cw, mean=mean,
-                      modes=modes, energies=lam[:r].copy(), spectrum=spectrum)
+    return ModalBasis(
+        grid=grid,
+        components=components,
+        component_weights=cw,
+        mean=mean,
+        modes=modes,
+        energies=lam[:r].copy(),
+        spectrum=spectrum,
+    )
 
 
 def dataset_component_weights(ds: xr.Dataset, components: tuple[str, ...] | None = None) -> np.ndarray:
@@ -164,16 +179,16 @@ def dataset_component_weights(ds: xr.Dataset, components: tuple[str, ...] | None
         return w
     if w.size == 3:
         return np.array([w[("u", "v", "w").index(c)] for c in comps])
-    raise ValueError(f"inner_product_weights={w.tolist()} must hold one weight per velocity "
-                     f"component of the dataset ({len(comps)}: {comps}), in the order u, v, w")
+    raise ValueError(
+        f"inner_product_weights={w.tolist()} must hold one weight per velocity "
+        f"component of the dataset ({len(comps)}: {comps}), in the order u, v, w"
+    )
 
 
-def pod_from_dataset(ds: xr.Dataset, n_modes: int | None = None,
-                     energy: float | None = None) -> ModalBasis:
+def pod_from_dataset(ds: xr.Dataset, n_modes: int | None = None, energy: float | None = None) -> ModalBasis:
     """POD basis of the velocity snapshots of a contract dataset (see ``fit_pod``)."""
     validate_dataset(ds, name="training dataset")
     comps = velocity_components(ds)
     X = stack_velocity(ds, comps)
     grid = Grid.from_dataset(ds)
-    return fit_pod(X, grid, comps, dataset_component_weights(ds, comps),
-                   n_modes=n_modes, energy=energy)
+    return fit_pod(X, grid, comps, dataset_component_weights(ds, comps), n_modes=n_modes, energy=energy)

@@ -121,7 +121,7 @@ class QuadraticROM:
         if acted:
             self.n_blowups_ += 1
         with np.errstate(over="ignore", invalid="ignore"):
-            if acted == 1:    # scaled back onto the bound
+            if acted == 1:  # scaled back onto the bound
                 e = a_raw / np.linalg.norm(a_raw)
                 J = (self.bound_ / np.linalg.norm(a_raw)) * (J - np.outer(e, e @ J))
             elif acted == 2:  # reset to 0: a constant map
@@ -134,7 +134,6 @@ class QuadraticROM:
         """(n + 1, r): a0 and n guarded steps (``romexp.kernels.rk4.quad_forecast``)."""
         n_sub, h = self._substeps(dt)
         b, M, _, _ = self._ops()
-        out, blowups = rk4.quad_forecast(b, M, _vec(a0), int(n), n_sub,
-                                         h, self.bound_)
+        out, blowups = rk4.quad_forecast(b, M, _vec(a0), int(n), n_sub, h, self.bound_)
         self.n_blowups_ += blowups
         return out

@@ -51,8 +51,7 @@ class OperatorRegression:
     form). ``solve(reg)`` -> (b, L, Q); reg = inf returns the prior (Q symmetrized).
     """
 
-    def __init__(self, a: np.ndarray, adot: np.ndarray, prior=None, quadratic: bool = True,
-                 affine: bool = True):
+    def __init__(self, a: np.ndarray, adot: np.ndarray, prior=None, quadratic: bool = True, affine: bool = True):
         a = np.atleast_2d(np.asarray(a, dtype=float))
         adot = np.atleast_2d(np.asarray(adot, dtype=float))
         if a.ndim != 2 or adot.shape != a.shape:
@@ -73,14 +72,16 @@ class OperatorRegression:
         else:
             b0, L0, Q0 = (np.asarray(x, dtype=float) for x in prior)
             if b0.shape != (r,) or L0.shape != (r, r) or (quadratic and Q0.shape != (r, r, r)):
-                raise ValueError(f"prior (b, L, Q) has shapes {b0.shape}, {L0.shape}, {Q0.shape}; "
-                                 f"expected ({r},), ({r}, {r}), ({r}, {r}, {r})")
+                raise ValueError(
+                    f"prior (b, L, Q) has shapes {b0.shape}, {L0.shape}, {Q0.shape}; "
+                    f"expected ({r},), ({r}, {r}), ({r}, {r}, {r})"
+                )
             blocks = ([b0[:, None]] if affine else []) + [L0] + ([pack_quadratic(Q0)] if quadratic else [])
             P = np.concatenate(blocks, axis=1)
-        self.prior = P                                    # (r, p), unscaled
-        M = D / s / np.sqrt(m)                            # normalized, unit mean-square columns
-        Pn = P * s                                        # prior of the normalized unknowns
-        Y = adot / np.sqrt(m) - M @ Pn.T                  # residual target of the deviation
+        self.prior = P  # (r, p), unscaled
+        M = D / s / np.sqrt(m)  # normalized, unit mean-square columns
+        Pn = P * s  # prior of the normalized unknowns
+        Y = adot / np.sqrt(m) - M @ Pn.T  # residual target of the deviation
         U, sig, Vt = np.linalg.svd(M, full_matrices=False)
         self._sig, self._Vt, self._UtY = sig, Vt, U.T @ Y
         self._Pn = Pn
@@ -97,8 +98,8 @@ class OperatorRegression:
                 f = np.where(keep, 1.0 / np.where(keep, sig, 1.0), 0.0)
             else:
                 f = sig / (sig**2 + reg)
-            On = self._Pn.T + self._Vt.T @ (f[:, None] * self._UtY)      # (p, r)
-        O = (On / self.scale[:, None]).T                                    # (r, p) unscaled
+            On = self._Pn.T + self._Vt.T @ (f[:, None] * self._UtY)  # (p, r)
+        O = (On / self.scale[:, None]).T  # (r, p) unscaled
         return self.unstack(O)
 
     def unstack(self, O: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -108,16 +109,17 @@ class OperatorRegression:
         if self.affine:
             b = O[:, 0].copy()
             k = 1
-        L = O[:, k:k + r].copy()
+        L = O[:, k : k + r].copy()
         if self.quadratic:
-            Q = unpack_quadratic(O[:, k + r:], r)
+            Q = unpack_quadratic(O[:, k + r :], r)
         else:
             Q = np.zeros((r, r, r))
         return b, L, Q
 
 
-def fit_operators(a: np.ndarray, adot: np.ndarray, reg: float = 0.0, prior=None,
-                  quadratic: bool = True, affine: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def fit_operators(
+    a: np.ndarray, adot: np.ndarray, reg: float = 0.0, prior=None, quadratic: bool = True, affine: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(b, L, Q) minimizing (1/m)|D O^T - adot|^2 + reg sum_j s_j^2 |O_j - prior_j|^2 (module doc).
 
     ``a``, ``adot`` (m, r) are coefficient samples and their time derivatives (e.g. from

@@ -27,8 +27,9 @@ from romexp.rom.quadratic import QuadraticROM
 from romexp.rom.regression import OperatorRegression
 
 
-def holdout_split(segs: Sequence[slice], holdout_frac: float, min_train: int = 3,
-                  min_holdout: int = 2) -> tuple[list[slice], list[slice]]:
+def holdout_split(
+    segs: Sequence[slice], holdout_frac: float, min_train: int = 3, min_holdout: int = 2
+) -> tuple[list[slice], list[slice]]:
     """(training slices, held-out slices): the last ``holdout_frac`` of each long-enough segment.
 
     A segment of n samples holds out its last round(frac * n) samples (at least
@@ -56,9 +57,18 @@ class _Operators(QuadraticROM):
         self._set_bound(coeffs)
 
 
-def forecast_error(b, L, Q, coeffs: np.ndarray, t: np.ndarray, parts: Sequence[slice],
-                   bound_coeffs: np.ndarray, max_substep_s: float = 600.0,
-                   bound_factor: float = 3.0, min_steps: int = 0) -> float:
+def forecast_error(
+    b,
+    L,
+    Q,
+    coeffs: np.ndarray,
+    t: np.ndarray,
+    parts: Sequence[slice],
+    bound_coeffs: np.ndarray,
+    max_substep_s: float = 600.0,
+    bound_factor: float = 3.0,
+    min_steps: int = 0,
+) -> float:
     """Relative RMS error of forecasts over each part of ``coeffs`` (n, r) from its first state.
 
     The forecast steps through the part's sample times ``t``. inf when a forecast is not
@@ -101,10 +111,17 @@ class Selection:
     bounded: bool
 
 
-def select_regularizer(coeffs: np.ndarray, t: np.ndarray, segs: Sequence[slice],
-                       regularizers: Sequence[float], holdout_frac: float, prior=None,
-                       max_substep_s: float = 600.0, bound_factor: float = 3.0,
-                       quadratic: bool = True) -> Selection:
+def select_regularizer(
+    coeffs: np.ndarray,
+    t: np.ndarray,
+    segs: Sequence[slice],
+    regularizers: Sequence[float],
+    holdout_frac: float,
+    prior=None,
+    max_substep_s: float = 600.0,
+    bound_factor: float = 3.0,
+    quadratic: bool = True,
+) -> Selection:
     """Choose the regularizer by forecasts over held-out data (module doc)."""
     regs = sorted(float(x) for x in regularizers)
     train, hold = holdout_split(segs, holdout_frac)
@@ -115,16 +132,18 @@ def select_regularizer(coeffs: np.ndarray, t: np.ndarray, segs: Sequence[slice],
     if a_s.shape[0] == 0:
         raise ValueError("no training segment has the 3 samples needed for time derivatives")
     reg_problem = OperatorRegression(a_s, adot_s, prior, quadratic=quadratic)
-    horizon = max(s.stop - s.start for s in segs) - 1        # bounded over a whole segment
+    horizon = max(s.stop - s.start for s in segs) - 1  # bounded over a whole segment
     errors = {}
     for reg in regs:
         ops = reg_problem.solve(reg)
-        errors[reg] = forecast_error(*ops, coeffs, t, hold, coeffs[idx], max_substep_s, bound_factor,
-                                     min_steps=horizon)
+        errors[reg] = forecast_error(*ops, coeffs, t, hold, coeffs[idx], max_substep_s, bound_factor, min_steps=horizon)
     finite = [r for r in regs if np.isfinite(errors[r])]
     if not finite:
-        warnings.warn(f"no regularizer of {regs} gives bounded validation forecasts; "
-                      f"using the largest, {regs[-1]}", RuntimeWarning, stacklevel=3)
+        warnings.warn(
+            f"no regularizer of {regs} gives bounded validation forecasts; using the largest, {regs[-1]}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
         return Selection(regs[-1], errors, validation, False)
     best = min(errors[r] for r in finite)
     chosen = max(r for r in finite if errors[r] <= best * (1 + 1e-12))

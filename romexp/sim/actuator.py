@@ -58,8 +58,8 @@ class _Base:
         if not self.discrete:
             return np.clip(u, lo, hi)
         u, lo, hi = np.broadcast_arrays(u, lo, hi)
-        out = np.where(np.abs(u - lo) < np.abs(u), lo, 0.0)          # down beats stay only if nearer
-        return np.where(np.abs(u - hi) < np.abs(u - out), hi, out)    # ties go to the smaller |u|
+        out = np.where(np.abs(u - lo) < np.abs(u), lo, 0.0)  # down beats stay only if nearer
+        return np.where(np.abs(u - hi) < np.abs(u - out), hi, out)  # ties go to the smaller |u|
 
     def commands(self, z, n: int = 3) -> np.ndarray:
         """Ascending candidate speeds (..., n) at altitudes z (module docstring)."""
@@ -80,8 +80,9 @@ class Symmetric(_Base):
     """|u| <= u_max_mps at every altitude (the seed paper's bound); ``discrete``: {-u_max, 0, u_max}."""
 
     def __init__(self, u_max_mps: float = 1.0, discrete: bool = False) -> None:
-        if isinstance(u_max_mps, bool) or not (isinstance(u_max_mps, (int, float)) and np.isfinite(u_max_mps)
-                                                and u_max_mps > 0):
+        if isinstance(u_max_mps, bool) or not (
+            isinstance(u_max_mps, (int, float)) and np.isfinite(u_max_mps) and u_max_mps > 0
+        ):
             raise ActuatorError(f"scenario.actuator.u_max_mps={u_max_mps!r}: must be a positive number")
         self.u_max_mps = float(u_max_mps)
         self.u_max = self.u_max_mps
@@ -113,16 +114,20 @@ def read_rate_table(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
     file = resolve_path(path)
     key = "scenario.actuator.path"
     if not file.is_file():
-        raise ActuatorError(f"{key}={str(path)!r}: no such file (give an absolute path or one relative to the "
-                            f"repository root, e.g. {DEFAULT_TABLE})")
+        raise ActuatorError(
+            f"{key}={str(path)!r}: no such file (give an absolute path or one relative to the "
+            f"repository root, e.g. {DEFAULT_TABLE})"
+        )
     try:
         df = pd.read_csv(file, comment="#")
     except Exception as exc:
         raise ActuatorError(f"{key}={str(file)!r}: not a readable CSV ({exc})") from exc
     missing = [c for c in ("altitude_km", "climb_mps", "sink_mps") if c not in df.columns]
     if missing:
-        raise ActuatorError(f"{key}={str(file)!r}: missing column(s) {', '.join(missing)} "
-                            f"(needs altitude_km, climb_mps, sink_mps; has {', '.join(map(str, df.columns))})")
+        raise ActuatorError(
+            f"{key}={str(file)!r}: missing column(s) {', '.join(missing)} "
+            f"(needs altitude_km, climb_mps, sink_mps; has {', '.join(map(str, df.columns))})"
+        )
     try:
         arr = df[["altitude_km", "climb_mps", "sink_mps"]].to_numpy(float)
     except ValueError as exc:
@@ -140,8 +145,9 @@ def read_rate_table(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
 class RateTable(_Base):
     """Climb/sink limits interpolated in altitude from a CSV table (module docstring)."""
 
-    def __init__(self, path: str = DEFAULT_TABLE, discrete: bool = False, scale: float = 1.0,
-                 tolerance_km: float = 0.0) -> None:
+    def __init__(
+        self, path: str = DEFAULT_TABLE, discrete: bool = False, scale: float = 1.0, tolerance_km: float = 0.0
+    ) -> None:
         if isinstance(scale, bool) or not (isinstance(scale, (int, float)) and np.isfinite(scale) and scale > 0):
             raise ActuatorError(f"scenario.actuator.scale={scale!r}: must be a positive number")
         if not (isinstance(tolerance_km, (int, float)) and tolerance_km >= 0):
@@ -173,7 +179,8 @@ class RateTable(_Base):
                 f"scenario.actuator.path={str(self.file_)!r}: the rate table covers altitudes "
                 f"[{lo / KM:g}, {hi / KM:g}] km, not the scenario's altitude band [{z_lo / KM:g}, {z_hi / KM:g}] km; "
                 f"set scenario.alt_min_km/alt_max_km inside the table (and start_alt_km), or give a table "
-                f"that covers the band")
+                f"that covers the band"
+            )
 
     def __repr__(self) -> str:
         return f"RateTable(path={self.path!r}, discrete={self.discrete}, scale={self.scale:g})"

@@ -36,8 +36,10 @@ def exit_message(stats: dict[str, float]) -> str | None:
     if stats["outside"] <= 0.0:
         return None
     faces = ", ".join(f"{f} {100 * stats[f]:.1f} %" for f in FACES if stats[f] > 0)
-    return (f"the agent was outside the data box {100 * stats['outside']:.1f} % of the time (past the face: {faces}); "
-            "there the wind is the box face's, clamped: enlarge the data domain (e.g. data.area) or shorten the run")
+    return (
+        f"the agent was outside the data box {100 * stats['outside']:.1f} % of the time (past the face: {faces}); "
+        "there the wind is the box face's, clamped: enlarge the data domain (e.g. data.area) or shorten the run"
+    )
 
 
 def log_domain_exit(x: np.ndarray, grid) -> dict[str, float]:

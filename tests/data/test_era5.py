@@ -18,8 +18,11 @@ from romexp.data.grid import Grid
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("era5")
-    return {"current": write_era5(d / "current.nc", "current"), "legacy": write_era5(d / "legacy.nc", "legacy"),
-            "folder": d}
+    return {
+        "current": write_era5(d / "current.nc", "current"),
+        "legacy": write_era5(d / "legacy.nc", "legacy"),
+        "folder": d,
+    }
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +41,7 @@ def test_both_layouts_read_to_the_same_contract_dataset(files, current):
         for c in ("time", "segment", "pressure"):
             np.testing.assert_array_equal(a[c].values, b[c].values)
         np.testing.assert_allclose(a["z"].values, b["z"].values, rtol=1e-12)
-        for c in ("x", "y"):   # legacy lat/lon are float32
+        for c in ("x", "y"):  # legacy lat/lon are float32
             np.testing.assert_allclose(a[c].values, b[c].values, atol=1.0)
         for v in ("u", "v", "w"):
             np.testing.assert_allclose(a[v].values, b[v].values, rtol=0, atol=1e-9)
@@ -57,11 +60,11 @@ def test_packing_is_decoded(files, current):
         assert raw.dtype == np.int16 and "scale_factor" in raw.ncattrs()
         scale = float(raw.scale_factor)
     truth = fields()
-    u_true = truth["u"][:12]                       # train: first two days; (time, level asc, lat desc, lon)
+    u_true = truth["u"][:12]  # train: first two days; (time, level asc, lat desc, lon)
     # contract order: z up = pressure down = levels (10, 30, 70, 125) reversed; y north = lat reversed
     u_true = u_true[:, ::-1, ::-1, :]
     np.testing.assert_allclose(current.train["u"].values, u_true, rtol=0, atol=scale)
-    assert np.abs(current.train["u"].values - u_true).max() > 0      # really quantized, really decoded
+    assert np.abs(current.train["u"].values - u_true).max() > 0  # really quantized, really decoded
 
 
 def test_known_point_lands_at_known_xy(current):
@@ -76,8 +79,9 @@ def test_known_point_lands_at_known_xy(current):
     # the value at (50 N, 80 W, 10 hPa, first hour) is the file's
     truth = fields()
     top = list(LEVELS).index(10)
-    np.testing.assert_allclose(ds["u"].values[0, -1, iy, ix], truth["u"][0, top, LAT.index(50.0), LON.index(-80.0)],
-                               atol=1e-2)
+    np.testing.assert_allclose(
+        ds["u"].values[0, -1, iy, ix], truth["u"][0, top, LAT.index(50.0), LON.index(-80.0)], atol=1e-2
+    )
     assert "equirectangular" in ds.attrs["projection"]
 
 
@@ -90,8 +94,8 @@ def test_altitude_from_geopotential(current):
 
 
 def test_standard_atmosphere_fallback(tmp_path):
-    assert standard_atmosphere_altitude([10000.0])[0] == pytest.approx(16_180.0, abs=5.0)   # 100 hPa
-    assert standard_atmosphere_altitude([1000.0])[0] == pytest.approx(31_055.0, abs=10.0)   # 10 hPa
+    assert standard_atmosphere_altitude([10000.0])[0] == pytest.approx(16_180.0, abs=5.0)  # 100 hPa
+    assert standard_atmosphere_altitude([1000.0])[0] == pytest.approx(31_055.0, abs=10.0)  # 10 hPa
     assert standard_atmosphere_altitude([22632.06])[0] == pytest.approx(11_000.0, abs=0.1)
     f = write_era5(tmp_path / "noz.nc", levels=(10, 100, 125), variables=("u", "v", "w", "t"))
     ds = ERA5Source(str(f)).load().train
@@ -123,7 +127,7 @@ def test_derivatives_exact_for_linear_fields_on_the_nonuniform_grid(current):
     np.testing.assert_allclose(g.diff(f, "z"), 2e-3, rtol=1e-10)
     np.testing.assert_allclose(g.diff(f, "y"), -5e-5, rtol=1e-10)
     np.testing.assert_allclose(g.diff(f, "x"), 7e-5, rtol=1e-10)
-    np.testing.assert_allclose(g.diff(1e-7 * Z**2, "z"), 2e-7 * Z, rtol=1e-9)   # and quadratics
+    np.testing.assert_allclose(g.diff(1e-7 * Z**2, "z"), 2e-7 * Z, rtol=1e-9)  # and quadratics
     assert not g.is_spectral("z") and not g.periodic
 
 
@@ -132,7 +136,7 @@ def test_segments_follow_the_days(files, current):
     assert [s.stop - s.start for s in segments(tr)] == [len(HOURS), len(HOURS)]
     np.testing.assert_array_equal(tr["segment"].values, [0] * 6 + [1] * 6)
     assert len(segments(te)) == 1 and te["time"].values[0] == 0.0
-    assert tr["time"].values[6] == 7 * 86400.0          # 2023-01-17 00 UTC is 7 days after 01-10 00 UTC
+    assert tr["time"].values[6] == 7 * 86400.0  # 2023-01-17 00 UTC is 7 days after 01-10 00 UTC
     assert current.dt_s == 3600.0
     # one file per day, given as a glob, gives the same spans
     days = write_days(files["folder"] / "days", DATES)
@@ -148,7 +152,7 @@ def test_vertical_wind_converted_with_temperature(current):
     w = -truth["w"] * R_D * truth["t"] / (p * G0)
     w = w[:12, ::-1, ::-1, :]
     np.testing.assert_allclose(current.train["w"].values, w, rtol=2e-3, atol=2e-5)
-    assert 1e-3 < np.abs(current.train["w"].values).max() < 0.1        # cm/s, not Pa/s
+    assert 1e-3 < np.abs(current.train["w"].values).max() < 0.1  # cm/s, not Pa/s
 
 
 def test_vertical_wind_dropped_without_temperature(tmp_path, caplog):
@@ -160,8 +164,14 @@ def test_vertical_wind_dropped_without_temperature(tmp_path, caplog):
 
 
 def test_subsetting_and_split_by_dates(files):
-    src = ERA5Source(str(files["current"]), area=[49.5, -81.5, 48.5, -80.5], levels_hpa=[125, 30, 10],
-                     hours=[0, 1, 2, 3], train_dates=["2023-01-10", "2023-02-03"], test_dates=["2023-01-17"])
+    src = ERA5Source(
+        str(files["current"]),
+        area=[49.5, -81.5, 48.5, -80.5],
+        levels_hpa=[125, 30, 10],
+        hours=[0, 1, 2, 3],
+        train_dates=["2023-01-10", "2023-02-03"],
+        test_dates=["2023-01-17"],
+    )
     d = src.load()
     assert d.train.sizes == {"time": 8, "z": 3, "y": 3, "x": 3}
     np.testing.assert_array_equal(d.train["lat"].values, [48.5, 49.0, 49.5])
@@ -174,7 +184,7 @@ def test_subsetting_and_split_by_dates(files):
 
 
 def test_paper_area_on_a_global_0_360_file(tmp_path):
-    lon = tuple(np.arange(276.0, 282.01, 0.5))      # 84 W .. 78 W as 0..360
+    lon = tuple(np.arange(276.0, 282.01, 0.5))  # 84 W .. 78 W as 0..360
     lat = tuple(np.arange(51.0, 46.99, -0.5))
     f = write_era5(tmp_path / "g.nc", lat=lat, lon=lon)
     d = ERA5Source(str(f), area=[50, -82, 48, -80]).load()
@@ -183,6 +193,7 @@ def test_paper_area_on_a_global_0_360_file(tmp_path):
 
 
 # -- bad data -----------------------------------------------------------------------------------
+
 
 def _swap_lat(ds):
     lat = ds["latitude"].values.copy()
@@ -199,26 +210,66 @@ def _units(var, units):
     def f(ds):
         ds[var].attrs["units"] = units
         return ds
+
     return f
 
 
-@pytest.mark.parametrize("kw, src_kw, pattern", [
-    (dict(variables=("u", "w", "t", "z")), {}, r"bad\.nc: variable 'v': missing \(the file has \['t', 'u', 'w', 'z'\]\)"),
-    (dict(mutate=_nan, pack=False), {}, r"bad\.nc: variable 'u': has 1 NaN or missing value\(s\) in the selected "
-                                        r"domain \(first at time 2023-01-10T02:00, 70 hPa, lat 48\.5, lon -82\)"),
-    (dict(mutate=_nan, pack=True), {}, r"bad\.nc: variable 'u': has 1 NaN"),
-    (dict(mutate=_swap_lat), {}, r"bad\.nc: variable 'latitude': coordinate is not monotonic \(index 1: 49\.0 then 49\.5\)"),
-    (dict(dates=("2023-01-10",), hours=(5,)), {}, r"bad\.nc: variable 'valid_time': a single time step \(2023-01-10T05:00\)"),
-    ({}, dict(check_radius_km=80.0), r"bad\.nc: variable 'longitude': the domain .* is 146 km x 222 km: its half-width "
-                                     r"73 km is not larger than scenario\.radius_km=80"),
-    (dict(mutate=_units("pressure_level", "K")), {}, r"bad\.nc: variable 'pressure_level': pressure coordinate has "
-                                                      r"units 'K'; expected hPa \(millibars\) or Pa"),
-    (dict(mutate=_units("u", "km h**-1")), {}, r"bad\.nc: variable 'u': has units 'km h\*\*-1'; expected"),
-    ({}, dict(levels_hpa=[10, 20, 30]), r"bad\.nc: variable 'pressure_level': pressure level 20 hPa requested by "
-                                    r"data\.levels_hpa is not in the file"),
-    ({}, dict(check_altitudes_km=[None, 34.0]), r"bad\.nc: variable 'pressure_level': .* the scenario's altitude 34 km is outside"),
-    ({}, dict(test_dates=["2023-05-01"]), r"bad\.nc: variable 'time': data\.test_dates \['2023-05-01'\] not in the files"),
-])
+@pytest.mark.parametrize(
+    "kw, src_kw, pattern",
+    [
+        (
+            dict(variables=("u", "w", "t", "z")),
+            {},
+            r"bad\.nc: variable 'v': missing \(the file has \['t', 'u', 'w', 'z'\]\)",
+        ),
+        (
+            dict(mutate=_nan, pack=False),
+            {},
+            r"bad\.nc: variable 'u': has 1 NaN or missing value\(s\) in the selected "
+            r"domain \(first at time 2023-01-10T02:00, 70 hPa, lat 48\.5, lon -82\)",
+        ),
+        (dict(mutate=_nan, pack=True), {}, r"bad\.nc: variable 'u': has 1 NaN"),
+        (
+            dict(mutate=_swap_lat),
+            {},
+            r"bad\.nc: variable 'latitude': coordinate is not monotonic \(index 1: 49\.0 then 49\.5\)",
+        ),
+        (
+            dict(dates=("2023-01-10",), hours=(5,)),
+            {},
+            r"bad\.nc: variable 'valid_time': a single time step \(2023-01-10T05:00\)",
+        ),
+        (
+            {},
+            dict(check_radius_km=80.0),
+            r"bad\.nc: variable 'longitude': the domain .* is 146 km x 222 km: its half-width "
+            r"73 km is not larger than scenario\.radius_km=80",
+        ),
+        (
+            dict(mutate=_units("pressure_level", "K")),
+            {},
+            r"bad\.nc: variable 'pressure_level': pressure coordinate has "
+            r"units 'K'; expected hPa \(millibars\) or Pa",
+        ),
+        (dict(mutate=_units("u", "km h**-1")), {}, r"bad\.nc: variable 'u': has units 'km h\*\*-1'; expected"),
+        (
+            {},
+            dict(levels_hpa=[10, 20, 30]),
+            r"bad\.nc: variable 'pressure_level': pressure level 20 hPa requested by "
+            r"data\.levels_hpa is not in the file",
+        ),
+        (
+            {},
+            dict(check_altitudes_km=[None, 34.0]),
+            r"bad\.nc: variable 'pressure_level': .* the scenario's altitude 34 km is outside",
+        ),
+        (
+            {},
+            dict(test_dates=["2023-05-01"]),
+            r"bad\.nc: variable 'time': data\.test_dates \['2023-05-01'\] not in the files",
+        ),
+    ],
+)
 def test_bad_data_gives_a_clear_error(tmp_path, kw, src_kw, pattern):
     f = write_era5(tmp_path / "bad.nc", **kw)
     with pytest.raises(ERA5Error, match=pattern) as info:
@@ -229,6 +280,7 @@ def test_bad_data_gives_a_clear_error(tmp_path, kw, src_kw, pattern):
 def test_pressure_in_pa_is_converted(tmp_path):
     def to_pa(ds):
         return ds.assign_coords(pressure_level=("pressure_level", ds["pressure_level"].values * 100.0, {"units": "Pa"}))
+
     d = ERA5Source(str(write_era5(tmp_path / "pa.nc", mutate=to_pa))).load()
     np.testing.assert_array_equal(d.train["pressure"].values, [12500.0, 7000.0, 3000.0, 1000.0])
 
@@ -253,6 +305,7 @@ def test_files_errors(tmp_path):
 
 # -- the whole pipeline on an ERA5-format file -------------------------------------------------
 
+
 def test_closed_loop_on_an_era5_file(files):
     from romexp.estimators.ekf import EKFEstimator
     from romexp.planners import SQPPlanner
@@ -262,7 +315,7 @@ def test_closed_loop_on_an_era5_file(files):
     data = ERA5Source(str(files["current"]), check_radius_km=30.0, check_altitudes_km=[22.0]).load()
     model = PODGalerkin(n_modes=4).fit(data.train)
     assert model.basis_.components == ("u", "v", "w")
-    np.testing.assert_array_equal(model.viscosity_, [5e3, 5e3, 1.0])         # from the source's attributes
+    np.testing.assert_array_equal(model.viscosity_, [5e3, 5e3, 1.0])  # from the source's attributes
     sc = Scenario(duration_h=1.0, dt_min=10.0, radius_km=30.0, start_alt_km=22.0, n_sensors=3)
     res = run_closed_loop(data, model, EKFEstimator(), SQPPlanner(horizon_h=1.0, n_starts=1, max_iter=10), sc)
     assert res.x.shape == (7, 3) and np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.field_rmse))
@@ -271,7 +324,7 @@ def test_closed_loop_on_an_era5_file(files):
     z_lo, z_hi = data.train["z"].values[[0, -1]]
     assert np.all((res.x[:, 2] >= z_lo - 1e-6) & (res.x[:, 2] <= z_hi + 1e-6))
     drift = np.linalg.norm(res.x[-1, :2] - res.x[0, :2])
-    assert 10e3 < drift < 150e3                  # one hour in a 10-30 m/s stratospheric wind
+    assert 10e3 < drift < 150e3  # one hour in a 10-30 m/s stratospheric wind
 
 
 def _compose(overrides):
@@ -287,8 +340,10 @@ def _compose(overrides):
 def test_data_era5_without_paths_is_a_clear_config_error():
     from romexp.experiment import ConfigError, build
 
-    cfg = _compose(["data=era5", "~planner", "tracking=none"])   # data is built first
-    with pytest.raises(ConfigError, match=r"^data \(romexp\.data\.era5\.ERA5Source\): Missing mandatory value: data\.paths"):
+    cfg = _compose(["data=era5", "~planner", "tracking=none"])  # data is built first
+    with pytest.raises(
+        ConfigError, match=r"^data \(romexp\.data\.era5\.ERA5Source\): Missing mandatory value: data\.paths"
+    ):
         build(cfg)
 
 
@@ -297,8 +352,13 @@ def test_paper_preset(tmp_path):
 
     from romexp.data.era5 import PAPER_AREA, PAPER_LEVELS_HPA
 
-    f = write_era5(tmp_path / "paper.nc", levels=PAPER_LEVELS_HPA, lat=tuple(np.arange(50.0, 47.99, -0.25)),
-                   lon=tuple(np.arange(-82.0, -79.99, 0.25)), hours=tuple(range(4)))
+    f = write_era5(
+        tmp_path / "paper.nc",
+        levels=PAPER_LEVELS_HPA,
+        lat=tuple(np.arange(50.0, 47.99, -0.25)),
+        lon=tuple(np.arange(-82.0, -79.99, 0.25)),
+        hours=tuple(range(4)),
+    )
     cfg = _compose(["+experiment=paper_era5", f"data.paths={f}", "~planner", "tracking=none"])
     src = instantiate(cfg.data, _convert_="all")
     sc = instantiate(cfg.scenario, _convert_="all")
@@ -308,7 +368,7 @@ def test_paper_preset(tmp_path):
     data = src.load()
     assert data.train.sizes == {"time": 8, "z": 7, "y": 9, "x": 9}
     g = Grid.from_dataset(data.train)
-    sc.check_domain(g)                                   # start, target, sensors inside the 146 km x 222 km box
+    sc.check_domain(g)  # start, target, sensors inside the 146 km x 222 km box
     assert np.ptp(g.x) / 1e3 == pytest.approx(145.9, abs=0.1) and np.ptp(g.y) / 1e3 == pytest.approx(222.4, abs=0.1)
     assert np.linalg.norm(sc.start(g)[:2] - sc.target()) > sc.radius_km * 1e3
     assert len(sc.sensor_positions(g)) + 1 == 8
@@ -316,10 +376,11 @@ def test_paper_preset(tmp_path):
 
 def test_legacy_expver_dimension_is_merged(tmp_path, files):
     def split_expver(ds):
-        late = ds["time"] >= ds["time"].values[9]           # ERA5T (expver 5) for the last times
+        late = ds["time"] >= ds["time"].values[9]  # ERA5T (expver 5) for the last times
         era5 = ds.where(~late)
         era5t = ds.where(late)
         return xr.concat([era5, era5t], dim=xr.DataArray([1, 5], dims="expver", name="expver"))
+
     f = write_era5(tmp_path / "expver.nc", "legacy", mutate=split_expver)
     with netCDF4.Dataset(f) as nc:
         assert "expver" in nc.dimensions

@@ -15,13 +15,15 @@ def test_paper_request():
     req = dl.build_request(["2023-03-09", "2023-03-01"])
     assert req == {
         "product_type": ["reanalysis"],
-        "variable": ["u_component_of_wind", "v_component_of_wind", "vertical_velocity", "temperature",
-                     "geopotential"],
-        "year": ["2023"], "month": ["03"], "day": ["01", "09"],
+        "variable": ["u_component_of_wind", "v_component_of_wind", "vertical_velocity", "temperature", "geopotential"],
+        "year": ["2023"],
+        "month": ["03"],
+        "day": ["01", "09"],
         "time": [f"{h:02d}:00" for h in range(24)],
         "pressure_level": ["10", "20", "30", "50", "70", "100", "125"],
         "area": [50.0, -82.0, 48.0, -80.0],
-        "data_format": "netcdf", "download_format": "unarchived",
+        "data_format": "netcdf",
+        "download_format": "unarchived",
     }
 
 
@@ -49,12 +51,13 @@ def test_random_days_reproducible():
 
 
 def test_dry_run_prints_the_requests(capsys, tmp_path):
-    assert dl.main(["--days", "2023-01-05", "2023-02-07", "--hours", "0-2", "--out", str(tmp_path),
-                    "--dry-run"]) == 0
+    assert dl.main(["--days", "2023-01-05", "2023-02-07", "--hours", "0-2", "--out", str(tmp_path), "--dry-run"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["dataset"] == "reanalysis-era5-pressure-levels"
-    assert [r["target"] for r in out["requests"]] == [str(tmp_path / "era5_2023-01.nc"),
-                                                      str(tmp_path / "era5_2023-02.nc")]
+    assert [r["target"] for r in out["requests"]] == [
+        str(tmp_path / "era5_2023-01.nc"),
+        str(tmp_path / "era5_2023-02.nc"),
+    ]
     assert out["requests"][1]["request"]["time"] == ["00:00", "01:00", "02:00"]
     assert not any(tmp_path.iterdir())
 
@@ -68,7 +71,7 @@ def no_credentials(monkeypatch, tmp_path):
 
 
 def test_fails_at_once_without_cdsapi(no_credentials, monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "cdsapi", None)       # import cdsapi -> ImportError
+    monkeypatch.setitem(sys.modules, "cdsapi", None)  # import cdsapi -> ImportError
     assert dl.main(["--days", "2023-01-05", "--out", str(no_credentials / "out")]) == 2
     err = capsys.readouterr().err
     assert "cdsapi is not installed" in err and "romexp[era5]" in err
@@ -102,8 +105,9 @@ def test_fails_at_once_without_credentials(no_credentials, fake_cdsapi, capsys):
 def test_fails_at_once_without_network(no_credentials, fake_cdsapi, monkeypatch, capsys):
     (no_credentials / ".cdsapirc").write_text("url: https://cds.invalid/api\nkey: abc\n")
 
-    def refuse(addr, timeout=None):                      # no network, and the test never uses it
+    def refuse(addr, timeout=None):  # no network, and the test never uses it
         raise OSError("[Errno 101] Network is unreachable")
+
     monkeypatch.setattr(dl.socket, "create_connection", refuse)
     assert dl.main(["--days", "2023-01-05", "--out", str(no_credentials / "out")]) == 2
     assert "cannot reach cds.invalid:443" in capsys.readouterr().err

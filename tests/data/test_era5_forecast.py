@@ -17,6 +17,7 @@ def _offset(du, issue=None):
         if issue is not None:
             ds.attrs["issue_time"] = issue
         return ds
+
     return f
 
 
@@ -26,9 +27,16 @@ def pair(tmp_path_factory):
     truth = write_era5(d / "truth.nc", pack=False)
     # one forecast file per day: days 1 and 2 issued at their 00 UTC (no issue recorded), day 3 issued
     # the evening before (recorded in the file)
-    fcs = [write_era5(d / f"fc_{day}.nc", dates=(day,), seed=0, pack=False,
-                      mutate=_offset(0.5 * (i + 1), f"{np.datetime64(day) - 1}T18:00" if i == 2 else None))
-           for i, day in enumerate(DATES)]
+    fcs = [
+        write_era5(
+            d / f"fc_{day}.nc",
+            dates=(day,),
+            seed=0,
+            pack=False,
+            mutate=_offset(0.5 * (i + 1), f"{np.datetime64(day) - 1}T18:00" if i == 2 else None),
+        )
+        for i, day in enumerate(DATES)
+    ]
     return truth, fcs, d
 
 
@@ -56,7 +64,9 @@ def test_forecast_paired_by_valid_time(pair):
 def test_forecast_without_w_when_w_is_used(pair, tmp_path):
     truth, _, _ = pair
     f = write_era5(tmp_path / "fuv.nc", variables=("u", "v"))
-    with pytest.raises(ERA5Error, match=r"fuv\.nc: variable 'w': missing from the forecast .*data\.vertical_wind=false"):
+    with pytest.raises(
+        ERA5Error, match=r"fuv\.nc: variable 'w': missing from the forecast .*data\.vertical_wind=false"
+    ):
         ERA5Source(str(truth), forecast_paths=str(f)).load()
     data = ERA5Source(str(truth), forecast_paths=str(f), vertical_wind=False).load()
     assert "forecast_w" not in data.test and "w" not in data.test
@@ -66,15 +76,21 @@ def test_forecast_without_w_when_w_is_used(pair, tmp_path):
 def test_forecast_on_another_grid_or_times_is_refused(pair, tmp_path):
     truth, _, _ = pair
     shifted = write_era5(tmp_path / "shifted.nc", lat=(50.25, 49.75, 49.25, 48.75, 48.25))
-    with pytest.raises(ERA5Error, match=r"shifted\.nc: variable 'latitude': forecast on another grid: latitude "
-                                        r"\[48\.25, .*\] vs the truth's \[48\.0, .*truth\.nc"):
+    with pytest.raises(
+        ERA5Error,
+        match=r"shifted\.nc: variable 'latitude': forecast on another grid: latitude "
+        r"\[48\.25, .*\] vs the truth's \[48\.0, .*truth\.nc",
+    ):
         ERA5Source(str(truth), forecast_paths=str(shifted)).load()
     levels = write_era5(tmp_path / "levels.nc", levels=(10, 30, 50, 70, 125))
     with pytest.raises(ERA5Error, match=r"levels\.nc: variable 'level': forecast on another grid: level"):
         ERA5Source(str(truth), forecast_paths=str(levels)).load()
     short = write_era5(tmp_path / "short.nc", hours=(0, 1, 2, 3, 4))
-    with pytest.raises(ERA5Error, match=r"short\.nc: variable 'time': forecast does not cover 2023-01-10 05:00 of "
-                                        r"the train span .*forecast files cover 2023-01-10 00:00 to 2023-02-03 04:00"):
+    with pytest.raises(
+        ERA5Error,
+        match=r"short\.nc: variable 'time': forecast does not cover 2023-01-10 05:00 of "
+        r"the train span .*forecast files cover 2023-01-10 00:00 to 2023-02-03 04:00",
+    ):
         ERA5Source(str(truth), forecast_paths=str(short)).load()
     two_days = write_era5(tmp_path / "two.nc", dates=DATES[:2])
     with pytest.raises(ERA5Error, match=r"forecast does not cover 2023-02-03 00:00 of the test span"):

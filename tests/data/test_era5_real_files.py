@@ -17,6 +17,7 @@ def _to_gh(units):
         gh = ds["z"] / G0
         gh.attrs = {} if units is None else {"units": units, "long_name": "Geopotential height"}
         return ds.drop_vars("z").assign(gh=gh)
+
     return f
 
 
@@ -25,7 +26,7 @@ def test_geopotential_height_in_gpm_is_not_divided_by_g(tmp_path, units):
     f = write_era5(tmp_path / "gh.nc", mutate=_to_gh(units), pack=False)
     ds = ERA5Source(str(f), check_altitudes_km=[22.0]).load().train
     assert ds.attrs["altitude_source"] == "geopotential"
-    np.testing.assert_allclose(ds["z"].values, ISA_Z, atol=0.5)          # 16-31 km, not 1.6-3.1 km
+    np.testing.assert_allclose(ds["z"].values, ISA_Z, atol=0.5)  # 16-31 km, not 1.6-3.1 km
     # the geopotential (m2 s-2) of the same file is divided by g: the same altitudes
     ref = ERA5Source(str(write_era5(tmp_path / "z.nc", pack=False))).load().train
     np.testing.assert_allclose(ds["z"].values, ref["z"].values, rtol=1e-6)
@@ -33,7 +34,7 @@ def test_geopotential_height_in_gpm_is_not_divided_by_g(tmp_path, units):
 
 def _nan_w_aloft(ds):
     p = ds["pressure_level"].values
-    ds["w"].values[:, p < 100] = np.nan           # NaN above 100 hPa, as in GFS files
+    ds["w"].values[:, p < 100] = np.nan  # NaN above 100 hPa, as in GFS files
     return ds
 
 
@@ -60,23 +61,28 @@ def _single_time_files(folder, dates, hours):
     out = []
     for i, d in enumerate(dates):
         for h in hours:
+
             def one(ds, h=h):
-                return ds.isel(valid_time=h)                # keeps valid_time as a scalar coordinate
-            out.append(write_era5(folder / f"an_{d}_{h:02d}.nc", dates=(d,), hours=tuple(range(h + 1)),
-                                  seed=i, mutate=one))
+                return ds.isel(valid_time=h)  # keeps valid_time as a scalar coordinate
+
+            out.append(
+                write_era5(folder / f"an_{d}_{h:02d}.nc", dates=(d,), hours=tuple(range(h + 1)), seed=i, mutate=one)
+            )
     return out
 
 
 def test_scalar_valid_time_files_are_joined(tmp_path):
     files = _single_time_files(tmp_path / "an", DATES[:2], (0, 1, 2))
     import xarray as xr
+
     with xr.open_dataset(files[0]) as raw:
         assert raw["valid_time"].ndim == 0 and "valid_time" not in raw.dims
     data = ERA5Source(files).load()
     assert data.train.sizes["time"] == 3 and data.test.sizes["time"] == 3
     np.testing.assert_array_equal(data.train["time"].values, [0.0, 3600.0, 7200.0])
-    np.testing.assert_allclose(data.test["u"].values[2], fields(dates=(DATES[1],), seed=1)["u"][2, ::-1, ::-1],
-                               atol=2e-3)
+    np.testing.assert_allclose(
+        data.test["u"].values[2], fields(dates=(DATES[1],), seed=1)["u"][2, ::-1, ::-1], atol=2e-3
+    )
 
 
 def test_one_analysis_as_a_steady_test_wind(tmp_path):
@@ -85,7 +91,7 @@ def test_one_analysis_as_a_steady_test_wind(tmp_path):
     data = ERA5Source([str(train), *map(str, an)], steady=True, check_duration_h=3.5).load()
     te = data.test
     assert te.attrs["steady"] == 1 and te.attrs["t0"] == f"{DATES[2]}T00:00:00"
-    np.testing.assert_array_equal(te["time"].values, [0.0, 3600.0, 7200.0, 10800.0, 12600.0])   # to 3.5 h
+    np.testing.assert_array_equal(te["time"].values, [0.0, 3600.0, 7200.0, 10800.0, 12600.0])  # to 3.5 h
     assert np.all(te["u"].values == te["u"].values[:1]) and data.train.sizes["time"] == 12
     np.testing.assert_allclose(te["u"].values[0], fields(dates=(DATES[2],), seed=0)["u"][0, ::-1, ::-1], atol=2e-3)
     # one time and nothing else: nothing to train on, one clear line
@@ -108,7 +114,7 @@ def test_oracle_planner_on_a_steady_test_field(tmp_path):
     model = Persistence(n_modes=2).fit(data.train)
     sc = Scenario(duration_h=2.0, dt_min=30.0, radius_km=30.0, start_alt_km=22.0)
     planner = OraclePlanner(horizon_h=1.0, n_starts=1, max_iter=10)
-    planner.setup(planning_context(model, sc, sc.horizon_steps(1.0), data.test))      # raised before
+    planner.setup(planning_context(model, sc, sc.horizon_steps(1.0), data.test))  # raised before
     truth = np.stack([data.test["u"].values[0], data.test["v"].values[0]])
     np.testing.assert_array_equal(planner.truth_basis_.reconstruct(planner.true_coeffs(900.0)[0]), truth)
     assert np.all(planner.true_coeffs(0.0) == 0.0)
@@ -128,14 +134,20 @@ def test_oracle_planner_on_a_steady_test_field(tmp_path):
 
 def test_two_points_per_axis_refused_before_the_model(tmp_path):
     f = write_era5(tmp_path / "box.nc")
-    with pytest.raises(ERA5Error, match=r"box\.nc: variable 'latitude': the area .* keeps 2 latitude point\(s\) .*"
-                                        r"at least 3 are needed .*widen data\.area"):
+    with pytest.raises(
+        ERA5Error,
+        match=r"box\.nc: variable 'latitude': the area .* keeps 2 latitude point\(s\) .*"
+        r"at least 3 are needed .*widen data\.area",
+    ):
         ERA5Source(str(f), area=[49.5, -82.0, 49.0, -80.0]).load()
     with pytest.raises(ERA5Error, match=r"data\.levels_hpa=\[10, 30\]: at least 3 distinct levels"):
         ERA5Source(str(f), levels_hpa=[10, 30])
     two = write_era5(tmp_path / "two.nc", levels=(10, 70))
-    with pytest.raises(ERA5Error, match=r"two\.nc: variable 'pressure_level': 2 pressure level\(s\) selected; at least "
-                                        r"3 are needed .*change data\.levels_hpa"):
+    with pytest.raises(
+        ERA5Error,
+        match=r"two\.nc: variable 'pressure_level': 2 pressure level\(s\) selected; at least "
+        r"3 are needed .*change data\.levels_hpa",
+    ):
         ERA5Source(str(two)).load()
     lon2 = write_era5(tmp_path / "lon2.nc", lon=(-81.5, -81.0))
     with pytest.raises(ERA5Error, match=r"lon2\.nc: variable 'longitude': 2 longitude\(s\) selected.*data\.area"):

@@ -11,8 +11,15 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
 from forecast_case import forecast_dataset  # noqa: E402
 
-from romexp.data.contract import (DatasetError, error_dataset, forecast_fields, has_forecast,  # noqa: E402
-                                  segments, stack_velocity, validate_dataset)
+from romexp.data.contract import (
+    DatasetError,
+    error_dataset,
+    forecast_fields,
+    has_forecast,  # noqa: E402
+    segments,
+    stack_velocity,
+    validate_dataset,
+)
 
 
 @pytest.fixture
@@ -41,14 +48,19 @@ def test_error_dataset_refines_existing_segments(ds):
     assert [(s.start, s.stop) for s in segments(e)] == [(0, 4), (4, 6), (6, 8), (8, 10)]
 
 
-@pytest.mark.parametrize("edit,match", [
-    (lambda d: d.drop_vars("forecast_v"), r"^bad: variable 'forecast_v' is missing"),
-    (lambda d: d.assign(forecast_u=d["forecast_u"].transpose("time", "x", "y", "z")),
-     r"^bad: variable 'forecast_u' has dims \('time', 'x', 'y', 'z'\)"),
-    (lambda d: d.assign(forecast_u=d["forecast_u"].isel(time=0)), r"^bad: variable 'forecast_u' has dims"),
-    (lambda d: d.assign(forecast_w=d["forecast_u"]), r"^bad: variable 'forecast_w' is present but 'w' is not"),
-    (lambda d: d.assign_attrs(forecast_issue_time="noon"), r"attribute 'forecast_issue_time'='noon'"),
-])
+@pytest.mark.parametrize(
+    "edit,match",
+    [
+        (lambda d: d.drop_vars("forecast_v"), r"^bad: variable 'forecast_v' is missing"),
+        (
+            lambda d: d.assign(forecast_u=d["forecast_u"].transpose("time", "x", "y", "z")),
+            r"^bad: variable 'forecast_u' has dims \('time', 'x', 'y', 'z'\)",
+        ),
+        (lambda d: d.assign(forecast_u=d["forecast_u"].isel(time=0)), r"^bad: variable 'forecast_u' has dims"),
+        (lambda d: d.assign(forecast_w=d["forecast_u"]), r"^bad: variable 'forecast_w' is present but 'w' is not"),
+        (lambda d: d.assign_attrs(forecast_issue_time="noon"), r"attribute 'forecast_issue_time'='noon'"),
+    ],
+)
 def test_bad_forecast_is_one_clear_line(ds, edit, match):
     with pytest.raises(DatasetError, match=match) as e:
         validate_dataset(edit(ds), "bad")

@@ -22,15 +22,17 @@ def grib(tmp_path_factory):
 
 def test_grib_analyses_read_like_netcdf(grib, tmp_path):
     data = ERA5Source([str(p) for p in grib], check_altitudes_km=[22.0]).load()
-    nc = [write_era5(tmp_path / "a.nc", dates=DATES[:1], hours=H3, pack=False, seed=0),
-          write_era5(tmp_path / "b.nc", dates=DATES[1:2], hours=H3, pack=False, seed=1)]
+    nc = [
+        write_era5(tmp_path / "a.nc", dates=DATES[:1], hours=H3, pack=False, seed=0),
+        write_era5(tmp_path / "b.nc", dates=DATES[1:2], hours=H3, pack=False, seed=1),
+    ]
     ref = ERA5Source([str(p) for p in nc]).load()
     for span in ("train", "test"):
         a, b = getattr(data, span), getattr(ref, span)
         assert a.sizes == b.sizes == {"time": len(H3), "z": len(LEVELS), "y": 5, "x": 5}
         for v in ("u", "v", "w"):
             np.testing.assert_allclose(a[v].values, b[v].values, atol=1e-4 * max(1.0, np.abs(b[v].values).max()))
-        np.testing.assert_allclose(a["x"].values, b["x"].values, atol=1e-6)       # 278..280 E -> -82..-80
+        np.testing.assert_allclose(a["x"].values, b["x"].values, atol=1e-6)  # 278..280 E -> -82..-80
         np.testing.assert_array_equal(a["time"].values, b["time"].values)
     # gh (gpm) in GRIB: altitudes from the geopotential height, not divided by g again
     alt = standard_atmosphere_altitude(np.array(sorted(LEVELS, reverse=True)) * 100.0) + Z_OFFSET_M
@@ -40,7 +42,9 @@ def test_grib_analyses_read_like_netcdf(grib, tmp_path):
 
 def test_grib_forecast_with_lead_steps_as_forecast_paths(grib, tmp_path):
     fc = write_grib(tmp_path / "fc.grib2", dates=DATES[1:2], hours=H3, seed=1, issue=f"{DATES[1]}T00", offset_mps=1.5)
-    prev = write_grib(tmp_path / "fc0.grib2", dates=DATES[:1], hours=H3, seed=0, issue=f"{DATES[0]}T00", offset_mps=-0.5)
+    prev = write_grib(
+        tmp_path / "fc0.grib2", dates=DATES[:1], hours=H3, seed=0, issue=f"{DATES[0]}T00", offset_mps=-0.5
+    )
     data = ERA5Source([str(p) for p in grib], forecast_paths=[str(prev), str(fc)]).load()
     te, tr = data.test, data.train
     np.testing.assert_allclose(te["forecast_u"].values - te["u"].values, 1.5, atol=1e-3)

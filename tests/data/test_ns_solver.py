@@ -37,7 +37,7 @@ def test_grid_validation_and_dealiasing_mask():
     assert np.abs(g.kz[:, 0, 0][kept.any(axis=(1, 2))]).max() == 2
     assert np.abs(g.kx[0, 0, :][kept.any(axis=(0, 1))]).max() == 3
     with pytest.raises(ValueError, match="forcing k=3"):
-        ns.helical_forcing(3, 1.0, g)   # 3 >= nz/3: would be removed by dealiasing
+        ns.helical_forcing(3, 1.0, g)  # 3 >= nz/3: would be removed by dealiasing
     with pytest.raises(ValueError, match="positive integer"):
         ns.helical_forcing(1.5, 1.0, g)
 
@@ -46,7 +46,7 @@ def test_projection_is_idempotent_and_solenoidal():
     g = ns.make_grid(16, 12, 8)
     rng = np.random.default_rng(1)
     raw = g.fft(rng.standard_normal((3, *g.shape))) * g.dealias
-    assert np.abs(ns.divergence(g, raw)).max() > 1.0          # a random field is not solenoidal
+    assert np.abs(ns.divergence(g, raw)).max() > 1.0  # a random field is not solenoidal
     p = ns.project(g, raw)
     assert np.abs(ns.divergence(g, p)).max() < 1e-13
     np.testing.assert_allclose(ns.project(g, p), p, atol=1e-12)
@@ -69,18 +69,18 @@ def test_divergence_stays_at_roundoff_over_many_steps():
     for _ in range(300):
         uh = ns.rk4_step(uh, ns.cfl_dt(uh, g, nu), g, nu, fh)
     u = g.ifft(uh)
-    assert np.sqrt(np.mean(u**2)) > 0.1                              # still a live flow
+    assert np.sqrt(np.mean(u**2)) > 0.1  # still a live flow
     assert np.abs(ns.divergence(g, uh)).max() < 1e-12 * max(1.0, np.abs(u).max())
-    assert np.all(uh * (1 - g.dealias) == 0)                          # stays dealiased
+    assert np.all(uh * (1 - g.dealias) == 0)  # stays dealiased
 
 
 @pytest.mark.parametrize("plane", ["xy", "xz", "zy"])
 def test_taylor_green_2d_decays_at_exp_minus_2_nu_t(plane):
-    g = ns.make_grid(16, 12, 8)   # anisotropic grid: every axis pairing
+    g = ns.make_grid(16, 12, 8)  # anisotropic grid: every axis pairing
     nu, A = 0.1, 1.3
     u0 = ns.taylor_green(g, amplitude=A, kind="2d", plane=plane)
     uh = ns.prepare(g, u0)
-    np.testing.assert_allclose(g.ifft(uh), u0, atol=1e-13)       # exactly resolved, solenoidal
+    np.testing.assert_allclose(g.ifft(uh), u0, atol=1e-13)  # exactly resolved, solenoidal
     # its nonlinear term is a pure gradient: the RHS is exactly -2 nu u
     np.testing.assert_allclose(ns.ns_rhs(uh, g, nu), -2 * nu * uh, atol=1e-12)
     t_end = 2.0
@@ -105,7 +105,7 @@ def test_taylor_green_3d_initial_energy_decay_rate_is_6_nu():
     u, du = g.ifft(uh), g.ifft(rhs)
     dEdt = np.mean(np.sum(u * du, axis=0))
     assert dEdt == pytest.approx(-6 * nu * ns.kinetic_energy(g, uh), rel=1e-12)
-    assert np.abs(rhs + 3 * nu * uh).max() > 1e-3                    # the nonlinear term is active
+    assert np.abs(rhs + 3 * nu * uh).max() > 1e-3  # the nonlinear term is active
 
 
 def test_nonlinear_term_conserves_energy_and_matches_advection():
@@ -118,12 +118,13 @@ def test_nonlinear_term_conserves_energy_and_matches_advection():
     assert abs(np.mean(np.sum(u * n, axis=0))) < 1e-14 * np.mean(np.sum(n**2, axis=0)) ** 0.5
     # (b) n = P[-(u.grad)u]: solenoidal, and it differs from -(u.grad)u by a gradient
     grid = nondim_grid(g)
-    adv = np.stack([-(u[0] * grid.diff(u[i], "x") + u[1] * grid.diff(u[i], "y") + u[2] * grid.diff(u[i], "z"))
-                    for i in range(3)])
+    adv = np.stack(
+        [-(u[0] * grid.diff(u[i], "x") + u[1] * grid.diff(u[i], "y") + u[2] * grid.diff(u[i], "z")) for i in range(3)]
+    )
     r = g.fft(n - adv)
     assert np.abs(ns.divergence(g, n, spectral=False)).max() < 1e-12
     assert np.abs(g.ifft(ns.curl(g, r))).max() < 1e-11 * np.abs(adv).max()
-    assert np.abs(n - adv).max() > 1e-3 * np.abs(adv).max()           # pressure gradient is nonzero
+    assert np.abs(n - adv).max() > 1e-3 * np.abs(adv).max()  # pressure gradient is nonzero
 
 
 def test_helical_laminar_flow_is_a_steady_state():
@@ -135,7 +136,7 @@ def test_helical_laminar_flow_is_a_steady_state():
     fh = g.fft(ns.helical_forcing(k, F, g))
     scale = np.abs(fh).max()
     assert np.abs(ns.ns_rhs(uh, g, nu, fh)).max() < 1e-13 * scale
-    assert np.abs(ns.ns_rhs(uh, g, 2 * nu, fh)).max() > 0.1 * scale   # only the right amplitude
+    assert np.abs(ns.ns_rhs(uh, g, 2 * nu, fh)).max() > 0.1 * scale  # only the right amplitude
     after = ns.rk4_step(uh, 0.2, g, nu, fh)
     np.testing.assert_allclose(g.ifft(after), lam, atol=1e-12)
 

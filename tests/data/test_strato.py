@@ -17,8 +17,10 @@ from romexp.data.era5 import ERA5Error
 from romexp.data.strato import ENV_DIR, StratoSource, strato_dir
 
 REAL = strato_dir()
-needs_real = pytest.mark.skipif(not (REAL / "truth_20240101.nc").is_file(),
-                                reason=f"the strato data set is not at {REAL} (set ${ENV_DIR} to its folder)")
+needs_real = pytest.mark.skipif(
+    not (REAL / "truth_20240101.nc").is_file(),
+    reason=f"the strato data set is not at {REAL} (set ${ENV_DIR} to its folder)",
+)
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +43,7 @@ def test_real_episodes_shapes_pairing_and_segments(real):
     # pairing: the forecast and the truth at 2024-01-07 13:00, 70 hPa, 50.79 N, 79.46 W are the files'
     with xr.open_dataset(REAL / "forecast_20240107.nc") as f, xr.open_dataset(REAL / "truth_20240107.nc") as t:
         sel = dict(valid_time=np.datetime64("2024-01-07T13:00"), pressure_level=70.0)
-        fu, tu = f["u"].sel(**sel).values, t["u"].sel(**sel).values           # (lat north->south, lon)
+        fu, tu = f["u"].sel(**sel).values, t["u"].sel(**sel).values  # (lat north->south, lon)
         lat = f["latitude"].values
     iz = int(np.flatnonzero(te["pressure"].values == 7000.0)[0])
     iy = int(np.argmin(np.abs(te["lat"].values - lat[3])))
@@ -49,8 +51,10 @@ def test_real_episodes_shapes_pairing_and_segments(real):
     np.testing.assert_allclose(te["u"].values[13, iz, iy, 5], tu[3, 5], atol=1e-6)
     # the forecast error is about 1 m/s rms (README), not zero and not the wind itself
     for ds in (tr, te):
-        err = np.sqrt(np.mean((ds["forecast_u"].values - ds["u"].values) ** 2 +
-                              (ds["forecast_v"].values - ds["v"].values) ** 2) / 2)
+        err = np.sqrt(
+            np.mean((ds["forecast_u"].values - ds["u"].values) ** 2 + (ds["forecast_v"].values - ds["v"].values) ** 2)
+            / 2
+        )
         assert 0.7 < err < 1.4, err
     wind = np.sqrt(np.mean(te["u"].values ** 2 + te["v"].values ** 2) / 2)
     assert wind > 3 * err
@@ -62,8 +66,18 @@ def test_real_episodes_shapes_pairing_and_segments(real):
 @needs_real
 def test_default_split_and_the_preset(monkeypatch):
     train, test = StratoSource(str(REAL)).select()
-    assert train == ["2024-01-01", "2024-01-04", "2024-01-07", "2024-01-10", "2024-01-13",
-                                  "2024-01-16", "2024-01-19", "2024-01-22", "2024-01-25", "2024-01-28"]
+    assert train == [
+        "2024-01-01",
+        "2024-01-04",
+        "2024-01-07",
+        "2024-01-10",
+        "2024-01-13",
+        "2024-01-16",
+        "2024-01-19",
+        "2024-01-22",
+        "2024-01-25",
+        "2024-01-28",
+    ]
     assert test == "2024-01-31"
     from hydra import compose, initialize_config_dir
     from hydra.utils import instantiate
@@ -84,8 +98,14 @@ def _fake(folder: Path, dates=("2024-01-01", "2024-01-02", "2024-01-05")) -> Pat
     for i, d in enumerate(dates):
         tag, hours = d.replace("-", ""), tuple(range(24 if i == 0 else 3))
         write_era5(folder / f"truth_{tag}.nc", dates=(d,), hours=hours, seed=i, variables=("u", "v", "z"))
-        write_era5(folder / f"forecast_{tag}.nc", dates=(d,), hours=hours, seed=i, variables=("u", "v", "z"),
-                   mutate=lambda ds: ds.assign(u=ds["u"] + 1.0))
+        write_era5(
+            folder / f"forecast_{tag}.nc",
+            dates=(d,),
+            hours=hours,
+            seed=i,
+            variables=("u", "v", "z"),
+            mutate=lambda ds: ds.assign(u=ds["u"] + 1.0),
+        )
     return folder
 
 
@@ -93,7 +113,7 @@ def test_touching_episodes_stay_separate_segments(tmp_path):
     d = _fake(tmp_path / "s")
     data = StratoSource(str(d), train_episodes=[0, "20240102"], test_episode="2024-01-05").load()
     tr, te = data.train, data.test
-    np.testing.assert_array_equal(np.diff(tr["time"].values), 3600.0)        # no gap between the episodes ...
+    np.testing.assert_array_equal(np.diff(tr["time"].values), 3600.0)  # no gap between the episodes ...
     np.testing.assert_array_equal(tr["segment"].values, [0] * 24 + [1] * 3)  # ... and still two segments
     np.testing.assert_array_equal(tr["forecast_issue"].values, [0.0] * 24 + [86400.0] * 3)
     np.testing.assert_array_equal(te["time"].values, [0.0, 3600.0, 7200.0])
@@ -101,6 +121,7 @@ def test_touching_episodes_stay_separate_segments(tmp_path):
     np.testing.assert_allclose(te["forecast_u"].values - te["u"].values, 1.0, atol=1e-3)
     # the plain ERA5 source joins the same two files into one segment (days of one series)
     from romexp.data.era5 import ERA5Source
+
     era5 = ERA5Source([str(d / "truth_20240101.nc"), str(d / "truth_20240102.nc"), str(d / "truth_20240105.nc")]).load()
     np.testing.assert_array_equal(era5.train["segment"].values, [0] * 27)
 
@@ -109,8 +130,11 @@ def test_bad_strato_settings_are_one_clear_line(tmp_path, monkeypatch):
     d = _fake(tmp_path / "s")
     with pytest.raises(ERA5Error, match=r"data\.test_episode=0 \(2024-01-01\) is also a training episode"):
         StratoSource(str(d), train_episodes=[0, 1], test_episode=0).select()
-    with pytest.raises(ERA5Error, match=r"data\.test_episode='2023-01-01': no episode of that date; the episodes "
-                                        r"start on 2024-01-01, 2024-01-02, 2024-01-05"):
+    with pytest.raises(
+        ERA5Error,
+        match=r"data\.test_episode='2023-01-01': no episode of that date; the episodes "
+        r"start on 2024-01-01, 2024-01-02, 2024-01-05",
+    ):
         StratoSource(str(d), test_episode="2023-01-01").select()
     with pytest.raises(ERA5Error, match=r"data\.test_episode=7: episode index out of range 0\.\.2"):
         StratoSource(str(d), test_episode=7).select()
@@ -120,5 +144,7 @@ def test_bad_strato_settings_are_one_clear_line(tmp_path, monkeypatch):
     with pytest.raises(ERA5Error, match=r"elsewhere \(\$ROMEXP_STRATO_DIR\) is not a directory"):
         StratoSource().select()
     (d / "forecast_20240105.nc").unlink()
-    with pytest.raises(ERA5Error, match=r"truth_20240105\.nc: episode 20240105 has no forecast file forecast_20240105\.nc"):
+    with pytest.raises(
+        ERA5Error, match=r"truth_20240105\.nc: episode 20240105 has no forecast file forecast_20240105\.nc"
+    ):
         StratoSource(str(d)).select()

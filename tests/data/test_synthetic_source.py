@@ -14,8 +14,18 @@ from romexp.data.grid import Grid
 from romexp.data.synthetic import NavierStokesSource, PhysicalScaling
 
 # tiny and short: 8^3 grid, 6 h spin-up, 6 h train, 2 h gap, 3 h test (~100 RK4 steps)
-TINY = dict(nx=8, ny=8, nz=8, spinup_h=6.0, train_days=0.25, test_hours=3.0, gap_h=2.0,
-            snapshot_dt_min=60.0, perturbation=0.3, progress=False)
+TINY = dict(
+    nx=8,
+    ny=8,
+    nz=8,
+    spinup_h=6.0,
+    train_days=0.25,
+    test_hours=3.0,
+    gap_h=2.0,
+    snapshot_dt_min=60.0,
+    perturbation=0.3,
+    progress=False,
+)
 CONF = Path(__file__).resolve().parents[2] / "romexp" / "conf" / "data" / "navier_stokes.yaml"
 
 
@@ -45,9 +55,13 @@ def weighted_inner(a: np.ndarray, b: np.ndarray, grid: Grid, c) -> float:
 
 
 def curl(q: np.ndarray, grid: Grid) -> np.ndarray:
-    return np.stack([grid.diff(q[2], "y") - grid.diff(q[1], "z"),
-                     grid.diff(q[0], "z") - grid.diff(q[2], "x"),
-                     grid.diff(q[1], "x") - grid.diff(q[0], "y")])
+    return np.stack(
+        [
+            grid.diff(q[2], "y") - grid.diff(q[1], "z"),
+            grid.diff(q[0], "z") - grid.diff(q[2], "x"),
+            grid.diff(q[1], "x") - grid.diff(q[0], "y"),
+        ]
+    )
 
 
 def low_pass(v: np.ndarray, kmax: int) -> np.ndarray:
@@ -93,7 +107,7 @@ def test_physical_mapping_satisfies_the_physical_equations():
     sc = PhysicalScaling(Lx=8e5, Ly=6e5, Lz=1.2e4, U=12.0, x0=-4e5, y0=-3e5, z0=1.5e4)
     g = ns.make_grid(8, 8, 8)
     nu = 0.05
-    uh = ns.prepare(g, 1.2 * random_solenoidal(g, 0))   # |k_i| <= 1: products exact on the grid
+    uh = ns.prepare(g, 1.2 * random_solenoidal(g, 0))  # |k_i| <= 1: products exact on the grid
     fh = ns.project(g, g.fft(ns.helical_forcing(1, 0.3, g) + 0.2 * random_solenoidal(g, 1)))
     dvdt = sc.velocity_factors[:, None, None, None] / sc.T * g.ifft(ns.ns_rhs(uh, g, nu, fh))
     v = sc.velocity_to_physical(g.ifft(uh))
@@ -117,7 +131,7 @@ def test_dataset_metadata_makes_the_physical_equations_hold(tiny_source, tiny_da
     nus = [ds.attrs[f"viscosity_{d}"] for d in "xyz"]
     c = np.asarray(ds.attrs["inner_product_weights"], float)
     f = np.stack([ds[f"force_{d}"].values for d in "uvw"])
-    v = low_pass(stack_velocity(ds)[3], 1)     # a data snapshot, low-passed so products are exact
+    v = low_pass(stack_velocity(ds)[3], 1)  # a data snapshot, low-passed so products are exact
     g = tiny_source.spectral_grid()
     nu_hat = float(ds.attrs["ns_viscosity"])
     uh = ns.prepare(g, sc.velocity_to_nondim(v))
@@ -139,9 +153,10 @@ def test_snapshots_follow_the_solver_in_physical_time(tiny_source, tiny_data):
         for j in (0, V.shape[0] - 2):
             uh = ns.prepare(g, sc.velocity_to_nondim(V[j]))
             uh, _ = ns.integrate(uh, (t[j + 1] - t[j]) / sc.T, g, tiny_source.viscosity, fh, tiny_source.cfl)
-            np.testing.assert_allclose(sc.velocity_to_physical(g.ifft(uh)), V[j + 1], rtol=0,
-                                       atol=1e-9 * np.abs(V[j + 1]).max())
-        assert np.abs(V[-1] - V[0]).max() > 1e-2 * np.abs(V).max()           # not frozen
+            np.testing.assert_allclose(
+                sc.velocity_to_physical(g.ifft(uh)), V[j + 1], rtol=0, atol=1e-9 * np.abs(V[j + 1]).max()
+            )
+        assert np.abs(V[-1] - V[0]).max() > 1e-2 * np.abs(V).max()  # not frozen
 
 
 def test_data_are_divergence_free_in_physical_units(tiny_data):
@@ -164,10 +179,12 @@ def test_laminar_start_is_the_layered_helical_wind():
         phase = 2 * np.pi * src.forcing_k * (z - z[0]) / ((src.alt_max_km - src.alt_min_km) * 1e3)
         V = stack_velocity(ds)
         shape = V[:, 0].shape
-        np.testing.assert_allclose(V[:, 0], np.broadcast_to(A * np.sin(phase)[None, :, None, None], shape),
-                                   atol=1e-10 * A)
-        np.testing.assert_allclose(V[:, 1], np.broadcast_to(A * np.cos(phase)[None, :, None, None], shape),
-                                   atol=1e-10 * A)
+        np.testing.assert_allclose(
+            V[:, 0], np.broadcast_to(A * np.sin(phase)[None, :, None, None], shape), atol=1e-10 * A
+        )
+        np.testing.assert_allclose(
+            V[:, 1], np.broadcast_to(A * np.cos(phase)[None, :, None, None], shape), atol=1e-10 * A
+        )
         np.testing.assert_allclose(V[:, 2], 0.0, atol=1e-10 * A)
 
 
@@ -209,17 +226,28 @@ def test_datasets_obey_the_contract(tiny_source, tiny_data):
 
 
 # ------------------------------------------------------------------------------ validation
-@pytest.mark.parametrize("bad, match", [
-    ({"nx": 7}, "nx=7"), ({"ny": 2}, "ny=2"), ({"nz": 8.0}, "nz=8.0"),
-    ({"half_width_km": -1.0}, "half_width_km=-1.0"),
-    ({"alt_max_km": 10.0}, "alt_max_km=10.0.*alt_min_km"),
-    ({"speed_scale_mps": 0.0}, "speed_scale_mps=0.0"), ({"viscosity": 0.0}, "viscosity=0.0"),
-    ({"forcing_k": 3}, "forcing_k=3.*nz/3"), ({"forcing_k": 0}, "forcing_k=0"),
-    ({"forcing_amplitude": float("nan")}, "forcing_amplitude=nan"),
-    ({"train_days": 0.01}, "train_days=0.01.*multiple"), ({"test_hours": 1.5}, "test_hours=1.5.*multiple"),
-    ({"snapshot_dt_min": 0.0}, "snapshot_dt_min=0.0"), ({"gap_h": -1.0}, "gap_h=-1.0"),
-    ({"spinup_h": "long"}, "spinup_h='long'"), ({"cfl": 2.0}, "cfl=2.0"), ({"seed": 1.5}, "seed=1.5"),
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        ({"nx": 7}, "nx=7"),
+        ({"ny": 2}, "ny=2"),
+        ({"nz": 8.0}, "nz=8.0"),
+        ({"half_width_km": -1.0}, "half_width_km=-1.0"),
+        ({"alt_max_km": 10.0}, "alt_max_km=10.0.*alt_min_km"),
+        ({"speed_scale_mps": 0.0}, "speed_scale_mps=0.0"),
+        ({"viscosity": 0.0}, "viscosity=0.0"),
+        ({"forcing_k": 3}, "forcing_k=3.*nz/3"),
+        ({"forcing_k": 0}, "forcing_k=0"),
+        ({"forcing_amplitude": float("nan")}, "forcing_amplitude=nan"),
+        ({"train_days": 0.01}, "train_days=0.01.*multiple"),
+        ({"test_hours": 1.5}, "test_hours=1.5.*multiple"),
+        ({"snapshot_dt_min": 0.0}, "snapshot_dt_min=0.0"),
+        ({"gap_h": -1.0}, "gap_h=-1.0"),
+        ({"spinup_h": "long"}, "spinup_h='long'"),
+        ({"cfl": 2.0}, "cfl=2.0"),
+        ({"seed": 1.5}, "seed=1.5"),
+    ],
+)
 def test_bad_parameters_are_refused_before_any_work(bad, match, monkeypatch, tmp_path):
     def boom(self):
         raise AssertionError("generate() must not run on bad parameters")
@@ -255,18 +283,22 @@ def test_cache_hit_miss_and_determinism(tmp_path, monkeypatch, tiny_data):
     src = NavierStokesSource(**TINY, cache_dir=str(tmp_path))
     first = src.load()
     assert gen.calls == 1 and src.cache_path().exists()
-    assert [p.name for p in tmp_path.iterdir()] == [src.cache_path().name]   # no temp files left
+    assert [p.name for p in tmp_path.iterdir()] == [src.cache_path().name]  # no temp files left
     umask = os.umask(0)
     os.umask(umask)
     assert src.cache_path().stat().st_mode & 0o777 == 0o666 & ~umask
-    assert_same_data(first, tiny_data)             # same parameters + seed -> identical numbers
+    assert_same_data(first, tiny_data)  # same parameters + seed -> identical numbers
     second = NavierStokesSource(**TINY, cache_dir=str(tmp_path)).load()
-    assert gen.calls == 1                           # cache hit
+    assert gen.calls == 1  # cache hit
     assert_same_data(first, second)
     assert second.train.attrs["inner_product_weights"] == first.train.attrs["inner_product_weights"]
     # parameters that do not change the numbers do not change the key; ints equal floats
-    assert NavierStokesSource(**{**TINY, "half_width_km": 500, "progress": True},
-                              cache_dir="elsewhere", use_cache=False).cache_key() == src.cache_key()
+    assert (
+        NavierStokesSource(
+            **{**TINY, "half_width_km": 500, "progress": True}, cache_dir="elsewhere", use_cache=False
+        ).cache_key()
+        == src.cache_key()
+    )
     # a changed parameter is a new file and a new simulation
     other = NavierStokesSource(**{**TINY, "seed": 1}, cache_dir=str(tmp_path))
     assert other.cache_key() != src.cache_key()
@@ -295,14 +327,14 @@ def test_damaged_cache_file_is_regenerated(damage, tmp_path, monkeypatch):
     if damage == "truncate":
         blob = path.read_bytes()
         path.write_bytes(blob[: int(len(blob) * 0.6)])
-    elif damage == "corrupt_data":   # silent corruption inside the data: only the checksum sees it
+    elif damage == "corrupt_data":  # silent corruption inside the data: only the checksum sees it
         off = _array_offset(path, good.test["u"].values[1].ravel())
         with open(path, "r+b") as fh:
             fh.seek(off + 64)
             fh.write(np.full(8, 1.2345, dtype="<f8").tobytes())
     elif damage == "garbage":
         path.write_bytes(b"not a netCDF file" * 10)
-    elif damage == "stale":          # a valid file of other parameters under this name
+    elif damage == "stale":  # a valid file of other parameters under this name
         other = NavierStokesSource(**{**TINY, "seed": 7}, cache_dir=str(tmp_path / "o"))
         other.load()
         other.cache_path().replace(path)
@@ -312,7 +344,7 @@ def test_damaged_cache_file_is_regenerated(damage, tmp_path, monkeypatch):
     assert_same_data(again, good)
     gen.calls = 0
     assert_same_data(NavierStokesSource(**TINY, cache_dir=str(tmp_path)).load(), good)
-    assert gen.calls == 0                           # the rewritten file is a valid cache
+    assert gen.calls == 0  # the rewritten file is a valid cache
 
 
 # ------------------------------------------------------------------------------ config

@@ -8,8 +8,18 @@ import pytest
 from romexp.data.contract import error_dataset, forecast_fields, stack_velocity
 from romexp.data.synthetic import NavierStokesSource
 
-TINY = dict(nx=8, ny=8, nz=8, spinup_h=6.0, train_days=0.25, test_hours=3.0, gap_h=2.0,
-            snapshot_dt_min=60.0, perturbation=0.3, progress=False)
+TINY = dict(
+    nx=8,
+    ny=8,
+    nz=8,
+    spinup_h=6.0,
+    train_days=0.25,
+    test_hours=3.0,
+    gap_h=2.0,
+    snapshot_dt_min=60.0,
+    perturbation=0.3,
+    progress=False,
+)
 # recorded before the twin existed (commit 453c45f): the default data must not change
 TINY_KEY = "41b1d1a50788cb944892"
 TINY_TRAIN_SHA = "1fb509c95841681ee274e3bfed0be98960658a1538e827354a66e3220da3c8ba"
@@ -52,8 +62,10 @@ def test_twin_keeps_the_truth_and_resets_every_issue(plain, twin):
 
 
 def test_model_error_grows_with_lead_and_is_zero_mean():
-    src = NavierStokesSource(**{**TWIN, "forecast_init_error_mps": 0.0, "forecast_viscosity_error": 0.2,
-                                "forecast_forcing_error": 0.2}, use_cache=False)
+    src = NavierStokesSource(
+        **{**TWIN, "forecast_init_error_mps": 0.0, "forecast_viscosity_error": 0.2, "forecast_forcing_error": 0.2},
+        use_cache=False,
+    )
     ds = src.load().train
     E = stack_velocity(ds, ("u", "v")) - forecast_fields(ds, ("u", "v"))
     lead = np.round((ds["time"].values - ds["forecast_issue"].values) / 3600.0).astype(int)
@@ -79,12 +91,15 @@ def test_twin_round_trips_through_the_cache(tmp_path, twin):
     assert b.train.attrs["checksum"] == twin.train.attrs["checksum"]
 
 
-@pytest.mark.parametrize("bad,match", [
-    (dict(forecast_every_h=1.5), "forecast_every_h=1.5"),
-    (dict(forecast_viscosity_error=-1.0), "forecast_viscosity_error=-1.0"),
-    (dict(forecast_init_error_mps=-0.1), "forecast_init_error_mps"),
-    (dict(forecast_perturbation_kmax=0), "forecast_perturbation_kmax"),
-])
+@pytest.mark.parametrize(
+    "bad,match",
+    [
+        (dict(forecast_every_h=1.5), "forecast_every_h=1.5"),
+        (dict(forecast_viscosity_error=-1.0), "forecast_viscosity_error=-1.0"),
+        (dict(forecast_init_error_mps=-0.1), "forecast_init_error_mps"),
+        (dict(forecast_perturbation_kmax=0), "forecast_perturbation_kmax"),
+    ],
+)
 def test_bad_twin_settings_fail_before_work(bad, match):
     with pytest.raises(ValueError, match=match):
         NavierStokesSource(**{**TWIN, **bad}, use_cache=False).load()

@@ -162,14 +162,14 @@ def _tensor(sp: SimpleNamespace, Pc: np.ndarray, fac: np.ndarray, E: np.ndarray,
     ix = firsts[0][:, None] + np.arange(kx)
     iy = firsts[1][:, None] + np.arange(ky)
     flat = ((ix[:, None, :, None] * cy + iy[:, None, None, :]) * cz + iz[:, :, None, None]).reshape(-1)
-    blocks = sp._coef_t[flat].reshape(n, kz * kx * ky * 2, sp.n_modes + 1)   # rows (z, x, y, d)
+    blocks = sp._coef_t[flat].reshape(n, kz * kx * ky * 2, sp.n_modes + 1)  # rows (z, x, y, d)
     loc = np.matmul(blocks, E[:, :, None]).reshape(n, kz, kx, ky, 2)
-    loc = loc.transpose(0, 1, 2, 4, 3).reshape(n, kz, kx * 2 * ky)                # (n, z, [x, d, y])
-    Bx, By, Bz = (np.ascontiguousarray(B.transpose(1, 0, 2)) for B in bases)   # (n, o, k + 1)
-    T = np.matmul(Bz, loc).reshape(n, o * kx * 2, ky)                           # (n, [z, x, d], y)
-    T = np.matmul(T, By.transpose(0, 2, 1)).reshape(n, o, kx, 2 * o)             # (n, z, x, [d, y])
-    T = np.matmul(Bx, T.transpose(0, 2, 1, 3).reshape(n, kx, o * 2 * o))         # (n, x, [z, d, y])
-    T = T.reshape(n, o, o, 2, o).transpose(1, 4, 2, 0, 3)                         # (x, y, z, n, d)
+    loc = loc.transpose(0, 1, 2, 4, 3).reshape(n, kz, kx * 2 * ky)  # (n, z, [x, d, y])
+    Bx, By, Bz = (np.ascontiguousarray(B.transpose(1, 0, 2)) for B in bases)  # (n, o, k + 1)
+    T = np.matmul(Bz, loc).reshape(n, o * kx * 2, ky)  # (n, [z, x, d], y)
+    T = np.matmul(T, By.transpose(0, 2, 1)).reshape(n, o, kx, 2 * o)  # (n, z, x, [d, y])
+    T = np.matmul(Bx, T.transpose(0, 2, 1, 3).reshape(n, kx, o * 2 * o))  # (n, x, [z, d, y])
+    T = T.reshape(n, o, o, 2, o).transpose(1, 4, 2, 0, 3)  # (x, y, z, n, d)
     v = T[0, 0, 0]
     if order < 1:
         return v, None, None
@@ -177,8 +177,14 @@ def _tensor(sp: SimpleNamespace, Pc: np.ndarray, fac: np.ndarray, E: np.ndarray,
     if order < 2:
         return v, J, None
     H = np.empty((n, 2, 3, 3))
-    idx = {(0, 0): (2, 0, 0), (1, 1): (0, 2, 0), (2, 2): (0, 0, 2), (0, 1): (1, 1, 0), (0, 2): (1, 0, 1),
-           (1, 2): (0, 1, 1)}
+    idx = {
+        (0, 0): (2, 0, 0),
+        (1, 1): (0, 2, 0),
+        (2, 2): (0, 0, 2),
+        (0, 1): (1, 1, 0),
+        (0, 2): (1, 0, 1),
+        (1, 2): (0, 1, 1),
+    }
     for (i, j), o in idx.items():
         h = T[o] * (fac[:, i] * fac[:, j])[:, None]
         H[:, :, i, j] = h

@@ -22,8 +22,13 @@ def test_basis_derivatives_match_scipy_and_the_reference(k):
     q = np.r_[rng.uniform(0, 1, 15), 0.0, 1.0, t[k + 2]]  # the ends and an inner knot
     first = np.empty(q.size, dtype=int)
     D = np.empty((3, q.size, k + 1))
-    ders, ndu, left, right, a = np.empty((3, k + 1)), np.empty((k + 1, k + 1)), np.empty(k + 1), np.empty(k + 1), \
-        np.empty((2, k + 1))
+    ders, ndu, left, right, a = (
+        np.empty((3, k + 1)),
+        np.empty((k + 1, k + 1)),
+        np.empty(k + 1),
+        np.empty(k + 1),
+        np.empty((2, k + 1)),
+    )
     for p in range(q.size):
         first[p] = bspline._basis_ders(t, k, q[p], 2, ders, ndu, left, right, a)
         D[:, p] = ders
@@ -33,13 +38,20 @@ def test_basis_derivatives_match_scipy_and_the_reference(k):
     for d in range(3):
         full = np.zeros((q.size, nb))
         for p in range(q.size):
-            full[p, first[p]:first[p] + k + 1] = D[d, p]
+            full[p, first[p] : first[p] + k + 1] = D[d, p]
         want = np.stack([BSpline(t, np.eye(nb)[i], k)(q, nu=d) for i in range(nb)], axis=1)
         np.testing.assert_allclose(full, want, atol=1e-9 * max(1.0, np.abs(want).max()))
 
 
-@pytest.mark.parametrize("degrees, shape, r1, n", [((3, 3, 3), (9, 8, 7), 4, 30), ((2, 3, 1), (6, 7, 5), 1, 7),
-                                                   ((3, 2, 3), (12, 12, 6), 11, 72), ((1, 1, 1), (3, 4, 2), 2, 1)])
+@pytest.mark.parametrize(
+    "degrees, shape, r1, n",
+    [
+        ((3, 3, 3), (9, 8, 7), 4, 30),
+        ((2, 3, 1), (6, 7, 5), 1, 7),
+        ((3, 2, 3), (12, 12, 6), 11, 72),
+        ((1, 1, 1), (3, 4, 2), 2, 1),
+    ],
+)
 def test_bspline_wind_matches_the_reference(degrees, shape, r1, n):
     rng = np.random.default_rng(sum(shape) + n)
     lo, hi = np.array([-2.0, 0.0, 1.0]), np.array([3.0, 5.0, 4.0])
@@ -47,12 +59,13 @@ def test_bspline_wind_matches_the_reference(degrees, shape, r1, n):
     coef = rng.standard_normal(shape + (r1, 2))
     P = lo + (hi - lo) * rng.uniform(-0.2, 1.2, (n, 3))  # some outside the box
     if n >= 4:
-        P[0, 0], P[1, 1], P[2, 2] = lo[0], hi[1], lo[2]       # on faces
+        P[0, 0], P[1, 1], P[2, 2] = lo[0], hi[1], lo[2]  # on faces
         P[3] = [ts[0][degrees[0] + 1], ts[1][degrees[1] + 1], ts[2][degrees[2] + 1]]  # on inner knots
     E = np.column_stack([np.ones(n), rng.standard_normal((n, r1 - 1))])
     for order in (0, 1, 2):
-        v, J, H = bspline.bspline_wind(P, lo, hi, E, ts[0], degrees[0], ts[1], degrees[1], ts[2], degrees[2],
-                                       coef, order)
+        v, J, H = bspline.bspline_wind(
+            P, lo, hi, E, ts[0], degrees[0], ts[1], degrees[1], ts[2], degrees[2], coef, order
+        )
         rv, rJ, rH = ref.spline_wind(ts, degrees, coef, lo, hi, P, E, order)
         np.testing.assert_allclose(v, rv, rtol=0, atol=1e-13 * np.abs(rv).max())
         assert J.shape[0] == (n if order >= 1 else 0) and H.shape[0] == (n if order >= 2 else 0)

@@ -17,16 +17,20 @@ from romexp.kernels import bspline, rk4
 def test_info_names_the_path_that_actually_runs():
     info = kernels.info()
     assert info["numba"] == numba.__version__
-    compiled = all(isinstance(f, numba.core.registry.CPUDispatcher) for f in
-                   (rk4.quad_forecast, rk4.quad_step_jacobian, rk4.guard, bspline.bspline_wind))
+    compiled = all(
+        isinstance(f, numba.core.registry.CPUDispatcher)
+        for f in (rk4.quad_forecast, rk4.quad_step_jacobian, rk4.guard, bspline.bspline_wind)
+    )
     assert info["kernels"] == ("numba" if compiled else "python")
 
 
 def test_romexp_numba_0_runs_the_python_source_and_says_so():
-    code = ("import json, numpy as np; from romexp import kernels; from romexp.kernels import rk4;"
-            "M = rk4.fused_operator(-np.eye(2) / 600.0, np.zeros((2, 2, 2)));"
-            "out, _ = rk4.quad_forecast(np.ones(2), M, np.array([1.0, 2.0]), 3, 10, 60.0, 1e9);"
-            "print(json.dumps([kernels.info(), type(rk4.quad_forecast).__name__, out.tolist()]))")
+    code = (
+        "import json, numpy as np; from romexp import kernels; from romexp.kernels import rk4;"
+        "M = rk4.fused_operator(-np.eye(2) / 600.0, np.zeros((2, 2, 2)));"
+        "out, _ = rk4.quad_forecast(np.ones(2), M, np.array([1.0, 2.0]), 3, 10, 60.0, 1e9);"
+        "print(json.dumps([kernels.info(), type(rk4.quad_forecast).__name__, out.tolist()]))"
+    )
     env = dict(os.environ, ROMEXP_NUMBA="0")
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr

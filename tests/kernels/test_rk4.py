@@ -26,8 +26,9 @@ def kernel_ops(b, L, Qs):
     return b, rk4.fused_operator(L, Qs), L, np.ascontiguousarray(Qs.reshape(r, r * r))
 
 
-@pytest.mark.parametrize("r, n, nsub, h", [(1, 5, 1, 600.0), (3, 40, 2, 300.0), (7, 72, 1, 600.0),
-                                           (10, 5, 3, -200.0), (12, 3, 1, 0.0)])
+@pytest.mark.parametrize(
+    "r, n, nsub, h", [(1, 5, 1, 600.0), (3, 40, 2, 300.0), (7, 72, 1, 600.0), (10, 5, 3, -200.0), (12, 3, 1, 0.0)]
+)
 def test_forecast_and_step_jacobian_match_the_reference(r, n, nsub, h):
     b, L, Qs, a0 = operators(r, seed=r)
     kb, M, kL, kQ = kernel_ops(b, L, Qs)
@@ -54,8 +55,10 @@ def test_step_jacobian_is_the_derivative_of_the_step():
     for j in range(6):
         e = np.zeros(6)
         e[j] = eps
-        fd[:, j] = (rk4.quad_forecast(kb, M, a0 + e, 1, 3, 1200.0, 1e9)[0][1]
-                    - rk4.quad_forecast(kb, M, a0 - e, 1, 3, 1200.0, 1e9)[0][1]) / (2 * eps)
+        fd[:, j] = (
+            rk4.quad_forecast(kb, M, a0 + e, 1, 3, 1200.0, 1e9)[0][1]
+            - rk4.quad_forecast(kb, M, a0 - e, 1, 3, 1200.0, 1e9)[0][1]
+        ) / (2 * eps)
     np.testing.assert_allclose(J, fd, rtol=0, atol=1e-7 * np.abs(fd).max())
     assert not np.allclose(J, np.eye(6), atol=1e-2)
 
@@ -69,8 +72,17 @@ def test_fused_operator_reproduces_the_full_quadratic_sum():
     np.testing.assert_allclose(b + M @ z, ref.rhs(b, L, Qs, a), rtol=1e-13)
 
 
-@pytest.mark.parametrize("a, bound", [([3.0, 4.0, 0.0], 10.0), ([30.0, 40.0, 0.0], 5.0), ([np.nan, 1.0, 0.0], 5.0),
-                                      ([np.inf, 1.0, 0.0], 5.0), ([0.0, 0.0, 0.0], 5.0), ([-1e-3, 0.0, 2e-3], 1e-3)])
+@pytest.mark.parametrize(
+    "a, bound",
+    [
+        ([3.0, 4.0, 0.0], 10.0),
+        ([30.0, 40.0, 0.0], 5.0),
+        ([np.nan, 1.0, 0.0], 5.0),
+        ([np.inf, 1.0, 0.0], 5.0),
+        ([0.0, 0.0, 0.0], 5.0),
+        ([-1e-3, 0.0, 2e-3], 1e-3),
+    ],
+)
 def test_guard_matches_the_reference(a, bound):
     a = np.array(a, float)
     want, code = ref.guard(a.copy(), bound)
@@ -104,5 +116,6 @@ def test_the_python_mode_runs_the_same_source():
     b, L, Qs, a0 = operators(4, seed=5)
     kb, M, kL, kQ = kernel_ops(b, L, Qs)
     py = getattr(rk4.quad_forecast, "py_func", rk4.quad_forecast)
-    np.testing.assert_allclose(py(kb, M, a0, 3, 2, 600.0, 1e6)[0], rk4.quad_forecast(kb, M, a0, 3, 2, 600.0, 1e6)[0],
-                               rtol=1e-14, atol=0)
+    np.testing.assert_allclose(
+        py(kb, M, a0, 3, 2, 600.0, 1e6)[0], rk4.quad_forecast(kb, M, a0, 3, 2, 600.0, 1e6)[0], rtol=1e-14, atol=0
+    )

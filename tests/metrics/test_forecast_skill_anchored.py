@@ -32,8 +32,14 @@ def test_anchored_skill_columns(grid):
     for j, lead in enumerate(df.lead_h * 3600.0):
         fc = np.mean([horizontal_rmse(b, np.zeros(b.n_modes), err.field(s + lead) + b.mean) for s in starts])
         per = np.mean([horizontal_rmse(b, b.project(err.field(s)), err.field(s + lead)) for s in starts])
-        mod = np.mean([horizontal_rmse(b, model.forecast(b.project(err.field(s)), 1800.0, 6)[int(lead // 1800)],
-                                       err.field(s + lead)) for s in starts])
+        mod = np.mean(
+            [
+                horizontal_rmse(
+                    b, model.forecast(b.project(err.field(s)), 1800.0, 6)[int(lead // 1800)], err.field(s + lead)
+                )
+                for s in starts
+            ]
+        )
         assert df.forecast_rmse_mps[j] == pytest.approx(fc, rel=1e-10)
         assert df.persistence_rmse_mps[j] == pytest.approx(per, rel=1e-10)
         assert df.model_rmse_mps[j] == pytest.approx(mod, rel=1e-10)

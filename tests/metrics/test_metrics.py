@@ -7,12 +7,23 @@ from romexp.sim.loop import ClosedLoopResult
 
 def _result(v_true, v_pred, u, x):
     K = len(u)
-    return ClosedLoopResult(t=np.arange(K + 1) * 600.0, x=np.asarray(x, float), u=np.asarray(u, float),
-                            v_true=np.asarray(v_true, float), v_pred=np.asarray(v_pred, float),
-                            field_rmse=np.linspace(1, 2, K), solve_time=np.array([0.001, 0.002, 0.010, 0.003]),
-                            success=np.array([True, False, True, True]), in_domain=np.ones(K + 1, bool),
-                            a_hat=np.zeros((K, 1)), a_true=np.zeros((K, 1)), target=np.zeros(2),
-                            radius=50e3, u_max=1.0, wall_time_s=1.5)
+    return ClosedLoopResult(
+        t=np.arange(K + 1) * 600.0,
+        x=np.asarray(x, float),
+        u=np.asarray(u, float),
+        v_true=np.asarray(v_true, float),
+        v_pred=np.asarray(v_pred, float),
+        field_rmse=np.linspace(1, 2, K),
+        solve_time=np.array([0.001, 0.002, 0.010, 0.003]),
+        success=np.array([True, False, True, True]),
+        in_domain=np.ones(K + 1, bool),
+        a_hat=np.zeros((K, 1)),
+        a_true=np.zeros((K, 1)),
+        target=np.zeros(2),
+        radius=50e3,
+        u_max=1.0,
+        wall_time_s=1.5,
+    )
 
 
 def test_metrics_by_hand():
@@ -63,11 +74,11 @@ def test_j_cl_takes_the_runs_planner_weights():
 
 def test_gamma_bar_ignores_the_vertical_wind_unless_it_moves_the_agent():
     x = [[0, 0, 2e4]] * 5
-    v_true = [[10, 0, 5], [10, 0, 5], [10, 0, 5], [10, 0, 5]]     # strong true w ...
+    v_true = [[10, 0, 5], [10, 0, 5], [10, 0, 5], [10, 0, 5]]  # strong true w ...
     v_pred = [[10, 0, -5], [10, 0, -5], [10, 0, -5], [10, 0, -5]]  # ... predicted the other way
     u = [0.0, 0.0, 0.0, 0.0]
     res = _result(v_true, v_pred, u, x)
-    assert compute_metrics(res)["gamma_bar"] == pytest.approx(1.0)   # w moves nothing: aligned
+    assert compute_metrics(res)["gamma_bar"] == pytest.approx(1.0)  # w moves nothing: aligned
     res.vertical_advection = True
     assert compute_metrics(res)["gamma_bar"] == pytest.approx((100 - 25) / 125)
 
@@ -81,12 +92,15 @@ def test_closed_loop_records_the_planner_weights(basis):
     from romexp.sim.truth import TrueWind  # noqa: F401  (the loop's truth)
 
     import xarray as xr
+
     model = rotating_rom(basis)
     g = basis.grid
     t = np.arange(4) * 3600.0
     fields = basis.reconstruct(np.zeros((4, basis.n_modes)))
-    ds = xr.Dataset({c: (("time", "z", "y", "x"), fields[:, i]) for i, c in enumerate(basis.components)},
-                    coords={"time": t, "z": g.z, "y": g.y, "x": g.x})
+    ds = xr.Dataset(
+        {c: (("time", "z", "y", "x"), fields[:, i]) for i, c in enumerate(basis.components)},
+        coords={"time": t, "z": g.z, "y": g.y, "x": g.x},
+    )
     planner = HoldPlanner(horizon_h=0.5)
     planner.w_p, planner.w_u, planner.length_scale_km = 3.0, 0.0, 10.0
     sc = Scenario(duration_h=1.0, dt_min=10.0, start_km=[20.0, 0.0], start_alt_km=20.0, n_sensors=1)

@@ -26,8 +26,18 @@ def basis_two_layer() -> ModalBasis:
 
 def setup(cls, target_x=2e5, **kw):
     p = cls(horizon_h=N * DT / 3600.0, **kw)
-    p.setup(PlanningContext(basis=basis_two_layer(), dt=DT, n_steps=N, target=np.array([target_x, 0.0]),
-                            z_min=Z_MIN, z_max=Z_MAX, u_max=U_MAX, radius=5e4))
+    p.setup(
+        PlanningContext(
+            basis=basis_two_layer(),
+            dt=DT,
+            n_steps=N,
+            target=np.array([target_x, 0.0]),
+            z_min=Z_MIN,
+            z_max=Z_MAX,
+            u_max=U_MAX,
+            radius=5e4,
+        )
+    )
     return p
 
 
@@ -140,8 +150,19 @@ def _rate_table(tmp_path, discrete=False):
 
 def setup_actuated(cls, actuator, target_x=2e5, **kw):
     p = cls(horizon_h=N * DT / 3600.0, **kw)
-    p.setup(PlanningContext(basis=basis_two_layer(), dt=DT, n_steps=N, target=np.array([target_x, 0.0]),
-                            z_min=Z_MIN, z_max=Z_MAX, u_max=actuator.u_max, radius=5e4, actuator=actuator))
+    p.setup(
+        PlanningContext(
+            basis=basis_two_layer(),
+            dt=DT,
+            n_steps=N,
+            target=np.array([target_x, 0.0]),
+            z_min=Z_MIN,
+            z_max=Z_MAX,
+            u_max=actuator.u_max,
+            radius=5e4,
+            actuator=actuator,
+        )
+    )
     return p
 
 

@@ -20,8 +20,17 @@ from romexp.sim.actuator import RateTable, Symmetric
 
 def ctx(basis, target_x=2e5, actuator=None, z_min=Z_MIN, z_max=Z_MAX, n=N, radius=5e4):
     u_max = actuator.u_max if actuator is not None else U_MAX
-    return PlanningContext(basis=basis, dt=DT, n_steps=n, target=np.array([target_x, 0.0]), z_min=z_min,
-                           z_max=z_max, u_max=u_max, radius=radius, actuator=actuator)
+    return PlanningContext(
+        basis=basis,
+        dt=DT,
+        n_steps=n,
+        target=np.array([target_x, 0.0]),
+        z_min=z_min,
+        z_max=z_max,
+        u_max=u_max,
+        radius=radius,
+        actuator=actuator,
+    )
 
 
 def planner(target_x=2e5, actuator=None, **kw):
@@ -78,7 +87,9 @@ def test_dp_plan_costs_less_than_hold_and_greedy():
     g.setup(ctx(basis_two_layer(), 2e5))
     ug = g.plan(x0, 0.0, C()).u
     J = p.cost_.total
-    assert res.cost < J(p.wind.rollout(x0, ug, C(), DT), ug) and res.cost < J(p.wind.rollout(x0, 0 * ug, C(), DT), 0 * ug)
+    assert res.cost < J(p.wind.rollout(x0, ug, C(), DT), ug) and res.cost < J(
+        p.wind.rollout(x0, 0 * ug, C(), DT), 0 * ug
+    )
 
 
 @pytest.mark.parametrize("cost", ["quadratic", "twr"])
@@ -177,8 +188,7 @@ def test_discrete_symmetric_commands_and_fallback():
 
 
 def test_costs_by_hand():
-    c = StationCost("twr", n_steps=4, target=np.zeros(2), radius=50e3, u_max=2.0, w_u=0.4, w_terminal=1.0,
-                    w_shape=0.0)
+    c = StationCost("twr", n_steps=4, target=np.zeros(2), radius=50e3, u_max=2.0, w_u=0.4, w_terminal=1.0, w_shape=0.0)
     np.testing.assert_allclose(c.weights, [0, 0.25, 0.25, 0.25, 1.25])
     x = np.array([[70e3, 0], [60e3, 0], [40e3, 0], [55e3, 0], [10e3, 0]])
     assert c.total(x, np.array([2.0, 0, 0, -1.0])) == pytest.approx(0.25 * 2 + 0.1 * (1 + 0.25))
@@ -236,7 +246,16 @@ def test_uncovered_band_fails_before_any_data(tmp_path):
     from romexp.experiment import ConfigError, build
 
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = compose("config", overrides=["planner=dp", "scenario/actuator=rate_table", "scenario.alt_min_km=15",
-                                           "scenario.alt_max_km=25", f"data.cache_dir={tmp_path}", "tracking=none"])
+        cfg = compose(
+            "config",
+            overrides=[
+                "planner=dp",
+                "scenario/actuator=rate_table",
+                "scenario.alt_min_km=15",
+                "scenario.alt_max_km=25",
+                f"data.cache_dir={tmp_path}",
+                "tracking=none",
+            ],
+        )
     with pytest.raises(ConfigError, match=r"covers altitudes \[14.89, 19.69\] km, not .* band \[15, 25\] km"):
         build(cfg)

@@ -7,8 +7,17 @@ from romexp.sim.truth import TrueWind
 
 
 def _context(basis, truth, n=6):
-    return PlanningContext(basis=basis, dt=600.0, n_steps=n, target=np.array([0.0, 0.0]), z_min=15e3,
-                           z_max=30e3, u_max=1.0, radius=50e3, truth=truth)
+    return PlanningContext(
+        basis=basis,
+        dt=600.0,
+        n_steps=n,
+        target=np.array([0.0, 0.0]),
+        z_min=15e3,
+        z_max=30e3,
+        u_max=1.0,
+        radius=50e3,
+        truth=truth,
+    )
 
 
 def test_oracle_wind_is_the_truth_and_ignores_the_forecast():

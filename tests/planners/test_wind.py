@@ -60,8 +60,9 @@ def test_linear_field_exact_off_grid_and_axes_not_swapped():
     mean, modes = _linear(X, Y, Z)
     W = WindInterpolant.build(_basis(g, mean, modes))
     rng = np.random.default_rng(1)
-    p = np.column_stack([rng.uniform(-4.9e5, 4.9e5, 50), rng.uniform(-3.9e5, 3.9e5, 50),
-                         rng.uniform(15.1e3, 29.9e3, 50)])
+    p = np.column_stack(
+        [rng.uniform(-4.9e5, 4.9e5, 50), rng.uniform(-3.9e5, 3.9e5, 50), rng.uniform(15.1e3, 29.9e3, 50)]
+    )
     a = np.array([1.7, -0.4])
     xs, ys, zs = p[:, 0] / 1e5, p[:, 1] / 1e5, (p[:, 2] - 2e4) / 1e4
     u = (1.0 * xs + 2.0 * ys + 3.0 * zs + 0.5) + a[0] * (0.3 * xs - 1.1 * zs) + a[1] * (-ys + 0.25 * zs)

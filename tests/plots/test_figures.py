@@ -12,9 +12,19 @@ from conftest import ScriptedPlanner, dataset_from_basis, rotating_rom, small_gr
 from romexp.data.contract import FlowData
 from romexp.estimators import EKFEstimator
 from romexp.metrics.forecast_skill import forecast_skill
-from romexp.plots import (FIGURE_FILES, figures_for_run, plot_energy_spectrum, plot_field_rmse, plot_field_slices,
-                          plot_forecast_skill, plot_performance, plot_sweep, plot_trajectory_3d, wind_direction_deg,
-                          wind_profile_along)
+from romexp.plots import (
+    FIGURE_FILES,
+    figures_for_run,
+    plot_energy_spectrum,
+    plot_field_rmse,
+    plot_field_slices,
+    plot_forecast_skill,
+    plot_performance,
+    plot_sweep,
+    plot_trajectory_3d,
+    wind_direction_deg,
+    wind_profile_along,
+)
 from romexp.plots.run import snapshot_step
 from romexp.sim import Scenario, run_closed_loop
 from romexp.sim.truth import TrueWind
@@ -73,8 +83,9 @@ def test_field_slices_plot_u2_plus_v2_of_prediction_and_truth(run, tmp_path):
     rng = np.random.default_rng(3)
     true_field = basis.reconstruct(res.a_hat[4]) + rng.normal(0, 2.0, basis.mean.shape)
     levels = [1, 3, 5]
-    path, fig = plot_field_slices(basis, res.a_hat[4], true_field, 0.67, tmp_path / "f.png", levels=levels,
-                                  return_fig=True)
+    path, fig = plot_field_slices(
+        basis, res.a_hat[4], true_field, 0.67, tmp_path / "f.png", levels=levels, return_fig=True
+    )
     assert _is_png(path)
     panels = _panels(fig)
     assert len(panels) == 2 * len(levels)
@@ -96,8 +107,9 @@ def test_field_slices_plot_u2_plus_v2_of_prediction_and_truth(run, tmp_path):
 
 def test_field_rmse_in_hours_with_overlays(run, tmp_path):
     res = run["res"]
-    path, fig = plot_field_rmse(res.t, res.field_rmse, tmp_path / "r.png",
-                                others={"Open loop": 2 * res.field_rmse}, return_fig=True)
+    path, fig = plot_field_rmse(
+        res.t, res.field_rmse, tmp_path / "r.png", others={"Open loop": 2 * res.field_rmse}, return_fig=True
+    )
     assert _is_png(path)
     (ax,) = _panels(fig)
     assert ax.get_xlabel() == "Time (h)" and "m s$^{-1}$" in ax.get_ylabel()
@@ -110,8 +122,9 @@ def test_field_rmse_in_hours_with_overlays(run, tmp_path):
 
 def test_trajectory_3d_draws_path_box_cylinder_target(run, tmp_path):
     res, grid = run["res"], run["basis"].grid
-    path, fig = plot_trajectory_3d(res.x, res.target, res.radius, grid, tmp_path / "t.png", title="T = 1 h",
-                                   return_fig=True)
+    path, fig = plot_trajectory_3d(
+        res.x, res.target, res.radius, grid, tmp_path / "t.png", title="T = 1 h", return_fig=True
+    )
     assert _is_png(path)
     (ax,) = _panels(fig)
     assert ax.name == "3d"
@@ -142,8 +155,9 @@ def test_performance_panels_and_eastward_background(run, tmp_path):
     assert prof["u"].shape == (res.t.size, basis.grid.z.size)
     np.testing.assert_allclose(prof["u"], 7.0)
     np.testing.assert_allclose(prof["v"], 0.0, atol=1e-12)
-    path, fig = plot_performance(res.t, res.x, res.u, res.target, prof, tmp_path / "p.png", radius=res.radius,
-                                 u_max=res.u_max, return_fig=True)
+    path, fig = plot_performance(
+        res.t, res.x, res.u, res.target, prof, tmp_path / "p.png", radius=res.radius, u_max=res.u_max, return_fig=True
+    )
     assert _is_png(path)
     panels = _panels(fig)
     assert [a.get_ylabel() for a in panels] == ["Altitude (km)", "$u_z$ (m s$^{-1}$)", "Distance (km)"]
@@ -182,8 +196,11 @@ def test_energy_spectrum_marks_kept_modes(run, tmp_path):
 
 def test_forecast_skill_lines_and_dashed_persistence(run, tmp_path):
     df = forecast_skill(run["model"], run["ds"], max_lead_h=2.0, n_starts=2)
-    path, fig = plot_forecast_skill({"Galerkin": df, "Scaled": df.assign(model_rmse_mps=0.5 * df.model_rmse_mps)},
-                                    tmp_path / "s.png", return_fig=True)
+    path, fig = plot_forecast_skill(
+        {"Galerkin": df, "Scaled": df.assign(model_rmse_mps=0.5 * df.model_rmse_mps)},
+        tmp_path / "s.png",
+        return_fig=True,
+    )
     assert _is_png(path)
     (ax,) = _panels(fig)
     assert ax.get_xlabel() == "Lead time (h)" and "m s$^{-1}$" in ax.get_ylabel()
@@ -195,30 +212,43 @@ def test_forecast_skill_lines_and_dashed_persistence(run, tmp_path):
 
 
 def test_sweep_mean_and_std_over_seeds(tmp_path):
-    rows = [dict(horizon_h=h, seed=s, d_f_km=h + s, twr50=0.1 * s, u_rms_mps=0.5, runtime_s=10 * h)
-            for h in (1.5, 3.0, 6.0) for s in (0, 1, 2)]
+    rows = [
+        dict(horizon_h=h, seed=s, d_f_km=h + s, twr50=0.1 * s, u_rms_mps=0.5, runtime_s=10 * h)
+        for h in (1.5, 3.0, 6.0)
+        for s in (0, 1, 2)
+    ]
     df = pd.DataFrame(rows)
     path, fig = plot_sweep(df, path=tmp_path / "w.png", return_fig=True)
     assert _is_png(path)
     panels = [a for a in _panels(fig) if a.get_visible()]
     assert len(panels) == 4
-    assert [a.get_ylabel() for a in panels] == ["$d_f$ (km)", "TWR50 (fraction)", r"$u_\mathrm{rms}$ (m s$^{-1}$)",
-                                                "Runtime (s)"]
+    assert [a.get_ylabel() for a in panels] == [
+        "$d_f$ (km)",
+        "TWR50 (fraction)",
+        r"$u_\mathrm{rms}$ (m s$^{-1}$)",
+        "Runtime (s)",
+    ]
     assert panels[-1].get_xlabel() == "Prediction horizon (h)"
     line = panels[0].get_lines()[0]
     np.testing.assert_allclose(line.get_ydata(), [2.5, 4.0, 7.0])  # mean over seeds 0, 1, 2
     # error bars span +- std (ddof 1) = 1
     seg = panels[0].collections[0].get_segments()
     np.testing.assert_allclose([s[1, 1] - s[0, 1] for s in seg], 2.0)
-    _, fig2 = plot_sweep(df.assign(est=np.where(df.seed == 0, "A", "B")), hue="est", metrics=("d_f_km",),
-                         path=tmp_path / "w2.png", return_fig=True)
+    _, fig2 = plot_sweep(
+        df.assign(est=np.where(df.seed == 0, "A", "B")),
+        hue="est",
+        metrics=("d_f_km",),
+        path=tmp_path / "w2.png",
+        return_fig=True,
+    )
     assert len(_panels(fig2)[0].containers) == 2 and fig2.legends
 
 
 def test_figures_for_run_writes_all_with_fixed_names(run, tmp_path):
     res = run["res"]
-    skill = pd.DataFrame({"lead_h": [0.0, 1.0, 2.0], "model_rmse_mps": [0.1, 0.3, 0.5],
-                          "persistence_rmse_mps": [0.1, 0.6, 1.0]})
+    skill = pd.DataFrame(
+        {"lead_h": [0.0, 1.0, 2.0], "model_rmse_mps": [0.1, 0.3, 0.5], "persistence_rmse_mps": [0.1, 0.6, 1.0]}
+    )
     paths = figures_for_run(res, run["basis"], run["truth"], tmp_path / "figs", skill_df=skill, hour=15)
     assert [p.name for p in paths] == list(FIGURE_FILES.values())
     assert all(_is_png(p) for p in paths)

@@ -20,7 +20,7 @@ def energy_preserving_system(r=4, seed=0, damping=0.3, rotation=1.0, quad=1.0, f
     L = -damping * np.eye(r) + rotation * (S - S.T) / 2 + 0.1 * damping * np.diag(rng.uniform(-1, 1, r))
     Q = quad * rng.standard_normal((r, r, r))
     sym = sum(np.transpose(Q, p) for p in itertools.permutations(range(3))) / 6.0
-    Q = Q - sym                                            # sum_k a_k Q(a, a)_k = 0
+    Q = Q - sym  # sum_k a_k Q(a, a)_k = 0
     b = forcing * rng.standard_normal(r)
     return b, L, Q
 
@@ -60,8 +60,7 @@ def dataset(basis, coeffs, times, segment_ids=None, **attrs) -> xr.Dataset:
     """Contract dataset whose snapshots are ubar + Phi a exactly, at the given times."""
     fields = basis.reconstruct(coeffs)
     g = basis.grid
-    data = {c: (("time", "z", "y", "x"), fields[:, i], {"units": "m s-1"})
-            for i, c in enumerate(basis.components)}
+    data = {c: (("time", "z", "y", "x"), fields[:, i], {"units": "m s-1"}) for i, c in enumerate(basis.components)}
     coords = {"time": ("time", np.asarray(times, float)), "z": ("z", g.z), "y": ("y", g.y), "x": ("x", g.x)}
     if segment_ids is not None:
         coords["segment"] = ("time", np.asarray(segment_ids))
@@ -72,8 +71,8 @@ def to_pod_frame(pod_basis, true_basis):
     """(g, P): alpha = g(a) = pod.project(ubar + Phi a) and its linear part P (rates map by P)."""
     r = true_basis.n_modes
     g0 = pod_basis.project(true_basis.reconstruct(np.zeros(r)))
-    P = pod_basis.project(true_basis.reconstruct(np.eye(r))) - g0          # (r_true, r_pod) rows e_i
-    P = P.T                                                                 # alpha = g0 + P a
+    P = pod_basis.project(true_basis.reconstruct(np.eye(r))) - g0  # (r_true, r_pod) rows e_i
+    P = P.T  # alpha = g0 + P a
 
     def g(a):
         return g0 + np.asarray(a) @ P.T

@@ -42,7 +42,7 @@ def test_calibrated_fits_training_rates_far_better_than_galerkin(case):
     gal = PODGalerkin(n_modes=R, viscosity_m2ps=NU).fit(ds)
     cal = CalibratedGalerkin(n_modes=R, viscosity_m2ps=NU).fit(ds)
     r_gal, r_cal = residual(gal, ds), residual(cal, ds)
-    assert r_gal > 0.1                                         # the unmodelled terms matter
+    assert r_gal > 0.1  # the unmodelled terms matter
     assert r_cal < 1e-2 * r_gal
     assert cal.train_residual_ == pytest.approx(r_cal, rel=1e-6)
     assert cal.galerkin_residual_ == pytest.approx(r_gal, rel=1e-6)
@@ -63,11 +63,12 @@ def test_never_worse_than_galerkin_and_gamma_interpolates(case):
     for gamma in (1e-6, 1e-3, 1.0, 1e3):
         res.append(residual(CalibratedGalerkin(n_modes=R, viscosity_m2ps=NU, gamma=gamma).fit(ds), ds))
     assert all(r <= r_gal * (1 + 1e-9) for r in res)
-    assert all(x < y for x, y in zip(res, res[1:]))         # more pull to Galerkin, larger misfit
+    assert all(x < y for x, y in zip(res, res[1:]))  # more pull to Galerkin, larger misfit
     far = CalibratedGalerkin(n_modes=R, viscosity_m2ps=NU, gamma=1e9).fit(ds)
     a = far.train_coeffs_[::37]
-    np.testing.assert_allclose([far.rhs(x) for x in a], [gal.rhs(x) for x in a], rtol=1e-5,
-                               atol=1e-6 * np.abs(gal.b_).max())
+    np.testing.assert_allclose(
+        [far.rhs(x) for x in a], [gal.rhs(x) for x in a], rtol=1e-5, atol=1e-6 * np.abs(gal.b_).max()
+    )
     pure = CalibratedGalerkin(n_modes=R, viscosity_m2ps=NU, gamma=np.inf).fit(ds)
     np.testing.assert_allclose(pure.L_, gal.L_, rtol=1e-12, atol=0)
     np.testing.assert_allclose(pure.Q_, 0.5 * (gal.Q_ + np.transpose(gal.Q_, (0, 2, 1))), rtol=1e-12, atol=1e-30)
@@ -80,16 +81,24 @@ def test_gamma_grid_choice_and_bounded_forecasts(case):
     assert set(cal.validation_errors_) == set(grid) and cal.validation_ == "holdout"
     finite = {k: v for k, v in cal.validation_errors_.items() if np.isfinite(v)}
     assert cal.gamma_ == min(finite, key=finite.get)
-    assert cal.validation_errors_[cal.gamma_] < cal.validation_errors_[np.inf]   # beats pure Galerkin
+    assert cal.validation_errors_[cal.gamma_] < cal.validation_errors_[np.inf]  # beats pure Galerkin
     f = cal.forecast(cal.train_coeffs_[0], 3600.0, 300)
     assert np.all(np.isfinite(f)) and cal.n_blowups_ == 0
     assert cal.Q_.shape == (R, R, R) and cal.train_coeffs_.shape == (ds.sizes["time"], R)
 
 
-@pytest.mark.parametrize("kw, name", [
-    ({"gamma": -1.0}, "gamma"), ({"gamma": []}, "gamma"), ({"gamma": [1.0, np.nan]}, "gamma"),
-    ({"holdout_frac": -0.1}, "holdout_frac"), ({"viscosity_m2ps": [1.0, 2.0]}, "viscosity_m2ps"),
-    ({"n_modes": -3}, "n_modes"), ({"max_substep_s": -1}, "max_substep_s")])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        ({"gamma": -1.0}, "gamma"),
+        ({"gamma": []}, "gamma"),
+        ({"gamma": [1.0, np.nan]}, "gamma"),
+        ({"holdout_frac": -0.1}, "holdout_frac"),
+        ({"viscosity_m2ps": [1.0, 2.0]}, "viscosity_m2ps"),
+        ({"n_modes": -3}, "n_modes"),
+        ({"max_substep_s": -1}, "max_substep_s"),
+    ],
+)
 def test_constructor_validation_names_parameter(kw, name):
     with pytest.raises(ValueError, match=name):
         CalibratedGalerkin(**kw)

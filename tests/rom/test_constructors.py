@@ -12,14 +12,17 @@ MODELS = [PODGalerkin, Persistence, OpInf, DMDModel, CalibratedGalerkin]
 
 
 @pytest.mark.parametrize("cls", MODELS)
-@pytest.mark.parametrize("kw,key", [
-    ({"max_substep_s": 0.0}, "max_substep_s"),
-    ({"max_substep_s": float("nan")}, "max_substep_s"),
-    ({"bound_factor": -1.0}, "bound_factor"),
-    ({"bound_factor": 0}, "bound_factor"),
-    ({"n_modes": 0}, "n_modes"),
-    ({"energy": 1.5}, "energy"),
-])
+@pytest.mark.parametrize(
+    "kw,key",
+    [
+        ({"max_substep_s": 0.0}, "max_substep_s"),
+        ({"max_substep_s": float("nan")}, "max_substep_s"),
+        ({"bound_factor": -1.0}, "bound_factor"),
+        ({"bound_factor": 0}, "bound_factor"),
+        ({"n_modes": 0}, "n_modes"),
+        ({"energy": 1.5}, "energy"),
+    ],
+)
 def test_bad_parameter_fails_in_the_constructor(cls, kw, key):
     with pytest.raises(ValueError, match=key):
         cls(**kw)

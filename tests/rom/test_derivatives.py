@@ -46,7 +46,7 @@ def test_short_segments_skipped_and_shapes():
     np.testing.assert_allclose(da_s[:, 1], -1.0, atol=1e-12)
     a_s, da_s = time_derivatives(a, t, [slice(0, 2)])
     assert a_s.shape == (0, 2)
-    a_s, _ = time_derivatives(a[:, 0], t)          # 1-D trajectory is one mode
+    a_s, _ = time_derivatives(a[:, 0], t)  # 1-D trajectory is one mode
     assert a_s.shape == (10, 1)
 
 

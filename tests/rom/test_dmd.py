@@ -56,7 +56,7 @@ def test_pairs_never_cross_segments():
     G, beta, A, c = affine_system()
     a, t, segs = run_map(A, c)
     good = fit_dmd(a, DT, segs, stabilize=False)
-    merged = fit_dmd(a, DT, None, stabilize=False)          # pairs across the restarts
+    merged = fit_dmd(a, DT, None, stabilize=False)  # pairs across the restarts
     assert np.max(np.abs(good.A - A)) < 1e-11
     assert np.max(np.abs(merged.A - A)) > 1e-2
 
@@ -69,12 +69,13 @@ def true_basis():
 def test_model_on_dataset_reproduces_discrete_map_and_generator(true_basis):
     G, beta, A, c = affine_system()
     a, t, segs = run_map(A, c)
-    ds = dataset(true_basis, a, t)                          # gaps between the runs
+    ds = dataset(true_basis, a, t)  # gaps between the runs
     m = DMDModel(n_modes=R, stabilize=False, max_substep_s=DT / 16).fit(ds)
     assert m.dt_ == pytest.approx(DT) and np.all(m.Q_ == 0)
     # the generator is similar to G (same eigenvalues) and exp(L dt) is the map in the POD frame
-    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(m.L_)), np.sort_complex(np.linalg.eigvals(G)),
-                               rtol=1e-8)
+    np.testing.assert_allclose(
+        np.sort_complex(np.linalg.eigvals(m.L_)), np.sort_complex(np.linalg.eigvals(G)), rtol=1e-8
+    )
     g, P = to_pod_frame(m.basis_, true_basis)
     np.testing.assert_allclose(P @ G @ P.T, m.L_, atol=1e-9 * np.abs(G).max())
     # the ROM's RK4 map (16 substeps) reproduces every step of the data
@@ -90,10 +91,10 @@ def test_model_on_dataset_reproduces_discrete_map_and_generator(true_basis):
 
 
 def test_stabilize_clips_growing_modes():
-    G, beta, A, c = affine_system(growth=1 / (20 * 3600))   # one growing pair
+    G, beta, A, c = affine_system(growth=1 / (20 * 3600))  # one growing pair
     a, t, segs = run_map(A, c, scale=1.0)
     raw = fit_dmd(a, DT, segs, stabilize=False)
-    assert np.max(np.abs(np.linalg.eigvals(scipy.linalg.expm(raw.L * DT)))) > 1.02               # exp(dt / 20 h)
+    assert np.max(np.abs(np.linalg.eigvals(scipy.linalg.expm(raw.L * DT)))) > 1.02  # exp(dt / 20 h)
     np.testing.assert_allclose(raw.A, A, atol=1e-9)
     st = fit_dmd(a, DT, segs, stabilize=True)
     assert st.n_stabilized == 2
@@ -101,8 +102,9 @@ def test_stabilize_clips_growing_modes():
     assert np.max(np.abs(lam)) <= 1 + 1e-9
     assert np.max(np.linalg.eigvals(st.L).real) <= 1e-12
     # the rotation frequencies are kept
-    np.testing.assert_allclose(np.sort(np.abs(np.linalg.eigvals(st.L).imag)),
-                               np.sort(np.abs(np.linalg.eigvals(G).imag)), rtol=1e-8)
+    np.testing.assert_allclose(
+        np.sort(np.abs(np.linalg.eigvals(st.L).imag)), np.sort(np.abs(np.linalg.eigvals(G).imag)), rtol=1e-8
+    )
 
 
 def test_stabilize_floors_vanishing_eigenvalues_for_rk4():
@@ -139,10 +141,19 @@ def test_nonuniform_sampling_rejected():
     assert sampling_step(np.array([0.0, 1.0, 2.0, 10.0, 11.0]), [slice(0, 3), slice(3, 5)]) == 1.0
 
 
-@pytest.mark.parametrize("kw, name", [
-    ({"n_modes": 2.5}, "n_modes"), ({"energy": 0.0}, "energy"), ({"rank": 0}, "rank"), ({"rank": True}, "rank"),
-    ({"affine": "yes"}, "affine"), ({"stabilize": 1}, "stabilize"), ({"max_substep_s": np.nan}, "max_substep_s"),
-    ({"bound_factor": 0}, "bound_factor")])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        ({"n_modes": 2.5}, "n_modes"),
+        ({"energy": 0.0}, "energy"),
+        ({"rank": 0}, "rank"),
+        ({"rank": True}, "rank"),
+        ({"affine": "yes"}, "affine"),
+        ({"stabilize": 1}, "stabilize"),
+        ({"max_substep_s": np.nan}, "max_substep_s"),
+        ({"bound_factor": 0}, "bound_factor"),
+    ],
+)
 def test_constructor_validation_names_parameter(kw, name):
     with pytest.raises(ValueError, match=name):
         DMDModel(**kw)

@@ -40,23 +40,37 @@ R2 = np.sqrt(2.0)
 
 
 def analytic_case(nx=8, ny=6, nz=6, components=("u", "v", "w")):
-    g = Grid(x=np.arange(nx) * LX / nx, y=np.arange(ny) * LY / ny, z=1000.0 + np.arange(nz) * LZ / nz,
-             periodic=frozenset({"x", "y", "z"}))
+    g = Grid(
+        x=np.arange(nx) * LX / nx,
+        y=np.arange(ny) * LY / ny,
+        z=1000.0 + np.arange(nz) * LZ / nz,
+        periodic=frozenset({"x", "y", "z"}),
+    )
     Z, Y, X = np.meshgrid(g.z, g.y, g.x, indexing="ij")
     sx, cx, sy, cy = np.sin(A * X), np.cos(A * X), np.sin(B * Y), np.cos(B * Y)
     sz, cz = np.sin(C * (Z - 1000.0)), np.cos(C * (Z - 1000.0))
     o = np.zeros_like(X)
-    modes = np.array([
-        [R2 * sz, o, o], [o, R2 * cx, o], [o, R2 * sx, o], [o, o, BETA * cx],
-        [N5 * cx * cz, o, N5 * (A / C) * sx * sz], [o, 2 * sx * sz, o], [R2 * sy, o, o], [R2 * cy, o, o]])
+    modes = np.array(
+        [
+            [R2 * sz, o, o],
+            [o, R2 * cx, o],
+            [o, R2 * sx, o],
+            [o, o, BETA * cx],
+            [N5 * cx * cz, o, N5 * (A / C) * sx * sz],
+            [o, 2 * sx * sz, o],
+            [R2 * sy, o, o],
+            [R2 * cy, o, o],
+        ]
+    )
     mean = np.array([U0 + S * sz, V0 + o, o])
     force = np.array([F * sz, FV * cx, FW * sx * sz])
     weights = np.array([1.0, 1.0, CW])
     if components == ("u", "v"):
         keep = [0, 1, 2, 5, 6, 7]  # the modes without w
         modes, mean, force, weights = modes[keep][:, :2], mean[:2], force[:2], weights[:2]
-    basis = ModalBasis(grid=g, components=components, component_weights=weights, mean=mean,
-                       modes=modes, energies=np.ones(len(modes)))
+    basis = ModalBasis(
+        grid=g, components=components, component_weights=weights, mean=mean, modes=modes, energies=np.ones(len(modes))
+    )
     return basis, force
 
 
@@ -64,25 +78,33 @@ def analytic_operators():
     """Hand-derived b, L, Q (1-based mode numbers in the comments)."""
     r = 8
     b, L, Q = np.zeros(r), np.zeros((r, r)), np.zeros((r, r, r))
-    b[0] = (F - NU[2] * C**2 * S) / R2                      # <D ubar + f, phi1>
+    b[0] = (F - NU[2] * C**2 * S) / R2  # <D ubar + f, phi1>
     b[1] = FV / R2
     b[4] = CW * FW * N5 * (A / C) / 4
     # viscous terms: every mode is an eigenfunction of D
-    lam = [NU[2] * C**2, NU[0] * A**2, NU[0] * A**2, NU[0] * A**2, NU[0] * A**2 + NU[2] * C**2,
-           NU[0] * A**2 + NU[2] * C**2, NU[1] * B**2, NU[1] * B**2]
+    lam = [
+        NU[2] * C**2,
+        NU[0] * A**2,
+        NU[0] * A**2,
+        NU[0] * A**2,
+        NU[0] * A**2 + NU[2] * C**2,
+        NU[0] * A**2 + NU[2] * C**2,
+        NU[1] * B**2,
+        NU[1] * B**2,
+    ]
     L[np.arange(r), np.arange(r)] = -np.array(lam)
     # mean advection -(ubar.grad) phi_j: uniform U0, V0 rotate cos/sin pairs; the shear S sz couples
-    L[2, 1], L[1, 2] = U0 * A, -U0 * A                      # phi2 <-> phi3
-    L[5, 1], L[1, 5] = S * A / R2, -S * A / R2              # phi2 <-> phi6
-    L[7, 6], L[6, 7] = -V0 * B, V0 * B                      # phi7 <-> phi8
+    L[2, 1], L[1, 2] = U0 * A, -U0 * A  # phi2 <-> phi3
+    L[5, 1], L[1, 5] = S * A / R2, -S * A / R2  # phi2 <-> phi6
+    L[7, 6], L[6, 7] = -V0 * B, V0 * B  # phi7 <-> phi8
     # phi4, phi5 (w): mean advection of w and -(phi4 . grad) ubar = -beta cx S c cz e_x
     L[4, 3] = CW * S * BETA * N5 * A**2 / (4 * C) - BETA * S * C * N5 / 4
     L[3, 4] = -CW * S * BETA * N5 * A**2 / (4 * C)
     # quadratic terms Q[k, i, j] = <-(phi_i . grad) phi_j, phi_k>
-    Q[5, 0, 1], Q[1, 0, 5] = A, -A                          # phi1 advecting phi2 <-> phi6
-    Q[4, 0, 3] = CW * R2 * BETA * N5 * A**2 / (4 * C)       # phi1 advecting phi4 <-> phi5
+    Q[5, 0, 1], Q[1, 0, 5] = A, -A  # phi1 advecting phi2 <-> phi6
+    Q[4, 0, 3] = CW * R2 * BETA * N5 * A**2 / (4 * C)  # phi1 advecting phi4 <-> phi5
     Q[3, 0, 4] = -CW * R2 * BETA * N5 * A**2 / (4 * C)
-    Q[4, 3, 0], Q[0, 3, 4] = -R2 * BETA * C * N5 / 4, R2 * BETA * C * N5 / 4   # phi4 advecting phi1 <-> phi5
+    Q[4, 3, 0], Q[0, 3, 4] = -R2 * BETA * C * N5 / 4, R2 * BETA * C * N5 / 4  # phi4 advecting phi1 <-> phi5
     return b, L, Q
 
 
@@ -139,8 +161,9 @@ def direct_rhs(basis: ModalBasis, a: np.ndarray, nu, force) -> np.ndarray:
 
 def smooth_random_fields(g: Grid, m: int, nc: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    Z, Y, X = np.meshgrid((g.z - g.z[0]) / np.ptp(g.z), (g.y - g.y[0]) / g.period("y"),
-                          (g.x - g.x[0]) / g.period("x"), indexing="ij")
+    Z, Y, X = np.meshgrid(
+        (g.z - g.z[0]) / np.ptp(g.z), (g.y - g.y[0]) / g.period("y"), (g.x - g.x[0]) / g.period("x"), indexing="ij"
+    )
     out = np.zeros((m, nc) + g.shape)
     for k in range(6):
         kx, ky = rng.integers(0, 3, 2)
@@ -180,8 +203,6 @@ def test_rhs_equals_direct_projection_periodic_3d():
     np.testing.assert_allclose(quadratic_rhs(b, L, Q, a), expect, atol=1e-10 * np.abs(expect).max())
 
 
-
-
 # ---------------------------------------------------------------------------------------------
 # The fitted models on a contract dataset
 # ---------------------------------------------------------------------------------------------
@@ -212,8 +233,9 @@ def test_pod_galerkin_fit_matches_operators_of_its_basis():
     assert model.bound_ == pytest.approx(3.0 * np.linalg.norm(model.train_coeffs_, axis=1).max())
     # the fitted RHS equals the direct projection at the training states
     a = model.train_coeffs_[5]
-    np.testing.assert_allclose(model.rhs(a), direct_rhs(model.basis_, a, NU, model.force_),
-                               atol=1e-10 * np.abs(model.rhs(a)).max())
+    np.testing.assert_allclose(
+        model.rhs(a), direct_rhs(model.basis_, a, NU, model.force_), atol=1e-10 * np.abs(model.rhs(a)).max()
+    )
 
 
 def test_pod_galerkin_viscosity_sources():
@@ -252,8 +274,18 @@ def test_persistence_freezes_coefficients():
 def ns_data():
     from romexp.data.synthetic import NavierStokesSource
 
-    src = NavierStokesSource(nx=12, ny=12, nz=8, spinup_h=72.0, train_days=1.0, test_hours=6.0,
-                             gap_h=0.0, snapshot_dt_min=10.0, use_cache=False, progress=False)
+    src = NavierStokesSource(
+        nx=12,
+        ny=12,
+        nz=8,
+        spinup_h=72.0,
+        train_days=1.0,
+        test_hours=6.0,
+        gap_h=0.0,
+        snapshot_dt_min=10.0,
+        use_cache=False,
+        progress=False,
+    )
     return src.load()
 
 
@@ -268,7 +300,7 @@ def test_galerkin_rhs_matches_projected_time_derivative_of_ns_data(ns_data):
     dt = ns_data.dt_s
     model = PODGalerkin(n_modes=10).fit(ns_data.train)
     err = _rhs_vs_central_difference(model, dt)
-    assert err < 1e-3, f"relative error of the Galerkin RHS vs d a/dt: {err:.2e}"   # measured 2.8e-4
+    assert err < 1e-3, f"relative error of the Galerkin RHS vs d a/dt: {err:.2e}"  # measured 2.8e-4
     # the component weights are what makes the dropped pressure term vanish: with unit
     # weights the same comparison fails completely (measured relative error ~1.6)
     ds = ns_data.train.copy()
@@ -284,8 +316,8 @@ def test_galerkin_forecast_beats_persistence_on_ns_data(ns_data):
     pers = Persistence(n_modes=10).fit(ns_data.train)
     X = stack_velocity(ns_data.test)
     a_true = model.basis_.project(X)
-    np.testing.assert_allclose(a_true, pers.basis_.project(X), atol=1e-10)   # same basis
-    leads = (1, 3, 6)   # 10, 30, 60 min
+    np.testing.assert_allclose(a_true, pers.basis_.project(X), atol=1e-10)  # same basis
+    leads = (1, 3, 6)  # 10, 30, 60 min
     starts = range(0, a_true.shape[0] - max(leads), 2)
     err_m, err_p, fld_m, fld_p, floor = ({lead: [] for lead in leads} for _ in range(5))
     for s in starts:
@@ -300,9 +332,9 @@ def test_galerkin_forecast_beats_persistence_on_ns_data(ns_data):
     assert model.n_blowups_ == 0
     for lead in leads:
         rm, rp = np.sqrt(np.mean(err_m[lead])), np.sqrt(np.mean(err_p[lead]))
-        assert rm < 0.25 * rp, (lead, rm, rp)   # measured 0.011/0.135, 0.034/0.405, 0.073/0.806 m/s
+        assert rm < 0.25 * rp, (lead, rm, rp)  # measured 0.011/0.135, 0.034/0.405, 0.073/0.806 m/s
         # (u, v) field RMSE (m/s), which includes the truncation error of the 10 modes (the
         # floor: the RMSE of the projected truth) shared by both models
         fm_, fp_, fl_ = (np.sqrt(np.mean(e[lead])) for e in (fld_m, fld_p, floor))
         assert fm_ < fp_, (lead, fm_, fp_)
-        assert fm_**2 - fl_**2 < 0.25 * (fp_**2 - fl_**2), (lead, fm_, fp_, fl_)   # measured <= 0.05
+        assert fm_**2 - fl_**2 < 0.25 * (fp_**2 - fl_**2), (lead, fm_, fp_, fl_)  # measured <= 0.05

@@ -16,13 +16,13 @@ def test_jacobian_of_the_scaled_back_map_matches_finite_differences():
     rng = np.random.default_rng(0)
     L = np.eye(r) / 600.0 + 1e-4 * rng.standard_normal((r, r))
     rom = _ROM(np.zeros(r), L, 1e-5 * rng.standard_normal((r, r, r)), bound=2.0)
-    a = np.array([1.5, -0.8, 0.6])                 # grows past the bound within the 600 s step
+    a = np.array([1.5, -0.8, 0.6])  # grows past the bound within the 600 s step
     out, J = rom.step_with_jacobian(a, 600.0)
     assert rom.n_blowups_ == 1 and np.isclose(np.linalg.norm(out), rom.bound_, rtol=1e-12)
     eps = 1e-6
     fd = np.column_stack([(rom.step(a + eps * e, 600.0) - rom.step(a - eps * e, 600.0)) / (2 * eps) for e in np.eye(r)])
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-8)
-    np.testing.assert_allclose(J.T @ out, 0.0, atol=1e-8)   # no growth along the bound's normal
+    np.testing.assert_allclose(J.T @ out, 0.0, atol=1e-8)  # no growth along the bound's normal
 
 
 def test_overflow_gives_zero_state_and_zero_jacobian():

@@ -38,7 +38,7 @@ def segmented_run(dt, n_seg=8, span=1.0, seed=5):
 
 def test_quadratic_layout_roundtrip():
     rng = np.random.default_rng(0)
-    Q = rng.standard_normal((R, R, R))                      # not symmetric in (i, j)
+    Q = rng.standard_normal((R, R, R))  # not symmetric in (i, j)
     H = pack_quadratic(Q)
     assert H.shape == (R, R * (R + 1) // 2)
     Qs = unpack_quadratic(H, R)
@@ -64,12 +64,12 @@ def test_fit_operators_recovers_system_from_segmented_trajectories_second_order(
         bb, LL, QQ = fit_operators(a, adot, reg=1e-12)
         errs.append(max(rel(bb, b), rel(LL, L), rel(QQ, sym(Q))))
     assert errs[1] < 5e-5
-    assert 3.0 < errs[0] / errs[1] < 5.0                    # second order: halving dt quarters it
+    assert 3.0 < errs[0] / errs[1] < 5.0  # second order: halving dt quarters it
 
 
 def test_merging_segments_breaks_the_fit():
     (b, L, Q), A, t, segs = segmented_run(dt=2e-3)
-    a, adot = time_derivatives(A, t, None)                   # differences across the gaps
+    a, adot = time_derivatives(A, t, None)  # differences across the gaps
     bb, LL, QQ = fit_operators(a, adot, reg=1e-12)
     assert max(rel(bb, b), rel(LL, L), rel(QQ, sym(Q))) > 1e-2
 
@@ -94,7 +94,7 @@ def test_tikhonov_pulls_toward_prior_and_reg_is_scale_free():
 # ------------------------------------------------------------------------------------------
 # the flow model on datasets: snapshots ubar + Phi a(t) with a(t) from the known system
 # ------------------------------------------------------------------------------------------
-T0, U0 = 3 * 3600.0, 5.0                                   # 3 h, 5 m/s
+T0, U0 = 3 * 3600.0, 5.0  # 3 h, 5 m/s
 
 
 @pytest.fixture(scope="module")
@@ -119,13 +119,13 @@ def pod_rhs_error(model, true_basis, ops, A):
 
 def test_opinf_dataset_with_gaps_is_exact_and_merging_is_wrong(true_basis):
     ops, A, t, segs = physical_run()
-    ds = dataset(true_basis, A, t)                            # gaps in time -> segments
+    ds = dataset(true_basis, A, t)  # gaps in time -> segments
     m = OpInf(n_modes=R, regularizers=[1e-12]).fit(ds)
     err = pod_rhs_error(m, true_basis, ops, A)
     assert err < 5e-4
-    merged = dataset(true_basis, A, np.arange(t.size) * (t[1] - t[0]))   # same snapshots, no gaps
+    merged = dataset(true_basis, A, np.arange(t.size) * (t[1] - t[0]))  # same snapshots, no gaps
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)       # its validation forecasts may blow up
+        warnings.simplefilter("ignore", RuntimeWarning)  # its validation forecasts may blow up
         err_merged = pod_rhs_error(OpInf(n_modes=R, regularizers=[1e-12]).fit(merged), true_basis, ops, A)
     assert err_merged > 50 * err
     # the same independent runs marked only by the 'segment' coordinate
@@ -137,15 +137,15 @@ def test_opinf_dataset_with_gaps_is_exact_and_merging_is_wrong(true_basis):
 def test_regularizer_chosen_on_holdout_and_forecasts_bounded(true_basis):
     ops, A, t, segs = physical_run(dt_nd=8e-3, n_seg=4, span=1.0)
     rng = np.random.default_rng(3)
-    ds = dataset(true_basis, A + 0.003 * U0 * rng.standard_normal(A.shape), t)   # noisy snapshots
+    ds = dataset(true_basis, A + 0.003 * U0 * rng.standard_normal(A.shape), t)  # noisy snapshots
     grid = [1e-10, 1e-6, 1e-3, 1.0, 1e3]
     m = OpInf(n_modes=R, regularizers=grid, holdout_frac=0.25).fit(ds)
     assert m.validation_ == "holdout" and set(m.validation_errors_) == set(grid)
     finite = {k: v for k, v in m.validation_errors_.items() if np.isfinite(v)}
     assert m.reg_ == min(finite, key=finite.get)
-    assert m.validation_errors_[1e3] > m.validation_errors_[m.reg_]     # shrunk to ~0 is worse
+    assert m.validation_errors_[1e3] > m.validation_errors_[m.reg_]  # shrunk to ~0 is worse
     assert m.Q_.shape == (R, R, R) and m.train_coeffs_.shape == (t.size, R)
-    f = m.forecast(m.train_coeffs_[0], 1800.0, 400)                     # 200 h
+    f = m.forecast(m.train_coeffs_[0], 1800.0, 400)  # 200 h
     assert np.all(np.isfinite(f)) and np.max(np.linalg.norm(f, axis=1)) <= m.bound_
     assert m.n_blowups_ == 0
 
@@ -169,11 +169,19 @@ def test_in_sample_validation_when_segments_too_short(true_basis):
     assert m.validation_ == "in-sample" and m.reg_ in (1e-8, 1e-4)
 
 
-@pytest.mark.parametrize("kw, name", [
-    ({"n_modes": 0}, "n_modes"), ({"energy": 1.5}, "energy"), ({"regularizers": []}, "regularizers"),
-    ({"regularizers": [1e-3, -1]}, "regularizers"), ({"regularizers": [np.inf]}, "regularizers"),
-    ({"holdout_frac": 1.0}, "holdout_frac"), ({"max_substep_s": 0}, "max_substep_s"),
-    ({"bound_factor": -1}, "bound_factor")])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        ({"n_modes": 0}, "n_modes"),
+        ({"energy": 1.5}, "energy"),
+        ({"regularizers": []}, "regularizers"),
+        ({"regularizers": [1e-3, -1]}, "regularizers"),
+        ({"regularizers": [np.inf]}, "regularizers"),
+        ({"holdout_frac": 1.0}, "holdout_frac"),
+        ({"max_substep_s": 0}, "max_substep_s"),
+        ({"bound_factor": -1}, "bound_factor"),
+    ],
+)
 def test_constructor_validation_names_parameter(kw, name):
     with pytest.raises(ValueError, match=name):
         OpInf(**kw)
@@ -193,7 +201,8 @@ def test_configs_list_every_parameter_with_its_default(name):
     defaults = {k: p.default for k, p in inspect.signature(cls).parameters.items()}
     assert set(cfg) == set(defaults)
     for k, v in cfg.items():
-        assert (list(v) if isinstance(v, list) else v) == (list(defaults[k]) if isinstance(defaults[k], tuple)
-                                                            else defaults[k]), k
+        assert (list(v) if isinstance(v, list) else v) == (
+            list(defaults[k]) if isinstance(defaults[k], tuple) else defaults[k]
+        ), k
     assert cfg["n_modes"] == OmegaConf.load(conf / "pod_galerkin.yaml")["n_modes"]
     instantiate(OmegaConf.load(conf / f"{name}.yaml"), _convert_="all")

@@ -25,8 +25,7 @@ def _samples(seed=0):
 
 
 def _opinf_model(a, adot, regularizer):
-    ops = [opinf.operators.ConstantOperator(), opinf.operators.LinearOperator(),
-           opinf.operators.QuadraticOperator()]
+    ops = [opinf.operators.ConstantOperator(), opinf.operators.LinearOperator(), opinf.operators.QuadraticOperator()]
     solver = opinf.lstsq.TikhonovSolver(regularizer) if regularizer is not None else opinf.lstsq.PlainSolver()
     return opinf.models.ContinuousModel(ops, solver=solver).fit(a.T, adot.T)
 

@@ -50,10 +50,10 @@ def known_spectrum_snapshots(grid: Grid, lam: np.ndarray, m=30, seed=1):
     n = 3 * int(np.prod(grid.shape))
     q = quadrature(grid)
     psi, _ = np.linalg.qr(rng.standard_normal((n, p)) * np.sqrt(q)[:, None])
-    psi = psi / np.sqrt(q)[:, None]                      # (n, p), sum q psi_i psi_j = delta
+    psi = psi / np.sqrt(q)[:, None]  # (n, p), sum q psi_i psi_j = delta
     T = rng.standard_normal((m, p))
     T -= T.mean(axis=0)
-    T, _ = np.linalg.qr(T)                               # orthonormal columns, still zero-mean
+    T, _ = np.linalg.qr(T)  # orthonormal columns, still zero-mean
     X = (T * np.sqrt(m * lam)) @ psi.T + rng.standard_normal(n)
     return X.reshape((m, 3) + grid.shape)
 
@@ -99,14 +99,23 @@ def test_reconstruction_error_is_sum_of_discarded_energies(r):
 
 def test_known_spectrum_and_energy_truncation():
     g = nonuniform_grid()
-    lam = np.array([50.0, 20.0, 12.0, 8.0, 5.0, 3.0, 2.0])   # total 100
+    lam = np.array([50.0, 20.0, 12.0, 8.0, 5.0, 3.0, 2.0])  # total 100
     X = known_spectrum_snapshots(g, lam)
     full = fit_pod(X, g, COMPS, WEIGHTS)
-    assert full.n_modes == lam.size                          # rank detection: zero-energy modes dropped
+    assert full.n_modes == lam.size  # rank detection: zero-energy modes dropped
     np.testing.assert_allclose(full.energies, lam, rtol=1e-10)
-    np.testing.assert_allclose(full.spectrum[lam.size:], 0.0, atol=0)
-    for frac, expect in [(0.5, 1), (0.5000001, 2), (0.7, 2), (0.82, 3), (0.9, 4), (0.95, 5),
-                         (0.98, 6), (0.99, 7), (1.0, 7)]:
+    np.testing.assert_allclose(full.spectrum[lam.size :], 0.0, atol=0)
+    for frac, expect in [
+        (0.5, 1),
+        (0.5000001, 2),
+        (0.7, 2),
+        (0.82, 3),
+        (0.9, 4),
+        (0.95, 5),
+        (0.98, 6),
+        (0.99, 7),
+        (1.0, 7),
+    ]:
         assert fit_pod(X, g, COMPS, WEIGHTS, energy=frac).n_modes == expect, frac
     # both given: the energy count capped at n_modes
     assert fit_pod(X, g, COMPS, WEIGHTS, n_modes=3, energy=0.95).n_modes == 3
@@ -179,4 +188,3 @@ def test_dataset_weights_without_w():
     ds.attrs["inner_product_weights"] = [1.0, 2.0, 3.0, 4.0]
     with pytest.raises(ValueError, match="inner_product_weights"):
         pod_from_dataset(ds)
-

@@ -22,7 +22,7 @@ def random_rom(r=6, seed=0, max_substep_s=600.0) -> GivenROM:
     rng = np.random.default_rng(seed)
     K = rng.standard_normal((r, r))
     L = -np.eye(r) / 7200.0 + 3e-4 * (K - K.T) + 3e-5 * rng.standard_normal((r, r))
-    Q = 3e-6 * rng.standard_normal((r, r, r))       # not symmetric in (i, j): the ROM symmetrizes
+    Q = 3e-6 * rng.standard_normal((r, r, r))  # not symmetric in (i, j): the ROM symmetrizes
     b = 1e-4 * rng.standard_normal(r)
     return GivenROM(b, L, Q, max_substep_s=max_substep_s)
 
@@ -46,7 +46,7 @@ def test_rhs_matches_module_functions_with_unsymmetrized_Q():
 def test_rhs_jacobian_matches_central_differences():
     rom = random_rom(seed=2)
     a = np.random.default_rng(2).standard_normal(6) * 10
-    J_fd = central_jacobian(rom.rhs, a, 1e-3)     # exact for a quadratic up to round-off
+    J_fd = central_jacobian(rom.rhs, a, 1e-3)  # exact for a quadratic up to round-off
     np.testing.assert_allclose(rom.rhs_jacobian(a), J_fd, rtol=0, atol=1e-9 * np.abs(J_fd).max())
 
 
@@ -63,7 +63,7 @@ def test_step_jacobian_matches_central_differences(dt, max_sub):
     np.testing.assert_allclose(a1, rom.step(a, dt), rtol=1e-14)
     np.testing.assert_allclose(J1, J, rtol=1e-14)
     assert rom.n_blowups_ == 0
-    assert not np.allclose(J, np.eye(6), atol=1e-3)   # the dynamics are not trivial over dt
+    assert not np.allclose(J, np.eye(6), atol=1e-3)  # the dynamics are not trivial over dt
 
 
 def test_substeps_compose_and_rk4_is_fourth_order():

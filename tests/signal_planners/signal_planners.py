@@ -20,8 +20,14 @@ from romexp.interfaces import PlanResult
 
 
 class LongSolvePlanner:
-    def __init__(self, horizon_h: float = 0.5, mode: str = "spin", marker: str = "solving", at_call: int = 1,
-                 spin_s: float = 30.0):
+    def __init__(
+        self,
+        horizon_h: float = 0.5,
+        mode: str = "spin",
+        marker: str = "solving",
+        at_call: int = 1,
+        spin_s: float = 30.0,
+    ):
         if mode not in ("spin", "convert", "casadi"):
             raise ValueError(f"planner.mode={mode!r}: spin, convert or casadi")
         self.horizon_h, self.mode, self.marker, self.at_call, self.spin_s = horizon_h, mode, marker, at_call, spin_s
@@ -35,12 +41,23 @@ class LongSolvePlanner:
             m = 400
             x = ca.MX.sym("x", m)
             f = ca.sumsqr(100 * (x[1:] - x[:-1] ** 2)) + ca.sumsqr(1 - x[:-1])
-            g = ca.sin(x[: m // 2]) * ca.cos(x[m // 2:])
-            self.solver = ca.nlpsol("long", "ipopt", {"x": x, "f": f, "g": g},
-                                    {"ipopt.max_iter": 10**7, "ipopt.tol": 1e-30, "ipopt.acceptable_iter": 10**7,
-                                     "ipopt.hessian_approximation": "limited-memory", "ipopt.print_level": 0,
-                                     "ipopt.tiny_step_tol": 0.0, "ipopt.tiny_step_y_tol": 0.0, "ipopt.max_cpu_time": 120.0,
-                                     "print_time": False})
+            g = ca.sin(x[: m // 2]) * ca.cos(x[m // 2 :])
+            self.solver = ca.nlpsol(
+                "long",
+                "ipopt",
+                {"x": x, "f": f, "g": g},
+                {
+                    "ipopt.max_iter": 10**7,
+                    "ipopt.tol": 1e-30,
+                    "ipopt.acceptable_iter": 10**7,
+                    "ipopt.hessian_approximation": "limited-memory",
+                    "ipopt.print_level": 0,
+                    "ipopt.tiny_step_tol": 0.0,
+                    "ipopt.tiny_step_y_tol": 0.0,
+                    "ipopt.max_cpu_time": 120.0,
+                    "print_time": False,
+                },
+            )
             self.m = m
 
     def _result(self, ok: bool, msg: str = "") -> PlanResult:

@@ -26,10 +26,10 @@ import numpy as np
 
 @dataclass
 class QPResult:
-    x: np.ndarray     # (n,) the step (meaningful only when ok)
-    ok: bool          # converged
+    x: np.ndarray  # (n,) the step (meaningful only when ok)
+    ok: bool  # converged
     iterations: int
-    status: str       # "converged" or the solver's reason
+    status: str  # "converged" or the solver's reason
 
 
 @runtime_checkable
@@ -39,8 +39,9 @@ class QPSolver(Protocol):
     def setup(self, n: int, c: float) -> None:
         """Size the solver for n inputs and the cumulative-sum factor c (> 0); fitted state in ``*_``."""
 
-    def solve(self, H: np.ndarray, g: np.ndarray, lbx: np.ndarray, ubx: np.ndarray, lba: np.ndarray,
-              uba: np.ndarray) -> QPResult:
+    def solve(
+        self, H: np.ndarray, g: np.ndarray, lbx: np.ndarray, ubx: np.ndarray, lba: np.ndarray, uba: np.ndarray
+    ) -> QPResult:
         """Solve the QP above; never raises on bad data (returns ``ok=False``)."""
 
 
@@ -60,8 +61,10 @@ def resolve_qp(value: Any, key: str = "qp") -> QPSolver:
             from romexp.planners.qp.conic import ConicQP
 
             return ConicQP(plugin=value)
-        raise ValueError(f"{key}={value!r}: not a QP solver; use one of {', '.join(SHORTHANDS)} or a component "
-                         "{_target_: romexp.planners.qp.ipm.CumsumIPM | romexp.planners.qp.conic.ConicQP, ...}")
+        raise ValueError(
+            f"{key}={value!r}: not a QP solver; use one of {', '.join(SHORTHANDS)} or a component "
+            "{_target_: romexp.planners.qp.ipm.CumsumIPM | romexp.planners.qp.conic.ConicQP, ...}"
+        )
     if isinstance(value, dict) or hasattr(value, "_target_") and hasattr(value, "keys"):
         from hydra.utils import instantiate
 
@@ -69,8 +72,10 @@ def resolve_qp(value: Any, key: str = "qp") -> QPSolver:
             raise ValueError(f"{key}: a QP solver mapping needs a _target_ (e.g. romexp.planners.qp.ipm.CumsumIPM)")
         value = instantiate(value, _convert_="all")
     if not isinstance(value, QPSolver):
-        raise ValueError(f"{key}={value!r}: not a QP solver (needs setup(n, c) and solve(H, g, lbx, ubx, lba, uba)); "
-                         f"use one of {', '.join(SHORTHANDS)} or a {{_target_: ...}} component")
+        raise ValueError(
+            f"{key}={value!r}: not a QP solver (needs setup(n, c) and solve(H, g, lbx, ubx, lba, uba)); "
+            f"use one of {', '.join(SHORTHANDS)} or a {{_target_: ...}} component"
+        )
     return value
 
 

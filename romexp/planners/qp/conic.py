@@ -22,8 +22,9 @@ class ConicQP:
 
     def __init__(self, plugin: str = "daqp") -> None:
         if plugin not in PLUGINS:
-            raise ValueError(f"qp.plugin={plugin!r}: not a supported CasADi conic plugin; use one of "
-                             f"{', '.join(PLUGINS)}")
+            raise ValueError(
+                f"qp.plugin={plugin!r}: not a supported CasADi conic plugin; use one of {', '.join(PLUGINS)}"
+            )
         self.plugin = str(plugin)
 
     def __repr__(self) -> str:
@@ -42,8 +43,12 @@ class ConicQP:
         elif self.plugin == "osqp":
             opts["osqp"] = {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9}
         with quiet_stdout():  # qpOASES prints a licence banner when a solver is created
-            self.fn_ = ca.conic(f"qp_{self.plugin}", self.plugin,
-                                {"h": ca.Sparsity.dense(self.n_, self.n_), "a": ca.DM(self.A_).sparsity()}, opts)
+            self.fn_ = ca.conic(
+                f"qp_{self.plugin}",
+                self.plugin,
+                {"h": ca.Sparsity.dense(self.n_, self.n_), "a": ca.DM(self.A_).sparsity()},
+                opts,
+            )
         self.backend_ = f"casadi {ca.__version__} conic {self.plugin}"
 
     def solve(self, H, g, lbx, ubx, lba, uba) -> QPResult:
@@ -51,5 +56,9 @@ class ConicQP:
         st = self.fn_.stats()
         x = np.asarray(sol["x"], float).ravel()
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(x)))
-        return QPResult(x=x, ok=ok, iterations=int(st.get("iter_count", 0) or 0),
-                        status="converged" if ok else str(st.get("return_status", "failed")))
+        return QPResult(
+            x=x,
+            ok=ok,
+            iterations=int(st.get("iter_count", 0) or 0),
+            status="converged" if ok else str(st.get("return_status", "failed")),
+        )

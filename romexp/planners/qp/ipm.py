@@ -47,5 +47,9 @@ class CumsumIPM:
         x = np.empty(n)
         ret = int(cumsum_ipm(*args, self.c_, self.tol, self.max_iter, x))
         ok = ret > 0
-        return QPResult(x=x, ok=ok, iterations=abs(ret),
-                        status="converged" if ok else ("non-finite data" if ret == 0 else "not converged"))
+        return QPResult(
+            x=x,
+            ok=ok,
+            iterations=abs(ret),
+            status="converged" if ok else ("non-finite data" if ret == 0 else "not converged"),
+        )
