@@ -69,7 +69,7 @@ def _fits(value: Any, hint: Any) -> bool | None:
         if len(args) != 1:  # bare, or a fixed-length tuple[X, Y]: no per-item check
             return True
         items = [_fits(v, args[0]) for v in value]
-        return False if any(r is False for r in items) else True
+        return not any(r is False for r in items)
     if origin is dict or hint is dict:
         return isinstance(value, (dict, DictConfig))
     return None

@@ -158,7 +158,6 @@ def check_overrides(
     ):
         return  # another primary config: Hydra's own checks
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from omegaconf import OmegaConf
 
     tokens, skip = [], False
     for tok in argv:
@@ -230,7 +229,7 @@ def _primary(conf_dir: Path, name: str, depth: int = 0) -> tuple[set[str], dict[
             choices.update(c)
         elif OmegaConf.is_dict(d) or isinstance(d, dict):
             choices.update({str(g): [str(v)] for g, v in d.items()})
-    keys |= {str(k) for k in node.keys() if k != "defaults"}
+    keys |= {str(k) for k in node if k != "defaults"}
     return keys, choices
 
 
@@ -245,7 +244,7 @@ def _check_group_key(tok: str, group: str, key: str, options: list[str], dirs: l
         node = OmegaConf.load(path) if path is not None else None
         if node is None or not OmegaConf.is_dict(node) or "defaults" in node:
             return
-        known |= {str(k) for k in node.keys()}
+        known |= {str(k) for k in node}
     if not known or key in known or (key.startswith("_") and key.endswith("_")):  # _target_, _convert_
         return
     near = _nearest(key, known)

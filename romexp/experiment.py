@@ -10,6 +10,7 @@ reason is the run's tag ``romexp.end_reason``.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from pathlib import Path
@@ -150,10 +151,8 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
             (run_dir / "metrics.json").unlink(missing_ok=True)
         else:
             reason = f"{type(exc).__name__}: {exc}"
-            try:  # the reason, visible in the run (and the sweep summary)
+            with contextlib.suppress(Exception):  # the reason, visible in the run (and the sweep summary)
                 tracker.set_tags({"romexp.error": reason[:5000]})
-            except Exception:
-                pass
         raise
     finally:
         tracker.end(status, reason)

@@ -36,7 +36,7 @@ class FlowSource(Protocol):
     """Anything that delivers a ``FlowData`` (train and test spans) obeying the dataset
     contract of ``romexp.data.contract``."""
 
-    def load(self) -> "FlowData": ...
+    def load(self) -> FlowData: ...
 
 
 @runtime_checkable
@@ -46,9 +46,9 @@ class FlowModel(Protocol):
     Optional: ``anchored`` (bool, default False: the model adds to a forecast in the data and
     needs one), ``coeff_cov_`` and ``residual_cov(dt)`` (module docstring)."""
 
-    basis_: "ModalBasis"
+    basis_: ModalBasis
 
-    def fit(self, train: "xr.Dataset") -> "FlowModel": ...
+    def fit(self, train: xr.Dataset) -> FlowModel: ...
 
     def rhs(self, a: np.ndarray) -> np.ndarray:
         """da/dt (m s-2) at ``a`` (r,)."""
@@ -110,7 +110,7 @@ class PlanningContext:
     symmetric |u| <= u_max. ``u_max`` is the largest speed either way (the normaliser of u).
     """
 
-    basis: "ModalBasis"
+    basis: ModalBasis
     dt: float
     n_steps: int
     target: np.ndarray

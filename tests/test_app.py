@@ -69,7 +69,7 @@ def test_every_model_estimator_planner_combination_builds():
 
 def test_experiment_presets_compose():
     for preset in options("experiment"):
-        paths = ["data.paths=[/x.nc]"] if "paths" in compose_cfg([f"+experiment={preset}"]).data.keys() else []
+        paths = ["data.paths=[/x.nc]"] if "paths" in compose_cfg([f"+experiment={preset}"]).data else []
         build(compose_cfg([f"+experiment={preset}", *paths]))  # ERA5 presets need files
 
 

@@ -1,4 +1,4 @@
-from collections.abc import Sequence  # noqa: F401  (resolved by get_type_hints in the tests below)
+from collections.abc import Sequence
 
 import pytest
 from omegaconf import OmegaConf
@@ -31,7 +31,7 @@ def test_bad_values_name_key_value_and_what_is_allowed(kw, match):
 
 
 def test_unimportable_target():
-    with pytest.raises(ConfigTypeError, match="planner._target_"):
+    with pytest.raises(ConfigTypeError, match=r"planner\._target_"):
         check_node("planner", OmegaConf.create({"_target_": "romexp.planners.nope.Nope"}))
 
 

@@ -36,8 +36,8 @@ from romexp_cli import (
     romexp_env,
     seed_store,
     split_runs,
-    store_template,  # noqa: F401
-    tiny_cache,
+    store_template,  # noqa: F401  (a fixture)
+    tiny_cache,  # noqa: F401  (a fixture)
 )
 
 PLANNERS = Path(__file__).parent / "signal_planners"
@@ -78,7 +78,7 @@ def interrupted(tmp_path_factory, tiny_cache, store_template):
     seen, sent, out = {}, {}, {}
     deadline = time.monotonic() + 240
     while len(sent) < len(running) and time.monotonic() < deadline:  # signal each 0.3 s into its solve
-        for name, (proc, root, marker) in running.items():
+        for name, (proc, _root, marker) in running.items():
             if name in sent:
                 continue
             if proc.poll() is not None:
@@ -89,7 +89,7 @@ def interrupted(tmp_path_factory, tiny_cache, store_template):
                     os.kill(proc.pid, CASES[name][1])
                     sent[name] = time.monotonic()
         time.sleep(0.02)
-    for name, (proc, root, marker) in running.items():
+    for name, (proc, root, _marker) in running.items():
         assert name in sent, f"{name}: the solve never started"
         try:
             stdout, stderr = proc.communicate(timeout=60)

@@ -22,6 +22,7 @@ A flow dataset is an ``xarray.Dataset`` with
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -236,7 +237,7 @@ def segments(ds: xr.Dataset) -> list[slice]:
         dt = np.diff(t)
         cuts = np.flatnonzero(dt > 1.5 * np.median(dt)) + 1
     edges = [0, *cuts.tolist(), n]
-    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    return [slice(a, b) for a, b in itertools.pairwise(edges) if b > a]
 
 
 def velocity_components(ds: xr.Dataset) -> tuple[str, ...]:

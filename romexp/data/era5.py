@@ -51,8 +51,8 @@ from __future__ import annotations
 
 import datetime as _dt
 import logging
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import xarray as xr
@@ -63,13 +63,13 @@ from romexp.data.era5_geometry import G0, R_D, R_EARTH, cell_volumes, omega_to_w
 from romexp.data.era5_read import MIN_POINTS, ERA5Error, Selection, expand_paths, fail, read_all, when
 
 __all__ = [
-    "ERA5Error",
-    "ERA5Source",
     "G0",
-    "R_D",
-    "R_EARTH",
     "PAPER_AREA",
     "PAPER_LEVELS_HPA",
+    "R_D",
+    "R_EARTH",
+    "ERA5Error",
+    "ERA5Source",
     "cell_volumes",
     "expand_paths",
     "project",
@@ -140,7 +140,7 @@ class ERA5Source:
         if self.area is not None:
             if len(self.area) != 4:
                 raise ERA5Error(f"data.area={list(area)}: expected [N, W, S, E] in degrees")
-            n, w, s, e = self.area
+            n, _w, s, _e = self.area
             if not (-90 <= s < n <= 90):
                 raise ERA5Error(f"data.area={list(area)}: expected [N, W, S, E] with S < N (degrees)")
         self.levels_hpa = None if levels_hpa is None else tuple(float(x) for x in levels_hpa)

@@ -234,7 +234,9 @@ def _variables(ds: xr.Dataset, where: str, want: tuple[str, ...]) -> tuple[xr.Da
     found = {}
     for canon, aliases in VAR_ALIASES.items():
         if canon in want:
-            found.update({canon: a for a in aliases if a in ds.data_vars and canon not in found})
+            present = [a for a in aliases if a in ds.data_vars]
+            if present:
+                found[canon] = present[-1]  # (unchanged rule: the last alias the file has)
     for req in ("u", "v"):
         if req not in found:
             fail(

@@ -52,7 +52,7 @@ class Grid:
             object.__setattr__(self, "cell_volume", wz[:, None, None] * wy[None, :, None] * wx[None, None, :])
 
     @classmethod
-    def from_dataset(cls, ds: xr.Dataset) -> "Grid":
+    def from_dataset(cls, ds: xr.Dataset) -> Grid:
         periodic = frozenset(str(ds.attrs.get("periodic", "")).split())
         vol = np.asarray(ds["cell_volume"].values, dtype=float) if "cell_volume" in ds else None
         return cls(

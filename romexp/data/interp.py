@@ -45,7 +45,7 @@ class TrilinearWeights:
     weight: np.ndarray
 
     @classmethod
-    def at(cls, grid: Grid, points: np.ndarray) -> "TrilinearWeights":
+    def at(cls, grid: Grid, points: np.ndarray) -> TrilinearWeights:
         p = np.atleast_2d(np.asarray(points, dtype=float))
         ix, tx = _axis_weights(grid.x, p[:, 0])
         iy, ty = _axis_weights(grid.y, p[:, 1])

@@ -60,7 +60,7 @@ class SpectralGrid:
     dealias: np.ndarray
 
     @classmethod
-    def create(cls, nz: int, ny: int, nx: int) -> "SpectralGrid":
+    def create(cls, nz: int, ny: int, nx: int) -> SpectralGrid:
         for name, n in (("nz", nz), ("ny", ny), ("nx", nx)):
             if int(n) != n or n < 4 or n % 2:
                 raise ValueError(f"{name}={n!r}: grid sizes must be even integers >= 4")

@@ -48,6 +48,7 @@ Cache
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -172,8 +173,9 @@ class NavierStokesSource:
     the laminar speed. ``cfl``: RK4 step safety factor (see ``ns.cfl_dt``).
     Time spans: ``spinup_h`` discarded, ``train_days`` sampled, ``gap_h`` skipped,
     ``test_hours`` sampled, every ``snapshot_dt_min``. ``forecast`` and ``forecast_*``: the
-    identical-twin forecast (module docstring; ``forecast_seed`` seeds its perturbations). ``cache_dir``: where generated data
-    are kept (``use_cache=False`` neither reads nor writes). ``progress`` shows a tqdm bar.
+    identical-twin forecast (module docstring; ``forecast_seed`` seeds its perturbations).
+    ``cache_dir``: where generated data are kept (``use_cache=False`` neither reads nor writes).
+    ``progress`` shows a tqdm bar.
 
     The defaults (Re = 6.49, laminar wind 2 U = 30 m/s, 24×24×12 grid) give, after 20 days
     of spin-up, a time-periodic flow: a layered mean wind of ≈ 15.5 m/s at every level whose
@@ -405,7 +407,7 @@ class NavierStokesSource:
         spin_s, gap_s = float(self.spinup_h) * HOUR, float(self.gap_h) * HOUR
 
         def chunks(total_s: float) -> list[float]:
-            n = int(math.floor(total_s / dt_s + 1e-9))
+            n = math.floor(total_s / dt_s + 1e-9)
             rest = total_s - n * dt_s
             return [dt_s] * n + ([rest] if rest > 1e-9 * dt_s else [])
 
@@ -602,10 +604,8 @@ def _write_atomic(path: Path, data: FlowData) -> None:
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a cache is meant to be shared
         os.replace(tmp, path)
     except BaseException:
-        try:
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
-        except OSError:
-            pass
         raise
 
 

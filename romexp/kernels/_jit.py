@@ -13,7 +13,8 @@ ordinary Python on NumPy arrays: the same code, slower (``romexp.kernels.info`` 
 from __future__ import annotations
 
 import os
-from typing import Callable, TypeVar
+from collections.abc import Callable
+from typing import TypeVar
 
 import numba
 

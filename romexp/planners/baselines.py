@@ -16,11 +16,12 @@ Ties (within ``tie_mps``) go to the smallest |u|. The command is u = (z' - z) / 
 the actuator's bounds at z and the altitude band (``context.actuator``, ``romexp.sim.actuator``:
 the reachable band is [z + u_lo(z) dt, z + u_hi(z) dt]; a discrete actuator's candidates are
 the altitudes its commands {down, stay, up} reach, and the input is passed through
-``actuator.apply``, so only commands come out; None = the symmetric |u| <= u_max). ``search="column"`` samples the whole band instead
-and heads for the best altitude at up to full rate (closer to BLE's StationSeeker, which
-looks at the whole forecast column; the one-step ``"step"`` search is the default asked
-for, and it stays in a local optimum of the score over altitude). The rest of the horizon repeats the rule along the
-predicted path, so the plan is the greedy closed loop under the forecast.
+``actuator.apply``, so only commands come out; None = the symmetric |u| <= u_max).
+``search="column"`` samples the whole band instead and heads for the best altitude at up to
+full rate (closer to BLE's StationSeeker, which looks at the whole forecast column; the
+one-step ``"step"`` search is the default asked for, and it stays in a local optimum of the
+score over altitude). The rest of the horizon repeats the rule along the predicted path, so
+the plan is the greedy closed loop under the forecast.
 
 Both planners never raise from ``plan``: on non-finite inputs they return ``success=False``
 with u = 0 and a rollout using the mean wind.

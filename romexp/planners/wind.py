@@ -109,7 +109,7 @@ class WindInterpolant:
     coef: np.ndarray | None = None  # (cx, cy, cz, r + 1, 2): [mean, modes] x (u, v)
 
     @classmethod
-    def build(cls, basis: ModalBasis, degree: int = 3, name: str = "wind") -> "WindInterpolant":
+    def build(cls, basis: ModalBasis, degree: int = 3, name: str = "wind") -> WindInterpolant:
         g = basis.grid
         iu, iv = basis.component_index("u"), basis.component_index("v")
         r = basis.n_modes

@@ -268,7 +268,7 @@ def plot_trajectory_3d(
     tx, ty = np.asarray(target, float)[:2] / KM
     r = float(radius) / KM
     b = _box(domain_box) / KM
-    (x0, x1), (y0, y1), (z0, z1) = b
+    z0, z1 = b[2]  # altitude range of the box (x, y ranges are drawn by _box_edges)
     with S.style():
         fig = S.new_figure(S.COLUMN_WIDTH_IN, 2.9, layout=None)
         ax = fig.add_axes((-0.04, -0.1, 1.04, 1.1), projection="3d")
@@ -656,7 +656,7 @@ def plot_sweep(
     if path is None:
         raise TypeError("plot_sweep: path is required")
     df = pd.DataFrame(df)
-    metrics = [m for m in metrics]
+    metrics = list(metrics)
     missing = [c for c in [x, *metrics] + ([hue] if hue else []) if c not in df.columns]
     if missing:
         raise KeyError(f"plot_sweep: columns {missing} not in the sweep table (have {list(df.columns)})")

@@ -33,7 +33,7 @@ import xarray as xr
 
 from romexp.data.contract import segments as dataset_segments
 from romexp.rom.derivatives import time_derivatives
-from romexp.rom.galerkin import PODGalerkin, dataset_viscosity
+from romexp.rom.galerkin import PODGalerkin
 from romexp.rom.params import check_grid, check_holdout
 from romexp.rom.regression import OperatorRegression, rhs_residual
 from romexp.rom.selection import select_regularizer
@@ -78,7 +78,7 @@ class CalibratedGalerkin(PODGalerkin):
         self.gamma = check_grid(gamma, "gamma", allow_inf=True)
         self.holdout_frac = check_holdout(holdout_frac)
 
-    def fit(self, train: xr.Dataset) -> "CalibratedGalerkin":
+    def fit(self, train: xr.Dataset) -> CalibratedGalerkin:
         super().fit(train)  # basis_, Galerkin b_, L_, Q_, train_coeffs_
         prior = (self.b_.copy(), self.L_.copy(), self.Q_.copy())
         self.b_galerkin_, self.L_galerkin_, self.Q_galerkin_ = prior

@@ -190,7 +190,7 @@ class DMDModel(QuadraticROM):
         self.stabilize = bool(stabilize)
         self.max_substep_s, self.bound_factor = check_integration(max_substep_s, bound_factor)
 
-    def fit(self, train: xr.Dataset) -> "DMDModel":
+    def fit(self, train: xr.Dataset) -> DMDModel:
         self.basis_, coeffs, t, segs = projected_training_data(train, self.n_modes_requested, self.energy)
         r = self.basis_.n_modes
         if self.rank is not None and self.rank > r:

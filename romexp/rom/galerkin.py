@@ -214,7 +214,7 @@ class PODGalerkin(QuadraticROM):
         self.viscosity_m2ps = viscosity_m2ps
         self.max_substep_s, self.bound_factor = check_integration(max_substep_s, bound_factor)
 
-    def fit(self, train: xr.Dataset) -> "PODGalerkin":
+    def fit(self, train: xr.Dataset) -> PODGalerkin:
         nu = dataset_viscosity(train, self.viscosity_m2ps)
         self.basis_ = pod_from_dataset(train, n_modes=self.n_modes_requested, energy=self.energy)
         self.viscosity_ = nu

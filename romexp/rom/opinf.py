@@ -66,7 +66,7 @@ class OpInf(QuadraticROM):
         self.holdout_frac = check_holdout(holdout_frac)
         self.max_substep_s, self.bound_factor = check_integration(max_substep_s, bound_factor)
 
-    def fit(self, train: xr.Dataset) -> "OpInf":
+    def fit(self, train: xr.Dataset) -> OpInf:
         self.basis_, coeffs, t, segs = projected_training_data(train, self.n_modes_requested, self.energy)
         sel = select_regularizer(
             coeffs,

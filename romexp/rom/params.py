@@ -41,7 +41,7 @@ def check_grid(values, name: str, allow_inf: bool = False) -> tuple[float, ...]:
     if isinstance(values, numbers.Real) and not isinstance(values, bool):
         values = [values]
     try:
-        vals = [v for v in values]
+        vals = list(values)
     except TypeError:
         raise ValueError(f"{name}={values!r}: must be a number or a non-empty list of numbers >= 0") from None
     if not vals:

@@ -35,7 +35,7 @@ class Persistence(QuadraticROM):
         self.energy = energy
         self.max_substep_s, self.bound_factor = check_integration(max_substep_s, bound_factor)
 
-    def fit(self, train: xr.Dataset) -> "Persistence":
+    def fit(self, train: xr.Dataset) -> Persistence:
         self.basis_ = pod_from_dataset(train, n_modes=self.n_modes_requested, energy=self.energy)
         r = self.basis_.n_modes
         self.b_ = np.zeros(r)

@@ -299,7 +299,7 @@ def test_files_errors(tmp_path):
     z.write_bytes(b"PK\x03\x04 not really")
     with pytest.raises(ERA5Error, match=r"z\.nc: is a zip archive"):
         ERA5Source(str(z)).load()
-    with pytest.raises(ERA5Error, match="data.area"):
+    with pytest.raises(ERA5Error, match=r"data\.area"):
         ERA5Source(str(a), area=[48, -82, 50, -80])
 
 

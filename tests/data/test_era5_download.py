@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 import types
+from typing import ClassVar
 
 import pytest
 
@@ -78,7 +79,7 @@ def test_fails_at_once_without_cdsapi(no_credentials, monkeypatch, capsys):
 
 
 class _FakeClient:
-    calls: list = []
+    calls: ClassVar[list] = []  # every retrieve() of any client (reset by the fixture)
 
     def __init__(self, url=None, key=None, **kw):
         self.url, self.key = url, key

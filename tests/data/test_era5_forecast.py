@@ -41,7 +41,7 @@ def pair(tmp_path_factory):
 
 
 def test_forecast_paired_by_valid_time(pair):
-    truth, fcs, d = pair
+    truth, _fcs, d = pair
     # the forecast files are made of the same fields per day as the truth's (seed per day 0, see era5_files)
     data = ERA5Source(str(truth), forecast_paths=str(d / "fc_*.nc")).load()
     tr, te = data.train, data.test

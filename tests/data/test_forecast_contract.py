@@ -9,13 +9,12 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
-from forecast_case import forecast_dataset  # noqa: E402
-
+from forecast_case import forecast_dataset
 from romexp.data.contract import (
     DatasetError,
     error_dataset,
     forecast_fields,
-    has_forecast,  # noqa: E402
+    has_forecast,
     segments,
     stack_velocity,
     validate_dataset,

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from era5_files import DATES, LEVELS, Z_OFFSET_M, fields, write_era5, write_grib
+from romexp.data.era5 import ERA5Source, standard_atmosphere_altitude
 
 H3 = (0, 1, 2)
-from romexp.data.era5 import ERA5Source, standard_atmosphere_altitude
 
 pytest.importorskip("cfgrib", reason="cfgrib (the era5 / test extra) is not installed")
 pytest.importorskip("eccodes", reason="eccodes (the era5 / test extra) is not installed")

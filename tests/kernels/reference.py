@@ -149,7 +149,7 @@ def basis_derivatives(t: np.ndarray, k: int, q: np.ndarray, nder: int) -> tuple[
 
 def _tensor(sp: SimpleNamespace, Pc: np.ndarray, fac: np.ndarray, E: np.ndarray, order: int):
     n = Pc.shape[0]
-    cx, cy, cz = sp.coef.shape[:3]
+    _cx, cy, cz = sp.coef.shape[:3]
     firsts, bases = [], []
     for d in range(3):
         f, B = basis_derivatives(sp.knots[d], sp.degree[d], Pc[:, d], order)

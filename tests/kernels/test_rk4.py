@@ -114,7 +114,7 @@ def test_forecast_guard_counts_blowups_as_the_reference():
 def test_the_python_mode_runs_the_same_source():
     """numba's pure-Python mode (ROMEXP_NUMBA=0 / NUMBA_DISABLE_JIT=1) runs ``py_func``."""
     b, L, Qs, a0 = operators(4, seed=5)
-    kb, M, kL, kQ = kernel_ops(b, L, Qs)
+    kb, M, _kL, _kQ = kernel_ops(b, L, Qs)
     py = getattr(rk4.quad_forecast, "py_func", rk4.quad_forecast)
     np.testing.assert_allclose(
         py(kb, M, a0, 3, 2, 600.0, 1e6)[0], rk4.quad_forecast(kb, M, a0, 3, 2, 600.0, 1e6)[0], rtol=1e-14, atol=0

@@ -84,14 +84,14 @@ def test_gamma_bar_ignores_the_vertical_wind_unless_it_moves_the_agent():
 
 
 def test_closed_loop_records_the_planner_weights(basis):
+    import xarray as xr
+
     from conftest import rotating_rom
     from romexp.data.contract import FlowData
     from romexp.estimators import EKFEstimator
     from romexp.planners import HoldPlanner
     from romexp.sim import Scenario, run_closed_loop
     from romexp.sim.truth import TrueWind  # noqa: F401  (the loop's truth)
-
-    import xarray as xr
 
     model = rotating_rom(basis)
     g = basis.grid

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.interpolate import RegularGridInterpolator
+from test_baselines import DT, U_MAX, Z_MAX, Z_MIN, N, basis_two_layer
 
-from test_baselines import DT, N, U_MAX, Z_MAX, Z_MIN, basis_two_layer
 from romexp.data.grid import Grid
 from romexp.interfaces import Planner, PlanningContext
 from romexp.planners.costs import StationCost, outside

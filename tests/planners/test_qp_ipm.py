@@ -55,7 +55,7 @@ def numpy_ipm(H, g, lx, ux, la, ua, c, tol=1e-8, max_iter=50):
             if info != 0:
                 return x, it, bool(mu <= 1e3 * tol and erd <= 1e3 * gn and erp <= 1e3 * hn)
 
-        def newton(r3):
+        def newton(r3, s=s, z=z, d=d, rp=rp, rd=rd, L=L):  # this iteration's state, bound explicitly
             t = (r3 + z * rp) / s
             dx = dpotrs(L, -rd - Gt(t), lower=1)[0]
             gdx = Gx(dx)

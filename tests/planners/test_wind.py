@@ -79,7 +79,7 @@ def test_linear_field_exact_off_grid_and_axes_not_swapped():
 def test_gradient_is_continuous_across_grid_planes():
     """A cubic spline reproduces a quadratic in z exactly: d/dz matches on both sides of a node."""
     g = _grid()
-    X, Y, Z = _mesh(g)
+    X, _Y, Z = _mesh(g)
     zs = (Z - 2e4) / 1e4
     mean = np.stack([zs**2 + 0.1 * X / 1e5, np.zeros_like(zs)])
     W = WindInterpolant.build(_basis(g, mean, np.zeros((1, 2) + g.shape)))

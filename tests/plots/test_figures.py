@@ -184,7 +184,7 @@ def test_energy_spectrum_marks_kept_modes(run, tmp_path):
     ax_e, ax_c = _panels(fig)
     assert "m$^{2}$ s$^{-2}$" in ax_e.get_ylabel() and ax_e.get_yscale() == "log"
     assert ax_c.get_ylabel() == "Cumulative energy (%)"
-    kept = [ln for ln in ax_e.get_lines() if ln.get_label() == "Kept"][0]
+    kept = next(ln for ln in ax_e.get_lines() if ln.get_label() == "Kept")
     np.testing.assert_allclose(kept.get_ydata(), basis.energies)
     cum = np.concatenate([ln.get_ydata() for ln in ax_c.get_lines()[:1]])
     assert cum[-1] == pytest.approx(100.0)

@@ -1,5 +1,7 @@
 """Calibrated Galerkin: data whose dynamics are Navier–Stokes (Galerkin) plus unmodelled terms."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -63,7 +65,7 @@ def test_never_worse_than_galerkin_and_gamma_interpolates(case):
     for gamma in (1e-6, 1e-3, 1.0, 1e3):
         res.append(residual(CalibratedGalerkin(n_modes=R, viscosity_m2ps=NU, gamma=gamma).fit(ds), ds))
     assert all(r <= r_gal * (1 + 1e-9) for r in res)
-    assert all(x < y for x, y in zip(res, res[1:]))  # more pull to Galerkin, larger misfit
+    assert all(x < y for x, y in itertools.pairwise(res))  # more pull to Galerkin, larger misfit
     far = CalibratedGalerkin(n_modes=R, viscosity_m2ps=NU, gamma=1e9).fit(ds)
     a = far.train_coeffs_[::37]
     np.testing.assert_allclose(

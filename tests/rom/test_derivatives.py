@@ -28,7 +28,7 @@ def test_each_segment_differentiated_on_its_own():
     a2, d2 = quad_traj(t2, *rng.standard_normal((3, 1, 2)))
     a, t = np.concatenate([a1, a2]), np.concatenate([t1, t2])
     segs = [slice(0, 8), slice(8, 14)]
-    a_s, da_s, idx = time_derivatives(a, t, segs, return_index=True)
+    _a_s, da_s, idx = time_derivatives(a, t, segs, return_index=True)
     np.testing.assert_allclose(da_s, np.concatenate([d1, d2]), atol=1e-11)
     np.testing.assert_array_equal(idx, np.arange(14))
     _, da_merged = time_derivatives(a, t)

@@ -40,7 +40,7 @@ def run_map(A, c, n_seg=5, n=30, seed=1, scale=5.0):
 
 def test_fit_dmd_recovers_map_and_generator_exactly():
     G, beta, A, c = affine_system()
-    a, t, segs = run_map(A, c)
+    a, _t, segs = run_map(A, c)
     fit = fit_dmd(a, DT, segs, stabilize=False)
     np.testing.assert_allclose(fit.A, A, atol=1e-11)
     np.testing.assert_allclose(fit.c, c, atol=1e-11)
@@ -53,8 +53,8 @@ def test_fit_dmd_recovers_map_and_generator_exactly():
 
 
 def test_pairs_never_cross_segments():
-    G, beta, A, c = affine_system()
-    a, t, segs = run_map(A, c)
+    _G, _beta, A, c = affine_system()
+    a, _t, segs = run_map(A, c)
     good = fit_dmd(a, DT, segs, stabilize=False)
     merged = fit_dmd(a, DT, None, stabilize=False)  # pairs across the restarts
     assert np.max(np.abs(good.A - A)) < 1e-11
@@ -91,8 +91,8 @@ def test_model_on_dataset_reproduces_discrete_map_and_generator(true_basis):
 
 
 def test_stabilize_clips_growing_modes():
-    G, beta, A, c = affine_system(growth=1 / (20 * 3600))  # one growing pair
-    a, t, segs = run_map(A, c, scale=1.0)
+    G, _beta, A, c = affine_system(growth=1 / (20 * 3600))  # one growing pair
+    a, _t, segs = run_map(A, c, scale=1.0)
     raw = fit_dmd(a, DT, segs, stabilize=False)
     assert np.max(np.abs(np.linalg.eigvals(scipy.linalg.expm(raw.L * DT)))) > 1.02  # exp(dt / 20 h)
     np.testing.assert_allclose(raw.A, A, atol=1e-9)
@@ -120,8 +120,8 @@ def test_stabilize_floors_vanishing_eigenvalues_for_rk4():
 
 
 def test_affine_false_rank_and_bounded_forecasts(true_basis):
-    G, beta, A, c = affine_system()
-    a, t, segs = run_map(A, c)
+    _G, _beta, A, c = affine_system()
+    a, t, _segs = run_map(A, c)
     ds = dataset(true_basis, a, t)
     m = DMDModel(n_modes=R, affine=False).fit(ds)
     assert np.all(m.b_ == 0)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 import xarray as xr
@@ -117,7 +116,7 @@ def test_analytic_periodic_operators():
     np.testing.assert_allclose(L, Le, rtol=0, atol=1e-10 * np.abs(Le).max())
     np.testing.assert_allclose(Q, Qe, rtol=0, atol=1e-10 * np.abs(Qe).max())
     # scalar viscosity and no force
-    b1, L1, _ = galerkin_operators(basis, 5.0)
+    b1, _L1, _ = galerkin_operators(basis, 5.0)
     assert abs(b1[0] + 5.0 * C**2 * S / R2) < 1e-12 * 5.0 * C**2 * S and abs(b1[1]) < 1e-15
 
 
@@ -165,7 +164,7 @@ def smooth_random_fields(g: Grid, m: int, nc: int, seed: int) -> np.ndarray:
         (g.z - g.z[0]) / np.ptp(g.z), (g.y - g.y[0]) / g.period("y"), (g.x - g.x[0]) / g.period("x"), indexing="ij"
     )
     out = np.zeros((m, nc) + g.shape)
-    for k in range(6):
+    for _ in range(6):
         kx, ky = rng.integers(0, 3, 2)
         space = np.cos(2 * np.pi * (kx * X + ky * Y) + rng.uniform(0, 6)) * (1 + Z * rng.normal() + Z**2 * rng.normal())
         out += rng.standard_normal((m, nc, 1, 1, 1)) * space

@@ -68,14 +68,14 @@ def test_fit_operators_recovers_system_from_segmented_trajectories_second_order(
 
 
 def test_merging_segments_breaks_the_fit():
-    (b, L, Q), A, t, segs = segmented_run(dt=2e-3)
+    (b, L, Q), A, t, _segs = segmented_run(dt=2e-3)
     a, adot = time_derivatives(A, t, None)  # differences across the gaps
     bb, LL, QQ = fit_operators(a, adot, reg=1e-12)
     assert max(rel(bb, b), rel(LL, L), rel(QQ, sym(Q))) > 1e-2
 
 
 def test_tikhonov_pulls_toward_prior_and_reg_is_scale_free():
-    (b, L, Q), A, t, segs = segmented_run(dt=4e-3, n_seg=3)
+    (_b, _L, _Q), A, t, segs = segmented_run(dt=4e-3, n_seg=3)
     a, adot = time_derivatives(A, t, segs)
     prior = (np.zeros(R), -np.eye(R), np.zeros((R, R, R)))
     reg = OperatorRegression(a, adot, prior)
@@ -135,7 +135,7 @@ def test_opinf_dataset_with_gaps_is_exact_and_merging_is_wrong(true_basis):
 
 
 def test_regularizer_chosen_on_holdout_and_forecasts_bounded(true_basis):
-    ops, A, t, segs = physical_run(dt_nd=8e-3, n_seg=4, span=1.0)
+    _ops, A, t, _segs = physical_run(dt_nd=8e-3, n_seg=4, span=1.0)
     rng = np.random.default_rng(3)
     ds = dataset(true_basis, A + 0.003 * U0 * rng.standard_normal(A.shape), t)  # noisy snapshots
     grid = [1e-10, 1e-6, 1e-3, 1.0, 1e3]
@@ -164,7 +164,7 @@ def test_forecast_error_flags_unbounded_models_and_selection_skips_them():
 
 
 def test_in_sample_validation_when_segments_too_short(true_basis):
-    ops, A, t, segs = physical_run(dt_nd=0.01, n_seg=2, span=0.2)
+    _ops, A, t, _segs = physical_run(dt_nd=0.01, n_seg=2, span=0.2)
     m = OpInf(n_modes=R, regularizers=[1e-8, 1e-4], holdout_frac=0.0).fit(dataset(true_basis, A, t))
     assert m.validation_ == "in-sample" and m.reg_ in (1e-8, 1e-4)
 

@@ -65,7 +65,7 @@ def resolve_qp(value: Any, key: str = "qp") -> QPSolver:
             f"{key}={value!r}: not a QP solver; use one of {', '.join(SHORTHANDS)} or a component "
             "{_target_: romexp.planners.qp.ipm.CumsumIPM | romexp.planners.qp.conic.ConicQP, ...}"
         )
-    if isinstance(value, dict) or hasattr(value, "_target_") and hasattr(value, "keys"):
+    if isinstance(value, dict) or (hasattr(value, "_target_") and hasattr(value, "keys")):
         from hydra.utils import instantiate
 
         if "_target_" not in value:
@@ -79,4 +79,4 @@ def resolve_qp(value: Any, key: str = "qp") -> QPSolver:
     return value
 
 
-__all__ = ["QPResult", "QPSolver", "SHORTHANDS", "resolve_qp"]
+__all__ = ["SHORTHANDS", "QPResult", "QPSolver", "resolve_qp"]

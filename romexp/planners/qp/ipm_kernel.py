@@ -22,6 +22,7 @@ import math
 
 import numba
 import numpy as np
+
 from romexp.kernels._jit import njit
 
 _FM = {"reassoc", "contract"}  # reordered sums (vectorised dot products); NaN / inf semantics kept
