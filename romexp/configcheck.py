@@ -103,7 +103,9 @@ def check_node(group: str, node: DictConfig) -> None:
     takes_kwargs = any(p.kind == p.VAR_KEYWORD for p in params.values())
     valid = [k for k, p in params.items() if p.kind != p.VAR_KEYWORD]
     values = OmegaConf.to_container(node, resolve=True)
-    for key, value in values.items():
+    assert isinstance(values, dict)  # node is a DictConfig (a group option)
+    for k, value in values.items():
+        key = str(k)
         if key.startswith("_") and key.endswith("_"):
             continue
         if key not in params:

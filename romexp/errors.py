@@ -218,10 +218,12 @@ def check_overrides(
 def _primary(conf_dir: Path, name: str, depth: int = 0) -> tuple[set[str], dict[str, list[str]]]:
     """Root keys and default group choices of a primary config, through the root configs its
     defaults list includes (``skill.yaml``: ``- config``)."""
-    from omegaconf import OmegaConf
+    from omegaconf import DictConfig, OmegaConf
 
     node = OmegaConf.load(conf_dir / f"{name}.yaml")
-    keys, choices = {"hydra"}, {}
+    assert isinstance(node, DictConfig), f"{name}.yaml: a primary config is a mapping"
+    keys: set[str] = {"hydra"}
+    choices: dict[str, list[str]] = {}
     for d in node.get("defaults", []) or []:
         if isinstance(d, str) and d != "_self_" and depth < 5 and (conf_dir / f"{d}.yaml").is_file():
             k, c = _primary(conf_dir, d, depth + 1)

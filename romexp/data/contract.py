@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from typing import NoReturn
 
 import numpy as np
 import xarray as xr
@@ -52,7 +53,7 @@ class FlowData:
         return float(np.median(np.diff(self.train["time"].values)))
 
 
-def _fail(name: str, what: str) -> None:
+def _fail(name: str, what: str) -> NoReturn:
     raise DatasetError(f"{name}: {what}")
 
 
@@ -63,7 +64,9 @@ def validate_dataset(ds: xr.Dataset, name: str = "dataset", min_times: int = 2) 
     for var in ("u", "v"):
         if var not in ds.data_vars:
             _fail(
-                name, f"variable '{var}' is missing (have {sorted(ds.data_vars)}); u and v are required, w is optional"
+                name,
+                f"variable '{var}' is missing (have {sorted(map(str, ds.data_vars))}); "
+                "u and v are required, w is optional",
             )
     for var in ("u", "v", "w"):
         if var not in ds.data_vars:
@@ -125,7 +128,7 @@ def _validate_forecast(ds: xr.Dataset, name: str) -> None:
         if c not in present:
             _fail(
                 name,
-                f"variable 'forecast_{c}' is missing (have {sorted(ds.data_vars)}); a forecast "
+                f"variable 'forecast_{c}' is missing (have {sorted(map(str, ds.data_vars))}); a forecast "
                 "needs forecast_u and forecast_v (forecast_w optional)",
             )
     if "forecast_w" in ds.data_vars and "w" not in ds.data_vars:
@@ -152,7 +155,7 @@ def _validate_forecast(ds: xr.Dataset, name: str) -> None:
     issue = ds.attrs.get("forecast_issue_time")
     if issue is not None:
         try:
-            ok = np.all(np.isfinite(np.asarray(issue, dtype=float)))
+            ok = bool(np.all(np.isfinite(np.asarray(issue, dtype=float))))
         except (TypeError, ValueError):
             ok = False
         if not ok:
@@ -167,7 +170,7 @@ def has_forecast(ds: xr.Dataset) -> bool:
 def require_forecast(ds: xr.Dataset, name: str, why: str) -> None:
     """Raise ``DatasetError`` (one line naming ``name`` and ``why``) unless ``ds`` has a forecast."""
     if not has_forecast(ds):
-        _fail(name, f"has no forecast (variables forecast_u, forecast_v; have {sorted(ds.data_vars)}); {why}")
+        _fail(name, f"has no forecast (variables forecast_u, forecast_v; have {sorted(map(str, ds.data_vars))}); {why}")
 
 
 def forecast_fields(ds: xr.Dataset, components: tuple[str, ...] | None = None) -> np.ndarray:
@@ -175,7 +178,7 @@ def forecast_fields(ds: xr.Dataset, components: tuple[str, ...] | None = None) -
     comps = components or forecast_components(ds)
     missing = [FORECAST_PREFIX + c for c in comps if FORECAST_PREFIX + c not in ds.data_vars]
     if missing:
-        _fail("dataset", f"forecast variable(s) {missing} missing (have {sorted(ds.data_vars)})")
+        _fail("dataset", f"forecast variable(s) {missing} missing (have {sorted(map(str, ds.data_vars))})")
     return np.stack([np.asarray(ds[FORECAST_PREFIX + c].values, dtype=float) for c in comps], axis=1)
 
 
@@ -195,7 +198,7 @@ def error_dataset(ds: xr.Dataset) -> xr.Dataset:
     require_forecast(ds, "dataset", "error_dataset needs the forecast paired with the truth")
     comps = forecast_components(ds)
     out = ds.drop_vars(
-        [v for v in ds.data_vars if v.startswith(FORECAST_PREFIX)]
+        [v for v in ds.data_vars if str(v).startswith(FORECAST_PREFIX)]
         + [c for c in velocity_components(ds) if c not in comps]
     )
     for c in comps:

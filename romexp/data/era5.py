@@ -53,6 +53,7 @@ import datetime as _dt
 import logging
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -136,27 +137,32 @@ class ERA5Source:
     ):
         self.paths = paths
         self.forecast_paths = forecast_paths if forecast_paths not in ("", []) else None
-        self.area = None if area is None else tuple(float(a) for a in area)
-        if self.area is not None:
+        self.area: tuple[float, ...] | None = None
+        if area is not None:
+            self.area = tuple(float(a) for a in area)
             if len(self.area) != 4:
                 raise ERA5Error(f"data.area={list(area)}: expected [N, W, S, E] in degrees")
             n, _w, s, _e = self.area
             if not (-90 <= s < n <= 90):
                 raise ERA5Error(f"data.area={list(area)}: expected [N, W, S, E] with S < N (degrees)")
-        self.levels_hpa = None if levels_hpa is None else tuple(float(x) for x in levels_hpa)
-        if self.levels_hpa is not None and len(set(self.levels_hpa)) < MIN_POINTS:
-            raise ERA5Error(
-                f"data.levels_hpa={list(levels_hpa)}: at least {MIN_POINTS} distinct levels are "
-                "needed (the Galerkin model takes second-order derivatives in altitude)"
-            )
+        self.levels_hpa: tuple[float, ...] | None = None
+        if levels_hpa is not None:
+            self.levels_hpa = tuple(float(x) for x in levels_hpa)
+            if len(set(self.levels_hpa)) < MIN_POINTS:
+                raise ERA5Error(
+                    f"data.levels_hpa={list(levels_hpa)}: at least {MIN_POINTS} distinct levels are "
+                    "needed (the Galerkin model takes second-order derivatives in altitude)"
+                )
         self.train_dates = None if train_dates is None else [_parse_date(d, "train_dates") for d in train_dates]
         self.test_dates = None if test_dates is None else [_parse_date(d, "test_dates") for d in test_dates]
         if self.train_dates and self.test_dates and set(self.train_dates) & set(self.test_dates):
             both = sorted(set(self.train_dates) & set(self.test_dates))
             raise ERA5Error(f"data.train_dates and data.test_dates share {[str(d) for d in both]}")
-        self.hours = None if hours is None else tuple(int(h) for h in hours)
-        if self.hours is not None and any(not 0 <= h <= 23 for h in self.hours):
-            raise ERA5Error(f"data.hours={list(hours)}: UTC hours must lie in 0..23")
+        self.hours: tuple[int, ...] | None = None
+        if hours is not None:
+            self.hours = tuple(int(h) for h in hours)
+            if any(not 0 <= h <= 23 for h in self.hours):
+                raise ERA5Error(f"data.hours={list(hours)}: UTC hours must lie in 0..23")
         nu = np.asarray(eddy_viscosity_m2ps, dtype=float).reshape(-1)
         if nu.size != 3 or np.any(~np.isfinite(nu)) or np.any(nu < 0):
             raise ERA5Error(
@@ -432,7 +438,7 @@ class ERA5Source:
                 ts = np.append(ts, float(steady_h) * 3600.0)
             seg = np.zeros(ts.size, "int64")
             fields = {k: np.repeat(np.asarray(a)[:1], ts.size, axis=0) for k, a in fields.items()}
-        data = {}
+        data: dict[str, tuple[tuple[str, ...], Any, dict[str, str]]] = {}
         for k, a in fields.items():
             c = k.rsplit("_", 1)[-1]
             name = long[c] if k == c else f"forecast of the {long[c]}"
@@ -460,7 +466,7 @@ class ERA5Source:
             "viscosity_y": nu[1],
             "viscosity_z": nu[2],
         }
-        coords = {
+        coords: dict[str, tuple[Any, ...]] = {
             "time": ("time", ts, {"units": "s", "long_name": f"seconds since {attrs['t0']}"}),
             "segment": ("time", seg),
             "z": ("z", np.asarray(geo["alt"], float), {"units": "m", "long_name": "altitude (geopotential height)"}),

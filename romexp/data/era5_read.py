@@ -21,6 +21,7 @@ import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
 import xarray as xr
@@ -84,7 +85,7 @@ class ERA5Error(DatasetError):
     """An ERA5 input cannot be used; the message names the file, the variable and the problem."""
 
 
-def fail(where: str, var: str | None, what: str) -> None:
+def fail(where: str, var: str | None, what: str) -> NoReturn:
     raise ERA5Error(f"{where}: {f'variable {var!r}: ' if var else ''}{what}")
 
 
@@ -107,10 +108,10 @@ def expand_paths(paths, key: str = "data.paths") -> list[Path]:
                 raise ERA5Error(f"{key}: {item!r} matches no file")
             out.extend(Path(h) for h in hits if Path(h).is_file())
         elif Path(s).is_dir():
-            hits = sorted(p for p in Path(s).iterdir() if p.suffix in (".nc", ".nc4", *GRIB_SUFFIXES))
-            if not hits:
+            files = sorted(p for p in Path(s).iterdir() if p.suffix in (".nc", ".nc4", *GRIB_SUFFIXES))
+            if not files:
                 raise ERA5Error(f"{key}: folder {item!r} holds no .nc or .grib file")
-            out.extend(hits)
+            out.extend(files)
         elif Path(s).is_file():
             out.append(Path(s))
         else:
@@ -145,7 +146,7 @@ def _open(path: Path) -> xr.Dataset:
             )
         engine = "cfgrib"
     try:
-        kw = {"backend_kwargs": {"indexpath": ""}} if engine == "cfgrib" else {}  # no .idx files
+        kw: dict[str, Any] = {"backend_kwargs": {"indexpath": ""}} if engine == "cfgrib" else {}  # no .idx files
         return xr.open_dataset(path, engine=engine, mask_and_scale=True, decode_times=True, **kw)
     except Exception as exc:
         fail(str(path), None, f"cannot be read as {'GRIB' if engine else 'NetCDF'}: {type(exc).__name__}: {exc}")
@@ -222,7 +223,7 @@ def _check_monotonic(values: np.ndarray, where: str, name: str) -> None:
 
 @dataclass
 class Selection:
-    area: tuple[float, float, float, float] | None
+    area: tuple[float, ...] | None  # (N, W, S, E) degrees
     levels_hpa: tuple[float, ...] | None
     hours: tuple[int, ...] | None
     dates: frozenset | None
@@ -327,6 +328,7 @@ def read_file(path: Path, sel: Selection) -> xr.Dataset | None:
 
     # longitudes around the area's centre (or in [-180, 180))
     lon = np.asarray(ds["longitude"].values, float)
+    ref: float | None
     if sel.area is not None:
         n, w, s, e = sel.area
         ref = (w + (e + 360.0 if e < w else e)) / 2
@@ -405,7 +407,8 @@ def load_checked(ds: xr.Dataset) -> xr.Dataset:
     """Load the values as float64 in SI (z as geopotential) and reject NaN / infinite values."""
     where = ds.attrs["file"]
     out = {}
-    for var in ds.data_vars:
+    for name in ds.data_vars:
+        var = str(name)
         a = np.asarray(ds[var].values, dtype=float) * ds.attrs["factors"][var]
         bad = ~np.isfinite(a)
         if bad.any():
@@ -450,16 +453,17 @@ def same_axes(
 def combine(parts: list[xr.Dataset]) -> xr.Dataset:
     """Join loaded files along time (variables common to all); ``file_id`` numbers the files."""
     ref = parts[0]
-    common = set(ref.data_vars)
+    common = {str(v) for v in ref.data_vars}
     for p in parts[1:]:
         same_axes(ref, p)
-        common &= set(p.data_vars)
+        common &= {str(v) for v in p.data_vars}
     for p in parts:
-        dropped = sorted(set(p.data_vars) - common)
+        dropped = sorted({str(v) for v in p.data_vars} - common)
         if dropped:
             log.warning("ERA5: %s dropped from %s: not in every file", ", ".join(dropped), p.attrs["file"])
+    keep: list[str] = sorted(common, key="uvwtz".index)
     parts = [
-        p[sorted(common, key="uvwtz".index)].assign_coords(
+        p[keep].assign_coords(
             file_id=("time", np.full(p.sizes["time"], i)),
             level=ref["level"].values,
             latitude=ref["latitude"].values,

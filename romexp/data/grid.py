@@ -42,7 +42,8 @@ class Grid:
     y: np.ndarray
     z: np.ndarray
     periodic: frozenset = field(default_factory=frozenset)
-    cell_volume: np.ndarray | None = None
+    # None: trapezoid weights, filled in by __post_init__, so an instance always holds an array
+    cell_volume: np.ndarray = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         if self.cell_volume is None:
@@ -54,13 +55,14 @@ class Grid:
     @classmethod
     def from_dataset(cls, ds: xr.Dataset) -> Grid:
         periodic = frozenset(str(ds.attrs.get("periodic", "")).split())
-        vol = np.asarray(ds["cell_volume"].values, dtype=float) if "cell_volume" in ds else None
+        # without a cell_volume variable the trapezoid weights are used (__post_init__)
+        vol = {"cell_volume": np.asarray(ds["cell_volume"].values, dtype=float)} if "cell_volume" in ds else {}
         return cls(
             x=np.asarray(ds["x"].values, float),
             y=np.asarray(ds["y"].values, float),
             z=np.asarray(ds["z"].values, float),
             periodic=periodic,
-            cell_volume=vol,
+            **vol,
         )
 
     @property

@@ -81,16 +81,19 @@ class SpectralGrid:
     @property
     def spacing(self) -> tuple[float, float, float]:
         """Grid steps (dz, dy, dx) of the nondimensional box."""
-        return tuple(2 * np.pi / n for n in self.shape)
+        nz, ny, nx = self.shape
+        return (2 * np.pi / nz, 2 * np.pi / ny, 2 * np.pi / nx)
 
     @property
     def k_max(self) -> tuple[float, float, float]:
         """Largest retained |k| along (z, y, x) after dealiasing."""
-        return tuple(float(np.ceil(n / 3.0) - 1) for n in self.shape)
+        nz, ny, nx = self.shape
+        return (float(np.ceil(nz / 3.0) - 1), float(np.ceil(ny / 3.0) - 1), float(np.ceil(nx / 3.0) - 1))
 
     def coords(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """1-D nondimensional coordinates (ẑ, ŷ, x̂), each 2π j / N."""
-        return tuple(2 * np.pi * np.arange(n) / n for n in self.shape)
+        nz, ny, nx = self.shape
+        return (2 * np.pi * np.arange(nz) / nz, 2 * np.pi * np.arange(ny) / ny, 2 * np.pi * np.arange(nx) / nx)
 
     def mesh(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Broadcastable (ẑ, ŷ, x̂) of shapes (nz,1,1), (1,ny,1), (1,1,nx)."""

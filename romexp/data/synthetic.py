@@ -318,7 +318,7 @@ class NavierStokesSource:
             "snapshot_dt_min",
             "cfl",
         )
-        out = {n: int(getattr(self, n)) for n in ints}
+        out: dict[str, int | float] = {n: int(getattr(self, n)) for n in ints}
         out.update({n: float(getattr(self, n)) for n in floats})
         if self.forecast:  # absent when off, so the default data keep their cache key
             out["forecast"] = 1
@@ -476,7 +476,9 @@ class NavierStokesSource:
             vel = sc.velocity_to_physical(np.stack(snaps[phase]))  # (t, 3, z, y, x)
             n = vel.shape[0]
             vdims = ("time", "z", "y", "x")
-            data = {c: (vdims, vel[:, i], {"units": "m s-1"}) for i, c in enumerate(("u", "v", "w"))}
+            data: dict[str, tuple[tuple[str, ...], np.ndarray, dict[str, str]]] = {
+                c: (vdims, vel[:, i], {"units": "m s-1"}) for i, c in enumerate(("u", "v", "w"))
+            }
             data.update(
                 {
                     f"force_{c}": (("z", "y", "x"), force_phys[i], {"units": "m s-2"})
@@ -549,9 +551,11 @@ class _Twin:
             self.issue[phase].append(index)
         else:
             self.issue[phase].append(self.issue[phase][-1])
+        assert self.uf is not None  # index 0 always issues (0 % every == 0)
         self.snaps[phase].append(self.grid.ifft(self.uf))
 
     def advance(self, duration: float, cfl: float) -> None:
+        assert self.uf is not None, "sample() issues the first forecast before advance()"
         self.uf, n = ns.integrate(self.uf, duration, self.grid, self.nu, self.force_hat, cfl)
         self.steps += n
         if not np.all(np.isfinite(self.uf)):

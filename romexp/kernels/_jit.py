@@ -27,7 +27,7 @@ def jit_disabled_reason() -> str:
     """Why the kernels run as Python ('' when they are compiled)."""
     if os.environ.get("ROMEXP_NUMBA", "1").strip().lower() in _OFF:
         return "ROMEXP_NUMBA=0"
-    if numba.config.DISABLE_JIT:
+    if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # numba.config sets it from the environment at import
         return "NUMBA_DISABLE_JIT=1"
     return ""
 

@@ -54,9 +54,9 @@ def _basis_ders(t, k, q, nder, ders, ndu, left, right, a):
             ndu[r, j] = saved + right[r + 1] * temp  # basis values (upper triangle)
             saved = left[j - r] * temp
         ndu[j, j] = saved
-    for d in range(nder + 1):
+    for i in range(nder + 1):
         for j in range(k + 1):
-            ders[d, j] = 0.0
+            ders[i, j] = 0.0
     for j in range(k + 1):
         ders[0, j] = ndu[j, k]
     top = min(nder, k)

@@ -165,6 +165,8 @@ class WindInterpolant:
                 f"WindInterpolant.derivatives: points must be (n, 3) and ext (n, {self.n_modes + 1}), "
                 f"got {P.shape} and {E.shape}"
             )
+        if self.knots is None or self.coef is None:
+            raise ValueError("WindInterpolant.derivatives: no spline tables (knots, coef); use WindInterpolant.build")
         (tx, ty, tz), (kx, ky, kz) = self.knots, self.degree
         v, J, H = bspline_wind(P, self.lo, self.hi, E, tx, kx, ty, ky, tz, kz, self.coef, int(order))
         return v, (J if order >= 1 else None), (H if order >= 2 else None)

@@ -24,6 +24,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 from matplotlib.transforms import Bbox
+from mpl_toolkits.mplot3d import Axes3D
 
 from romexp.conventions import HOUR, KM
 from romexp.data.grid import Grid
@@ -114,7 +115,7 @@ def _interior_ticks(lo: float, hi: float, n: int = 3) -> np.ndarray:
     """Round tick values inside (lo, hi), none within 8 % of the span from an edge (panels abut)."""
     m = 0.08 * (hi - lo)
     for nb in range(n, n + 4):
-        ticks = MaxNLocator(nbins=nb, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
+        ticks = np.asarray(MaxNLocator(nbins=nb, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi))
         inner = ticks[(ticks >= lo + m) & (ticks <= hi - m)]
         if inner.size >= min(n, 2):
             return inner
@@ -193,6 +194,7 @@ def plot_field_slices(basis, a_hat, true_field, hour, path, levels=None, *, retu
         axes[0, 0].set_yticks(_interior_ticks(*yl, n=4))
         axes[0, 0].set_xlim(*xl)
         axes[0, 0].set_ylim(*yl)
+        assert mesh is not None  # at least one panel was drawn
         cb = fig.colorbar(mesh, ax=axes, shrink=0.9, pad=0.02, aspect=25)
         cb.set_label(r"$u^2 + v^2$ (" + S.U_MS2 + ")")
         cb.ax.tick_params(length=2)
@@ -272,6 +274,7 @@ def plot_trajectory_3d(
     with S.style():
         fig = S.new_figure(S.COLUMN_WIDTH_IN, 2.9, layout=None)
         ax = fig.add_axes((-0.04, -0.1, 1.04, 1.1), projection="3d")
+        assert isinstance(ax, Axes3D)
         # domain box
         for xs, ys, zs in _box_edges(b):
             ax.plot(xs, ys, zs, color=S.C_BOX, lw=0.6, zorder=1, axlim_clip=extent == "path")
@@ -296,8 +299,30 @@ def plot_trajectory_3d(
         # ground track and path
         ax.plot(p[:, 0], p[:, 1], np.full(p.shape[0], z0), color=S.C_TRACK, lw=0.6, zorder=3)
         ax.plot(p[:, 0], p[:, 1], p[:, 2], color=S.C_PATH, lw=1.1, zorder=5)
-        ax.scatter(*p[0], color=S.C_START, marker="o", s=14, depthshade=False, zorder=6, edgecolors="k", linewidths=0.4)
-        ax.scatter(*p[-1], color=S.C_END, marker="s", s=14, depthshade=False, zorder=6, edgecolors="k", linewidths=0.4)
+        ax.scatter(
+            p[0, 0],
+            p[0, 1],
+            p[0, 2],
+            color=S.C_START,
+            marker="o",
+            s=14,
+            depthshade=False,
+            zorder=6,
+            edgecolors="k",
+            linewidths=0.4,
+        )
+        ax.scatter(
+            p[-1, 0],
+            p[-1, 1],
+            p[-1, 2],
+            color=S.C_END,
+            marker="s",
+            s=14,
+            depthshade=False,
+            zorder=6,
+            edgecolors="k",
+            linewidths=0.4,
+        )
         lo = np.minimum(b[:, 0], p.min(0))
         hi = np.maximum(b[:, 1], p.max(0))
         lo[:2] = np.minimum(lo[:2], [tx - r, ty - r])

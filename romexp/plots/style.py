@@ -13,10 +13,13 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Literal
 
 import matplotlib as mpl
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
+from matplotlib.rcsetup import cycler
 
 COLUMN_WIDTH_IN = 3.5
 DOUBLE_WIDTH_IN = 7.16
@@ -60,7 +63,7 @@ RC: dict = {
     "axes.grid": False,
     "grid.linewidth": 0.4,
     "grid.alpha": 0.5,
-    "axes.prop_cycle": mpl.cycler(color=list(PALETTE)),
+    "axes.prop_cycle": cycler(color=list(PALETTE)),
     "image.cmap": CMAP_SEQUENTIAL,
     "savefig.dpi": DPI,
     "savefig.bbox": "tight",
@@ -82,12 +85,18 @@ def style():
         yield
 
 
-def new_figure(width: float = COLUMN_WIDTH_IN, height: float = 2.4, layout: str | None = "constrained") -> Figure:
+def new_figure(
+    width: float = COLUMN_WIDTH_IN,
+    height: float = 2.4,
+    layout: Literal["constrained", "compressed", "tight"] | None = "constrained",
+) -> Figure:
     """A bare Figure (no pyplot) of the given size in inches; call inside ``style()``."""
     fig = Figure(figsize=(width, height), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)  # render with Agg whatever the session's pyplot backend is
     if layout in ("constrained", "compressed"):
-        fig.get_layout_engine().set(w_pad=0.01, h_pad=0.01, wspace=0.02, hspace=0.02)
+        engine = fig.get_layout_engine()
+        assert isinstance(engine, ConstrainedLayoutEngine)  # "compressed" is a ConstrainedLayoutEngine too
+        engine.set(w_pad=0.01, h_pad=0.01, wspace=0.02, hspace=0.02)
     return fig
 
 

@@ -18,7 +18,7 @@ def check_truncation(n_modes, energy) -> None:
 
 def check_integration(max_substep_s, bound_factor) -> tuple[float, float]:
     for name, v in (("max_substep_s", max_substep_s), ("bound_factor", bound_factor)):
-        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (np.isfinite(v) and v > 0):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (np.isfinite(float(v)) and float(v) > 0):
             what = "seconds" if name == "max_substep_s" else "multiple of the largest training |a|"
             raise ValueError(f"{name}={v!r}: must be a finite number > 0 ({what})")
     return float(max_substep_s), float(bound_factor)
@@ -51,9 +51,9 @@ def check_grid(values, name: str, allow_inf: bool = False) -> tuple[float, ...]:
         if (
             isinstance(v, bool)
             or not isinstance(v, numbers.Real)
-            or np.isnan(v)
-            or v < 0
-            or (np.isinf(v) and not allow_inf)
+            or np.isnan(float(v))
+            or float(v) < 0
+            or (np.isinf(float(v)) and not allow_inf)
         ):
             allowed = "numbers >= 0 (inf allowed)" if allow_inf else "finite numbers >= 0"
             raise ValueError(f"{name}={vals!r}: every value must be one of {allowed}; got {v!r}")

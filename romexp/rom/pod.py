@@ -50,7 +50,7 @@ def _check_truncation(n_modes, energy) -> None:
         if n_modes < 1:
             raise ValueError(f"n_modes={n_modes} must be >= 1 (or None for all modes)")
     if energy is not None:
-        if isinstance(energy, bool) or not isinstance(energy, numbers.Real) or not np.isfinite(energy):
+        if isinstance(energy, bool) or not isinstance(energy, numbers.Real) or not np.isfinite(float(energy)):
             raise ValueError(f"energy={energy!r} must be a number in (0, 1] or None")
         if not 0.0 < float(energy) <= 1.0:
             raise ValueError(f"energy={energy} must lie in (0, 1] (cumulative energy fraction), or be None")

@@ -49,7 +49,7 @@ class ConicQP:
                 {"h": ca.Sparsity.dense(self.n_, self.n_), "a": ca.DM(self.A_).sparsity()},
                 opts,
             )
-        self.backend_ = f"casadi {ca.__version__} conic {self.plugin}"
+        self.backend_ = f"casadi {ca.__version__} conic {self.plugin}"  # type: ignore[attr-defined]  # not in casadi stubs
 
     def solve(self, H, g, lbx, ubx, lba, uba) -> QPResult:
         sol = self.fn_(h=H, g=g, a=self.A_, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
