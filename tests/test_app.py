@@ -69,7 +69,9 @@ def test_every_model_estimator_planner_combination_builds():
 
 def test_experiment_presets_compose():
     for preset in options("experiment"):
-        paths = ["data.paths=[/x.nc]"] if "paths" in compose_cfg([f"+experiment={preset}"]).data else []
+        data = compose_cfg([f"+experiment={preset}"]).data
+        # keys(), not `in data`: a DictConfig says a "???" (mandatory, unset) key is not in it
+        paths = ["data.paths=[/x.nc]"] if "paths" in data.keys() else []  # noqa: SIM118
         build(compose_cfg([f"+experiment={preset}", *paths]))  # ERA5 presets need files
 
 
