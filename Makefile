@@ -10,7 +10,7 @@ LOCK   ?= requirements.lock
 LOCK_VENV  ?= $(VENV)/.lock-venv
 LOCK_EXTRA ?=
 
-.PHONY: setup run test check-install bench ui clean lock
+.PHONY: setup run test lint check-install bench ui clean lock
 
 # (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
@@ -43,6 +43,12 @@ run: $(STAMP)
 test: $(STAMP) check-install
 	$(BIN)/python -m pytest -q $(ARGS)
 
+# ruff (lint rules and formatting) and mypy, configured in pyproject.toml; mypy's cache is .mypy_cache.
+lint: $(STAMP)
+	$(BIN)/ruff check romexp tests benchmarks
+	$(BIN)/ruff format --check romexp tests benchmarks
+	$(BIN)/mypy romexp
+
 # The wheel of this checkout in a fresh venv (deps from the package index and pip's cache),
 # run from an unrelated directory: --help of both commands, a tiny run, a user's component.
 check-install: $(STAMP)
@@ -56,4 +62,4 @@ ui: $(STAMP)
 	$(BIN)/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/outputs/mlflow.db --port 5000
 
 clean:
-	rm -rf outputs/runs outputs/multirun .pytest_cache
+	rm -rf outputs/runs outputs/multirun .pytest_cache .mypy_cache .ruff_cache

@@ -13,7 +13,8 @@ ordinary Python on NumPy arrays: the same code, slower (``romexp.kernels.info`` 
 from __future__ import annotations
 
 import os
-from typing import Callable, TypeVar
+from collections.abc import Callable
+from typing import TypeVar
 
 import numba
 
@@ -26,7 +27,7 @@ def jit_disabled_reason() -> str:
     """Why the kernels run as Python ('' when they are compiled)."""
     if os.environ.get("ROMEXP_NUMBA", "1").strip().lower() in _OFF:
         return "ROMEXP_NUMBA=0"
-    if numba.config.DISABLE_JIT:
+    if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # numba.config sets it from the environment at import
         return "NUMBA_DISABLE_JIT=1"
     return ""
 
@@ -37,6 +38,7 @@ _DISABLED = bool(jit_disabled_reason())
 def njit(fn: F | None = None, **options):
     """``numba.njit(cache=True, error_model="numpy", **options)``, or ``fn`` itself when the JIT
     is off; usable bare (``@njit``) or with numba options (``@njit(fastmath={"contract"})``)."""
+
     def wrap(f: F) -> F:
         if _DISABLED:
             return f

@@ -16,11 +16,12 @@ Ties (within ``tie_mps``) go to the smallest |u|. The command is u = (z' - z) / 
 the actuator's bounds at z and the altitude band (``context.actuator``, ``romexp.sim.actuator``:
 the reachable band is [z + u_lo(z) dt, z + u_hi(z) dt]; a discrete actuator's candidates are
 the altitudes its commands {down, stay, up} reach, and the input is passed through
-``actuator.apply``, so only commands come out; None = the symmetric |u| <= u_max). ``search="column"`` samples the whole band instead
-and heads for the best altitude at up to full rate (closer to BLE's StationSeeker, which
-looks at the whole forecast column; the one-step ``"step"`` search is the default asked
-for, and it stays in a local optimum of the score over altitude). The rest of the horizon repeats the rule along the
-predicted path, so the plan is the greedy closed loop under the forecast.
+``actuator.apply``, so only commands come out; None = the symmetric |u| <= u_max).
+``search="column"`` samples the whole band instead and heads for the best altitude at up to
+full rate (closer to BLE's StationSeeker, which looks at the whole forecast column; the
+one-step ``"step"`` search is the default asked for, and it stays in a local optimum of the
+score over altitude). The rest of the horizon repeats the rule along the predicted path, so
+the plan is the greedy closed loop under the forecast.
 
 Both planners never raise from ``plan``: on non-finite inputs they return ``success=False``
 with u = 0 and a rollout using the mean wind.
@@ -84,8 +85,15 @@ class _BaselineBase:
                 raise FloatingPointError("non-finite x0 or coeffs")
             u, x = self._plan(x0, C)
             # cost stays NaN: the baselines optimise nothing comparable to the MPC cost
-            return PlanResult(u=u, x=x, success=True, solve_time_s=time.perf_counter() - t0, iterations=0,
-                              message="ok", info={"final_distance_km": self._final_km(x)})
+            return PlanResult(
+                u=u,
+                x=x,
+                success=True,
+                solve_time_s=time.perf_counter() - t0,
+                iterations=0,
+                message="ok",
+                info={"final_distance_km": self._final_km(x)},
+            )
         except Exception as exc:  # never raise into the closed loop
             try:
                 x0f = np.nan_to_num(np.asarray(x0, float).reshape(3))
@@ -94,8 +102,14 @@ class _BaselineBase:
             except Exception:
                 u = np.zeros(self.N)
                 x = np.repeat(np.nan_to_num(np.asarray(x0, float)).reshape(1, 3), self.N + 1, axis=0)
-            return PlanResult(u=u, x=x, success=False, solve_time_s=time.perf_counter() - t0,
-                              message=f"{type(exc).__name__}: {exc}", info={"fallback": True})
+            return PlanResult(
+                u=u,
+                x=x,
+                success=False,
+                solve_time_s=time.perf_counter() - t0,
+                message=f"{type(exc).__name__}: {exc}",
+                info={"fallback": True},
+            )
 
     def _plan(self, x0: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
@@ -112,8 +126,15 @@ class HoldPlanner(_BaselineBase):
 class GreedyPlanner(_BaselineBase):
     """One-step greedy altitude choice by velocity made good toward the target (module docstring)."""
 
-    def __init__(self, horizon_h: float = 6.0, n_levels: int = 11, calm_inside: bool = True,
-                 tie_mps: float = 1e-3, search: str = "step", spline_degree: int = 3) -> None:
+    def __init__(
+        self,
+        horizon_h: float = 6.0,
+        n_levels: int = 11,
+        calm_inside: bool = True,
+        tie_mps: float = 1e-3,
+        search: str = "step",
+        spline_degree: int = 3,
+    ) -> None:
         super().__init__(horizon_h=horizon_h, spline_degree=spline_degree)
         self.n_levels = int(n_levels)
         if self.n_levels < 2:

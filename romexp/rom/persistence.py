@@ -23,14 +23,19 @@ class Persistence(QuadraticROM):
     only matter for the blow-up guard, which never triggers from a training-sized state).
     """
 
-    def __init__(self, n_modes: int | None = 10, energy: float | None = None,
-                 max_substep_s: float = 600.0, bound_factor: float = 3.0):
+    def __init__(
+        self,
+        n_modes: int | None = 10,
+        energy: float | None = None,
+        max_substep_s: float = 600.0,
+        bound_factor: float = 3.0,
+    ):
         check_truncation(n_modes, energy)
         self.n_modes_requested = n_modes
         self.energy = energy
         self.max_substep_s, self.bound_factor = check_integration(max_substep_s, bound_factor)
 
-    def fit(self, train: xr.Dataset) -> "Persistence":
+    def fit(self, train: xr.Dataset) -> Persistence:
         self.basis_ = pod_from_dataset(train, n_modes=self.n_modes_requested, energy=self.energy)
         r = self.basis_.n_modes
         self.b_ = np.zeros(r)

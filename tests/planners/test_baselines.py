@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from romexp.data.grid import Grid
-from romexp.interfaces import PlanningContext, Planner
+from romexp.interfaces import Planner, PlanningContext
 from romexp.planners.baselines import GreedyPlanner, HoldPlanner
 from romexp.rom.basis import ModalBasis
 
@@ -16,7 +16,7 @@ Z_MIN, Z_MAX, U_MAX = 16e3, 29e3, 1.0
 
 def basis_two_layer() -> ModalBasis:
     g = Grid(x=np.linspace(-5e5, 5e5, 9), y=np.linspace(-5e5, 5e5, 9), z=np.linspace(15e3, 30e3, 9))
-    Z, Y, X = np.meshgrid(g.z, g.y, g.x, indexing="ij")
+    Z, _Y, X = np.meshgrid(g.z, g.y, g.x, indexing="ij")
     layer = 10.0 * np.tanh((Z - 22.5e3) / 2e3)
     zero = np.zeros_like(Z)
     mean = np.stack([layer, 0.3 * np.sin(X / 3e5)])
@@ -26,8 +26,18 @@ def basis_two_layer() -> ModalBasis:
 
 def setup(cls, target_x=2e5, **kw):
     p = cls(horizon_h=N * DT / 3600.0, **kw)
-    p.setup(PlanningContext(basis=basis_two_layer(), dt=DT, n_steps=N, target=np.array([target_x, 0.0]),
-                            z_min=Z_MIN, z_max=Z_MAX, u_max=U_MAX, radius=5e4))
+    p.setup(
+        PlanningContext(
+            basis=basis_two_layer(),
+            dt=DT,
+            n_steps=N,
+            target=np.array([target_x, 0.0]),
+            z_min=Z_MIN,
+            z_max=Z_MAX,
+            u_max=U_MAX,
+            radius=5e4,
+        )
+    )
     return p
 
 
@@ -140,8 +150,19 @@ def _rate_table(tmp_path, discrete=False):
 
 def setup_actuated(cls, actuator, target_x=2e5, **kw):
     p = cls(horizon_h=N * DT / 3600.0, **kw)
-    p.setup(PlanningContext(basis=basis_two_layer(), dt=DT, n_steps=N, target=np.array([target_x, 0.0]),
-                            z_min=Z_MIN, z_max=Z_MAX, u_max=actuator.u_max, radius=5e4, actuator=actuator))
+    p.setup(
+        PlanningContext(
+            basis=basis_two_layer(),
+            dt=DT,
+            n_steps=N,
+            target=np.array([target_x, 0.0]),
+            z_min=Z_MIN,
+            z_max=Z_MAX,
+            u_max=actuator.u_max,
+            radius=5e4,
+            actuator=actuator,
+        )
+    )
     return p
 
 

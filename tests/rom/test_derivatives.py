@@ -28,7 +28,7 @@ def test_each_segment_differentiated_on_its_own():
     a2, d2 = quad_traj(t2, *rng.standard_normal((3, 1, 2)))
     a, t = np.concatenate([a1, a2]), np.concatenate([t1, t2])
     segs = [slice(0, 8), slice(8, 14)]
-    a_s, da_s, idx = time_derivatives(a, t, segs, return_index=True)
+    _a_s, da_s, idx = time_derivatives(a, t, segs, return_index=True)
     np.testing.assert_allclose(da_s, np.concatenate([d1, d2]), atol=1e-11)
     np.testing.assert_array_equal(idx, np.arange(14))
     _, da_merged = time_derivatives(a, t)
@@ -46,7 +46,7 @@ def test_short_segments_skipped_and_shapes():
     np.testing.assert_allclose(da_s[:, 1], -1.0, atol=1e-12)
     a_s, da_s = time_derivatives(a, t, [slice(0, 2)])
     assert a_s.shape == (0, 2)
-    a_s, _ = time_derivatives(a[:, 0], t)          # 1-D trajectory is one mode
+    a_s, _ = time_derivatives(a[:, 0], t)  # 1-D trajectory is one mode
     assert a_s.shape == (10, 1)
 
 
