@@ -23,8 +23,17 @@ import pytest
 
 from romexp.tracking.mlflow_tracker import git_commit
 from romexp.tracking.summary import TABLE_METRICS
-from romexp_cli import (TINY, all_runs, client, romexp_env, seed_store, split_runs, store_template,  # noqa: F401
-                        store_uri, tiny_cache)
+from romexp_cli import (
+    TINY,
+    all_runs,
+    client,
+    romexp_env,
+    seed_store,
+    split_runs,
+    store_template,  # noqa: F401  (a fixture)
+    store_uri,
+    tiny_cache,  # noqa: F401  (a fixture)
+)
 
 SCRIPT = """
 import sys

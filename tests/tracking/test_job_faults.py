@@ -20,8 +20,19 @@ import textwrap
 import time
 from pathlib import Path
 
-from romexp_cli import (FAST, all_runs, client, romexp_cmd, romexp_env, run_romexp, seed_store,  # noqa: F401
-                        split_runs, store_template, store_uri, tiny_cache)
+from romexp_cli import (
+    FAST,
+    all_runs,
+    client,
+    romexp_cmd,
+    romexp_env,
+    run_romexp,
+    seed_store,
+    split_runs,
+    store_template,  # noqa: F401  (a fixture)
+    store_uri,
+    tiny_cache,  # noqa: F401  (a fixture)
+)
 
 PLANNERS = '''
 import os, time
