@@ -33,16 +33,28 @@ def main() -> None:
     ap.add_argument("--episode", type=int, default=10)
     ap.add_argument("--hours", type=float, default=48.0)
     a = ap.parse_args()
-    nav = Navigator.from_config([f"data.dir={STRATO}", "data=strato", f"data.test_episode={a.episode}",
-                                 "flow_model=forecast_pod", "estimator=ekf", f"planner={a.planner}",
-                                 "scenario/actuator=rate_table", "scenario.alt_min_km=15", "scenario.alt_max_km=19.5",
-                                 "scenario.start_alt_km=17", "scenario.duration_h=47", f"scenario.dt_min={a.dt_min}"])
+    nav = Navigator.from_config(
+        [
+            f"data.dir={STRATO}",
+            "data=strato",
+            f"data.test_episode={a.episode}",
+            "flow_model=forecast_pod",
+            "estimator=ekf",
+            f"planner={a.planner}",
+            "scenario/actuator=rate_table",
+            "scenario.alt_min_km=15",
+            "scenario.alt_max_km=19.5",
+            "scenario.start_alt_km=17",
+            "scenario.duration_h=47",
+            f"scenario.dt_min={a.dt_min}",
+        ]
+    )
     data = nav.source.load()
     t = time.perf_counter()
     nav.fit(data.train)
     fit_s = time.perf_counter() - t
     date = data.test.attrs["dates"].replace("-", "")
-    forecast = xr.open_dataset(STRATO / f"forecast_{date}.nc")          # the ERA5-layout file as it is
+    forecast = xr.open_dataset(STRATO / f"forecast_{date}.nc")  # the ERA5-layout file as it is
     t = time.perf_counter()
     nav.reset(forecast, station=(0.0, 0.0), alt_limits=(15e3, 19.5e3), t_end=float(data.test["time"][-1]))
     reset_s = time.perf_counter() - t
@@ -60,11 +72,15 @@ def main() -> None:
         p[2] = min(max(p[2], 15e3), 19.5e3)
         inside += np.hypot(p[0], p[1]) <= 50e3
     ms, own = np.array(ms), np.array(ms) - np.array(solve)
-    print(f"planner={a.planner} dt={a.dt_min:g} min N={nav.n_steps} modes={nav.flow_model.basis_.n_modes} "
-          f"(+{nav.pbasis_.n_forecast_modes} forecast) fit {fit_s:.1f} s reset {reset_s * 1e3:.0f} ms")
-    print(f"act ms p50 {np.percentile(ms, 50):.2f} p95 {np.percentile(ms, 95):.2f}; navigator overhead (act - "
-          f"planner) p50 {np.percentile(own, 50):.2f} p95 {np.percentile(own, 95):.2f}; episode {n} calls "
-          f"{ms.sum() / 1e3:.1f} s; TWR50 {inside / n:.2f}")
+    print(
+        f"planner={a.planner} dt={a.dt_min:g} min N={nav.n_steps} modes={nav.flow_model.basis_.n_modes} "
+        f"(+{nav.pbasis_.n_forecast_modes} forecast) fit {fit_s:.1f} s reset {reset_s * 1e3:.0f} ms"
+    )
+    print(
+        f"act ms p50 {np.percentile(ms, 50):.2f} p95 {np.percentile(ms, 95):.2f}; navigator overhead (act - "
+        f"planner) p50 {np.percentile(own, 50):.2f} p95 {np.percentile(own, 95):.2f}; episode {n} calls "
+        f"{ms.sum() / 1e3:.1f} s; TWR50 {inside / n:.2f}"
+    )
 
 
 if __name__ == "__main__":

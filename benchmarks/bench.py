@@ -58,8 +58,17 @@ sys.path.insert(0, str(ROOT))
 PAPER_RT_S = {1.5: 67.0, 3.0: 217.0, 6.0: 697.0, 12.0: 1983.0}
 """The paper's run time of the 24 h closed loop (144 replans at 10 min), MATLAB, 6-core laptop."""
 
-REFERENCE = {"multistart_every": 1, "n_starts": 3, "n_levels": 5, "n_screen": 0, "max_iter": 100, "tol": 1e-6,
-             "tol_cost": 1e-9, "warm_max_iter": None, "hessian": "exact"}
+REFERENCE = {
+    "multistart_every": 1,
+    "n_starts": 3,
+    "n_levels": 5,
+    "n_screen": 0,
+    "max_iter": 100,
+    "tol": 1e-6,
+    "tol_cost": 1e-9,
+    "warm_max_iter": None,
+    "hessian": "exact",
+}
 """``sqp-ref``: the SQP of conf/planner/sqp.yaml solved to convergence from many starts at every plan."""
 
 PLANNERS = {
@@ -130,8 +139,14 @@ def build_times(data, repeats: int) -> dict:
         _, w, _ = _timed(model.fit, data.train)
         fit.append(w)
     X = stack_velocity(data.train, model.basis_.components)
-    return {"snapshots": int(X.shape[0]), "shape": tuple(int(n) for n in X.shape[1:]), "pod_s": _median(pod),
-            "galerkin_s": _median(gal), "fit_s": _median(fit), "model": model}
+    return {
+        "snapshots": int(X.shape[0]),
+        "shape": tuple(int(n) for n in X.shape[1:]),
+        "pod_s": _median(pod),
+        "galerkin_s": _median(gal),
+        "fit_s": _median(fit),
+        "model": model,
+    }
 
 
 def paper_sized_build(repeats: int) -> dict:
@@ -147,10 +162,21 @@ def paper_sized_build(repeats: int) -> dict:
     lat = tuple(np.arange(50.0, 47.99, -0.25))
     lon = tuple(np.arange(-82.0, -79.99, 0.25))
     with tempfile.TemporaryDirectory() as tmp:
-        _, t_write, _ = _timed(write_days, tmp, days + ["2023-03-15"], hours=tuple(range(24)), lat=lat, lon=lon,
-                               levels=(10, 20, 30, 50, 70, 100, 125))
-        src = ERA5Source(paths=str(Path(tmp) / "*.nc"), area=[50.0, -82.0, 48.0, -80.0],
-                         levels_hpa=[10, 20, 30, 50, 70, 100, 125], test_dates=["2023-03-15"])
+        _, t_write, _ = _timed(
+            write_days,
+            tmp,
+            days + ["2023-03-15"],
+            hours=tuple(range(24)),
+            lat=lat,
+            lon=lon,
+            levels=(10, 20, 30, 50, 70, 100, 125),
+        )
+        src = ERA5Source(
+            paths=str(Path(tmp) / "*.nc"),
+            area=[50.0, -82.0, 48.0, -80.0],
+            levels_hpa=[10, 20, 30, 50, 70, 100, 125],
+            test_dates=["2023-03-15"],
+        )
         data, t_load, _ = _timed(src.load)
         out = build_times(data, repeats)
     out.update({"write_s": t_write, "load_s": t_load})
@@ -172,8 +198,9 @@ def component_times(data, model, scenario, n: int = 72, calls: int = 200) -> dic
     ekf, fc = [], []
     with single_thread_blas():
         for k in range(calls):
-            obs = Observation(t=k * scenario.dt, positions=pos, y=rng.standard_normal(ybar.size), C=C,
-                              noise_std=scenario.noise_mps)
+            obs = Observation(
+                t=k * scenario.dt, positions=pos, y=rng.standard_normal(ybar.size), C=C, noise_std=scenario.noise_mps
+            )
             t0 = time.perf_counter()
             a = est.step(obs)
             ekf.append(time.perf_counter() - t0)
@@ -185,8 +212,9 @@ def component_times(data, model, scenario, n: int = 72, calls: int = 200) -> dic
 
     W = WindInterpolant.build(basis)
     g = basis.grid
-    P = np.column_stack([rng.uniform(g.x[0], g.x[-1], n), rng.uniform(g.y[0], g.y[-1], n),
-                         rng.uniform(g.z[0], g.z[-1], n)])
+    P = np.column_stack(
+        [rng.uniform(g.x[0], g.x[-1], n), rng.uniform(g.y[0], g.y[-1], n), rng.uniform(g.z[0], g.z[-1], n)]
+    )
     E = np.column_stack([np.ones(n), model.forecast(a, scenario.dt, n - 1)])
     wd = []
     with _single_thread_blas():
@@ -194,8 +222,12 @@ def component_times(data, model, scenario, n: int = 72, calls: int = 200) -> dic
             t0 = time.perf_counter()
             W.derivatives(P, E, 2)
             wd.append(time.perf_counter() - t0)
-    return {"ekf_step_ms": 1e3 * _median(ekf[1:]), "forecast_ms": 1e3 * _median(fc[1:]), "forecast_n": n,
-            "wind_derivs_ms": 1e3 * _median(wd[1:])}
+    return {
+        "ekf_step_ms": 1e3 * _median(ekf[1:]),
+        "forecast_ms": 1e3 * _median(fc[1:]),
+        "forecast_n": n,
+        "wind_derivs_ms": 1e3 * _median(wd[1:]),
+    }
 
 
 def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, **over) -> dict:
@@ -224,16 +256,25 @@ def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, **over) 
         wall.append(time.perf_counter() - w0)
         cpu.append(time.process_time() - c0)
     wall, cpu = np.array(wall[1:]) * 1e3, np.array(cpu[1:]) * 1e3
-    return {"N": N, "grid": tuple(int(n) for n in p.grid_shape), "commands": int(p.cmds_.shape[1]),
-            "p50_ms": float(np.percentile(wall, 50)), "p95_ms": float(np.percentile(wall, 95)),
-            "cpu_p50_ms": float(np.median(cpu)), "cpu_p95_ms": float(np.percentile(cpu, 95)), "setup_s": setup_s}
+    return {
+        "N": N,
+        "grid": tuple(int(n) for n in p.grid_shape),
+        "commands": int(p.cmds_.shape[1]),
+        "p50_ms": float(np.percentile(wall, 50)),
+        "p95_ms": float(np.percentile(wall, 95)),
+        "cpu_p50_ms": float(np.median(cpu)),
+        "cpu_p95_ms": float(np.percentile(cpu, 95)),
+        "setup_s": setup_s,
+    }
 
 
 def print_dp_timing(t: dict) -> None:
     nz, ny, nx = t["grid"]
-    print(f"  DP plan, N = {t['N']}        p50 {t['p50_ms']:.1f} ms, p95 {t['p95_ms']:.1f} ms wall "
-          f"(CPU p50 {t['cpu_p50_ms']:.1f}, p95 {t['cpu_p95_ms']:.1f} ms; {nx} x {ny} x {nz} nodes, "
-          f"{t['commands']} commands; setup {t['setup_s']:.2f} s)")
+    print(
+        f"  DP plan, N = {t['N']}        p50 {t['p50_ms']:.1f} ms, p95 {t['p95_ms']:.1f} ms wall "
+        f"(CPU p50 {t['cpu_p50_ms']:.1f}, p95 {t['cpu_p95_ms']:.1f} ms; {nx} x {ny} x {nz} nodes, "
+        f"{t['commands']} commands; setup {t['setup_s']:.2f} s)"
+    )
 
 
 def make_planner(name: str, horizon_h: float):
@@ -257,10 +298,18 @@ def closed_loop(name: str, horizon_h: float, data, model, scenario, seed: int, p
         prof.disable()
     total, cpu = time.perf_counter() - t0, time.process_time() - c0
     m = compute_metrics(res)
-    out = {"loop_s": res.wall_time_s, "setup_s": total - res.wall_time_s, "cpu_s": cpu,
-           "solve_ms": (1e3 * np.asarray(res.solve_time)).tolist(), "failures": m["solver_failures"],
-           "twr50": m["twr50"], "d_f_km": m["d_f_km"], "j_cl": m["j_cl"], "n": int(res.plans[0].size),
-           "stats": {k: v for k, v in getattr(planner, "stats", {}).items() if k != "iterations"}}
+    out = {
+        "loop_s": res.wall_time_s,
+        "setup_s": total - res.wall_time_s,
+        "cpu_s": cpu,
+        "solve_ms": (1e3 * np.asarray(res.solve_time)).tolist(),
+        "failures": m["solver_failures"],
+        "twr50": m["twr50"],
+        "d_f_km": m["d_f_km"],
+        "j_cl": m["j_cl"],
+        "n": int(res.plans[0].size),
+        "stats": {k: v for k, v in getattr(planner, "stats", {}).items() if k != "iterations"},
+    }
     its = getattr(planner, "stats", {}).get("iterations")
     if its:
         out["iterations_mean"] = float(np.mean(its))
@@ -297,8 +346,16 @@ def reference(mode: str, horizon_h: float, data, model, scenario, seed: int, dat
     print(f"  computing the J_cl reference at {horizon_h:g} h (sqp-ref, slow) ...", file=sys.stderr, flush=True)
     r = closed_loop("sqp-ref", horizon_h, data, model, scenario, seed)
     rec = {k: r[k] for k in ("loop_s", "setup_s", "cpu_s", "failures", "twr50", "d_f_km", "j_cl", "n")}
-    rec.update({"horizon_h": horizon_h, "reference": REFERENCE, "seed": seed, "stats": r["stats"],
-                "solve_p50_ms": float(np.percentile(r["solve_ms"], 50)), "uptime": _uptime()})
+    rec.update(
+        {
+            "horizon_h": horizon_h,
+            "reference": REFERENCE,
+            "seed": seed,
+            "stats": r["stats"],
+            "solve_p50_ms": float(np.percentile(r["solve_ms"], 50)),
+            "uptime": _uptime(),
+        }
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(rec, indent=1, default=str))
     return rec
@@ -315,9 +372,11 @@ def _uptime() -> str:
 
 
 def print_table(rows: list[dict], refs: dict, repeats: int) -> None:
-    head = (f"{'planner':8s} {'H h':>4s} {'N':>3s} {'loop s':>7s} {'setup s':>7s} {'cpu s':>6s} {'p50 ms':>7s} "
-            f"{'p95 ms':>7s} {'max ms':>7s} {'fail':>4s} {'TWR50':>6s} {'d_f km':>6s} {'J_cl':>6s} {'J/Jref':>6s} "
-            f"{'paper s':>7s} {'paper/ours':>10s}")
+    head = (
+        f"{'planner':8s} {'H h':>4s} {'N':>3s} {'loop s':>7s} {'setup s':>7s} {'cpu s':>6s} {'p50 ms':>7s} "
+        f"{'p95 ms':>7s} {'max ms':>7s} {'fail':>4s} {'TWR50':>6s} {'d_f km':>6s} {'J_cl':>6s} {'J/Jref':>6s} "
+        f"{'paper s':>7s} {'paper/ours':>10s}"
+    )
     print(head)
     print("-" * len(head))
     for r in rows:
@@ -327,47 +386,73 @@ def print_table(rows: list[dict], refs: dict, repeats: int) -> None:
         paper = PAPER_RT_S.get(r["horizon_h"])
         ps = f"{paper:7.0f}" if paper else f"{'-':>7s}"
         pr = f"{paper / r['loop_s']:9.0f}x" if paper else f"{'-':>10s}"
-        print(f"{r['planner']:8s} {r['horizon_h']:4g} {r['n']:3d} {r['loop_s']:7.3f} {r['setup_s']:7.3f} "
-              f"{r['cpu_s']:6.2f} {np.percentile(st, 50):7.2f} {np.percentile(st, 95):7.2f} {st.max():7.1f} "
-              f"{r['failures']:4d} {r['twr50']:6.3f} {r['d_f_km']:6.1f} {r['j_cl']:6.3f} {ratio_j} {ps} {pr}")
+        print(
+            f"{r['planner']:8s} {r['horizon_h']:4g} {r['n']:3d} {r['loop_s']:7.3f} {r['setup_s']:7.3f} "
+            f"{r['cpu_s']:6.2f} {np.percentile(st, 50):7.2f} {np.percentile(st, 95):7.2f} {st.max():7.1f} "
+            f"{r['failures']:4d} {r['twr50']:6.3f} {r['d_f_km']:6.1f} {r['j_cl']:6.3f} {ratio_j} {ps} {pr}"
+        )
     same = all(len(set(np.round(r.get("spread", [r["j_cl"]]), 12))) == 1 for r in rows)
-    print(f"(medians of {repeats} run(s) per row; metrics {'identical' if same else 'NOT identical'} across the "
-          "repeats; p50/p95/max pooled over the runs; J_ref: "
-          + (", ".join(f"{h:g} h {v['j_cl']:.3f}" for h, v in sorted(refs.items()) if v) or "not computed, use "
-             "--reference run") + ")")
+    print(
+        f"(medians of {repeats} run(s) per row; metrics {'identical' if same else 'NOT identical'} across the "
+        "repeats; p50/p95/max pooled over the runs; J_ref: "
+        + (
+            ", ".join(f"{h:g} h {v['j_cl']:.3f}" for h, v in sorted(refs.items()) if v)
+            or "not computed, use --reference run"
+        )
+        + ")"
+    )
     by = {}
     for r in rows:
         by.setdefault(r["planner"], {})[r["horizon_h"]] = r["loop_s"]
     for name, d in by.items():
         hs = sorted(d)
         if len(hs) >= 2 and d[hs[0]] > 0:
-            paper = (f"; paper {PAPER_RT_S[hs[-1]] / PAPER_RT_S[hs[0]]:.1f}x" if hs[0] in PAPER_RT_S
-                     and hs[-1] in PAPER_RT_S else "")
-            print(f"growth {name}: {d[hs[-1]] / d[hs[0]]:.1f}x loop time for {hs[-1] / hs[0]:g}x the horizon "
-                  f"({hs[0]:g} -> {hs[-1]:g} h){paper}")
+            paper = (
+                f"; paper {PAPER_RT_S[hs[-1]] / PAPER_RT_S[hs[0]]:.1f}x"
+                if hs[0] in PAPER_RT_S and hs[-1] in PAPER_RT_S
+                else ""
+            )
+            print(
+                f"growth {name}: {d[hs[-1]] / d[hs[0]]:.1f}x loop time for {hs[-1] / hs[0]:g}x the horizon "
+                f"({hs[0]:g} -> {hs[-1]:g} h){paper}"
+            )
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--repeats", type=int, default=3, help="runs per row (medians are reported)")
     ap.add_argument("--horizons", type=float, nargs="+", default=[1.5, 3.0, 6.0, 12.0], help="planner horizons (h)")
     ap.add_argument("--planners", nargs="+", default=["rti", "sqp"], help=f"of {sorted(PLANNERS)} and --variant names")
     ap.add_argument("--seed", type=int, default=0, help="sensor-noise seed, the same for every row")
     ap.add_argument("--quick", action="store_true", help="1 repeat, horizons 1.5 and 12 h, no paper-sized build")
-    ap.add_argument("--reference", choices=["cached", "run", "off"], default="cached",
-                    help="J_cl reference: use the cached one, compute missing ones (slow), or none")
+    ap.add_argument(
+        "--reference",
+        choices=["cached", "run", "off"],
+        default="cached",
+        help="J_cl reference: use the cached one, compute missing ones (slow), or none",
+    )
     ap.add_argument("--regenerate-data", action="store_true", help="also time a fresh data generation (temp dir)")
     ap.add_argument("--no-paper-data", action="store_true", help="skip the paper-sized ERA5-format build times")
     ap.add_argument("--profile", metavar="PLANNER:H", help="cProfile one closed loop instead of the table")
     ap.add_argument("--breakdown", type=int, metavar="N", help="time the pieces of one SQP iteration at horizon N")
-    ap.add_argument("--study", action="store_true",
-                    help="J_cl study instead of the table: every planner once per seed of --seeds, against the reference")
+    ap.add_argument(
+        "--study",
+        action="store_true",
+        help="J_cl study instead of the table: every planner once per seed of --seeds, against the reference",
+    )
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], help="seeds of --study")
     ap.add_argument("--dp", action="store_true", help="only time single DP plans at a 6-h horizon (planner=dp)")
     ap.add_argument("--overhead", action="store_true", help="only the per-job overhead rows (benchmarks/overhead.py)")
     ap.add_argument("--no-overhead", action="store_true", help="skip the per-job overhead rows")
-    ap.add_argument("--variant", action="append", default=[], metavar="NAME:GROUP:k=v,...",
-                    help="an extra planner, e.g. sqp-w4:sqp:n_starts=0,warm_max_iter=4 (values are Python literals)")
+    ap.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="NAME:GROUP:k=v,...",
+        help="an extra planner, e.g. sqp-w4:sqp:n_starts=0,warm_max_iter=4 (values are Python literals)",
+    )
     a = ap.parse_args(argv)
     for spec in a.variant:
         vname, group, kv = (spec.split(":", 2) + [""])[:3]
@@ -440,11 +525,15 @@ def main(argv=None) -> None:
     print(f"  ROM fit (POD + Galerkin)  {build['fit_s']:8.3f} s")
     if paper:
         pg = f"{paper['snapshots']} snapshots of {paper['shape']}"
-        print(f"  paper-sized ERA5-format: load {paper['load_s']:.2f} s, POD {paper['pod_s']:.3f} s, "
-              f"Galerkin {paper['galerkin_s']:.3f} s, fit {paper['fit_s']:.3f} s   ({pg})")
+        print(
+            f"  paper-sized ERA5-format: load {paper['load_s']:.2f} s, POD {paper['pod_s']:.3f} s, "
+            f"Galerkin {paper['galerkin_s']:.3f} s, fit {paper['fit_s']:.3f} s   ({pg})"
+        )
     print(f"  EKF step                  {comp['ekf_step_ms']:8.3f} ms")
     print(f"  ROM forecast, {comp['forecast_n']} steps    {comp['forecast_ms']:8.3f} ms")
-    print(f"  wind v, J, H at {comp['forecast_n']} stages {comp['wind_derivs_ms']:8.3f} ms   (WindInterpolant.derivatives)")
+    print(
+        f"  wind v, J, H at {comp['forecast_n']} stages {comp['wind_derivs_ms']:8.3f} ms   (WindInterpolant.derivatives)"
+    )
     print_dp_timing(dp_timing(model, scenario))
     if not a.no_overhead:
         from overhead import measure, print_overhead  # benchmarks/overhead.py: fresh romexp processes
@@ -467,21 +556,32 @@ def study(a, data, model, scenario, data_key: str) -> None:
     print(f"J_cl study: seeds {a.seeds}, horizons {a.horizons}; J_ref = sqp-ref {REFERENCE}")
     for h in a.horizons:
         refs = {sd: reference(a.reference, h, data, model, scenario, sd, data_key) for sd in a.seeds}
-        print(f"\n{h:g} h   " + "  ".join(f"seed {sd}: J_ref {r['j_cl']:.3f} d_f {r['d_f_km']:.0f} "
-                                         f"({r['loop_s']:.0f} s)" if r else f"seed {sd}: -" for sd, r in refs.items()))
-        head = (f"{'planner':16s} {'loop s':>7s} {'cpu s':>6s} {'J_cl mean':>9s} {'J/Jref':>7s} {'ratio/seed':>32s} "
-                f"{'d_f km':>7s} {'TWR50':>6s} {'fail':>4s} {'its':>5s}")
+        print(
+            f"\n{h:g} h   "
+            + "  ".join(
+                f"seed {sd}: J_ref {r['j_cl']:.3f} d_f {r['d_f_km']:.0f} ({r['loop_s']:.0f} s)"
+                if r
+                else f"seed {sd}: -"
+                for sd, r in refs.items()
+            )
+        )
+        head = (
+            f"{'planner':16s} {'loop s':>7s} {'cpu s':>6s} {'J_cl mean':>9s} {'J/Jref':>7s} {'ratio/seed':>32s} "
+            f"{'d_f km':>7s} {'TWR50':>6s} {'fail':>4s} {'its':>5s}"
+        )
         print(head)
         for name in a.planners:
             rs = [closed_loop(name, h, data, model, scenario, sd) for sd in a.seeds]
             j = np.array([r["j_cl"] for r in rs])
             jr = np.array([refs[sd]["j_cl"] if refs[sd] else np.nan for sd in a.seeds])
             per = " ".join(f"{x:.2f}" for x in j / jr)
-            print(f"{name:16s} {_median([r['loop_s'] for r in rs]):7.3f} {_median([r['cpu_s'] for r in rs]):6.2f} "
-                  f"{j.mean():9.4f} {j.mean() / jr.mean():7.3f} {per:>32s} "
-                  f"{np.mean([r['d_f_km'] for r in rs]):7.1f} {np.mean([r['twr50'] for r in rs]):6.3f} "
-                  f"{sum(r['failures'] for r in rs):4d} {np.mean([r.get('iterations_mean', np.nan) for r in rs]):5.2f}",
-                  flush=True)
+            print(
+                f"{name:16s} {_median([r['loop_s'] for r in rs]):7.3f} {_median([r['cpu_s'] for r in rs]):6.2f} "
+                f"{j.mean():9.4f} {j.mean() / jr.mean():7.3f} {per:>32s} "
+                f"{np.mean([r['d_f_km'] for r in rs]):7.1f} {np.mean([r['twr50'] for r in rs]):6.3f} "
+                f"{sum(r['failures'] for r in rs):4d} {np.mean([r.get('iterations_mean', np.nan) for r in rs]):5.2f}",
+                flush=True,
+            )
     print(f"({_uptime()})")
 
 
@@ -518,12 +618,14 @@ def breakdown(model, scenario, N: int, reps: int = 50) -> None:
         return s
 
     with single_thread_blas():
-        t = {"rollout": tm(lambda: P.rollout(x0n, u, A)),
-             "derivs_gn": tm(lambda: P.stage_derivatives(X, A, 1)),
-             "derivs_exact": tm(lambda: P.stage_derivatives(X, A, 2)),
-             "qp_data_gn": tm(lambda: P.gradient_hessian(X, u, A, "gauss-newton")),
-             "qp_data_exact": tm(lambda: P.gradient_hessian(X, u, A, "exact")),
-             "eigh": tm(lambda: np.linalg.eigh(H))}
+        t = {
+            "rollout": tm(lambda: P.rollout(x0n, u, A)),
+            "derivs_gn": tm(lambda: P.stage_derivatives(X, A, 1)),
+            "derivs_exact": tm(lambda: P.stage_derivatives(X, A, 2)),
+            "qp_data_gn": tm(lambda: P.gradient_hessian(X, u, A, "gauss-newton")),
+            "qp_data_exact": tm(lambda: P.gradient_hessian(X, u, A, "exact")),
+            "eigh": tm(lambda: np.linalg.eigh(H)),
+        }
         for name in ("ipm", "daqp"):
             s = solver(name)
             t[f"qp {name}"] = tm(lambda s=s: s.solve(*qp))

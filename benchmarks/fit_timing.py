@@ -32,9 +32,14 @@ def galerkin_default_size() -> float:
     g = Grid(x=np.arange(32) * 1e3, y=np.arange(32) * 1e3, z=np.arange(16) * 500.0, periodic=frozenset("xyz"))
     rng = np.random.default_rng(0)
     r = 20
-    basis = ModalBasis(grid=g, components=("u", "v", "w"), component_weights=np.ones(3),
-                       mean=rng.standard_normal((3,) + g.shape), modes=rng.standard_normal((r, 3) + g.shape),
-                       energies=np.ones(r))
+    basis = ModalBasis(
+        grid=g,
+        components=("u", "v", "w"),
+        component_weights=np.ones(3),
+        mean=rng.standard_normal((3,) + g.shape),
+        modes=rng.standard_normal((r, 3) + g.shape),
+        energies=np.ones(r),
+    )
     t0 = time.perf_counter()
     galerkin_operators(basis, (1.0, 1.0, 0.1))
     return time.perf_counter() - t0
@@ -44,8 +49,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    for name, fn in (("fit_pod, 900 x 3x8x12x12, r=20", pod_era5_size),
-                     ("galerkin_operators, 32x32x16, r=20", galerkin_default_size)):
+    for name, fn in (
+        ("fit_pod, 900 x 3x8x12x12, r=20", pod_era5_size),
+        ("galerkin_operators, 32x32x16, r=20", galerkin_default_size),
+    ):
         ts = sorted(fn() for _ in range(args.repeat))
         print(f"{name:40s} min {ts[0]:.3f} s  median {ts[len(ts) // 2]:.3f} s")
 

@@ -65,8 +65,15 @@ def job_cmd(name: str, tmp: Path, i: int) -> tuple[list[str], Path]:
 
 def sweep_cmd(name: str, tmp: Path, seeds: str, i: int) -> list[str]:
     out = tmp / f"sweep_{name.replace(' ', '_').replace(',', '')}_{len(seeds.split(','))}_{i}"
-    return [ROMEXP, "-m", "scenario.duration_h=1", f"tracking.root={tmp}", *SWEEPS[name], f"seed={seeds}",
-            f"hydra.sweep.dir={out}"]
+    return [
+        ROMEXP,
+        "-m",
+        "scenario.duration_h=1",
+        f"tracking.root={tmp}",
+        *SWEEPS[name],
+        f"seed={seeds}",
+        f"hydra.sweep.dir={out}",
+    ]
 
 
 def measure(repeats: int = 3) -> dict:
@@ -74,8 +81,9 @@ def measure(repeats: int = 3) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         _cpu(job_cmd("+tracking", tmp, 99)[0], ROOT)  # store + data cache warm
-        imports = [_cpu([sys.executable, "-c", "import romexp.app, romexp.experiment"], ROOT)[0]
-                   for _ in range(repeats)]
+        imports = [
+            _cpu([sys.executable, "-c", "import romexp.app, romexp.experiment"], ROOT)[0] for _ in range(repeats)
+        ]
         res["imports"] = {"cpu_s": float(np.median(imports))}
         for name in VARIANTS:
             cpu, wall, loop = [], [], []
@@ -85,11 +93,16 @@ def measure(repeats: int = 3) -> dict:
                 cpu.append(c)
                 wall.append(w)
                 loop.append(json.loads((run_dir / "metrics.json").read_text())["runtime_s"])
-            res[name] = {"cpu_s": float(np.median(cpu)), "wall_s": float(np.median(wall)),
-                         "loop_s": float(np.median(loop))}
+            res[name] = {
+                "cpu_s": float(np.median(cpu)),
+                "wall_s": float(np.median(wall)),
+                "loop_s": float(np.median(loop)),
+            }
         for name in SWEEPS:  # (4 jobs - 1 job) / 3: one more job of a sweep
-            marg = [(_cpu(sweep_cmd(name, tmp, "0,1,2,3", i), ROOT)[0] - _cpu(sweep_cmd(name, tmp, "0", i), ROOT)[0]) / 3
-                    for i in range(repeats)]
+            marg = [
+                (_cpu(sweep_cmd(name, tmp, "0,1,2,3", i), ROOT)[0] - _cpu(sweep_cmd(name, tmp, "0", i), ROOT)[0]) / 3
+                for i in range(repeats)
+            ]
             res[name] = {"cpu_s": float(np.median(marg))}
     return res
 
@@ -101,15 +114,24 @@ def print_overhead(res: dict) -> None:
     for name in VARIANTS:
         r = res[name]
         print(f"  {name:<22} {r['cpu_s']:9.2f} {r['wall_s']:8.2f}")
-    parts = {"imports": res["imports"]["cpu_s"], "loop (runtime_s)": res["bare"]["loop_s"],
-             "tracking": res["+tracking"]["cpu_s"] - bare, "figures": res["+figures"]["cpu_s"] - bare,
-             "skill": res["+skill"]["cpu_s"] - bare}
-    print("  split: " + ", ".join(f"{k} {v:.2f} s" for k, v in parts.items())
-          + f"; the rest of the bare job (Hydra, data load, fit, writing files) "
-            f"{bare - parts['imports'] - parts['loop (runtime_s)']:.2f} s")
+    parts = {
+        "imports": res["imports"]["cpu_s"],
+        "loop (runtime_s)": res["bare"]["loop_s"],
+        "tracking": res["+tracking"]["cpu_s"] - bare,
+        "figures": res["+figures"]["cpu_s"] - bare,
+        "skill": res["+skill"]["cpu_s"] - bare,
+    }
+    print(
+        "  split: "
+        + ", ".join(f"{k} {v:.2f} s" for k, v in parts.items())
+        + f"; the rest of the bare job (Hydra, data load, fit, writing files) "
+        f"{bare - parts['imports'] - parts['loop (runtime_s)']:.2f} s"
+    )
     on, dflt = res["sweep job, figures+skill on"]["cpu_s"], res["sweep job, defaults"]["cpu_s"]
-    print(f"  one more job of a sweep (romexp -m seed=0,1,2,3 minus seed=0, / 3): {dflt:.2f} s with the defaults, "
-          f"{on:.2f} s with figures and skill on (ratio {dflt / on:.2f})")
+    print(
+        f"  one more job of a sweep (romexp -m seed=0,1,2,3 minus seed=0, / 3): {dflt:.2f} s with the defaults, "
+        f"{on:.2f} s with figures and skill on (ratio {dflt / on:.2f})"
+    )
 
 
 def main(argv=None) -> None:

@@ -28,13 +28,16 @@ from romexp.tracking.summary import TABLE_METRICS, aggregate, markdown_table, re
 def load_runs(uri: str, experiment: str | None, sweep: str = "latest", extra_filter: str | None = None):
     from mlflow.tracking import MlflowClient
 
-    if uri.startswith("sqlite:///") and not Path(uri[len("sqlite:///"):]).is_file():
+    if uri.startswith("sqlite:///") and not Path(uri[len("sqlite:///") :]).is_file():
         raise SystemExit(f"romexp-report: no tracking store at {uri} (run romexp first, or give --uri)")
     client = MlflowClient(tracking_uri=uri)
     if experiment is None:  # the experiment of the latest sweep in the store (presets name their own)
-        latest = client.search_runs([e.experiment_id for e in client.search_experiments()],
-                                    filter_string="tags.`romexp.kind` = 'sweep'",
-                                    order_by=["attributes.start_time DESC"], max_results=1)
+        latest = client.search_runs(
+            [e.experiment_id for e in client.search_experiments()],
+            filter_string="tags.`romexp.kind` = 'sweep'",
+            order_by=["attributes.start_time DESC"],
+            max_results=1,
+        )
         experiment = client.get_experiment(latest[0].info.experiment_id).name if latest else "romexp"
     exp = client.get_experiment_by_name(experiment)
     if exp is None:
@@ -42,8 +45,12 @@ def load_runs(uri: str, experiment: str | None, sweep: str = "latest", extra_fil
         raise SystemExit(f"romexp-report: experiment {experiment!r} not found at {uri}; available: {names}")
     filters = ["attributes.status = 'FINISHED'"]
     if sweep == "latest":
-        parents = client.search_runs([exp.experiment_id], filter_string="tags.`romexp.kind` = 'sweep'",
-                                     order_by=["attributes.start_time DESC"], max_results=1)
+        parents = client.search_runs(
+            [exp.experiment_id],
+            filter_string="tags.`romexp.kind` = 'sweep'",
+            order_by=["attributes.start_time DESC"],
+            max_results=1,
+        )
         if parents:
             filters.append(f"tags.mlflow.parentRunId = '{parents[0].info.run_id}'")
         else:
@@ -61,21 +68,33 @@ def load_runs(uri: str, experiment: str | None, sweep: str = "latest", extra_fil
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
-        prog="romexp-report", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
+        prog="romexp-report",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="Table I: mean ± std (--stat sem: ± standard error) over the runs of each group (reads FINISHED runs only; KILLED and FAILED\n"
-               "runs are left out).\n"
-               "  d_f_km     distance to the target at the end (km)    twr50      fraction of states within 50 km\n"
-               "  gamma_bar  mean cos(agent velocity, estimated wind)  u_rms_mps  RMS vertical speed command\n"
-               "  runtime_s  wall time of the closed loop (RT)\n"
-               "Any metric of the runs can be given to --metrics (j_cl, solve_p95_ms, field_rmse_mps, ...):\n"
-               "the glossary is in `romexp --help` and the README (Metrics glossary).\n"
-               "Example: romexp-report --by planner planner.horizon_h --metrics d_f_km twr50 j_cl")
-    p.add_argument("--uri", default=None, help="tracking URI: sqlite:///path/mlflow.db or a server http://host:5000 "
-                                               "(default: $MLFLOW_TRACKING_URI, else sqlite store outputs/mlflow.db)")
-    p.add_argument("--experiment", default=None,
-                   help="experiment name (default: the one holding the latest sweep, else 'romexp')")
-    p.add_argument("--stat", choices=("std", "sem"), default="std",
-                   help="spread after ±: std over the runs (default) or sem, the standard error of the mean")
+        "runs are left out).\n"
+        "  d_f_km     distance to the target at the end (km)    twr50      fraction of states within 50 km\n"
+        "  gamma_bar  mean cos(agent velocity, estimated wind)  u_rms_mps  RMS vertical speed command\n"
+        "  runtime_s  wall time of the closed loop (RT)\n"
+        "Any metric of the runs can be given to --metrics (j_cl, solve_p95_ms, field_rmse_mps, ...):\n"
+        "the glossary is in `romexp --help` and the README (Metrics glossary).\n"
+        "Example: romexp-report --by planner planner.horizon_h --metrics d_f_km twr50 j_cl",
+    )
+    p.add_argument(
+        "--uri",
+        default=None,
+        help="tracking URI: sqlite:///path/mlflow.db or a server http://host:5000 "
+        "(default: $MLFLOW_TRACKING_URI, else sqlite store outputs/mlflow.db)",
+    )
+    p.add_argument(
+        "--experiment", default=None, help="experiment name (default: the one holding the latest sweep, else 'romexp')"
+    )
+    p.add_argument(
+        "--stat",
+        choices=("std", "sem"),
+        default="std",
+        help="spread after ±: std over the runs (default) or sem, the standard error of the mean",
+    )
     p.add_argument("--by", nargs="+", default=["planner.horizon_h"], help="config keys to group by")
     p.add_argument("--sweep", default="latest", help="'latest' (default), 'all', or a parent run id")
     p.add_argument("--filter", default=None, help="extra MLflow filter, e.g. \"tags.`romexp.planner` = 'sqp'\"")

@@ -52,10 +52,18 @@ def sweeps(tmp_path_factory, tiny_cache, store_template):
     tmp = tmp_path_factory.mktemp("sweeps")
     a, b = seed_store(tmp / "A", store_template), seed_store(tmp / "B", store_template)
     common = [*TINY, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]  # figures/skill: the sweep defaults
-    argvs = [["-m", *common, "planner.horizon_h=0.5,1", "seed=1,2", f"tracking.root={a}", f"hydra.sweep.dir={a}/multi"],
-             ["-m", *common, "seed=3,4", f"tracking.root={b}", f"hydra.sweep.dir={b}/multi"]]
-    r = subprocess.run([sys.executable, "-c", SCRIPT.format(argvs=argvs)], capture_output=True, text=True,
-                       cwd=tmp, env=romexp_env(tiny_cache), timeout=300)
+    argvs = [
+        ["-m", *common, "planner.horizon_h=0.5,1", "seed=1,2", f"tracking.root={a}", f"hydra.sweep.dir={a}/multi"],
+        ["-m", *common, "seed=3,4", f"tracking.root={b}", f"hydra.sweep.dir={b}/multi"],
+    ]
+    r = subprocess.run(
+        [sys.executable, "-c", SCRIPT.format(argvs=argvs)],
+        capture_output=True,
+        text=True,
+        cwd=tmp,
+        env=romexp_env(tiny_cache),
+        timeout=300,
+    )
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
     return {"A": a, "B": b, "stdout": r.stdout, "stderr": r.stderr}
 
@@ -71,7 +79,7 @@ def test_one_parent_four_named_children_with_their_metrics(sweeps):
     assert parent.info.status == "FINISHED" and parent.info.run_name == "sweep:h,seed"
     assert parent.data.metrics["jobs"] == 4.0 and parent.data.metrics["jobs_failed"] == 0.0
     assert parent.data.params["sweep.keys"] == "planner.horizon_h,seed"
-    assert {r.info.run_name for r in children} == NAMES_A     # only what differs
+    assert {r.info.run_name for r in children} == NAMES_A  # only what differs
     c = client(sweeps["A"])
     for run in children:
         assert run.info.status == "FINISHED"
@@ -90,8 +98,13 @@ def test_parent_holds_summary_table_and_plot(sweeps, tmp_path):
     parents, children = split_runs(all_runs(sweeps["A"]))
     c = client(sweeps["A"])
     pid = parents[0].info.run_id
-    assert {a.path for a in c.list_artifacts(pid)} == {"sweep_summary.csv", "sweep_summary.md", "sweep_metrics.png",
-                                                      "sweep_runs.csv", "environment.txt"}
+    assert {a.path for a in c.list_artifacts(pid)} == {
+        "sweep_summary.csv",
+        "sweep_summary.md",
+        "sweep_metrics.png",
+        "sweep_runs.csv",
+        "environment.txt",
+    }
     summary = pd.read_csv(c.download_artifacts(pid, "sweep_summary.csv", str(tmp_path)))
     assert list(summary["planner.horizon_h"]) == [0.5, 1.0] and list(summary["n_runs"]) == [2, 2]
     for _, row in summary.iterrows():
@@ -103,35 +116,37 @@ def test_parent_holds_summary_table_and_plot(sweeps, tmp_path):
     assert "4 jobs, 0 failed" in md and "| planner.horizon_h | d_f_km |" in md and "Failed" not in md
     png = Path(c.download_artifacts(pid, "sweep_metrics.png", str(tmp_path)))
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
-    assert "4 jobs, 0 failed" in sweeps["stdout"]      # printed at the end of the sweep
+    assert "4 jobs, 0 failed" in sweeps["stdout"]  # printed at the end of the sweep
 
 
 def test_parent_id_crosses_to_loky_workers_also_reused_ones(sweeps):
     pa, ca = split_runs(all_runs(sweeps["A"]))
     pb, cb = split_runs(all_runs(sweeps["B"]))
     launcher_pid = pa[0].data.tags["romexp.pid"]
-    assert pb[0].data.tags["romexp.pid"] == launcher_pid          # one process ran both sweeps
+    assert pb[0].data.tags["romexp.pid"] == launcher_pid  # one process ran both sweeps
     workers_a = {r.data.tags["romexp.pid"] for r in ca}
     workers_b = {r.data.tags["romexp.pid"] for r in cb}
-    assert launcher_pid not in workers_a | workers_b               # the jobs ran in joblib's worker processes
+    assert launcher_pid not in workers_a | workers_b  # the jobs ran in joblib's worker processes
     assert 1 <= len(workers_a) <= 2
-    assert workers_b <= workers_a                                  # B ran in A's (reused) workers ...
-    assert {r.data.tags["mlflow.parentRunId"] for r in cb} == {pb[0].info.run_id}   # ... under B's parent
+    assert workers_b <= workers_a  # B ran in A's (reused) workers ...
+    assert {r.data.tags["mlflow.parentRunId"] for r in cb} == {pb[0].info.run_id}  # ... under B's parent
     assert {r.info.run_name for r in cb} == {"seed=3", "seed=4"}
 
 
 def test_everything_users_filter_by_is_a_param_or_tag(sweeps):
     c = client(sweeps["A"])
     exp = c.get_experiment_by_name("romexp").experiment_id
-    commit = git_commit()                      # HEAD of the checkout romexp runs from
+    commit = git_commit()  # HEAD of the checkout romexp runs from
     assert commit != "unknown" or not (Path(__file__).parents[1] / ".git").exists()
-    flt = ("params.`planner.horizon_h` = '0.5' and params.seed = '2' and tags.`romexp.planner` = 'sqp' "
-           "and tags.`romexp.flow_model` = 'pod_galerkin' and tags.`romexp.estimator` = 'ekf' "
-           "and tags.`romexp.data` = 'navier_stokes' and tags.`romexp.scenario` = 'station_keeping' "
-           "and tags.`romexp.horizon_h` = '0.5' and tags.`romexp.seed` = '2' "
-           f"and tags.`romexp.git_commit` = '{commit}' "
-           "and params.`data._target_` = 'romexp.data.synthetic.NavierStokesSource' "
-           "and attributes.status = 'FINISHED' and metrics.d_f_km > 0")
+    flt = (
+        "params.`planner.horizon_h` = '0.5' and params.seed = '2' and tags.`romexp.planner` = 'sqp' "
+        "and tags.`romexp.flow_model` = 'pod_galerkin' and tags.`romexp.estimator` = 'ekf' "
+        "and tags.`romexp.data` = 'navier_stokes' and tags.`romexp.scenario` = 'station_keeping' "
+        "and tags.`romexp.horizon_h` = '0.5' and tags.`romexp.seed` = '2' "
+        f"and tags.`romexp.git_commit` = '{commit}' "
+        "and params.`data._target_` = 'romexp.data.synthetic.NavierStokesSource' "
+        "and attributes.status = 'FINISHED' and metrics.d_f_km > 0"
+    )
     hits = c.search_runs([exp], filter_string=flt)
     assert [r.info.run_name for r in hits] == ["h=0.5,seed=2"]
 
@@ -173,6 +188,7 @@ def test_report_reproduces_the_runs_mean_and_std(sweeps, tmp_path, capsys, monke
 
 # -- the paper's Table I preset ----------------------------------------------------------------
 
+
 def _compose(overrides):
     """The config with its hydra node as ``romexp -m <overrides>`` composes it (sweeps allowed)."""
     from hydra import initialize_config_dir
@@ -182,8 +198,11 @@ def _compose(overrides):
     from romexp.app import CONF_DIR
 
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return GlobalHydra.instance().config_loader().load_configuration(
-            "config", overrides=list(overrides), run_mode=RunMode.MULTIRUN)
+        return (
+            GlobalHydra.instance()
+            .config_loader()
+            .load_configuration("config", overrides=list(overrides), run_mode=RunMode.MULTIRUN)
+        )
 
 
 def _jobs(cfg, cli=()):
@@ -202,7 +221,7 @@ def test_paper_table_preset_is_the_papers_grid():
 
     cfg = _compose(["+experiment=paper_table"])
     assert (cfg.scenario.duration_h, cfg.scenario.dt_min) == (24.0, 10.0)
-    assert cfg.data._target_ == "romexp.data.synthetic.NavierStokesSource"   # the default data
+    assert cfg.data._target_ == "romexp.data.synthetic.NavierStokesSource"  # the default data
     jobs = _jobs(cfg)
     assert len(jobs) == 12
     assert sorted({float(j["planner.horizon_h"]) for j in jobs}) == [1.5, 3.0, 6.0, 12.0]
@@ -215,10 +234,13 @@ def test_paper_table_preset_is_the_papers_grid():
     assert _swept_keys(_compose(["+experiment=paper_table", *cli])) == ["planner.horizon_h"]
 
 
-@pytest.mark.parametrize("overrides", [
-    ["+experiment=paper_table", "data=era5", "data.paths=[/data/era5/a.nc,/data/era5/b.nc]"],
-    ["+experiment=[paper_era5,paper_table]", "data.paths=[/data/era5/a.nc]"],
-])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["+experiment=paper_table", "data=era5", "data.paths=[/data/era5/a.nc,/data/era5/b.nc]"],
+        ["+experiment=[paper_era5,paper_table]", "data.paths=[/data/era5/a.nc]"],
+    ],
+)
 def test_paper_table_on_era5_composes(overrides):
     from romexp.experiment import build
 
@@ -235,14 +257,16 @@ def test_paper_table_on_era5_composes(overrides):
 def test_sweep_keys_ignore_lists_and_see_group_sweeps():
     from romexp.tracking.sweep import _swept_keys, job_name
 
-    cfg = _compose(["data=era5", "data.paths=[/a.nc,/b.nc]", "planner=sqp,rti", "seed=range(3)",
-                    "planner.horizon_h=6"])
+    cfg = _compose(["data=era5", "data.paths=[/a.nc,/b.nc]", "planner=sqp,rti", "seed=range(3)", "planner.horizon_h=6"])
     assert _swept_keys(cfg) == ["planner", "seed"]
-    assert job_name(["data.paths=[/a.nc,/b.nc]", "planner=rti", "seed=2", "planner.horizon_h=6"],
-                    ["planner", "seed"]) == "planner=rti,seed=2"
+    assert (
+        job_name(["data.paths=[/a.nc,/b.nc]", "planner=rti", "seed=2", "planner.horizon_h=6"], ["planner", "seed"])
+        == "planner=rti,seed=2"
+    )
 
 
 # -- what the MLflow UI shows --------------------------------------------------------------------
+
 
 def test_parent_metrics_per_group_and_description(sweeps):
     parents, children = split_runs(all_runs(sweeps["A"]))
@@ -259,7 +283,9 @@ def test_parent_metrics_per_group_and_description(sweeps):
     # seed-only sweep B: grouped by the planner, and it gets its plot
     pb, cb = split_runs(all_runs(sweeps["B"]))
     assert pb[0].info.run_name == "sweep:seed"
-    assert pb[0].data.metrics["d_f_km_mean/planner_sqp"] == pytest.approx(np.mean([r.data.metrics["d_f_km"] for r in cb]))
+    assert pb[0].data.metrics["d_f_km_mean/planner_sqp"] == pytest.approx(
+        np.mean([r.data.metrics["d_f_km"] for r in cb])
+    )
     assert "sweep_metrics.png" in {a.path for a in client(sweeps["B"]).list_artifacts(pb[0].info.run_id)}
     assert "plot not drawn" not in sweeps["stdout"]
 
@@ -274,12 +300,15 @@ def test_experiment_kind_and_saved_runs_view(sweeps):
     state = json.loads(view["state"])
     assert view["name"] == "romexp: runs" and state["searchFilter"] == RUNS_FILTER
     assert {"metrics.`d_f_km`", "metrics.`twr50`", "params.`planner.horizon_h`", "params.`seed`"} <= set(
-        state["selectedColumns"])
+        state["selectedColumns"]
+    )
     # the view's filter is a valid MLflow search that finds the jobs and not their parent
     hits = c.search_runs([exp.experiment_id], filter_string=RUNS_FILTER)
     assert {r.info.run_name for r in hits} == NAMES_A
-    assert f"#/experiments/{exp.experiment_id}/runs?workflowType=machine_learning&viewStateShareKey=romexp-runs" \
+    assert (
+        f"#/experiments/{exp.experiment_id}/runs?workflowType=machine_learning&viewStateShareKey=romexp-runs"
         in sweeps["stdout"]
+    )
 
 
 def test_runs_record_source_user_versions_kernels_environment(sweeps, tmp_path):

@@ -27,12 +27,14 @@ def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
 
     conf = Path(config_dir).resolve() if config_dir is not None else CONF_DIR
     if not (conf / "config.yaml").is_file():
-        raise ConfigError(f"config_dir={str(config_dir)!r}: no config.yaml there; pass romexp's conf folder "
-                          "(or None for the packaged one)")
+        raise ConfigError(
+            f"config_dir={str(config_dir)!r}: no config.yaml there; pass romexp's conf folder "
+            "(or None for the packaged one)"
+        )
     if isinstance(overrides, str):
         raise ConfigError(f"overrides={overrides!r}: must be a list of 'key=value' strings")
     outer = GlobalHydra.instance().is_initialized()
-    if outer:   # inside a Hydra app: compose in a fresh state, then give the app its own back
+    if outer:  # inside a Hydra app: compose in a fresh state, then give the app its own back
         saved = GlobalHydra.instance().hydra
         GlobalHydra.instance().clear()
     try:
@@ -52,8 +54,17 @@ def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
             cause = exc.__cause__ or exc
             raise ConfigError(f"{g} ({cfg[g].get('_target_', '?')}): {cause}") from exc
     sc = parts["scenario"]
-    nav = cls(parts["flow_model"], parts["estimator"], parts["planner"], actuator=sc.actuator, dt_s=sc.dt,
-              radius_km=sc.radius_km, noise_mps=sc.noise_mps, u_max_mps=sc.u_max_mps, **kwargs)
+    nav = cls(
+        parts["flow_model"],
+        parts["estimator"],
+        parts["planner"],
+        actuator=sc.actuator,
+        dt_s=sc.dt,
+        radius_km=sc.radius_km,
+        noise_mps=sc.noise_mps,
+        u_max_mps=sc.u_max_mps,
+        **kwargs,
+    )
     nav.source = parts["data"]
     nav.config_ = cfg
     return nav

@@ -46,8 +46,9 @@ def is_era5_layout(ds: xr.Dataset) -> bool:
     return all(_find(ds, c) is not None for c in ("level", "latitude", "longitude"))
 
 
-def era5_to_contract(ds: xr.Dataset, components: tuple[str, ...], origin: tuple[float, float] | None = None
-                     ) -> xr.Dataset:
+def era5_to_contract(
+    ds: xr.Dataset, components: tuple[str, ...], origin: tuple[float, float] | None = None
+) -> xr.Dataset:
     """An ERA5-layout forecast as a contract Dataset (``forecast_<c>``; module docstring)."""
     names = {c: _find(ds, c) for c in DIM_ALIASES}
     if names["time"] is None:
@@ -58,8 +59,10 @@ def era5_to_contract(ds: xr.Dataset, components: tuple[str, ...], origin: tuple[
         _fail(f"extra dimension(s) {extra} (an ensemble?); select one member first")
     ds = ds.isel({d: 0 for d in ds.dims if d not in DIM_ALIASES}, drop=True)
     if "w" in components:
-        _fail("the model uses the vertical wind w; an ERA5-layout forecast gives omega (Pa/s): convert it "
-              "to w (m/s) and pass the contract layout, or fit a model on u and v")
+        _fail(
+            "the model uses the vertical wind w; an ERA5-layout forecast gives omega (Pa/s): convert it "
+            "to w (m/s) and pass the contract layout, or fit a model on u and v"
+        )
     out = {}
     for c in components:
         name = next((a for a in VAR_ALIASES[c] if a in ds.data_vars), None)
@@ -74,7 +77,7 @@ def era5_to_contract(ds: xr.Dataset, components: tuple[str, ...], origin: tuple[
         _fail(f"pressure coordinate {names['level']!r} has units {punits!r}; expected hPa or Pa")
     p_pa = np.asarray(ds["level"].values, float) * _PRESSURE_UNITS[punits]
     zname = next((a for a in VAR_ALIASES["z"] if a in ds.data_vars), None)
-    if zname is not None:   # the ERA5 source's altitude: the mean geopotential height of each level
+    if zname is not None:  # the ERA5 source's altitude: the mean geopotential height of each level
         factor = UNITS["z"].get(ds[zname].attrs.get("units", "m**2 s**-2"))
         if factor is None:
             _fail(f"variable {zname!r} has units {ds[zname].attrs.get('units')!r}; expected m2 s-2 or gpm")
@@ -84,15 +87,22 @@ def era5_to_contract(ds: xr.Dataset, components: tuple[str, ...], origin: tuple[
     lat = np.asarray(ds["latitude"].values, float)
     lon = np.asarray(ds["longitude"].values, float)
     lat0, lon0 = origin if origin is not None else ((lat.min() + lat.max()) / 2, (lon.min() + lon.max()) / 2)
-    lon = (lon - lon0 + 180.0) % 360.0 - 180.0 + lon0      # 0..360 or -180..180: around lon0 either way
+    lon = (lon - lon0 + 180.0) % 360.0 - 180.0 + lon0  # 0..360 or -180..180: around lon0 either way
     x, _ = project(lat0, lon, lat0, lon0)
     _, y = project(lat, lon0, lat0, lon0)
     t = np.asarray(ds["time"].values)
     ts = (t - t[0]) / np.timedelta64(1, "s") if t.dtype.kind == "M" else t.astype(float)
     data = {FORECAST_PREFIX + c: (DIMS, np.asarray(a.values, float), {"units": "m s-1"}) for c, a in out.items()}
-    res = xr.Dataset(data, coords={"time": ("time", ts, {"units": "s"}), "z": ("z", alt, {"units": "m"}),
-                                   "y": ("y", y, {"units": "m"}), "x": ("x", x, {"units": "m"})},
-                     attrs={"lat0": float(lat0), "lon0": float(lon0)})
+    res = xr.Dataset(
+        data,
+        coords={
+            "time": ("time", ts, {"units": "s"}),
+            "z": ("z", alt, {"units": "m"}),
+            "y": ("y", y, {"units": "m"}),
+            "x": ("x", x, {"units": "m"}),
+        },
+        attrs={"lat0": float(lat0), "lon0": float(lon0)},
+    )
     return res.sortby(["time", "z", "y", "x"])
 
 
@@ -103,8 +113,10 @@ def contract_forecast(ds: xr.Dataset, components: tuple[str, ...]) -> xr.Dataset
     for c in components:
         name = prefix + c
         if name not in ds.data_vars:
-            _fail(f"variable {name!r} missing (have {sorted(map(str, ds.data_vars))}); the model needs "
-                  f"{list(components)} in m/s on dims {DIMS}")
+            _fail(
+                f"variable {name!r} missing (have {sorted(map(str, ds.data_vars))}); the model needs "
+                f"{list(components)} in m/s on dims {DIMS}"
+            )
         da = ds[name]
         if set(da.dims) != set(DIMS):
             _fail(f"variable {name!r} has dims {da.dims}; expected {DIMS}")
@@ -116,8 +128,9 @@ def contract_forecast(ds: xr.Dataset, components: tuple[str, ...]) -> xr.Dataset
         units = ds[d].attrs.get("units")
         want = "s" if d == "time" else "m"
         if ds[d].dtype.kind == "M" or (units is not None and units != want):
-            _fail(f"coordinate {d!r} has units {units or ds[d].dtype!r}; expected {want} "
-                  f"(convert it, e.g. km * {KM:g})")
+            _fail(
+                f"coordinate {d!r} has units {units or ds[d].dtype!r}; expected {want} (convert it, e.g. km * {KM:g})"
+            )
     out = xr.Dataset(data)
     return out.sortby(list(DIMS))
 
@@ -132,8 +145,14 @@ def _covers(have: np.ndarray, lo: float, hi: float) -> bool:
     return have.size > 0 and have.min() <= lo + tol and have.max() >= hi - tol
 
 
-def prepare_forecast(forecast, grid: Grid, components: tuple[str, ...], t0: float, t_end: float,
-                     origin: tuple[float, float] | None = None) -> xr.Dataset:
+def prepare_forecast(
+    forecast,
+    grid: Grid,
+    components: tuple[str, ...],
+    t0: float,
+    t_end: float,
+    origin: tuple[float, float] | None = None,
+) -> xr.Dataset:
     """The forecast on ``grid`` as a contract Dataset covering [t0, t_end] (module docstring)."""
     if not isinstance(forecast, xr.Dataset):
         _fail(f"expected an xarray.Dataset, got {type(forecast).__name__}")
@@ -142,22 +161,30 @@ def prepare_forecast(forecast, grid: Grid, components: tuple[str, ...], t0: floa
     elif all(d in forecast.dims for d in DIMS):
         ds = contract_forecast(forecast, components)
     else:
-        _fail(f"dims {dict(forecast.sizes)} are neither the contract layout {DIMS} (m, s) nor the ERA5 "
-              "layout (time, pressure_level, latitude, longitude)")
+        _fail(
+            f"dims {dict(forecast.sizes)} are neither the contract layout {DIMS} (m, s) nor the ERA5 "
+            "layout (time, pressure_level, latitude, longitude)"
+        )
     for d in ("x", "y", "z"):
         have, need = np.asarray(ds[d].values, float) / KM, grid.coord(d) / KM
         if not _covers(have, need[0], need[-1]):
-            _fail(f"covers {d} [{have.min():.6g}, {have.max():.6g}] km but the model's grid needs "
-                  f"[{need[0]:.6g}, {need[-1]:.6g}] km; give a forecast over the model's domain")
+            _fail(
+                f"covers {d} [{have.min():.6g}, {have.max():.6g}] km but the model's grid needs "
+                f"[{need[0]:.6g}, {need[-1]:.6g}] km; give a forecast over the model's domain"
+            )
     times = np.asarray(ds["time"].values, float)
     if not _covers(times, t0, t_end):
-        _fail(f"covers times [{times.min():g}, {times.max():g}] s but the episode needs [{t0:g}, {t_end:g}] s "
-              "(reset's t0 and t_end); give a forecast over the episode")
-    same = all(ds.sizes[d] == grid.coord(d).size and np.allclose(ds[d].values, grid.coord(d), rtol=0, atol=1e-6)
-               for d in ("x", "y", "z"))
+        _fail(
+            f"covers times [{times.min():g}, {times.max():g}] s but the episode needs [{t0:g}, {t_end:g}] s "
+            "(reset's t0 and t_end); give a forecast over the episode"
+        )
+    same = all(
+        ds.sizes[d] == grid.coord(d).size and np.allclose(ds[d].values, grid.coord(d), rtol=0, atol=1e-6)
+        for d in ("x", "y", "z")
+    )
     if same:
         ds = ds.assign_coords(x=grid.x, y=grid.y, z=grid.z)
-    else:   # linear; the grid's points within COVER_TOL past the forecast's edge take the edge's value
+    else:  # linear; the grid's points within COVER_TOL past the forecast's edge take the edge's value
         at = {d: np.clip(grid.coord(d), float(ds[d].min()), float(ds[d].max())) for d in ("x", "y", "z")}
         ds = ds.interp(at).assign_coords(x=grid.x, y=grid.y, z=grid.z)
     for name in ds.data_vars:

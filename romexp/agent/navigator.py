@@ -40,7 +40,15 @@ from romexp.data.era5_geometry import standard_atmosphere_altitude
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import PlanResult
 from romexp.sim.actuator import Symmetric
-from romexp.sim.loop import basis_at_point, basis_table, decide, field_at_point, grid_axes, observation, planning_context
+from romexp.sim.loop import (
+    basis_at_point,
+    basis_table,
+    decide,
+    field_at_point,
+    grid_axes,
+    observation,
+    planning_context,
+)
 from romexp.sim.scenario import Scenario
 from romexp.sim.truth import TrueWind
 
@@ -56,16 +64,21 @@ class NavigatorError(ValueError):
 class Command:
     """The navigator's decision at one call of ``act``."""
 
-    u_mps: float              # vertical speed to apply for the next dt (m/s, up positive)
-    index: int | None         # discrete actuator: index in actuator.commands(z) = (down, stay, up)
-    plan: np.ndarray          # (N,) planned vertical speeds over the horizon (m/s, as requested)
-    success: bool             # the planner succeeded (else the fallback plan was used)
+    u_mps: float  # vertical speed to apply for the next dt (m/s, up positive)
+    index: int | None  # discrete actuator: index in actuator.commands(z) = (down, stay, up)
+    plan: np.ndarray  # (N,) planned vertical speeds over the horizon (m/s, as requested)
+    success: bool  # the planner succeeded (else the fallback plan was used)
     solve_time_s: float
 
 
 def _number(name: str, v, positive: bool = True) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not np.isfinite(v) \
-            or (positive and not v > 0) or (not positive and v < 0):
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, (int, float, np.floating, np.integer))
+        or not np.isfinite(v)
+        or (positive and not v > 0)
+        or (not positive and v < 0)
+    ):
         raise NavigatorError(f"{name}={v!r}: must be a {'positive' if positive else 'non-negative'} number")
     return float(v)
 
@@ -92,16 +105,31 @@ class Navigator:
     position_units, altitude: what the caller passes (module docstring).
     """
 
-    def __init__(self, flow_model, estimator, planner, actuator=None, dt_s: float = 600.0,
-                 radius_km: float = 50.0, noise_mps: float = 0.5, u_max_mps: float = 1.0,
-                 position_units: str = "m", altitude: str = "m"):
-        for name, obj, meth in (("flow_model", flow_model, "forecast"), ("estimator", estimator, "step"),
-                                ("planner", planner, "plan")):
+    def __init__(
+        self,
+        flow_model,
+        estimator,
+        planner,
+        actuator=None,
+        dt_s: float = 600.0,
+        radius_km: float = 50.0,
+        noise_mps: float = 0.5,
+        u_max_mps: float = 1.0,
+        position_units: str = "m",
+        altitude: str = "m",
+    ):
+        for name, obj, meth in (
+            ("flow_model", flow_model, "forecast"),
+            ("estimator", estimator, "step"),
+            ("planner", planner, "plan"),
+        ):
             if not callable(getattr(obj, meth, None)):
                 raise NavigatorError(f"{name}={obj!r}: has no {meth}(); pass a romexp {name.replace('_', ' ')}")
         if getattr(estimator, "uses_truth", False):
-            raise NavigatorError(f"estimator={type(estimator).__name__}: it reads the true wind (an oracle); a "
-                                 "navigator has measurements only: choose ekf, ukf, gp or open_loop")
+            raise NavigatorError(
+                f"estimator={type(estimator).__name__}: it reads the true wind (an oracle); a "
+                "navigator has measurements only: choose ekf, ukf, gp or open_loop"
+            )
         if position_units not in POSITION_UNITS:
             raise NavigatorError(f"position_units={position_units!r}: must be one of {sorted(POSITION_UNITS)}")
         if altitude not in ALTITUDE_UNITS:
@@ -115,11 +143,13 @@ class Navigator:
         self.position_units, self.altitude = position_units, altitude
         n = float(planner.horizon_h) * HOUR / self.dt_s
         if not (n > 0 and abs(n - round(n)) < 1e-6):
-            raise NavigatorError(f"dt_s={self.dt_s:g}: planner.horizon_h={planner.horizon_h!r} must be a positive "
-                                 f"whole multiple of it ({self.dt_s / HOUR:g} h)")
+            raise NavigatorError(
+                f"dt_s={self.dt_s:g}: planner.horizon_h={planner.horizon_h!r} must be a positive "
+                f"whole multiple of it ({self.dt_s / HOUR:g} h)"
+            )
         self.n_steps = int(round(n))
-        self.source = None          # a data source (from_config): fit() without data loads its train span
-        self.origin_ = None         # (lat0, lon0) of the training data, when they are ERA5's
+        self.source = None  # a data source (from_config): fit() without data loads its train span
+        self.origin_ = None  # (lat0, lon0) of the training data, when they are ERA5's
 
     # ------------------------------------------------------------------ building
     @classmethod
@@ -133,8 +163,10 @@ class Navigator:
         """Fit the flow model on ``train`` (contract layout), or on the config's data source's train span."""
         if train is None:
             if self.source is None:
-                raise NavigatorError("fit(train=None): no training data; pass train (a contract Dataset) "
-                                     "or build the navigator with from_config (it knows the data group)")
+                raise NavigatorError(
+                    "fit(train=None): no training data; pass train (a contract Dataset) "
+                    "or build the navigator with from_config (it knows the data group)"
+                )
             train = self.source.load().train
         self.flow_model.fit(train)
         if "lat0" in train.attrs and "lon0" in train.attrs:
@@ -149,8 +181,15 @@ class Navigator:
         return z if self.altitude == "m" else standard_atmosphere_altitude(z * 100.0)
 
     # ------------------------------------------------------------------ episode
-    def reset(self, forecast: xr.Dataset | None = None, station=(0.0, 0.0), alt_limits=None, actuator=None,
-              t0: float = 0.0, t_end: float | None = None) -> "Navigator":
+    def reset(
+        self,
+        forecast: xr.Dataset | None = None,
+        station=(0.0, 0.0),
+        alt_limits=None,
+        actuator=None,
+        t0: float = 0.0,
+        t_end: float | None = None,
+    ) -> "Navigator":
         """Start an episode at time ``t0`` (s) that lasts to ``t_end`` (default t0 + one horizon).
 
         ``forecast``: the coming episode's forecast (``romexp.agent.forecast``: contract or ERA5
@@ -168,27 +207,45 @@ class Navigator:
         if not np.isfinite(t_end) or t_end < t0:
             raise NavigatorError(f"t_end={t_end!r}: must be a time (s) >= t0={t0:g}")
         st = self._to_m(_vector("station", station, (2,), self.position_units))
-        z = np.array([grid.z[0], grid.z[-1]]) if alt_limits is None else \
-            self._alt_m(_vector("alt_limits", alt_limits, (2,), self.altitude))
+        z = (
+            np.array([grid.z[0], grid.z[-1]])
+            if alt_limits is None
+            else self._alt_m(_vector("alt_limits", alt_limits, (2,), self.altitude))
+        )
         z_lo, z_hi = float(min(z)), float(max(z))
         if not (grid.z[0] - 1e-6 <= z_lo < z_hi <= grid.z[-1] + 1e-6):
-            raise NavigatorError(f"alt_limits={alt_limits!r} ({self.altitude}): the band [{z_lo:.0f}, {z_hi:.0f}] m "
-                                 f"must be a non-empty part of the model's altitudes [{grid.z[0]:.0f}, {grid.z[-1]:.0f}] m")
+            raise NavigatorError(
+                f"alt_limits={alt_limits!r} ({self.altitude}): the band [{z_lo:.0f}, {z_hi:.0f}] m "
+                f"must be a non-empty part of the model's altitudes [{grid.z[0]:.0f}, {grid.z[-1]:.0f}] m"
+            )
         if not np.all(grid.contains(np.array([[st[0], st[1], z_lo]]))):
-            raise NavigatorError(f"station={tuple(station)!r} ({self.position_units}): outside the model's domain "
-                                 f"x [{grid.x[0]:.0f}, {grid.x[-1]:.0f}] m, y [{grid.y[0]:.0f}, {grid.y[-1]:.0f}] m")
+            raise NavigatorError(
+                f"station={tuple(station)!r} ({self.position_units}): outside the model's domain "
+                f"x [{grid.x[0]:.0f}, {grid.x[-1]:.0f}] m, y [{grid.y[0]:.0f}, {grid.y[-1]:.0f}] m"
+            )
         act = actuator if actuator is not None else self.actuator
         act = Symmetric(self.u_max_mps) if act is None else act
-        scenario = Scenario(duration_h=self.dt_s / HOUR, dt_min=self.dt_s / 60.0, radius_km=self.radius_km,
-                            u_max_mps=act.u_max_mps if isinstance(act, Symmetric) else self.u_max_mps,
-                            target_km=(st[0] / KM, st[1] / KM), alt_min_km=z_lo / KM, alt_max_km=z_hi / KM,
-                            n_sensors=0, agent_is_sensor=True, noise_mps=self.noise_mps, actuator=act)
+        scenario = Scenario(
+            duration_h=self.dt_s / HOUR,
+            dt_min=self.dt_s / 60.0,
+            radius_km=self.radius_km,
+            u_max_mps=act.u_max_mps if isinstance(act, Symmetric) else self.u_max_mps,
+            target_km=(st[0] / KM, st[1] / KM),
+            alt_min_km=z_lo / KM,
+            alt_max_km=z_hi / KM,
+            n_sensors=0,
+            agent_is_sensor=True,
+            noise_mps=self.noise_mps,
+            actuator=act,
+        )
         comps = tuple(basis.components)
         self.pbasis_, self._fc = None, None
         if getattr(model, "anchored", False):
             if forecast is None:
-                raise NavigatorError("reset: forecast=None, but the flow model is anchored on a forecast: pass the "
-                                     "episode's forecast (contract or ERA5 layout)")
+                raise NavigatorError(
+                    "reset: forecast=None, but the flow model is anchored on a forecast: pass the "
+                    "episode's forecast (contract or ERA5 layout)"
+                )
             ds = prepare_forecast(forecast, grid, comps, t0, t_end, self.origin_)
             self.forecast_ = ds
             fc = TrueWind(ds, comps, forecast=True)
@@ -200,8 +257,11 @@ class Navigator:
         self._slot = [("u", "v", "w").index(c) for c in comps]
         self._iuv = [comps.index("u"), comps.index("v")]
         self._z = (z_lo, z_hi)
-        self.planner.setup(planning_context(model, scenario, self.n_steps, None,
-                                            basis=None if self.pbasis_ is None else self.pbasis_.basis, t0=t0))
+        self.planner.setup(
+            planning_context(
+                model, scenario, self.n_steps, None, basis=None if self.pbasis_ is None else self.pbasis_.basis, t0=t0
+            )
+        )
         r = basis.n_modes
         if r:
             self.estimator.reset(model, np.zeros(r), initial_covariance(basis), self.dt_s)
@@ -232,8 +292,19 @@ class Navigator:
             y = meas - field_at_point(self._axes, self._fc[0], self._fc[1], x, float(t), self._slot)[:2]
         iu, iv = self._iuv
         obs = observation(float(t), x[None], y, b[[iu, iv], 0], b[[iu, iv], 1:], self.noise_mps)
-        dec = decide(self.flow_model, self.estimator, self.planner, self.actuator_, self.pbasis_, obs, x,
-                     float(t), self.dt_s, self.n_steps, self._prev)
+        dec = decide(
+            self.flow_model,
+            self.estimator,
+            self.planner,
+            self.actuator_,
+            self.pbasis_,
+            obs,
+            x,
+            float(t),
+            self.dt_s,
+            self.n_steps,
+            self._prev,
+        )
         self._prev = dec.plan
         index = None
         if getattr(self.actuator_, "discrete", False):

@@ -80,8 +80,10 @@ def resolve_initial(value, key: str = "initial"):
         return None
     if isinstance(value, str):
         if value != "dp":
-            raise ValueError(f"{key}={value!r}: not a start planner; use null, dp or a component "
-                             "{_target_: romexp.planners.dp.DPPlanner, ...}")
+            raise ValueError(
+                f"{key}={value!r}: not a start planner; use null, dp or a component "
+                "{_target_: romexp.planners.dp.DPPlanner, ...}"
+            )
         from romexp.planners.dp import DPPlanner
 
         return DPPlanner()
@@ -92,8 +94,10 @@ def resolve_initial(value, key: str = "initial"):
             raise ValueError(f"{key}: a start planner mapping needs a _target_ (e.g. romexp.planners.dp.DPPlanner)")
         value = instantiate(value, _convert_="all")
     if not (callable(getattr(value, "setup", None)) and callable(getattr(value, "plan", None))):
-        raise ValueError(f"{key}={value!r}: not a planner (needs setup(context, wind) and plan(x0, t, coeffs)); "
-                         "use null, dp or {_target_: romexp.planners.dp.DPPlanner, ...}")
+        raise ValueError(
+            f"{key}={value!r}: not a planner (needs setup(context, wind) and plan(x0, t, coeffs)); "
+            "use null, dp or {_target_: romexp.planners.dp.DPPlanner, ...}"
+        )
     return value
 
 
@@ -176,16 +180,33 @@ class MPCBase:
         if N < 1 or not self.z_max > self.z_min or not self.u_max > 0:
             raise ValueError("need n_steps >= 1, z_max > z_min and u_max > 0")
         if abs(N * dt - self.horizon_h * HOUR) > 0.5 * dt:
-            warnings.warn(f"context.n_steps * dt = {N * dt / HOUR:g} h differs from horizon_h = {self.horizon_h:g} h; "
-                          "using context.n_steps", stacklevel=2)
+            warnings.warn(
+                f"context.n_steps * dt = {N * dt / HOUR:g} h differs from horizon_h = {self.horizon_h:g} h; "
+                "using context.n_steps",
+                stacklevel=2,
+            )
         self.L = self.length_scale_km * KM
         self.Hz = self.z_max - self.z_min
         self.wind = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
         self.r = self.wind.n_modes
-        self.problem_ = CondensedProblem(self.wind, N, dt, self.z_min, self.z_max, self.u_max, context.target,
-                                         self.L, self.w_p, self.w_u, self.w_terminal, cost=self.cost,
-                                         radius=float(context.radius), smooth=self.smooth_km * KM,
-                                         w_shape=self.w_shape, actuator=context.actuator)
+        self.problem_ = CondensedProblem(
+            self.wind,
+            N,
+            dt,
+            self.z_min,
+            self.z_max,
+            self.u_max,
+            context.target,
+            self.L,
+            self.w_p,
+            self.w_u,
+            self.w_terminal,
+            cost=self.cost,
+            radius=float(context.radius),
+            smooth=self.smooth_km * KM,
+            w_shape=self.w_shape,
+            actuator=context.actuator,
+        )
         if self.initial is not None:  # shares the interpolant when it is the same spline
             same = getattr(self.initial, "spline_degree", None) == self.spline_degree
             self.initial.setup(context, self.wind if same else None)
@@ -199,9 +220,17 @@ class MPCBase:
             self._qp_backup.setup(N, self.c)
         self._prev: np.ndarray | None = None  # normalised u of the last plan
         self._fresh = True  # no successful plan since setup / reset / a failure
-        self.stats = {"plans": 0, "failures": 0, "multistart_runs": 0, "multistart_changed": 0,
-                      "winner": {}, "iterations": [], "qp_failures": 0, "initial_failures": 0,
-                      "qp_backend": getattr(self._qp_for("warm"), "backend_", type(self.qp).__name__)}
+        self.stats = {
+            "plans": 0,
+            "failures": 0,
+            "multistart_runs": 0,
+            "multistart_changed": 0,
+            "winner": {},
+            "iterations": [],
+            "qp_failures": 0,
+            "initial_failures": 0,
+            "qp_backend": getattr(self._qp_for("warm"), "backend_", type(self.qp).__name__),
+        }
 
     def _qp_for(self, slot: str) -> QPSolver:
         qp = self._qps.get(slot)
@@ -311,11 +340,13 @@ class MPCBase:
         for name, u0 in {**self._initial_start(x0n, A), **starts}.items():
             sols[name] = self._iterate(u0, x0n, A, max_iter, hess, name)
         ok = {k: s for k, s in sols.items() if s.ok and math.isfinite(s.cost)}
-        info = {"iterations_per_start": {k: s.iterations for k, s in sols.items()},
-                "cost_per_start": {k: s.cost for k, s in sols.items()},
-                "status_per_start": {k: s.status for k, s in sols.items()},
-                "history_per_start": {k: s.history for k, s in sols.items()},
-                "total_iterations": int(sum(s.iterations for s in sols.values()))}
+        info = {
+            "iterations_per_start": {k: s.iterations for k, s in sols.items()},
+            "cost_per_start": {k: s.cost for k, s in sols.items()},
+            "status_per_start": {k: s.status for k, s in sols.items()},
+            "history_per_start": {k: s.history for k, s in sols.items()},
+            "total_iterations": int(sum(s.iterations for s in sols.values())),
+        }
         if screened:
             info["screened_cost"] = screened
         if not ok:
@@ -347,8 +378,16 @@ class MPCBase:
     def _result(self, sol: Solution, t_start: float, success: bool, message: str, info: dict) -> PlanResult:
         X = sol.X
         x = np.stack([X[0] * self.L, X[1] * self.L, self.z_min + self.Hz * X[2]], axis=1)
-        return PlanResult(u=sol.u * self.u_max, x=x, success=success, solve_time_s=time.perf_counter() - t_start,
-                          iterations=int(sol.iterations), cost=float(sol.cost), message=message, info=info)
+        return PlanResult(
+            u=sol.u * self.u_max,
+            x=x,
+            success=success,
+            solve_time_s=time.perf_counter() - t_start,
+            iterations=int(sol.iterations),
+            cost=float(sol.cost),
+            message=message,
+            info=info,
+        )
 
     def _fallback(self, x0, coeffs, t_start, message) -> PlanResult:
         """Shifted previous plan (or hold), rolled out with non-finite coefficients set to 0."""
@@ -368,8 +407,14 @@ class MPCBase:
             return self._result(Solution(u, X, f, 0, message, False), t_start, False, message, {"fallback": True})
         except Exception as exc:  # last resort: hold, straight-line positions
             x = np.repeat(np.asarray(x0, float).reshape(1, 3), self.N + 1, axis=0)
-            return PlanResult(u=np.zeros(self.N), x=x, success=False, solve_time_s=time.perf_counter() - t_start,
-                              message=f"{message}; fallback failed: {exc}", info={"fallback": True})
+            return PlanResult(
+                u=np.zeros(self.N),
+                x=x,
+                success=False,
+                solve_time_s=time.perf_counter() - t_start,
+                message=f"{message}; fallback failed: {exc}",
+                info={"fallback": True},
+            )
 
     def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
         t_start = time.perf_counter()

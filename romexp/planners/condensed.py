@@ -73,10 +73,10 @@ def sensitivity_band(D: np.ndarray) -> np.ndarray:
     band = np.zeros((4, 2 * N))
     band[0] = 1.0
     Ph = D[1:, :, :2]  # Phi_i - I for i = 1..N-1 (Phi_0 multiplies Sh_0 = 0)
-    band[2, 0:2 * N - 2:2] = -(1.0 + Ph[:, 0, 0])
-    band[2, 1:2 * N - 2:2] = -(1.0 + Ph[:, 1, 1])
-    band[3, 0:2 * N - 2:2] = -Ph[:, 1, 0]
-    band[1, 1:2 * N - 2:2] = -Ph[:, 0, 1]
+    band[2, 0 : 2 * N - 2 : 2] = -(1.0 + Ph[:, 0, 0])
+    band[2, 1 : 2 * N - 2 : 2] = -(1.0 + Ph[:, 1, 1])
+    band[3, 0 : 2 * N - 2 : 2] = -Ph[:, 1, 0]
+    band[1, 1 : 2 * N - 2 : 2] = -Ph[:, 0, 1]
     return band
 
 
@@ -93,10 +93,25 @@ class CondensedProblem:
     Built once; x0, the target-independent coefficients A (r, N) and u are plain inputs.
     """
 
-    def __init__(self, wind: WindInterpolant, N: int, dt: float, z_min: float, z_max: float, u_max: float,
-                 target_xy: np.ndarray, length_scale: float, w_p: float, w_u: float, w_terminal: float,
-                 cost: str = "quadratic", radius: float = 5e4, smooth: float = 1e4, w_shape: float = 0.1,
-                 actuator=None) -> None:
+    def __init__(
+        self,
+        wind: WindInterpolant,
+        N: int,
+        dt: float,
+        z_min: float,
+        z_max: float,
+        u_max: float,
+        target_xy: np.ndarray,
+        length_scale: float,
+        w_p: float,
+        w_u: float,
+        w_terminal: float,
+        cost: str = "quadratic",
+        radius: float = 5e4,
+        smooth: float = 1e4,
+        w_shape: float = 0.1,
+        actuator=None,
+    ) -> None:
         self.wind, self.N, self.dt = wind, int(N), float(dt)
         self.z_min, self.u_max = float(z_min), float(u_max)
         self.L = L = float(length_scale)
@@ -119,13 +134,22 @@ class CondensedProblem:
             self.q = np.full(N + 1, float(w_p) / N)  # weights of ||x~_h,i - x~_ref||^2, i = 0..N
             self.q[N] = float(w_terminal)
         else:  # the time outside the radius, in units of L (module docstring)
-            self.q = StationCost(kind=cost, n_steps=N, target=self.target_n, radius=float(radius), u_max=self.u_max,
-                                 w_terminal=float(w_terminal), length_scale=L, w_shape=float(w_shape),
-                                 smooth=float(smooth)).weights
+            self.q = StationCost(
+                kind=cost,
+                n_steps=N,
+                target=self.target_n,
+                radius=float(radius),
+                u_max=self.u_max,
+                w_terminal=float(w_terminal),
+                length_scale=L,
+                w_shape=float(w_shape),
+                smooth=float(smooth),
+            ).weights
             self.radius_n, self.smooth_n, self.shape_n = float(radius) / L, float(smooth) / L, float(w_shape)
         # altitude-dependent input bounds unless the actuator is the symmetric |u| <= u_max
-        self.actuator = None if actuator is None or (isinstance(actuator, Symmetric)
-                                                     and actuator.u_max == self.u_max) else actuator
+        self.actuator = (
+            None if actuator is None or (isinstance(actuator, Symmetric) and actuator.u_max == self.u_max) else actuator
+        )
         self.ru = float(w_u) / N
         self._Hu = 2.0 * self.ru * np.eye(N)
         self.Sz = self.c * np.tri(N + 1, N, -1)  # S_z[i, j] = d z~_i / d u~_j = c [j < i]
@@ -225,8 +249,14 @@ class CondensedProblem:
             ub = np.maximum(1.0, self._sweep(z0, level=0.0, clip_band=False)[1])
         return lb, ub
 
-    def _sweep(self, z0: float, u: np.ndarray | None = None, level: float | None = None, clip_band: bool = True,
-               pin: np.ndarray | None = None):
+    def _sweep(
+        self,
+        z0: float,
+        u: np.ndarray | None = None,
+        level: float | None = None,
+        clip_band: bool = True,
+        pin: np.ndarray | None = None,
+    ):
         """Forward projection: from z = z0, u~_i = clip(request_i, lo(z), hi(z)) with request_i the
         given u~_i or the rate (level - z) / c that reaches ``level`` this step, or, where
         ``pin``_i = -1 / +1, the bound lo(z) / hi(z) itself; then z_{i+1} is clipped into the
@@ -319,8 +349,7 @@ class CondensedProblem:
         if self.actuator is None:
             return -1.0 - u, 1.0 - u, lb - zc, ub - zc
         lo, hi = self.input_bounds(np.concatenate([[z0], zc[:-1]]))
-        return (np.minimum(lo - u, 0.0), np.maximum(hi - u, 0.0), np.minimum(lb - zc, 0.0),
-                np.maximum(ub - zc, 0.0))
+        return (np.minimum(lo - u, 0.0), np.maximum(hi - u, 0.0), np.minimum(lb - zc, 0.0), np.maximum(ub - zc, 0.0))
 
     def profile(self, name: str, z0: float, n_levels: int = 0) -> np.ndarray:
         """Cold start ``name``: hold; climb / descend at full rate (to the band's edge, then hold);

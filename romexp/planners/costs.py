@@ -120,7 +120,9 @@ class StationCost:
         if self.smooth > 0:
             return twr_terms(e, self.radius, self.smooth, self.w_shape / self.length_scale)
         d = np.hypot(e[..., 0], e[..., 1])
-        return outside(d, self.radius, self.smooth) + self.w_shape * np.maximum(d - self.radius, 0.0) / self.length_scale
+        return (
+            outside(d, self.radius, self.smooth) + self.w_shape * np.maximum(d - self.radius, 0.0) / self.length_scale
+        )
 
     def effort(self, u) -> np.ndarray:
         """(w_u / N) (u / u_max)^2 per input."""

@@ -62,26 +62,26 @@ from romexp.sim.truth import TrueWind
 class ClosedLoopResult:
     """Per-step records of one closed loop; arrays over steps k = 0..K (positions) or 0..K-1."""
 
-    t: np.ndarray            # (K + 1,) s
-    x: np.ndarray            # (K + 1, 3) m
-    u: np.ndarray            # (K,) m/s applied
-    v_true: np.ndarray       # (K, 3) true wind at the agent at t_k
-    v_pred: np.ndarray       # (K, 3) estimated wind at the agent at t_k
-    field_rmse: np.ndarray   # (K,) m/s, estimated vs true horizontal wind field
-    solve_time: np.ndarray   # (K,) s
-    success: np.ndarray      # (K,) bool
-    in_domain: np.ndarray    # (K + 1,) bool
-    a_hat: np.ndarray        # (K, r)
-    a_true: np.ndarray       # (K, r)
-    target: np.ndarray       # (2,) m
-    radius: float            # m
+    t: np.ndarray  # (K + 1,) s
+    x: np.ndarray  # (K + 1, 3) m
+    u: np.ndarray  # (K,) m/s applied
+    v_true: np.ndarray  # (K, 3) true wind at the agent at t_k
+    v_pred: np.ndarray  # (K, 3) estimated wind at the agent at t_k
+    field_rmse: np.ndarray  # (K,) m/s, estimated vs true horizontal wind field
+    solve_time: np.ndarray  # (K,) s
+    success: np.ndarray  # (K,) bool
+    in_domain: np.ndarray  # (K + 1,) bool
+    a_hat: np.ndarray  # (K, r)
+    a_true: np.ndarray  # (K, r)
+    target: np.ndarray  # (2,) m
+    radius: float  # m
     u_max: float
     wall_time_s: float = 0.0
     rom_blowups: int = 0
     plans: list = field(default_factory=list)
     vertical_advection: bool = False  # the true w moved the agent (scenario.advect_vertical)
     cost_weights: dict = field(default_factory=dict)  # the planner's w_p, w_u, length_scale_km (J_cl)
-    out_of_domain: dict = field(default_factory=dict)   # fractions of time past each face (romexp.sim.domain)
+    out_of_domain: dict = field(default_factory=dict)  # fractions of time past each face (romexp.sim.domain)
 
     def to_dataset(self) -> xr.Dataset:
         k = np.arange(self.u.size)
@@ -103,8 +103,11 @@ class ClosedLoopResult:
                 "success": ("step", self.success.astype("i1")),
             },
             coords={"step": k, "step_state": kk},
-            attrs={"target_x": float(self.target[0]), "target_y": float(self.target[1]),
-                   "radius_m": float(self.radius)},
+            attrs={
+                "target_x": float(self.target[0]),
+                "target_y": float(self.target[1]),
+                "radius_m": float(self.radius),
+            },
         )
 
 
@@ -124,8 +127,15 @@ def _fallback(prev: PlanResult | None, n: int) -> np.ndarray:
 
 
 # -- one sampling instant of the navigator (shared with ``romexp.agent``) ------------------------
-def observation(t: float, positions: np.ndarray, y: np.ndarray, ybar: np.ndarray, C: np.ndarray,
-                noise_std: float, truth_coeffs: np.ndarray | None = None) -> Observation:
+def observation(
+    t: float,
+    positions: np.ndarray,
+    y: np.ndarray,
+    ybar: np.ndarray,
+    C: np.ndarray,
+    noise_std: float,
+    truth_coeffs: np.ndarray | None = None,
+) -> Observation:
     """The estimator's observation y - ybar = C a + noise from measurements ``y`` (2p,) (m/s; the
     forecast already subtracted for an anchored model) and the basis rows ``ybar`` (2p,), ``C`` (2p, r)."""
     return Observation(t=t, positions=positions, y=y - ybar, C=C, noise_std=noise_std, truth_coeffs=truth_coeffs)
@@ -142,15 +152,26 @@ def compose_coeffs(model: FlowModel, pbasis, a_hat: np.ndarray, t: float, dt: fl
 class Decision:
     """What the navigator decided at one sampling instant."""
 
-    a_hat: np.ndarray     # (r,) estimated coefficients
-    plan: PlanResult      # the plan kept (the fallback's when the planner failed)
-    ok: bool              # the planner succeeded with finite inputs
-    solve_time: float     # s
-    u: float              # m/s, the applied speed actuator.apply(plan.u[0], z)
+    a_hat: np.ndarray  # (r,) estimated coefficients
+    plan: PlanResult  # the plan kept (the fallback's when the planner failed)
+    ok: bool  # the planner succeeded with finite inputs
+    solve_time: float  # s
+    u: float  # m/s, the applied speed actuator.apply(plan.u[0], z)
 
 
-def decide(model: FlowModel, estimator: Estimator, planner: Planner, actuator, pbasis, obs: Observation | None,
-           x: np.ndarray, t: float, dt: float, n: int, prev: PlanResult | None) -> Decision:
+def decide(
+    model: FlowModel,
+    estimator: Estimator,
+    planner: Planner,
+    actuator,
+    pbasis,
+    obs: Observation | None,
+    x: np.ndarray,
+    t: float,
+    dt: float,
+    n: int,
+    prev: PlanResult | None,
+) -> Decision:
     """Steps 2-5 of the loop (module docstring): estimate (``obs``; None or r = 0: no estimation),
     compose the coefficients over the horizon, plan, fall back on failure, apply the actuator."""
     r = model.basis_.n_modes
@@ -163,8 +184,9 @@ def decide(model: FlowModel, estimator: Estimator, planner: Planner, actuator, p
         res = planner.plan(x.copy(), t, coeffs)
     except Exception as exc:  # a planner bug must not end a night-long sweep
         interrupts.check(exc)  # ... but a signal a compiled solve turned into an error is the interrupt
-        res = PlanResult(u=np.full(n, np.nan), x=np.full((n + 1, 3), np.nan), success=False,
-                         message=f"{type(exc).__name__}: {exc}")
+        res = PlanResult(
+            u=np.full(n, np.nan), x=np.full((n + 1, 3), np.nan), success=False, message=f"{type(exc).__name__}: {exc}"
+        )
     interrupts.check()  # a solve that swallowed the signal and failed: not a solver failure
     solve_time = res.solve_time_s or (time.perf_counter() - tic)
     ok = bool(res.success) and res.u.size >= 1 and bool(np.all(np.isfinite(res.u)))
@@ -174,15 +196,25 @@ def decide(model: FlowModel, estimator: Estimator, planner: Planner, actuator, p
     return Decision(a_hat=a_hat, plan=res, ok=ok, solve_time=solve_time, u=u)
 
 
-def planning_context(model: FlowModel, scenario: Scenario, n_steps: int, truth: xr.Dataset | None = None,
-                     basis=None, t0: float = 0.0) -> PlanningContext:
+def planning_context(
+    model: FlowModel, scenario: Scenario, n_steps: int, truth: xr.Dataset | None = None, basis=None, t0: float = 0.0
+) -> PlanningContext:
     """What a planner needs from a fitted flow model and a scenario (``basis``: the planning
     basis when it is not the model's, e.g. an anchored model's; ``t0``: the time of step 0, s)."""
     z_lo, z_hi = scenario.altitude_bounds(model.basis_.grid)
-    return PlanningContext(basis=model.basis_ if basis is None else basis, dt=scenario.dt, n_steps=n_steps,
-                           target=scenario.target(), z_min=z_lo, z_max=z_hi, u_max=scenario.u_max,
-                           radius=scenario.radius_km * 1000.0, truth=truth, t0=float(t0),
-                           actuator=scenario.actuator)
+    return PlanningContext(
+        basis=model.basis_ if basis is None else basis,
+        dt=scenario.dt,
+        n_steps=n_steps,
+        target=scenario.target(),
+        z_min=z_lo,
+        z_max=z_hi,
+        u_max=scenario.u_max,
+        radius=scenario.radius_km * 1000.0,
+        truth=truth,
+        t0=float(t0),
+        actuator=scenario.actuator,
+    )
 
 
 def anchoring(model: FlowModel, test: xr.Dataset):
@@ -195,9 +227,16 @@ def anchoring(model: FlowModel, test: xr.Dataset):
     return TrueWind(test, model.basis_.components, forecast=True), model.planning_basis(test)
 
 
-def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, planner: Planner,
-                    scenario: Scenario, seed: int = 0, progress: bool = False,
-                    truth: str = "tabulated") -> ClosedLoopResult:
+def run_closed_loop(
+    data: FlowData,
+    model: FlowModel,
+    estimator: Estimator,
+    planner: Planner,
+    scenario: Scenario,
+    seed: int = 0,
+    progress: bool = False,
+    truth: str = "tabulated",
+) -> ClosedLoopResult:
     """Simulate the scenario on the test span of ``data`` with a fitted ``model``.
 
     ``truth``: "tabulated" (default, fast; module docstring) or "direct" (the reference: the
@@ -214,8 +253,9 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
     N = scenario.horizon_steps(planner.horizon_h)
     z_lo, z_hi = scenario.altitude_bounds(grid)
     sensors = scenario.sensor_positions(grid)
-    planner.setup(planning_context(model, scenario, N, data.test,
-                                   basis=None if pbasis is None else pbasis.basis, t0=t0))
+    planner.setup(
+        planning_context(model, scenario, N, data.test, basis=None if pbasis is None else pbasis.basis, t0=t0)
+    )
 
     r = basis.n_modes
     if r:
@@ -230,6 +270,7 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
     iterator = range(K)
     if progress:
         from tqdm import tqdm
+
         iterator = tqdm(iterator, desc="closed loop", unit="step", leave=False)
     uses_truth = bool(getattr(estimator, "uses_truth", False))
     t_start = time.perf_counter()
@@ -252,21 +293,44 @@ def run_closed_loop(data: FlowData, model: FlowModel, estimator: Estimator, plan
             plans.append(prev.u.copy())
             vp = sim.predicted_wind(x[k], a_hat, t)
             x[k + 1] = sim.advance(x[k], u, t, dt, scenario.substeps, z_lo, z_hi, scenario.advect_vertical, v_agent)
-            for key, val in (("u", u), ("vt", v_agent), ("vp", vp), ("rmse", sim.rmse(a_hat, t)),
-                             ("st", solve_time), ("ok", ok), ("ah", a_hat), ("at", a_true)):
+            for key, val in (
+                ("u", u),
+                ("vt", v_agent),
+                ("vp", vp),
+                ("rmse", sim.rmse(a_hat, t)),
+                ("st", solve_time),
+                ("ok", ok),
+                ("ah", a_hat),
+                ("at", a_true),
+            ):
                 rec[key].append(val)
     wall = time.perf_counter() - t_start
     result = ClosedLoopResult(
-        t=t0 + np.arange(K + 1) * dt, x=x, u=np.array(rec["u"]), v_true=np.array(rec["vt"]),
-        v_pred=np.array(rec["vp"]), field_rmse=np.array(rec["rmse"]), solve_time=np.array(rec["st"]),
-        success=np.array(rec["ok"], bool), in_domain=grid.contains(x), a_hat=np.array(rec["ah"]),
-        a_true=np.array(rec["at"]), target=scenario.target(), radius=scenario.radius_km * 1000.0,
-        u_max=scenario.u_max, wall_time_s=wall,
-        rom_blowups=int(getattr(model, "n_blowups_", 0) - blowups0), plans=plans)
-    result.out_of_domain = log_domain_exit(result.x, grid)   # logged once per run
+        t=t0 + np.arange(K + 1) * dt,
+        x=x,
+        u=np.array(rec["u"]),
+        v_true=np.array(rec["vt"]),
+        v_pred=np.array(rec["vp"]),
+        field_rmse=np.array(rec["rmse"]),
+        solve_time=np.array(rec["st"]),
+        success=np.array(rec["ok"], bool),
+        in_domain=grid.contains(x),
+        a_hat=np.array(rec["ah"]),
+        a_true=np.array(rec["at"]),
+        target=scenario.target(),
+        radius=scenario.radius_km * 1000.0,
+        u_max=scenario.u_max,
+        wall_time_s=wall,
+        rom_blowups=int(getattr(model, "n_blowups_", 0) - blowups0),
+        plans=plans,
+    )
+    result.out_of_domain = log_domain_exit(result.x, grid)  # logged once per run
     result.vertical_advection = bool(scenario.advect_vertical)
-    result.cost_weights = {k: float(getattr(planner, k)) for k in ("w_p", "w_u", "length_scale_km")
-                           if isinstance(getattr(planner, k, None), (int, float))}
+    result.cost_weights = {
+        k: float(getattr(planner, k))
+        for k in ("w_p", "w_u", "length_scale_km")
+        if isinstance(getattr(planner, k, None), (int, float))
+    }
     return result
 
 
@@ -275,8 +339,7 @@ class _DirectTruth:
 
     With a forecast ``ref`` (anchored model) the estimation side sees the error v_true - f."""
 
-    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool,
-                 ref: TrueWind | None = None):
+    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool, ref: TrueWind | None = None):
         self.wind, self.basis, self.sensors, self.agent = wind, basis, sensors, agent_is_sensor
         self.ref = ref
         self.iu, self.iv = basis.component_index("u"), basis.component_index("v")
@@ -368,8 +431,7 @@ def basis_at_point(axes: tuple, table: np.ndarray, p) -> np.ndarray:
 class _TabulatedTruth:
     """The fast path: per-snapshot tables interpolated in time (exact; module docstring)."""
 
-    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool,
-                 ref: TrueWind | None = None):
+    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool, ref: TrueWind | None = None):
         self.wind, self.basis, self.agent = wind, basis, agent_is_sensor
         self.ref = ref
         Fv = wind.fields  # (T, nc, z, y, x): the truth, which moves the agent
@@ -464,8 +526,18 @@ class _TabulatedTruth:
         return _rk4_agent(self.truth3, xk, u, t, dt, n_sub, z_lo, z_hi, vertical, v_first)
 
 
-def _rk4_agent(wind, x: np.ndarray, u: float, t: float, dt: float, n_sub: int, z_lo: float, z_hi: float,
-               vertical: bool, v_first: np.ndarray | None = None) -> np.ndarray:
+def _rk4_agent(
+    wind,
+    x: np.ndarray,
+    u: float,
+    t: float,
+    dt: float,
+    n_sub: int,
+    z_lo: float,
+    z_hi: float,
+    vertical: bool,
+    v_first: np.ndarray | None = None,
+) -> np.ndarray:
     """RK4 of x' = v_true(x, t) + u e_z over dt in ``n_sub`` substeps, ``wind(p, s) -> (3,)``;
     w is used only when ``vertical``; the altitude is kept in [z_lo, z_hi]; ``v_first`` (the
     truth at (x, t), if already sampled) replaces the first stage's wind evaluation."""
@@ -490,7 +562,8 @@ def _rk4_agent(wind, x: np.ndarray, u: float, t: float, dt: float, n_sub: int, z
     return p
 
 
-def _advance(truth: TrueWind, x: np.ndarray, u: float, t: float, dt: float, n_sub: int,
-             z_lo: float, z_hi: float, vertical: bool) -> np.ndarray:
+def _advance(
+    truth: TrueWind, x: np.ndarray, u: float, t: float, dt: float, n_sub: int, z_lo: float, z_hi: float, vertical: bool
+) -> np.ndarray:
     """RK4 of x' = v_true(x, t) + u e_z over dt, sampling the truth directly (the reference path)."""
     return _rk4_agent(lambda p, s: truth.velocity3(p[None], s)[0], x, u, t, dt, n_sub, z_lo, z_hi, vertical)

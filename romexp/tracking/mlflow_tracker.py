@@ -66,7 +66,7 @@ def _store_init_lock(uri: str):
     if not uri.startswith("sqlite:///"):
         yield
         return
-    db = Path(uri[len("sqlite:///"):])
+    db = Path(uri[len("sqlite:///") :])
     db.parent.mkdir(parents=True, exist_ok=True)
     try:
         import fcntl
@@ -139,9 +139,16 @@ def end_open_runs(status: str, reason: str) -> list[str]:
 class MLflowTracker:
     """Logs one job to MLflow. ``enabled=False`` turns tracking off (nothing is imported)."""
 
-    def __init__(self, uri: str | None = None, experiment: str | None = None, run_name: str | None = None,
-                 enabled: bool = True, root: str = "outputs", series_batch: int = 900,
-                 retries: int = 8):
+    def __init__(
+        self,
+        uri: str | None = None,
+        experiment: str | None = None,
+        run_name: str | None = None,
+        enabled: bool = True,
+        root: str = "outputs",
+        series_batch: int = 900,
+        retries: int = 8,
+    ):
         self.uri = uri
         self.experiment = experiment
         self.run_name = run_name
@@ -169,15 +176,21 @@ class MLflowTracker:
                 self.client_ = MlflowClient(tracking_uri=uri)
             exp = self._retry(self.client_.get_experiment_by_name, self.experiment_)
         except Exception as exc:
-            raise TrackingStoreError(f"tracking.uri={uri!r}: cannot reach the MLflow store ({type(exc).__name__}: "
-                                     f"{exc}); start the server, fix the URI, or set tracking.enabled=false") from exc
+            raise TrackingStoreError(
+                f"tracking.uri={uri!r}: cannot reach the MLflow store ({type(exc).__name__}: "
+                f"{exc}); start the server, fix the URI, or set tracking.enabled=false"
+            ) from exc
         if exp is None:
             loc = None
             if uri.startswith("sqlite:"):
                 loc = (Path(self.root).resolve() / "mlartifacts" / self.experiment_).as_uri()
             try:
-                exp_id = self._retry(self.client_.create_experiment, self.experiment_, artifact_location=loc,
-                                     tags={**EXPERIMENT_KIND, VIEW_TAG: view_tag(view_columns())})
+                exp_id = self._retry(
+                    self.client_.create_experiment,
+                    self.experiment_,
+                    artifact_location=loc,
+                    tags={**EXPERIMENT_KIND, VIEW_TAG: view_tag(view_columns())},
+                )
             except Exception:  # created concurrently by another job
                 exp_id = self._retry(self.client_.get_experiment_by_name, self.experiment_).experiment_id
         else:
@@ -189,9 +202,15 @@ class MLflowTracker:
                 self._retry(self.client_.set_experiment_tag, exp_id, k, v)
         self.experiment_id_ = exp_id
         self._mark_dead_runs(exp_id)
-        all_tags = {**source_tags(), **version_tags(), "romexp.kernels": kernel_tag(),
-                    "romexp.git_commit": git_commit(), "romexp.host": socket.gethostname(),
-                    "romexp.pid": str(os.getpid()), **(tags or {})}
+        all_tags = {
+            **source_tags(),
+            **version_tags(),
+            "romexp.kernels": kernel_tag(),
+            "romexp.git_commit": git_commit(),
+            "romexp.host": socket.gethostname(),
+            "romexp.pid": str(os.getpid()),
+            **(tags or {}),
+        }
         parent = os.environ.get("ROMEXP_PARENT_RUN_ID")
         all_tags.setdefault("romexp.kind", "job" if parent else "run")  # 'sweep' for a sweep's parent
         if parent:
@@ -222,7 +241,9 @@ class MLflowTracker:
                 pass
             except PermissionError:
                 continue
-            self._retry(self.client_.set_tag, run.info.run_id, "romexp.failure", f"process {pid} ended without closing the run")
+            self._retry(
+                self.client_.set_tag, run.info.run_id, "romexp.failure", f"process {pid} ended without closing the run"
+            )
             self._retry(self.client_.set_terminated, run.info.run_id, status="FAILED")
 
     def end(self, status: str = "FINISHED", reason: str | None = None) -> None:
@@ -255,7 +276,7 @@ class MLflowTracker:
         flat = flatten_config(params)
         items = [Param(k, v) for k, v in flat.items()]
         for i in range(0, len(items), 90):
-            self._retry(self.client_.log_batch, self.run_id_, params=items[i:i + 90])
+            self._retry(self.client_.log_batch, self.run_id_, params=items[i : i + 90])
 
     def log_metrics(self, metrics: Mapping[str, float]) -> None:
         if not self.enabled:
@@ -265,7 +286,7 @@ class MLflowTracker:
         ts = int(time.time() * 1000)
         items = [Metric(k, float(v), ts, 0) for k, v in metrics.items() if np.isfinite(float(v))]
         for i in range(0, len(items), self.series_batch):
-            self._retry(self.client_.log_batch, self.run_id_, metrics=items[i:i + self.series_batch])
+            self._retry(self.client_.log_batch, self.run_id_, metrics=items[i : i + self.series_batch])
 
     def log_series(self, series: Mapping[str, np.ndarray]) -> None:
         """Per-step series, logged in batches (step = sampling index)."""
@@ -274,10 +295,14 @@ class MLflowTracker:
         from mlflow.entities import Metric
 
         ts = int(time.time() * 1000)
-        items = [Metric(f"series.{k}", float(v), ts, int(i))
-                 for k, vals in series.items() for i, v in enumerate(np.asarray(vals, float)) if np.isfinite(v)]
+        items = [
+            Metric(f"series.{k}", float(v), ts, int(i))
+            for k, vals in series.items()
+            for i, v in enumerate(np.asarray(vals, float))
+            if np.isfinite(v)
+        ]
         for i in range(0, len(items), self.series_batch):
-            self._retry(self.client_.log_batch, self.run_id_, metrics=items[i:i + self.series_batch])
+            self._retry(self.client_.log_batch, self.run_id_, metrics=items[i : i + self.series_batch])
 
     def log_artifact(self, path: str | os.PathLike, subdir: str | None = None) -> None:
         if self.enabled:
@@ -287,8 +312,12 @@ class MLflowTracker:
         """Add the swept config keys as columns of the experiment's saved runs view (romexp.tracking.ui_view)."""
         if self.enabled:
             exp = self._retry(self.client_.get_experiment, self.experiment_id_)
-            self._retry(self.client_.set_experiment_tag, self.experiment_id_, VIEW_TAG,
-                        merged_view_tag(exp.tags.get(VIEW_TAG), swept))
+            self._retry(
+                self.client_.set_experiment_tag,
+                self.experiment_id_,
+                VIEW_TAG,
+                merged_view_tag(exp.tags.get(VIEW_TAG), swept),
+            )
 
     def set_description(self, markdown: str) -> None:
         """The run's description in the UI (MLflow's ``mlflow.note.content`` tag, markdown)."""

@@ -23,8 +23,21 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-KEY_PACKAGES = ("romexp", "numpy", "scipy", "casadi", "filterpy", "xarray", "pandas", "hydra-core", "mlflow",
-                "numba", "scikit-learn", "opinf", "pydmd")
+KEY_PACKAGES = (
+    "romexp",
+    "numpy",
+    "scipy",
+    "casadi",
+    "filterpy",
+    "xarray",
+    "pandas",
+    "hydra-core",
+    "mlflow",
+    "numba",
+    "scikit-learn",
+    "opinf",
+    "pydmd",
+)
 """Packages whose versions are tags of every run (the ones installed; the others are skipped)."""
 
 
@@ -45,9 +58,11 @@ def package_versions() -> dict[str, str]:
 
 def environment_text() -> str:
     """Python, platform, kernel path and one ``name==version`` line per installed distribution."""
-    head = [f"# python {platform.python_version()} ({sys.executable})",
-            f"# platform {platform.platform()}",
-            f"# kernels {kernel_tag()}"]
+    head = [
+        f"# python {platform.python_version()} ({sys.executable})",
+        f"# platform {platform.platform()}",
+        f"# kernels {kernel_tag()}",
+    ]
     pins = [line for name, line in _distributions() if name != "romexp"]  # romexp itself: the git commit
     return "\n".join(head + pins) + "\n"
 
@@ -68,8 +83,16 @@ def kernel_tag() -> str:
 @functools.lru_cache(maxsize=1)
 def git_commit(path: str | None = None) -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=path or Path(__file__).parent,
-                              capture_output=True, text=True, timeout=5).stdout.strip() or "unknown"
+        return (
+            subprocess.run(
+                ["git", "rev-parse", "HEAD"],
+                cwd=path or Path(__file__).parent,
+                capture_output=True,
+                text=True,
+                timeout=5,
+            ).stdout.strip()
+            or "unknown"
+        )
     except Exception:
         return "unknown"
 

@@ -50,8 +50,10 @@ def aggregate(df: pd.DataFrame, by: Sequence[str], metrics: Sequence[str] = TABL
     """Mean and std over the rows sharing the values of ``by`` (e.g. seeds), one row per group."""
     missing = [k for k in by if k not in df.columns]
     if missing:
-        raise KeyError(f"group-by key(s) {missing} are not params of these runs; "
-                       f"available: {sorted(c for c in df.columns if '.' in c and not c.startswith('romexp.'))}")
+        raise KeyError(
+            f"group-by key(s) {missing} are not params of these runs; "
+            f"available: {sorted(c for c in df.columns if '.' in c and not c.startswith('romexp.'))}"
+        )
     df = df.copy()
     for k in by:
         df[k] = _as_number(df[k])
@@ -81,8 +83,9 @@ def group_label(row, keys: Sequence[str], short: dict[str, str]) -> str:
     return re.sub(r"[^\w.\- /]", "_", " ".join(parts))
 
 
-def group_metrics(agg: pd.DataFrame, keys: Sequence[str], short: dict[str, str],
-                  metrics: Sequence[str] = TABLE_METRICS) -> dict[str, float]:
+def group_metrics(
+    agg: pd.DataFrame, keys: Sequence[str], short: dict[str, str], metrics: Sequence[str] = TABLE_METRICS
+) -> dict[str, float]:
     """{'<metric>_mean/<group>': mean, '<metric>_sem/<group>': sem} for every group of an aggregate
     (the sem of a single-run group is NaN and so not logged)."""
     out = {}
@@ -112,8 +115,9 @@ def plot_axes(df: pd.DataFrame, keys: Sequence[str], swept: Sequence[str]) -> tu
     return (cats[0] if cats else keys[0]), (cats[1] if len(cats) > 1 else None)
 
 
-def markdown_table(df: pd.DataFrame, by: Sequence[str], metrics: Sequence[str] = TABLE_METRICS,
-                   digits: int = 3, stat: str = "std") -> str:
+def markdown_table(
+    df: pd.DataFrame, by: Sequence[str], metrics: Sequence[str] = TABLE_METRICS, digits: int = 3, stat: str = "std"
+) -> str:
     """Markdown of an ``aggregate`` frame: 'mean ± std' (or 'mean ± sem', the standard error of
     the mean, with ``stat="sem"``) cells; the spread is omitted for single runs."""
     if stat not in ("std", "sem"):

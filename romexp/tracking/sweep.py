@@ -139,16 +139,20 @@ class SweepCallback(Callback):
             return
         tracker.run_name = f"sweep:{','.join(short_keys(keys).values()) or 'multirun'}"
         if not tracker.experiment:  # the preset's name, as the jobs resolve it from their own config
-            tracker.experiment = preset_experiment(OmegaConf.select(config, "hydra.runtime.choices.experiment",
-                                                                    default=None))
+            tracker.experiment = preset_experiment(
+                OmegaConf.select(config, "hydra.runtime.choices.experiment", default=None)
+            )
         grid = OmegaConf.select(config, "hydra.sweeper.params", default=None)
-        params = {"sweep.overrides": " ".join(OmegaConf.to_container(config.hydra.overrides.task, resolve=False)),
-                  "sweep.keys": ",".join(keys),
-                  "sweep.params": " ".join(f"{k}={v}" for k, v in (grid or {}).items()),
-                  "sweep.launcher": str(OmegaConf.select(config, "hydra.launcher._target_", default="?"))}
+        params = {
+            "sweep.overrides": " ".join(OmegaConf.to_container(config.hydra.overrides.task, resolve=False)),
+            "sweep.keys": ",".join(keys),
+            "sweep.params": " ".join(f"{k}={v}" for k, v in (grid or {}).items()),
+            "sweep.launcher": str(OmegaConf.select(config, "hydra.launcher._target_", default="?")),
+        }
         try:
-            run_id = tracker.start(params, tags={"romexp.kind": "sweep",
-                                                 "romexp.sweep_dir": str(config.hydra.sweep.dir)})
+            run_id = tracker.start(
+                params, tags={"romexp.kind": "sweep", "romexp.sweep_dir": str(config.hydra.sweep.dir)}
+            )
         except Exception as exc:  # e.g. an unreachable server: stop before any job is launched
             raise SystemExit(f"romexp: {exc}") from exc
         try:
@@ -156,7 +160,7 @@ class SweepCallback(Callback):
         except Exception:  # the UI view is a convenience; never stops a sweep
             pass
         env = {PARENT_ENV: run_id, KEYS_ENV: ",".join(keys)}
-        os.environ.update(env)          # the basic launcher runs the jobs in this process
+        os.environ.update(env)  # the basic launcher runs the jobs in this process
         _pass_env_to_jobs(config, env)  # any launcher, any process
         self.tracker_ = tracker
 
@@ -186,17 +190,30 @@ class SweepCallback(Callback):
 
     def _summarize(self, config: DictConfig, tracker) -> tuple[list[tuple[str, str, str]], int]:
         """Log the summary to the parent run, end it; the failed jobs (name, status, error) and the job count."""
-        from romexp.tracking.summary import aggregate, group_metrics, markdown_table, plot_axes, resolve_keys, runs_frame
+        from romexp.tracking.summary import (
+            aggregate,
+            group_metrics,
+            markdown_table,
+            plot_axes,
+            resolve_keys,
+            runs_frame,
+        )
 
         parent = tracker.run_id_
-        runs = tracker._retry(tracker.client_.search_runs, [tracker.client_.get_run(parent).info.experiment_id],
-                              filter_string=f"tags.mlflow.parentRunId = '{parent}'", max_results=5000)
+        runs = tracker._retry(
+            tracker.client_.search_runs,
+            [tracker.client_.get_run(parent).info.experiment_id],
+            filter_string=f"tags.mlflow.parentRunId = '{parent}'",
+            max_results=5000,
+        )
         df = runs_frame(runs)
         swept = _swept_keys(config)
         bad = df[df.status != "FINISHED"] if len(df) else df
         errors = bad["romexp.error"] if "romexp.error" in bad.columns else [""] * len(bad)
-        failed = [(n, st, e if isinstance(e, str) else "") for n, st, e in zip(bad.get("run_name", []),
-                                                                               bad.get("status", []), errors)]
+        failed = [
+            (n, st, e if isinstance(e, str) else "")
+            for n, st, e in zip(bad.get("run_name", []), bad.get("status", []), errors)
+        ]
         run_dirs = set(df["romexp.run_dir"].dropna()) if "romexp.run_dir" in df.columns else set()
         failed += [(n, "no run", e) for n, e in _failed_before_tracking(config, run_dirs, swept)]
         n_jobs = len(df) + sum(1 for f in failed if f[1] == "no run")
@@ -211,8 +228,12 @@ class SweepCallback(Callback):
         with tempfile.TemporaryDirectory() as tmp:
             tmp = Path(tmp)
             df.to_csv(tmp / "sweep_runs.csv", index=False)
-            lines = [f"# {tracker.run_name} ({tracker.experiment_})", "",
-                     f"{n_jobs} jobs, {len(failed)} failed; mean ± std over the runs of each group (seeds)", ""]
+            lines = [
+                f"# {tracker.run_name} ({tracker.experiment_})",
+                "",
+                f"{n_jobs} jobs, {len(failed)} failed; mean ± std over the runs of each group (seeds)",
+                "",
+            ]
             if len(ok):
                 agg = aggregate(ok, keys)
                 agg.to_csv(tmp / "sweep_summary.csv", index=False)
@@ -226,9 +247,15 @@ class SweepCallback(Callback):
                 except Exception as exc:  # a plot never loses the summary
                     lines.append(f"(sweep plot not drawn: {type(exc).__name__}: {exc})")
             if failed:
-                lines += ["## Failed jobs", ""] + [f"- {n} ({st})" + (f": {e}" if e else "") for n, st, e in failed] + [""]
-            lines += ["The same per group in this run's metrics `<metric>_mean/<group>`, `<metric>_sem/<group>`; "
-                      "the jobs are its child runs. Command:", "", f"`romexp -m {overrides}`"]
+                lines += (
+                    ["## Failed jobs", ""] + [f"- {n} ({st})" + (f": {e}" if e else "") for n, st, e in failed] + [""]
+                )
+            lines += [
+                "The same per group in this run's metrics `<metric>_mean/<group>`, `<metric>_sem/<group>`; "
+                "the jobs are its child runs. Command:",
+                "",
+                f"`romexp -m {overrides}`",
+            ]
             (tmp / "sweep_summary.md").write_text("\n".join(lines) + "\n")
             for f in sorted(tmp.iterdir()):
                 tracker.log_artifact(f)

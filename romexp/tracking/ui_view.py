@@ -45,11 +45,14 @@ def view_columns(swept: Iterable[str] = ()) -> list[str]:
 
 def view_tag(columns: list[str], now_ms: int | None = None, created_ms: int | None = None) -> str:
     """The tag value of the saved view with these columns."""
-    state = {"selectedColumns": columns, "searchFilter": RUNS_FILTER,
-             "orderByKey": column("metrics", KEY_METRICS[0]), "orderByAsc": True}
+    state = {
+        "selectedColumns": columns,
+        "searchFilter": RUNS_FILTER,
+        "orderByKey": column("metrics", KEY_METRICS[0]),
+        "orderByAsc": True,
+    }
     now = int(time.time() * 1000) if now_ms is None else int(now_ms)
-    return json.dumps({"name": VIEW_NAME, "createdAt": created_ms or now, "updatedAt": now,
-                       "state": json.dumps(state)})
+    return json.dumps({"name": VIEW_NAME, "createdAt": created_ms or now, "updatedAt": now, "state": json.dumps(state)})
 
 
 def merged_view_tag(existing: str | None, swept: Iterable[str] = ()) -> str:
@@ -67,5 +70,7 @@ def merged_view_tag(existing: str | None, swept: Iterable[str] = ()) -> str:
 
 def runs_url(base: str, experiment_id: str) -> str:
     """The runs table of the experiment in romexp's view, the UI on 'Model training'."""
-    return f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs?workflowType=machine_learning" \
-           f"&viewStateShareKey={VIEW_ID}"
+    return (
+        f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs?workflowType=machine_learning"
+        f"&viewStateShareKey={VIEW_ID}"
+    )

@@ -11,7 +11,7 @@ import pytest
 import xarray as xr
 from scipy.optimize import brentq
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))   # the forecast test case
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))  # the forecast test case
 
 from forecast_case import forecast_dataset  # noqa: E402
 
@@ -61,17 +61,21 @@ def test_ten_line_external_loop(case):
         p = p + dt * np.array([float(w.u), float(w.v), cmd.u_mps])
         us.append(cmd.u_mps)
     assert isinstance(cmd, Command) and cmd.index is None and cmd.plan.shape == (3,)
-    assert np.all(np.abs(us) <= 1.0 + 1e-12) and np.ptp(us) > 0        # within |u| <= u_max, and steering
-    assert np.all(np.isfinite(nav.a_hat_)) and np.linalg.norm(nav.a_hat_) > 0   # the error was estimated
+    assert np.all(np.abs(us) <= 1.0 + 1e-12) and np.ptp(us) > 0  # within |u| <= u_max, and steering
+    assert np.all(np.isfinite(nav.a_hat_)) and np.linalg.norm(nav.a_hat_) > 0  # the error was estimated
     # the planner's wind at t = 0 is the forecast plus the error model's correction, on the planning basis
     fc = TrueWind(truth, ("u", "v"), forecast=True)
     assert nav.pbasis_.max_error_mps <= 1e-3
-    np.testing.assert_allclose(nav.pbasis_.basis.reconstruct(nav.pbasis_.coeffs(0.0, dt, np.zeros((1, 3)))[0]),
-                               fc.field(0.0) + model.basis_.mean, atol=2e-3)
+    np.testing.assert_allclose(
+        nav.pbasis_.basis.reconstruct(nav.pbasis_.coeffs(0.0, dt, np.zeros((1, 3)))[0]),
+        fc.field(0.0) + model.basis_.mean,
+        atol=2e-3,
+    )
 
 
-def _external(nav: Navigator, test: xr.Dataset, sc: Scenario, grid, seed: int, km_hpa: bool = False,
-              station=(0.0, 0.0)):
+def _external(
+    nav: Navigator, test: xr.Dataset, sc: Scenario, grid, seed: int, km_hpa: bool = False, station=(0.0, 0.0)
+):
     """run_closed_loop's physics outside romexp's loop: same truth, dt, RK4, noise draws; the
     navigator is told the position east/north of ``station`` (m), in km and hPa if ``km_hpa``."""
     truth = TrueWind(test, ("u", "v"))
@@ -87,8 +91,17 @@ def _external(nav: Navigator, test: xr.Dataset, sc: Scenario, grid, seed: int, k
             assert nav.actuator_.commands(x[2])[cmd.index] == pytest.approx(cmd.u_mps, abs=1e-12)
         us.append(cmd.u_mps)
         xs.append(x)
-        x = _rk4_agent(lambda q, s: truth.velocity3(q[None], s)[0], x, cmd.u_mps, t, sc.dt, sc.substeps,
-                       grid.z[0], grid.z[-1], False)
+        x = _rk4_agent(
+            lambda q, s: truth.velocity3(q[None], s)[0],
+            x,
+            cmd.u_mps,
+            t,
+            sc.dt,
+            sc.substeps,
+            grid.z[0],
+            grid.z[-1],
+            False,
+        )
     return np.array(us), np.array(xs)
 
 
@@ -112,22 +125,41 @@ class Recording:
         return self.inner.plan(x0, t, coeffs)
 
 
-PLANNERS = {"dp": lambda: DPPlanner(horizon_h=2.0, n_alt=9), "greedy": lambda: GreedyPlanner(horizon_h=2.0),
-            "sqp": lambda: SQPPlanner(horizon_h=2.0)}
+PLANNERS = {
+    "dp": lambda: DPPlanner(horizon_h=2.0, n_alt=9),
+    "greedy": lambda: GreedyPlanner(horizon_h=2.0),
+    "sqp": lambda: SQPPlanner(horizon_h=2.0),
+}
 
 
-@pytest.mark.parametrize("model_kind, planner, discrete", [
-    ("anchored", "dp", False), ("anchored", "dp", True), ("anchored", "sqp", False),
-    ("not_anchored", "dp", False), ("forecast_only", "greedy", False)])
+@pytest.mark.parametrize(
+    "model_kind, planner, discrete",
+    [
+        ("anchored", "dp", False),
+        ("anchored", "dp", True),
+        ("anchored", "sqp", False),
+        ("not_anchored", "dp", False),
+        ("forecast_only", "greedy", False),
+    ],
+)
 def test_commands_equal_run_closed_loop(case, model_kind, planner, discrete):
     """Same truth, dt, RK4 and noise draws, the agent the only sensor: the navigator driven from
     outside gives run_closed_loop's applied u and the planner gets the same inputs, step by step."""
     grid, train, test, model = case
     actuator = Symmetric(5.0, discrete=discrete)
-    sc = Scenario(duration_h=4.0, dt_min=20.0, u_max_mps=5.0, start_km=(-100.0, 50.0), start_alt_km=21.0,
-                  n_sensors=0, agent_is_sensor=True, noise_mps=0.3, actuator=actuator)
+    sc = Scenario(
+        duration_h=4.0,
+        dt_min=20.0,
+        u_max_mps=5.0,
+        start_km=(-100.0, 50.0),
+        start_alt_km=21.0,
+        n_sensors=0,
+        agent_is_sensor=True,
+        noise_mps=0.3,
+        actuator=actuator,
+    )
     data = FlowData(train, test)
-    if model_kind == "not_anchored":     # the measurement minus the model's mean, on its own basis
+    if model_kind == "not_anchored":  # the measurement minus the model's mean, on its own basis
         data = FlowData(train.drop_vars(["forecast_u", "forecast_v"]), test)
         model = Persistence(n_modes=4).fit(data.train)
     elif model_kind == "forecast_only":  # no error modes: no estimation at all
@@ -138,14 +170,14 @@ def test_commands_equal_run_closed_loop(case, model_kind, planner, discrete):
     nav.reset(None if model_kind == "not_anchored" else test, t_end=4 * 3600.0)
     assert nav_planner.context.basis.n_modes == loop_planner.context.basis.n_modes
     us, xs = _external(nav, test, sc, grid, seed=3)
-    assert np.ptp(ref.u) > 1.0   # the commands vary: the comparison is not between constants
+    assert np.ptp(ref.u) > 1.0  # the commands vary: the comparison is not between constants
     # SQP stops at a tolerance, so it turns the round-off of the measurement ((truth + noise) -
     # forecast here, (truth - forecast) + noise in the loop) into ~1e-7 m/s differences of u
     # (as between the loop's own tabulated and direct truths); DP and greedy pass round-off on.
     tol = 1e-5 if planner == "sqp" else 1e-9
     np.testing.assert_allclose(us, ref.u, rtol=tol, atol=tol)
     np.testing.assert_allclose(xs, ref.x[:-1], rtol=tol, atol=1e-6 if tol < 1e-6 else 1.0)
-    n_same = len(loop_planner.seen) if planner != "sqp" else 2   # before SQP's differences move x
+    n_same = len(loop_planner.seen) if planner != "sqp" else 2  # before SQP's differences move x
     for (xa, ta, ca), (xb, tb, cb) in list(zip(loop_planner.seen, nav_planner.seen))[:n_same]:
         assert ta == tb
         np.testing.assert_allclose(xb, xa, rtol=1e-12, atol=1e-6)
@@ -154,14 +186,30 @@ def test_commands_equal_run_closed_loop(case, model_kind, planner, discrete):
 
 def test_km_and_hpa_give_the_same_commands(case):
     grid, train, test, model = case
-    sc = Scenario(duration_h=2.0, dt_min=20.0, u_max_mps=5.0, start_km=(-100.0, 50.0), start_alt_km=21.0,
-                  n_sensors=0, noise_mps=0.3, actuator=Symmetric(5.0))
+    sc = Scenario(
+        duration_h=2.0,
+        dt_min=20.0,
+        u_max_mps=5.0,
+        start_km=(-100.0, 50.0),
+        start_alt_km=21.0,
+        n_sensors=0,
+        noise_mps=0.3,
+        actuator=Symmetric(5.0),
+    )
     z_band = (16e3, 29e3)
     runs = []
     for km_hpa in (False, True):
-        nav = Navigator(model, EKFEstimator(), DPPlanner(horizon_h=2.0, n_alt=9), actuator=Symmetric(5.0),
-                        dt_s=sc.dt, noise_mps=0.3, position_units="km" if km_hpa else "m", altitude="hPa" if km_hpa else "m")
-        band = tuple(_pressure_hpa(z) for z in z_band) if km_hpa else z_band   # (high, low) pressure: any order
+        nav = Navigator(
+            model,
+            EKFEstimator(),
+            DPPlanner(horizon_h=2.0, n_alt=9),
+            actuator=Symmetric(5.0),
+            dt_s=sc.dt,
+            noise_mps=0.3,
+            position_units="km" if km_hpa else "m",
+            altitude="hPa" if km_hpa else "m",
+        )
+        band = tuple(_pressure_hpa(z) for z in z_band) if km_hpa else z_band  # (high, low) pressure: any order
         nav.reset(test, station=(20.0, -10.0) if km_hpa else (20e3, -10e3), alt_limits=band)
         assert nav.scenario_.altitude_bounds(grid) == pytest.approx(z_band, abs=1e-6)
         runs.append(_external(nav, test, sc, grid, seed=4, km_hpa=km_hpa, station=(20e3, -10e3)))
@@ -171,24 +219,43 @@ def test_km_and_hpa_give_the_same_commands(case):
 
 def test_regridded_and_era5_forecasts_give_the_same_commands(case):
     grid, train, test, model = case
-    sc = Scenario(duration_h=2.0, dt_min=20.0, u_max_mps=5.0, start_km=(-100.0, 50.0), start_alt_km=21.0,
-                  n_sensors=0, noise_mps=0.3, actuator=Symmetric(5.0))
+    sc = Scenario(
+        duration_h=2.0,
+        dt_min=20.0,
+        u_max_mps=5.0,
+        start_km=(-100.0, 50.0),
+        start_alt_km=21.0,
+        n_sensors=0,
+        noise_mps=0.3,
+        actuator=Symmetric(5.0),
+    )
     fc = _forecast_only(test)
-    fine = fc.interp(x=np.linspace(-562.5e3, 562.5e3, 19), y=np.linspace(-500e3, 500e3, 17),
-                     kwargs={"fill_value": "extrapolate"})      # nodes include the model's: exact back
+    fine = fc.interp(
+        x=np.linspace(-562.5e3, 562.5e3, 19), y=np.linspace(-500e3, 500e3, 17), kwargs={"fill_value": "extrapolate"}
+    )  # nodes include the model's: exact back
     lat0, lon0 = 49.0, -81.0
     p_hpa = np.array([_pressure_hpa(z) for z in grid.z])
     era5 = xr.Dataset(
-        {c: (("valid_time", "pressure_level", "latitude", "longitude"),
-             fc[c].values[:, ::-1, ::-1, :], {"units": "m s**-1"}) for c in ("u", "v")},
-        coords={"valid_time": np.datetime64("2024-01-01T00:00") + fc["time"].values.astype("timedelta64[s]"),
-                "pressure_level": ("pressure_level", p_hpa[::-1], {"units": "hPa"}),
-                "latitude": lat0 + np.rad2deg(grid.y[::-1] / R_EARTH),     # north to south, as the CDS
-                "longitude": lon0 + np.rad2deg(grid.x / (R_EARTH * np.cos(np.deg2rad(lat0))))})
+        {
+            c: (
+                ("valid_time", "pressure_level", "latitude", "longitude"),
+                fc[c].values[:, ::-1, ::-1, :],
+                {"units": "m s**-1"},
+            )
+            for c in ("u", "v")
+        },
+        coords={
+            "valid_time": np.datetime64("2024-01-01T00:00") + fc["time"].values.astype("timedelta64[s]"),
+            "pressure_level": ("pressure_level", p_hpa[::-1], {"units": "hPa"}),
+            "latitude": lat0 + np.rad2deg(grid.y[::-1] / R_EARTH),  # north to south, as the CDS
+            "longitude": lon0 + np.rad2deg(grid.x / (R_EARTH * np.cos(np.deg2rad(lat0)))),
+        },
+    )
     out = []
     for f in (fc, fine, era5):
-        nav = Navigator(model, EKFEstimator(), DPPlanner(horizon_h=2.0, n_alt=9), actuator=Symmetric(5.0),
-                        dt_s=sc.dt, noise_mps=0.3)
+        nav = Navigator(
+            model, EKFEstimator(), DPPlanner(horizon_h=2.0, n_alt=9), actuator=Symmetric(5.0), dt_s=sc.dt, noise_mps=0.3
+        )
         nav.reset(f)
         np.testing.assert_allclose(nav.forecast_["forecast_u"].values, test["forecast_u"].values, atol=1e-9)
         out.append(_external(nav, test, sc, grid, seed=5)[0])
@@ -233,8 +300,16 @@ def test_bad_input_names_the_argument(case):
 
 def test_from_config_builds_the_same_components(case):
     grid, train, test, model = case
-    nav = Navigator.from_config(["flow_model=forecast_pod", "flow_model.error_model.n_modes=3", "planner=greedy",
-                                 "planner.horizon_h=1", "scenario.dt_min=20", "scenario/actuator=symmetric_discrete"])
+    nav = Navigator.from_config(
+        [
+            "flow_model=forecast_pod",
+            "flow_model.error_model.n_modes=3",
+            "planner=greedy",
+            "planner.horizon_h=1",
+            "scenario.dt_min=20",
+            "scenario/actuator=symmetric_discrete",
+        ]
+    )
     assert isinstance(nav.flow_model, ForecastAnchored) and isinstance(nav.planner, GreedyPlanner)
     assert nav.dt_s == 1200.0 and nav.n_steps == 3 and nav.actuator.discrete
     nav.fit(train).reset(_forecast_only(test))
@@ -242,13 +317,13 @@ def test_from_config_builds_the_same_components(case):
     assert cmd.index in (0, 1, 2) and cmd.u_mps == pytest.approx([-1.0, 0.0, 1.0][cmd.index])
     from hydra.core.global_hydra import GlobalHydra
 
-    assert not GlobalHydra.instance().is_initialized()   # no Hydra state left behind
+    assert not GlobalHydra.instance().is_initialized()  # no Hydra state left behind
 
 
 def test_act_path_imports_neither_hydra_nor_mlflow(tmp_path):
     code = f"""
 import sys
-sys.path[:0] = [{str(TESTS)!r}, {str(TESTS / 'sim')!r}]
+sys.path[:0] = [{str(TESTS)!r}, {str(TESTS / "sim")!r}]
 import numpy as np
 from conftest import small_grid
 from forecast_case import forecast_dataset

@@ -47,8 +47,16 @@ def two_layer_basis(in_mode: bool = False) -> ModalBasis:
 
 
 def context(basis, target_x=2e5, n=N):
-    return PlanningContext(basis=basis, dt=DT, n_steps=n, target=np.array([target_x, 0.0]), z_min=Z_MIN,
-                           z_max=Z_MAX, u_max=U_MAX, radius=5e4)
+    return PlanningContext(
+        basis=basis,
+        dt=DT,
+        n_steps=n,
+        target=np.array([target_x, 0.0]),
+        z_min=Z_MIN,
+        z_max=Z_MAX,
+        u_max=U_MAX,
+        radius=5e4,
+    )
 
 
 def make(cls=SQPPlanner, basis=None, target_x=2e5, n=N, **kw):
@@ -113,26 +121,29 @@ def test_subclasses_declare_only_their_own_defaults():
         MPCBase()._solve(None, None)
 
 
-@pytest.mark.parametrize("cls, kw, match", [
-    (SQPPlanner, {"n_starts": 4}, r"n_starts must be an integer in 0\.\.3, got 4"),
-    (SQPPlanner, {"n_starts": 1.5}, r"n_starts must be an integer"),
-    (SQPPlanner, {"horizon_h": 0.0}, r"horizon_h must be a finite number > 0"),
-    (SQPPlanner, {"w_u": -0.1}, r"w_u must be a finite number >= 0"),
-    (SQPPlanner, {"tol": 0}, r"tol must be a finite number > 0"),
-    (SQPPlanner, {"tol_cost": float("nan")}, r"tol_cost must be a finite number"),
-    (SQPPlanner, {"max_iter": 0}, r"max_iter must be an integer >= 1"),
-    (SQPPlanner, {"spline_degree": 4}, r"spline_degree must be an integer in 1\.\.3"),
-    (SQPPlanner, {"length_scale_km": -1.0}, r"length_scale_km must be"),
-    (SQPPlanner, {"hessian": "newton"}, r"hessian must be one of exact, vertical, gauss-newton"),
-    (SQPPlanner, {"multistart_every": 0}, r"multistart_every must be an integer >= 1"),
-    (SQPPlanner, {"n_screen": -1}, r"n_screen must be an integer >= 0"),
-    (SQPPlanner, {"warm_max_iter": 0}, r"warm_max_iter must be an integer >= 1"),
-    (SQPPlanner, {"n_levels": -1}, r"n_levels must be an integer >= 0"),
-    (SQPPlanner, {"qp": "ipn"}, r"qp='ipn': not a QP solver; use one of ipm, qpoases, daqp, osqp, proxqp"),
-    (SQPPlanner, {"qp": 3}, r"qp=3: not a QP solver"),
-    (RTIPlanner, {"rti_iter": 0}, r"rti_iter must be an integer >= 1"),
-    (RTIPlanner, {"first_hessian": "gn"}, r"first_hessian must be one of"),
-])
+@pytest.mark.parametrize(
+    "cls, kw, match",
+    [
+        (SQPPlanner, {"n_starts": 4}, r"n_starts must be an integer in 0\.\.3, got 4"),
+        (SQPPlanner, {"n_starts": 1.5}, r"n_starts must be an integer"),
+        (SQPPlanner, {"horizon_h": 0.0}, r"horizon_h must be a finite number > 0"),
+        (SQPPlanner, {"w_u": -0.1}, r"w_u must be a finite number >= 0"),
+        (SQPPlanner, {"tol": 0}, r"tol must be a finite number > 0"),
+        (SQPPlanner, {"tol_cost": float("nan")}, r"tol_cost must be a finite number"),
+        (SQPPlanner, {"max_iter": 0}, r"max_iter must be an integer >= 1"),
+        (SQPPlanner, {"spline_degree": 4}, r"spline_degree must be an integer in 1\.\.3"),
+        (SQPPlanner, {"length_scale_km": -1.0}, r"length_scale_km must be"),
+        (SQPPlanner, {"hessian": "newton"}, r"hessian must be one of exact, vertical, gauss-newton"),
+        (SQPPlanner, {"multistart_every": 0}, r"multistart_every must be an integer >= 1"),
+        (SQPPlanner, {"n_screen": -1}, r"n_screen must be an integer >= 0"),
+        (SQPPlanner, {"warm_max_iter": 0}, r"warm_max_iter must be an integer >= 1"),
+        (SQPPlanner, {"n_levels": -1}, r"n_levels must be an integer >= 0"),
+        (SQPPlanner, {"qp": "ipn"}, r"qp='ipn': not a QP solver; use one of ipm, qpoases, daqp, osqp, proxqp"),
+        (SQPPlanner, {"qp": 3}, r"qp=3: not a QP solver"),
+        (RTIPlanner, {"rti_iter": 0}, r"rti_iter must be an integer >= 1"),
+        (RTIPlanner, {"first_hessian": "gn"}, r"first_hessian must be one of"),
+    ],
+)
 def test_constructors_refuse_bad_values_naming_the_key(cls, kw, match):
     with pytest.raises(ValueError, match=match):
         cls(**kw)
@@ -184,7 +195,7 @@ def test_time_varying_forecast_rows_are_used_in_order():
     x0 = np.array([0.0, 0.0, 22.5e3])
     for first in (+1.0, -1.0):
         C = coeffs(first)
-        C[N // 2:, 0] = -first
+        C[N // 2 :, 0] = -first
         p.reset()
         res = p.plan(x0, 0.0, C)
         assert res.success
@@ -206,9 +217,16 @@ def test_gradient_and_exact_hessian_match_finite_differences(monkeypatch):
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-8)
     # exact Hessian by central differences of the gradient; the eigenvalue clipping is switched
     # off so the exact curvature itself is compared, whatever the sign of its eigenvalues
-    Hfd = np.array([(P.gradient_hessian(*_roll(P, x0n, u + h * e, A), A, "gauss-newton")[0]
-                     - P.gradient_hessian(*_roll(P, x0n, u - h * e, A), A, "gauss-newton")[0]) / (2 * h)
-                    for e in np.eye(8)])
+    Hfd = np.array(
+        [
+            (
+                P.gradient_hessian(*_roll(P, x0n, u + h * e, A), A, "gauss-newton")[0]
+                - P.gradient_hessian(*_roll(P, x0n, u - h * e, A), A, "gauss-newton")[0]
+            )
+            / (2 * h)
+            for e in np.eye(8)
+        ]
+    )
     Hfd = 0.5 * (Hfd + Hfd.T)
     monkeypatch.setattr("romexp.planners.condensed.convexify", lambda H: H)
     _, H = P.gradient_hessian(X, u, A, "exact")
@@ -238,7 +256,7 @@ def test_warm_start_needs_fewer_iterations_than_cold():
     t = np.arange(N + 2) * DT
     C = np.column_stack([0.8 * np.cos(t / 2e4), 0.5 + 0.5 * np.sin(t / 1e4)])  # a drifting forecast
     p = make(basis=basis, **tight)
-    first = p.plan(np.array([0.0, 0.0, 25.0e3]), 0.0, C[:N + 1])
+    first = p.plan(np.array([0.0, 0.0, 25.0e3]), 0.0, C[: N + 1])
     assert first.success
     # the next sampling instant: the agent moved along the plan, the forecast moved on one step
     x1 = first.x[1]

@@ -33,9 +33,17 @@ def table(tmp_path_factory) -> Path:
 
 
 def ctx(actuator, basis=None, target_x=3e5, n=N, u_max=None) -> PlanningContext:
-    return PlanningContext(basis=basis if basis is not None else two_layer_basis(), dt=DT, n_steps=n,
-                           target=np.array([target_x, 0.0]), z_min=Z_MIN, z_max=Z_MAX,
-                           u_max=u_max or getattr(actuator, "u_max", 1.0), radius=5e4, actuator=actuator)
+    return PlanningContext(
+        basis=basis if basis is not None else two_layer_basis(),
+        dt=DT,
+        n_steps=n,
+        target=np.array([target_x, 0.0]),
+        z_min=Z_MIN,
+        z_max=Z_MAX,
+        u_max=u_max or getattr(actuator, "u_max", 1.0),
+        radius=5e4,
+        actuator=actuator,
+    )
 
 
 def planner(kind, context, **kw):
@@ -178,18 +186,31 @@ def far_layer_context(n=24) -> PlanningContext:
     """Target 100 km east, start at 23 km in a mild westward layer whose local gradient says
     climb; the good eastward layer (18.5-20 km) lies below a westward barrier (20-21.5 km) and
     above a westward bottom layer (16-18.5 km): climb, hold and descend all lose it."""
+
     def u_of_z(z):
         z = np.asarray(z) / 1e3
         t = lambda a: 0.5 * (1 + np.tanh((z - a) / 0.3))  # noqa: E731
-        return -8.0 * (1 - t(18.5)) + 8.0 * (t(18.5) - t(20.0)) - 6.0 * (t(20.0) - t(21.5)) \
+        return (
+            -8.0 * (1 - t(18.5))
+            + 8.0 * (t(18.5) - t(20.0))
+            - 6.0 * (t(20.0) - t(21.5))
             + t(21.5) * (-1.0 + 0.3 * (z - 23.0))
+        )
+
     g = Grid(x=np.linspace(-3e5, 3e5, 25), y=np.linspace(-3e5, 3e5, 25), z=np.linspace(15e3, 30e3, 61))
     Z, Y, _ = np.meshgrid(g.z, g.y, g.x, indexing="ij")
     zero = np.zeros_like(Z)
-    basis = ModalBasis(g, ("u", "v"), np.ones(2), np.stack([u_of_z(Z), zero]),
-                       np.stack([np.stack([0.1 * np.cos(Y / 3e5), zero])]), np.ones(1))
-    return PlanningContext(basis=basis, dt=DT, n_steps=n, target=np.array([1e5, 0.0]), z_min=Z_MIN, z_max=Z_MAX,
-                           u_max=1.0, radius=5e4)
+    basis = ModalBasis(
+        g,
+        ("u", "v"),
+        np.ones(2),
+        np.stack([u_of_z(Z), zero]),
+        np.stack([np.stack([0.1 * np.cos(Y / 3e5), zero])]),
+        np.ones(1),
+    )
+    return PlanningContext(
+        basis=basis, dt=DT, n_steps=n, target=np.array([1e5, 0.0]), z_min=Z_MIN, z_max=Z_MAX, u_max=1.0, radius=5e4
+    )
 
 
 def test_sqp_from_dp_finds_the_far_layer_that_plain_sqp_misses():
@@ -232,8 +253,14 @@ def test_the_dp_start_is_replanned_at_every_multistart_and_survives_screening():
 
 # ------------------------------------------------------------------- TWR cost
 def twr_problem(hess_kind="exact", **kw):
-    p = planner("sqp", ctx(None, basis=two_layer_basis(in_mode=True), n=8, u_max=1.0), cost="twr", smooth_km=15.0,
-                w_shape=0.3, **kw)
+    p = planner(
+        "sqp",
+        ctx(None, basis=two_layer_basis(in_mode=True), n=8, u_max=1.0),
+        cost="twr",
+        smooth_km=15.0,
+        w_shape=0.3,
+        **kw,
+    )
     rng = np.random.default_rng(4)
     A = rng.uniform(-1, 1, (2, 8))
     x0n = np.array([0.9, -0.3, 0.45])  # 95 km from the target (radius 50 km): the slope of the logistic
@@ -245,8 +272,18 @@ def test_twr_cost_is_the_station_cost_in_metres():
     p, P, x0n, A, u = twr_problem()
     X, J = P.rollout(x0n, u, A)
     x = np.stack([X[0] * p.L, X[1] * p.L, Z_MIN + p.Hz * X[2]], axis=1)
-    sc = StationCost(kind="twr", n_steps=8, target=np.array([3e5, 0.0]), radius=5e4, u_max=1.0, w_u=p.w_u,
-                     w_terminal=p.w_terminal, length_scale=p.L, w_shape=0.3, smooth=15e3)
+    sc = StationCost(
+        kind="twr",
+        n_steps=8,
+        target=np.array([3e5, 0.0]),
+        radius=5e4,
+        u_max=1.0,
+        w_u=p.w_u,
+        w_terminal=p.w_terminal,
+        length_scale=p.L,
+        w_shape=0.3,
+        smooth=15e3,
+    )
     assert J == pytest.approx(sc.total(x, u * 1.0), rel=1e-12)
     d = np.hypot(x[1:, 0] - 3e5, x[1:, 1])
     assert 0.3 < sc.position(x[1:, :2]).mean() and np.all(d > 2e4)  # the logistic is far from flat here
@@ -270,8 +307,9 @@ def test_twr_gradient_and_hessians_match_finite_differences(monkeypatch):
     np.testing.assert_allclose(H, Hfd, rtol=1e-4, atol=1e-6 * np.abs(Hfd).max())
     # generalised Gauss-Newton: sum_i q_i S_i' [d2 l / de2]_+ S_i with the sensitivities S_i and the
     # stage curvatures both by finite differences, the curvature's negative eigenvalues clipped
-    S = np.array([(P.rollout(x0n, u + h * e, A)[0][:2] - P.rollout(x0n, u - h * e, A)[0][:2]) / (2 * h)
-                  for e in np.eye(n)]).transpose(2, 1, 0)  # (N + 1, 2, n)
+    S = np.array(
+        [(P.rollout(x0n, u + h * e, A)[0][:2] - P.rollout(x0n, u - h * e, A)[0][:2]) / (2 * h) for e in np.eye(n)]
+    ).transpose(2, 1, 0)  # (N + 1, 2, n)
     from romexp.planners.costs import twr_terms
 
     def dl(e):
@@ -310,30 +348,37 @@ def test_sqp_dp_yaml_builds_an_sqp_with_a_dp_start_on_the_same_settings():
         check_node("planner", bad)
 
 
-@pytest.mark.parametrize("key, value, match", [
-    ("cost", 3, r"^planner\.cost=3: expected a string"),
-    ("smooth_km", "abc", r"^planner\.smooth_km='abc': expected a number"),
-    ("w_shape", [1], r"^planner\.w_shape=\[1\]: expected a number"),
-    ("initial", 3, r"^planner\.initial=3: expected a string or a mapping or null"),
-    ("costt", "twr", r"^planner\.costt: not a parameter of SQPPlanner; valid keys: .*cost, smooth_km, w_shape"),
-])
+@pytest.mark.parametrize(
+    "key, value, match",
+    [
+        ("cost", 3, r"^planner\.cost=3: expected a string"),
+        ("smooth_km", "abc", r"^planner\.smooth_km='abc': expected a number"),
+        ("w_shape", [1], r"^planner\.w_shape=\[1\]: expected a number"),
+        ("initial", 3, r"^planner\.initial=3: expected a string or a mapping or null"),
+        ("costt", "twr", r"^planner\.costt: not a parameter of SQPPlanner; valid keys: .*cost, smooth_km, w_shape"),
+    ],
+)
 def test_new_keys_are_type_checked_naming_the_key(key, value, match):
     for name in ("sqp", "rti"):
         cfg = OmegaConf.load(CONF / f"{name}.yaml")
         OmegaConf.update(cfg, key, value, force_add=True)
-        with pytest.raises(ConfigTypeError, match=match.replace("SQPPlanner", "SQPPlanner" if name == "sqp"
-                                                                 else "RTIPlanner")):
+        with pytest.raises(
+            ConfigTypeError, match=match.replace("SQPPlanner", "SQPPlanner" if name == "sqp" else "RTIPlanner")
+        ):
             check_node("planner", cfg)
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"cost": "time"}, r"cost must be one of quadratic, twr, got 'time'"),
-    ({"smooth_km": 0.0}, r"smooth_km must be a finite number > 0"),
-    ({"w_shape": -1.0}, r"w_shape must be a finite number >= 0"),
-    ({"initial": "dpp"}, r"initial='dpp': not a start planner; use null, dp or"),
-    ({"initial": {"horizon_h": 6.0}}, r"initial: a start planner mapping needs a _target_"),
-    ({"initial": 3}, r"initial=3: not a planner"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"cost": "time"}, r"cost must be one of quadratic, twr, got 'time'"),
+        ({"smooth_km": 0.0}, r"smooth_km must be a finite number > 0"),
+        ({"w_shape": -1.0}, r"w_shape must be a finite number >= 0"),
+        ({"initial": "dpp"}, r"initial='dpp': not a start planner; use null, dp or"),
+        ({"initial": {"horizon_h": 6.0}}, r"initial: a start planner mapping needs a _target_"),
+        ({"initial": 3}, r"initial=3: not a planner"),
+    ],
+)
 def test_constructors_refuse_bad_new_values(kw, match):
     for cls in (SQPPlanner, RTIPlanner):
         with pytest.raises(ValueError, match=match):

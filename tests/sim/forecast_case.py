@@ -12,9 +12,17 @@ import xarray as xr
 from conftest import rotating_rom, smooth_orthonormal_basis
 
 
-def forecast_dataset(grid, n: int = 10, dt_s: float = 3600.0, every: int = 4, seed: int = 0,
-                     error_scale: float = 1.0, noise: float = 0.0, symmetric: bool = False,
-                     components=("u", "v")) -> xr.Dataset:
+def forecast_dataset(
+    grid,
+    n: int = 10,
+    dt_s: float = 3600.0,
+    every: int = 4,
+    seed: int = 0,
+    error_scale: float = 1.0,
+    noise: float = 0.0,
+    symmetric: bool = False,
+    components=("u", "v"),
+) -> xr.Dataset:
     rng = np.random.default_rng(seed)
     fb = smooth_orthonormal_basis(grid, r=4, seed=7, components=components)
     c = rotating_rom(fb, period_h=10.0).forecast(3.0 * np.sqrt(fb.energies), dt_s, n - 1)
@@ -24,7 +32,7 @@ def forecast_dataset(grid, n: int = 10, dt_s: float = 3600.0, every: int = 4, se
     a = error_scale * (0.3 + 0.2 * lead)[:, None] * rng.standard_normal((n, 3))
     if symmetric:  # the second half mirrors the first: the error has zero temporal mean exactly
         half = n // 2
-        a[half:2 * half] = -a[:half]
+        a[half : 2 * half] = -a[:half]
     E = eb.reconstruct(a) - eb.mean
     if noise:
         E = E + noise * rng.standard_normal(E.shape)
@@ -36,9 +44,17 @@ def forecast_dataset(grid, n: int = 10, dt_s: float = 3600.0, every: int = 4, se
         data[comp] = (dims, V[:, i], {"units": "m s-1"})
         data[f"forecast_{comp}"] = (dims, F[:, i], {"units": "m s-1"})
     issue = (np.arange(n) // every) * every * dt_s
-    return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "forecast_issue": ("time", issue),
-                                    "z": ("z", grid.z), "y": ("y", grid.y), "x": ("x", grid.x)},
-                      attrs={"forecast_issue_time": 0.0})
+    return xr.Dataset(
+        data,
+        coords={
+            "time": ("time", t, {"units": "s"}),
+            "forecast_issue": ("time", issue),
+            "z": ("z", grid.z),
+            "y": ("y", grid.y),
+            "x": ("x", grid.x),
+        },
+        attrs={"forecast_issue_time": 0.0},
+    )
 
 
 def perfect(ds: xr.Dataset) -> xr.Dataset:

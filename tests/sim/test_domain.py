@@ -18,8 +18,10 @@ def test_fractions_past_each_face():
     s = domain_exit(x, box)
     assert s == {"outside": 4 / 8, "west": 1 / 8, "east": 2 / 8, "south": 1 / 8, "north": 1 / 8}
     msg = exit_message(s)
-    assert msg.startswith("the agent was outside the data box 50.0 % of the time (past the face: west 12.5 %, "
-                          "east 25.0 %, south 12.5 %, north 12.5 %)")
+    assert msg.startswith(
+        "the agent was outside the data box 50.0 % of the time (past the face: west 12.5 %, "
+        "east 25.0 %, south 12.5 %, north 12.5 %)"
+    )
     assert exit_message(domain_exit(x[[0, 5, 6, 7]], box)) is None
     with pytest.raises(ValueError, match="expected"):
         domain_exit(np.zeros(3), box)
@@ -45,7 +47,7 @@ def test_closed_loop_that_leaves_the_box_logs_it_once(tmp_path, caplog):
     assert len(recs) == 1, [r.message for r in recs]
     x, y = data.test["x"].values, data.test["y"].values
     east = np.mean(res.x[:, 0] > x[-1])
-    assert east > 0.2                                   # ~20 m/s westerly at 17 km: it leaves by the east face
+    assert east > 0.2  # ~20 m/s westerly at 17 km: it leaves by the east face
     assert res.out_of_domain["east"] == pytest.approx(east)
     assert res.out_of_domain["outside"] == pytest.approx(np.mean(~res.in_domain))
     assert f"east {100 * east:.1f} %" in recs[0].getMessage()

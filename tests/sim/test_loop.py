@@ -35,8 +35,15 @@ def test_uniform_wind_hold_gives_analytic_drift_and_metrics(basis):
     a = np.zeros((6, n))
     ds = dataset_from_basis(basis, a)
     model = KnownROM(basis, np.zeros(n), np.zeros((n, n)), np.zeros((n, n, n)))
-    sc = Scenario(duration_h=2.0, dt_min=10.0, start_km=(-60.0, 20.0), start_alt_km=20.0, radius_km=50.0,
-                  n_sensors=3, noise_mps=0.0)
+    sc = Scenario(
+        duration_h=2.0,
+        dt_min=10.0,
+        start_km=(-60.0, 20.0),
+        start_alt_km=20.0,
+        radius_km=50.0,
+        n_sensors=3,
+        noise_mps=0.0,
+    )
     res = run_closed_loop(FlowData(ds, ds), model, OracleEstimator(), ScriptedPlanner(), sc)
     t = res.t
     np.testing.assert_allclose(res.x[:, 0], -60e3 + 10.0 * t, atol=1e-6)
@@ -58,8 +65,16 @@ def test_applied_input_moves_altitude_and_respects_bounds(basis):
     n = basis.n_modes
     ds = dataset_from_basis(basis, np.zeros((6, n)))
     model = KnownROM(basis, np.zeros(n), np.zeros((n, n)), np.zeros((n, n, n)))
-    sc = Scenario(duration_h=3.0, dt_min=10.0, start_km=(0.0, 0.0), start_alt_km=20.0, u_max_mps=1.0,
-                  alt_max_km=28.0, n_sensors=2, noise_mps=0.1)
+    sc = Scenario(
+        duration_h=3.0,
+        dt_min=10.0,
+        start_km=(0.0, 0.0),
+        start_alt_km=20.0,
+        u_max_mps=1.0,
+        alt_max_km=28.0,
+        n_sensors=2,
+        noise_mps=0.1,
+    )
     res = run_closed_loop(FlowData(ds, ds), model, EKFEstimator(), ScriptedPlanner(u=5.0), sc)
     np.testing.assert_allclose(res.u, 1.0)  # clipped to u_max
     z = res.x[:, 2]
@@ -139,12 +154,21 @@ def test_tabulated_truth_equals_the_direct_reference(grid, agent_is_sensor, vert
     """The fast loop (tables per snapshot, RMSE from coefficients) reproduces the direct one."""
     basis, model, ds = _three_component_case(grid)
     # dt = 20 min: sampling instants fall between the hourly snapshots and on them
-    sc = Scenario(duration_h=5.0, dt_min=20.0, start_km=(-100.0, 50.0), start_alt_km=21.0, n_sensors=n_sensors,
-                  agent_is_sensor=agent_is_sensor, advect_vertical=vertical, noise_mps=0.3)
+    sc = Scenario(
+        duration_h=5.0,
+        dt_min=20.0,
+        start_km=(-100.0, 50.0),
+        start_alt_km=21.0,
+        n_sensors=n_sensors,
+        agent_is_sensor=agent_is_sensor,
+        advect_vertical=vertical,
+        noise_mps=0.3,
+    )
     runs = {}
     for truth in ("direct", "tabulated"):
-        runs[truth] = run_closed_loop(FlowData(ds, ds), model, EKFEstimator(), ScriptedPlanner(u=0.4), sc,
-                                      seed=2, truth=truth)
+        runs[truth] = run_closed_loop(
+            FlowData(ds, ds), model, EKFEstimator(), ScriptedPlanner(u=0.4), sc, seed=2, truth=truth
+        )
     d, f = runs["direct"], runs["tabulated"]
     for name in ("x", "u", "v_true", "v_pred", "a_hat", "a_true", "field_rmse"):
         np.testing.assert_allclose(getattr(f, name), getattr(d, name), rtol=1e-9, atol=1e-9, err_msg=name)

@@ -65,11 +65,11 @@ def test_first_step_failure_holds_then_nan_success_falls_back(basis):
     m = compute_metrics(res)
     assert m["solver_failures"] == 4 and m["n_steps"] == 12
     np.testing.assert_array_equal(np.flatnonzero(~res.success), [0, 4, 5, 9])
-    assert res.u[0] == 0.0                                   # no previous plan: hold
-    np.testing.assert_allclose(res.u[1:4], 0.3)              # the planner's own first inputs
-    np.testing.assert_allclose(res.u[4:6], [0.31, 0.32])     # step 3's plan, shifted once, twice
-    np.testing.assert_allclose(res.u[9], 0.31)               # step 8's plan, shifted
-    np.testing.assert_allclose(res.u[10:], 0.3)              # back to the planner
+    assert res.u[0] == 0.0  # no previous plan: hold
+    np.testing.assert_allclose(res.u[1:4], 0.3)  # the planner's own first inputs
+    np.testing.assert_allclose(res.u[4:6], [0.31, 0.32])  # step 3's plan, shifted once, twice
+    np.testing.assert_allclose(res.u[9], 0.31)  # step 8's plan, shifted
+    np.testing.assert_allclose(res.u[10:], 0.3)  # back to the planner
     assert all(np.all(np.isfinite(p)) for p in res.plans)
     assert np.all(np.isfinite(res.x)) and np.isfinite(m["d_f_km"])
 
@@ -98,8 +98,8 @@ def test_blowing_up_rom_never_feeds_nan_to_the_planner(basis, estimator):
     with np.errstate(all="ignore"):
         res = run_closed_loop(FlowData(ds, ds), model, estimator(), planner, sc)
     m = compute_metrics(res)
-    assert planner.violations == []                      # finite, bounded forecasts only ...
-    assert planner.max_norm > 0.5 * model.bound_        # ... pushed to the bound ...
-    assert m["solver_failures"] == 0 and planner.calls == m["n_steps"] == 12   # ... and planned on
+    assert planner.violations == []  # finite, bounded forecasts only ...
+    assert planner.max_norm > 0.5 * model.bound_  # ... pushed to the bound ...
+    assert m["solver_failures"] == 0 and planner.calls == m["n_steps"] == 12  # ... and planned on
     assert m["rom_blowups"] > 0 and m["rom_blowups"] == model.n_blowups_
     assert np.all(np.isfinite(res.a_hat)) and np.all(np.isfinite(res.x)) and np.isfinite(m["field_rmse_mps"])

@@ -25,8 +25,7 @@ class RecordingPlanner(ScriptedPlanner):
 
 
 def _scenario(**kw):
-    base = dict(duration_h=4.0, dt_min=20.0, start_km=(-100.0, 50.0), start_alt_km=21.0, n_sensors=4,
-                noise_mps=0.3)
+    base = dict(duration_h=4.0, dt_min=20.0, start_km=(-100.0, 50.0), start_alt_km=21.0, n_sensors=4, noise_mps=0.3)
     return Scenario(**{**base, **kw})
 
 
@@ -42,8 +41,10 @@ def case(grid):
 def test_tabulated_equals_direct_with_a_forecast(case, agent_is_sensor):
     train, test, model = case
     sc = _scenario(agent_is_sensor=agent_is_sensor)
-    runs = {tr: run_closed_loop(FlowData(train, test), model, EKFEstimator(), ScriptedPlanner(u=0.4), sc,
-                                seed=2, truth=tr) for tr in ("direct", "tabulated")}
+    runs = {
+        tr: run_closed_loop(FlowData(train, test), model, EKFEstimator(), ScriptedPlanner(u=0.4), sc, seed=2, truth=tr)
+        for tr in ("direct", "tabulated")
+    }
     d, f = runs["direct"], runs["tabulated"]
     for name in ("x", "u", "v_true", "v_pred", "a_hat", "a_true", "field_rmse"):
         np.testing.assert_allclose(getattr(f, name), getattr(d, name), rtol=1e-9, atol=1e-9, err_msg=name)
@@ -55,8 +56,11 @@ def test_tabulated_equals_direct_with_a_forecast(case, agent_is_sensor):
         est = fc.field(t) + model.basis_.reconstruct(d.a_hat[k])
         ref = horizontal_rmse(model.basis_, np.zeros(model.basis_.n_modes), truth.field(t) - est + model.basis_.mean)
         assert d.field_rmse[k] == pytest.approx(ref, rel=1e-9)
-        vp = fc.at(d.x[k][None], t)[0] + model.basis_.horizontal_at(d.x[k][None])[0][0] \
+        vp = (
+            fc.at(d.x[k][None], t)[0]
+            + model.basis_.horizontal_at(d.x[k][None])[0][0]
             + model.basis_.horizontal_at(d.x[k][None])[1][0] @ d.a_hat[k]
+        )
         np.testing.assert_allclose(d.v_pred[k, :2], vp, rtol=1e-10)
     assert np.all(d.field_rmse > 0.05)
 
@@ -105,7 +109,7 @@ def test_perfect_forecast_estimate_stays_zero_and_plans_in_the_truth(grid):
     from romexp.planners import SQPPlanner
     from romexp.planners.oracle import OraclePlanner
 
-    train = forecast_dataset(grid, n=24, seed=1, symmetric=True)   # ebar = 0 exactly
+    train = forecast_dataset(grid, n=24, seed=1, symmetric=True)  # ebar = 0 exactly
     test = perfect(forecast_dataset(grid, n=8, seed=2))
     model = ForecastAnchored(DampedPersistence(n_modes=3), planning_tol_mps=1e-9).fit(train)
     assert np.max(np.abs(model.basis_.mean)) < 1e-12
@@ -116,7 +120,7 @@ def test_perfect_forecast_estimate_stays_zero_and_plans_in_the_truth(grid):
     assert np.max(np.abs(res.a_hat)) < 1e-9
     assert np.max(res.field_rmse) < 1e-9
     np.testing.assert_allclose(res.u, ref.u, atol=1e-4)
-    np.testing.assert_allclose(res.x, ref.x, atol=1.0)   # m, after 2 h of drift at ~10 m/s
+    np.testing.assert_allclose(res.x, ref.x, atol=1.0)  # m, after 2 h of drift at ~10 m/s
     np.testing.assert_allclose(res.v_pred, res.v_true, atol=1e-8)
 
 
@@ -126,8 +130,9 @@ def test_non_anchored_model_ignores_the_forecast(case):
     runs = []
     for tr, te in ((train, test), plain):
         model = Persistence(n_modes=3).fit(tr)
-        runs.append(run_closed_loop(FlowData(tr, te), model, EKFEstimator(), ScriptedPlanner(u=0.1), _scenario(),
-                                    seed=1))
+        runs.append(
+            run_closed_loop(FlowData(tr, te), model, EKFEstimator(), ScriptedPlanner(u=0.1), _scenario(), seed=1)
+        )
     for name in ("x", "a_hat", "field_rmse", "v_pred"):
         np.testing.assert_array_equal(getattr(runs[0], name), getattr(runs[1], name))
 
@@ -144,8 +149,13 @@ def test_anchored_model_without_forecast_fails_with_one_clear_line(case):
         ForecastAnchored(Spy(n_modes=3)).fit(plain)
     assert "\n" not in str(e.value)
     with pytest.raises(DatasetError, match=r"^test span: has no forecast"):
-        run_closed_loop(FlowData(train, test.drop_vars(["forecast_u", "forecast_v"])), model, EKFEstimator(),
-                        ScriptedPlanner(), _scenario())
+        run_closed_loop(
+            FlowData(train, test.drop_vars(["forecast_u", "forecast_v"])),
+            model,
+            EKFEstimator(),
+            ScriptedPlanner(),
+            _scenario(),
+        )
 
 
 def test_planning_basis_reproduces_the_forecast(case):

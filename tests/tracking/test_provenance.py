@@ -21,7 +21,7 @@ def test_environment_lists_installed_versions_and_kernel_path():
     lines = text.splitlines()
     assert f"numpy=={np.__version__}" in lines and f"pandas=={pd.__version__}" in lines
     assert lines[0].startswith("# python ") and f"# kernels {kernel_tag()}" in lines
-    assert not any(line.lower().startswith("romexp==") for line in lines)   # not on an index: the git commit says it
+    assert not any(line.lower().startswith("romexp==") for line in lines)  # not on an index: the git commit says it
     assert version_tags()["romexp.version.numpy"] == np.__version__
     assert json.loads(kernel_tag()) == kernels.info() and kernels.info()["kernels"] in ("numba", "python")
     tags = source_tags()
@@ -30,7 +30,7 @@ def test_environment_lists_installed_versions_and_kernel_path():
 
 def test_experiment_name_configured_preset_or_romexp():
     assert experiment_name("mine") == "mine"
-    assert experiment_name(None) == "romexp"          # outside a Hydra job
+    assert experiment_name(None) == "romexp"  # outside a Hydra job
     assert preset_experiment(None) == "romexp"
     assert preset_experiment("paper_table") == "paper_table"
     assert preset_experiment("[paper_era5,paper_table]") == "paper_era5+paper_table"
@@ -39,33 +39,53 @@ def test_experiment_name_configured_preset_or_romexp():
 
 def test_short_run_names():
     assert short_keys(["planner.horizon_h", "seed"]) == {"planner.horizon_h": "h", "seed": "seed"}
-    assert short_keys(["data.nx", "flow_model.nx", "planner"]) == {"data.nx": "data.nx", "flow_model.nx": "flow_model.nx",
-                                                                   "planner": "planner"}
+    assert short_keys(["data.nx", "flow_model.nx", "planner"]) == {
+        "data.nx": "data.nx",
+        "flow_model.nx": "flow_model.nx",
+        "planner": "planner",
+    }
     assert job_name(["planner.horizon_h=6", "seed=2", "data.nx=8"], ["planner.horizon_h", "seed"]) == "h=6,seed=2"
     assert job_name(["+planner=rti", "seed=0"], ["planner"]) == "planner=rti"
     assert job_name(["data.nx=8"], ["seed"]) is None
 
 
 def test_group_metrics_mean_and_sem_per_group():
-    df = pd.DataFrame({"planner.horizon_h": ["6", "6", "6", "1.5"], "romexp.planner": ["sqp"] * 4,
-                       "twr50": [0.2, 0.4, 0.9, 0.1], "d_f_km": [1.0, 2.0, 3.0, 4.0]})
+    df = pd.DataFrame(
+        {
+            "planner.horizon_h": ["6", "6", "6", "1.5"],
+            "romexp.planner": ["sqp"] * 4,
+            "twr50": [0.2, 0.4, 0.9, 0.1],
+            "d_f_km": [1.0, 2.0, 3.0, 4.0],
+        }
+    )
     agg = aggregate(df, ["planner.horizon_h"], metrics=("twr50", "d_f_km"))
     m = group_metrics(agg, ["planner.horizon_h"], {"planner.horizon_h": "h"}, metrics=("twr50", "d_f_km"))
     x = np.array([0.2, 0.4, 0.9])
     assert m["twr50_mean/h_6"] == pytest.approx(x.mean())
     assert m["twr50_sem/h_6"] == pytest.approx(x.std(ddof=1) / np.sqrt(3))
-    assert m["d_f_km_mean/h_1.5"] == 4.0 and "d_f_km_sem/h_1.5" not in m   # one run: no sem
+    assert m["d_f_km_mean/h_1.5"] == 4.0 and "d_f_km_sem/h_1.5" not in m  # one run: no sem
     two = aggregate(df, ["romexp.planner", "planner.horizon_h"], metrics=("twr50",))
-    keys = group_metrics(two, ["romexp.planner", "planner.horizon_h"], {"romexp.planner": "planner",
-                                                                         "planner.horizon_h": "h"}, metrics=("twr50",))
+    keys = group_metrics(
+        two,
+        ["romexp.planner", "planner.horizon_h"],
+        {"romexp.planner": "planner", "planner.horizon_h": "h"},
+        metrics=("twr50",),
+    )
     assert set(keys) >= {"twr50_mean/planner_sqp h_6", "twr50_mean/planner_sqp h_1.5"}
 
 
 def test_plot_axes_numeric_categorical_and_seed_only():
-    df = pd.DataFrame({"planner.horizon_h": ["1", "2"] * 2, "romexp.planner": ["sqp", "sqp", "rti", "rti"],
-                       "seed": ["0", "0", "1", "1"]})
-    assert plot_axes(df, ["planner.horizon_h", "romexp.planner"], ["planner.horizon_h", "planner"]) == \
-        ("planner.horizon_h", "romexp.planner")
+    df = pd.DataFrame(
+        {
+            "planner.horizon_h": ["1", "2"] * 2,
+            "romexp.planner": ["sqp", "sqp", "rti", "rti"],
+            "seed": ["0", "0", "1", "1"],
+        }
+    )
+    assert plot_axes(df, ["planner.horizon_h", "romexp.planner"], ["planner.horizon_h", "planner"]) == (
+        "planner.horizon_h",
+        "romexp.planner",
+    )
     assert plot_axes(df[df["romexp.planner"] == "sqp"], ["romexp.planner"], ["seed"]) == ("seed", None)
     assert plot_axes(df, ["romexp.planner"], ["planner"]) == ("romexp.planner", None)
 
@@ -89,8 +109,10 @@ def test_view_columns_merge_and_url():
     merged = json.loads(merged_view_tag(json.dumps(first), ["flow_model.n_modes"]))
     got = json.loads(merged["state"])["selectedColumns"]
     assert "params.`seed`" in got and "params.`flow_model.n_modes`" in got and merged["createdAt"] == first["createdAt"]
-    assert runs_url("http://h:5000/", "3") == \
-        "http://h:5000/#/experiments/3/runs?workflowType=machine_learning&viewStateShareKey=romexp-runs"
+    assert (
+        runs_url("http://h:5000/", "3")
+        == "http://h:5000/#/experiments/3/runs?workflowType=machine_learning&viewStateShareKey=romexp-runs"
+    )
 
 
 def test_tracker_sets_kind_view_and_description(tmp_path, store_template):

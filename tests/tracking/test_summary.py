@@ -6,8 +6,14 @@ from romexp.tracking.summary import aggregate, markdown_table
 
 
 def test_aggregate_mean_std_over_seeds():
-    df = pd.DataFrame({"planner.horizon_h": ["6", "6", "1.5"], "seed": ["0", "1", "0"],
-                       "d_f_km": [10.0, 14.0, 50.0], "twr50": [0.5, 0.7, 0.1]})
+    df = pd.DataFrame(
+        {
+            "planner.horizon_h": ["6", "6", "1.5"],
+            "seed": ["0", "1", "0"],
+            "d_f_km": [10.0, 14.0, 50.0],
+            "twr50": [0.5, 0.7, 0.1],
+        }
+    )
     agg = aggregate(df, ["planner.horizon_h"], metrics=("d_f_km", "twr50"))
     assert list(agg["planner.horizon_h"]) == [1.5, 6.0]  # numeric order, not string order
     row = agg[agg["planner.horizon_h"] == 6.0].iloc[0]
