@@ -155,7 +155,6 @@ def paper_sized_build(repeats: int) -> dict:
     written by the tests' synthetic ERA5 writer and read by ``ERA5Source``."""
     sys.path.insert(0, str(ROOT / "tests" / "data"))
     from era5_files import write_days
-
     from romexp.data.era5 import ERA5Source
 
     days = [str(np.datetime64("2023-01-01") + np.timedelta64(int(d), "D")) for d in np.arange(0, 72, 2)]
@@ -217,7 +216,7 @@ def component_times(data, model, scenario, n: int = 72, calls: int = 200) -> dic
     )
     E = np.column_stack([np.ones(n), model.forecast(a, scenario.dt, n - 1)])
     wd = []
-    with _single_thread_blas():
+    with single_thread_blas():
         for _ in range(calls):
             t0 = time.perf_counter()
             W.derivatives(P, E, 2)
@@ -531,9 +530,8 @@ def main(argv=None) -> None:
         )
     print(f"  EKF step                  {comp['ekf_step_ms']:8.3f} ms")
     print(f"  ROM forecast, {comp['forecast_n']} steps    {comp['forecast_ms']:8.3f} ms")
-    print(
-        f"  wind v, J, H at {comp['forecast_n']} stages {comp['wind_derivs_ms']:8.3f} ms   (WindInterpolant.derivatives)"
-    )
+    wind = f"  wind v, J, H at {comp['forecast_n']} stages {comp['wind_derivs_ms']:8.3f} ms"
+    print(f"{wind}   (WindInterpolant.derivatives)")
     print_dp_timing(dp_timing(model, scenario))
     if not a.no_overhead:
         from overhead import measure, print_overhead  # benchmarks/overhead.py: fresh romexp processes

@@ -7,8 +7,9 @@ Runs the ``romexp`` command in fresh processes on the default data (cached), a 1
 skill.enabled=false``), then with tracking, figures or forecast skill switched on alone, the
 single-run defaults (all three on); and one more job of a sweep (``-m seed=0,1,2,3`` minus
 ``-m seed=0``, over 3; the basic launcher runs the jobs in one process, so imports are paid once)
-with the defaults (tracking on, figures and skill off) and with figures and skill on. The process time (user + system CPU of the child, median over
-``--repeats``) is split into imports (``python -c 'import romexp.app, romexp.experiment'``),
+with the defaults (tracking on, figures and skill off) and with figures and skill on. The process
+time (user + system CPU of the child, median over ``--repeats``) is split into imports
+(``python -c 'import romexp.app, romexp.experiment'``),
 the closed loop (its own ``runtime_s``), and the extra time of each optional part (its variant
 minus the bare one). All variants log into one temporary store, initialized first, so MLflow's
 schema migrations are not counted. Timings are never asserted (a shared, noisy machine).

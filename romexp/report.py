@@ -71,8 +71,8 @@ def main(argv: list[str] | None = None) -> int:
         prog="romexp-report",
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="Table I: mean ± std (--stat sem: ± standard error) over the runs of each group (reads FINISHED runs only; KILLED and FAILED\n"
-        "runs are left out).\n"
+        epilog="Table I: mean ± std (--stat sem: ± standard error) over the runs of each group\n"
+        "(reads FINISHED runs only; KILLED and FAILED runs are left out).\n"
         "  d_f_km     distance to the target at the end (km)    twr50      fraction of states within 50 km\n"
         "  gamma_bar  mean cos(agent velocity, estimated wind)  u_rms_mps  RMS vertical speed command\n"
         "  runtime_s  wall time of the closed loop (RT)\n"

@@ -246,7 +246,7 @@ def test_paper_table_on_era5_composes(overrides):
 
     cfg = _compose(overrides)
     assert cfg.data._target_ == "romexp.data.era5.ERA5Source"
-    assert list(cfg.data.paths)[0] == "/data/era5/a.nc"
+    assert cfg.data.paths[0] == "/data/era5/a.nc"
     assert (cfg.scenario.duration_h, cfg.scenario.dt_min) == (24.0, 10.0)
     assert len(_jobs(cfg)) == 12
     build(cfg)  # constructs (the files are read only at load)

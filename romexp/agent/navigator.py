@@ -153,13 +153,13 @@ class Navigator:
 
     # ------------------------------------------------------------------ building
     @classmethod
-    def from_config(cls, overrides=(), config_dir=None, **kwargs) -> "Navigator":
+    def from_config(cls, overrides=(), config_dir=None, **kwargs) -> Navigator:
         """Compose romexp's Hydra configs (``romexp.agent.config``; Hydra is imported there only)."""
         from romexp.agent.config import navigator_from_config
 
         return navigator_from_config(cls, overrides, config_dir, **kwargs)
 
-    def fit(self, train: xr.Dataset | None = None) -> "Navigator":
+    def fit(self, train: xr.Dataset | None = None) -> Navigator:
         """Fit the flow model on ``train`` (contract layout), or on the config's data source's train span."""
         if train is None:
             if self.source is None:
@@ -189,7 +189,7 @@ class Navigator:
         actuator=None,
         t0: float = 0.0,
         t_end: float | None = None,
-    ) -> "Navigator":
+    ) -> Navigator:
         """Start an episode at time ``t0`` (s) that lasts to ``t_end`` (default t0 + one horizon).
 
         ``forecast``: the coming episode's forecast (``romexp.agent.forecast``: contract or ERA5

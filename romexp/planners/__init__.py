@@ -18,4 +18,4 @@ from romexp.planners.rti import RTIPlanner
 from romexp.planners.sqp import SQPPlanner
 from romexp.planners.wind import WindInterpolant
 
-__all__ = ["SQPPlanner", "RTIPlanner", "OraclePlanner", "HoldPlanner", "GreedyPlanner", "DPPlanner", "WindInterpolant"]
+__all__ = ["DPPlanner", "GreedyPlanner", "HoldPlanner", "OraclePlanner", "RTIPlanner", "SQPPlanner", "WindInterpolant"]

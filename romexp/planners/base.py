@@ -87,7 +87,7 @@ def resolve_initial(value, key: str = "initial"):
         from romexp.planners.dp import DPPlanner
 
         return DPPlanner()
-    if isinstance(value, dict) or hasattr(value, "_target_") and hasattr(value, "keys"):
+    if isinstance(value, dict) or (hasattr(value, "_target_") and hasattr(value, "keys")):
         from hydra.utils import instantiate
 
         if "_target_" not in value:

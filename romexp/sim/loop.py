@@ -53,9 +53,9 @@ from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
 from romexp.sim.domain import log_domain_exit
-from romexp.threads import single_thread_blas
 from romexp.sim.scenario import Scenario
 from romexp.sim.truth import TrueWind
+from romexp.threads import single_thread_blas
 
 
 @dataclass

@@ -19,8 +19,9 @@ import json
 import os
 import socket
 import time
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -120,7 +121,7 @@ class TrackingStoreError(ConnectionError):
 
 
 END_REASON_TAG = "romexp.end_reason"
-_OPEN: dict[int, "MLflowTracker"] = {}  # runs this process started and has not ended, oldest first
+_OPEN: dict[int, MLflowTracker] = {}  # runs this process started and has not ended, oldest first
 
 
 def end_open_runs(status: str, reason: str) -> list[str]:

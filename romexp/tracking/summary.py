@@ -11,9 +11,8 @@ metric names for a sweep's parent run (``twr50_mean/h_6``, ``twr50_sem/h_6``), a
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
-
 import re
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 import pandas as pd

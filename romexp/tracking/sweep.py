@@ -18,6 +18,7 @@ when any job failed.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from pathlib import Path
@@ -155,10 +156,8 @@ class SweepCallback(Callback):
             )
         except Exception as exc:  # e.g. an unreachable server: stop before any job is launched
             raise SystemExit(f"romexp: {exc}") from exc
-        try:
+        with contextlib.suppress(Exception):  # the UI view is a convenience; never stops a sweep
             tracker.add_view_columns(keys)
-        except Exception:  # the UI view is a convenience; never stops a sweep
-            pass
         env = {PARENT_ENV: run_id, KEYS_ENV: ",".join(keys)}
         os.environ.update(env)  # the basic launcher runs the jobs in this process
         _pass_env_to_jobs(config, env)  # any launcher, any process
@@ -177,10 +176,8 @@ class SweepCallback(Callback):
                 failed, n_jobs = self._summarize(config, tracker)
         except Exception as exc:
             if tracker is not None:
-                try:
+                with contextlib.suppress(Exception):
                     tracker.end("FAILED")
-                except Exception:
-                    pass
             raise SystemExit(f"romexp: the sweep's summary failed ({type(exc).__name__}: {exc})") from exc
         finally:
             for k in (PARENT_ENV, KEYS_ENV):

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import time
-from typing import Iterable
+from collections.abc import Iterable
 
 from romexp.tracking.summary import KEY_METRICS
 

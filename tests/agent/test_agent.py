@@ -13,23 +13,22 @@ from scipy.optimize import brentq
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))  # the forecast test case
 
-from forecast_case import forecast_dataset  # noqa: E402
-
-from conftest import small_grid  # noqa: E402
-from romexp.agent import Command, ForecastError, Navigator, NavigatorError  # noqa: E402
-from romexp.data.contract import FlowData  # noqa: E402
-from romexp.data.era5_geometry import R_EARTH, standard_atmosphere_altitude  # noqa: E402
-from romexp.estimators import EKFEstimator  # noqa: E402
-from romexp.planners.baselines import GreedyPlanner  # noqa: E402
-from romexp.planners.dp import DPPlanner  # noqa: E402
-from romexp.planners.sqp import SQPPlanner  # noqa: E402
-from romexp.rom.anchored import ForecastAnchored  # noqa: E402
-from romexp.rom.ar1 import DampedPersistence  # noqa: E402
-from romexp.rom.persistence import Persistence  # noqa: E402
-from romexp.sim import Scenario, run_closed_loop  # noqa: E402
-from romexp.sim.actuator import Symmetric  # noqa: E402
-from romexp.sim.loop import _rk4_agent  # noqa: E402
-from romexp.sim.truth import TrueWind  # noqa: E402
+from conftest import small_grid
+from forecast_case import forecast_dataset
+from romexp.agent import Command, ForecastError, Navigator, NavigatorError
+from romexp.data.contract import FlowData
+from romexp.data.era5_geometry import R_EARTH, standard_atmosphere_altitude
+from romexp.estimators import EKFEstimator
+from romexp.planners.baselines import GreedyPlanner
+from romexp.planners.dp import DPPlanner
+from romexp.planners.sqp import SQPPlanner
+from romexp.rom.anchored import ForecastAnchored
+from romexp.rom.ar1 import DampedPersistence
+from romexp.rom.persistence import Persistence
+from romexp.sim import Scenario, run_closed_loop
+from romexp.sim.actuator import Symmetric
+from romexp.sim.loop import _rk4_agent
+from romexp.sim.truth import TrueWind
 
 TESTS = Path(__file__).resolve().parents[1]
 
@@ -50,7 +49,7 @@ def _forecast_only(ds: xr.Dataset) -> xr.Dataset:
 
 def test_ten_line_external_loop(case):
     """The README's loop: an external simulator advecting a point in a truth Dataset with xarray."""
-    grid, train, truth, model = case
+    _grid, _train, truth, model = case
     nav = Navigator(model, EKFEstimator(), GreedyPlanner(horizon_h=1.0), dt_s=1200.0, noise_mps=0.3)
     nav.reset(_forecast_only(truth), station=(0.0, 0.0), alt_limits=(16e3, 29e3), t_end=4 * 3600.0)
     rng, p, dt, us = np.random.default_rng(0), np.array([-100e3, 50e3, 21e3]), 1200.0, []
@@ -185,7 +184,7 @@ def test_commands_equal_run_closed_loop(case, model_kind, planner, discrete):
 
 
 def test_km_and_hpa_give_the_same_commands(case):
-    grid, train, test, model = case
+    grid, _train, test, model = case
     sc = Scenario(
         duration_h=2.0,
         dt_min=20.0,
@@ -218,7 +217,7 @@ def test_km_and_hpa_give_the_same_commands(case):
 
 
 def test_regridded_and_era5_forecasts_give_the_same_commands(case):
-    grid, train, test, model = case
+    grid, _train, test, model = case
     sc = Scenario(
         duration_h=2.0,
         dt_min=20.0,
@@ -264,7 +263,7 @@ def test_regridded_and_era5_forecasts_give_the_same_commands(case):
 
 
 def test_bad_input_names_the_argument(case):
-    grid, train, test, model = case
+    grid, _train, test, model = case
     fc = _forecast_only(test)
 
     def nav(**kw):
@@ -299,7 +298,7 @@ def test_bad_input_names_the_argument(case):
 
 
 def test_from_config_builds_the_same_components(case):
-    grid, train, test, model = case
+    _grid, train, test, _model = case
     nav = Navigator.from_config(
         [
             "flow_model=forecast_pod",
@@ -333,7 +332,8 @@ from romexp.planners.baselines import GreedyPlanner
 from romexp.rom.anchored import ForecastAnchored
 from romexp.rom.ar1 import DampedPersistence
 g = small_grid(nx=5, ny=5, nz=4)
-nav = Navigator(ForecastAnchored(DampedPersistence(n_modes=2)), EKFEstimator(), GreedyPlanner(horizon_h=1.0), dt_s=1800.0)
+model = ForecastAnchored(DampedPersistence(n_modes=2))
+nav = Navigator(model, EKFEstimator(), GreedyPlanner(horizon_h=1.0), dt_s=1800.0)
 nav.fit(forecast_dataset(g, n=12, seed=1)).reset(forecast_dataset(g, n=6, seed=2))
 for k in range(3):
     nav.act(k * 1800.0, (0.0, 0.0, 20e3), (3.0, 1.0))

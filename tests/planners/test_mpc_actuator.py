@@ -18,7 +18,7 @@ from romexp.planners import DPPlanner, RTIPlanner, SQPPlanner
 from romexp.planners.costs import StationCost
 from romexp.rom.basis import ModalBasis
 from romexp.sim.actuator import RateTable, Symmetric
-from test_mpc import DT, N, Z_MAX, Z_MIN, coeffs, layer_u, two_layer_basis
+from test_mpc import DT, Z_MAX, Z_MIN, N, coeffs, layer_u, two_layer_basis
 
 CONF = Path(romexp.__file__).parent / "conf" / "planner"
 DP_START = {"_target_": "romexp.planners.dp.DPPlanner", "horizon_h": N * DT / 3600.0}

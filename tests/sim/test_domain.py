@@ -30,7 +30,6 @@ def test_fractions_past_each_face():
 def test_closed_loop_that_leaves_the_box_logs_it_once(tmp_path, caplog):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "data"))
     from era5_files import write_era5
-
     from romexp.data.era5 import ERA5Source
     from romexp.estimators.open_loop import OpenLoopEstimator
     from romexp.metrics import compute_metrics
@@ -45,7 +44,7 @@ def test_closed_loop_that_leaves_the_box_logs_it_once(tmp_path, caplog):
         res = run_closed_loop(data, model, OpenLoopEstimator(), HoldPlanner(horizon_h=1.0), sc)
     recs = [r for r in caplog.records if r.name == "romexp.sim.domain"]
     assert len(recs) == 1, [r.message for r in recs]
-    x, y = data.test["x"].values, data.test["y"].values
+    x = data.test["x"].values
     east = np.mean(res.x[:, 0] > x[-1])
     assert east > 0.2  # ~20 m/s westerly at 17 km: it leaves by the east face
     assert res.out_of_domain["east"] == pytest.approx(east)

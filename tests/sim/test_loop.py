@@ -152,7 +152,7 @@ def _three_component_case(grid):
 @pytest.mark.parametrize("agent_is_sensor, vertical, n_sensors", [(True, False, 4), (False, True, 4), (True, False, 0)])
 def test_tabulated_truth_equals_the_direct_reference(grid, agent_is_sensor, vertical, n_sensors):
     """The fast loop (tables per snapshot, RMSE from coefficients) reproduces the direct one."""
-    basis, model, ds = _three_component_case(grid)
+    _basis, model, ds = _three_component_case(grid)
     # dt = 20 min: sampling instants fall between the hourly snapshots and on them
     sc = Scenario(
         duration_h=5.0,
@@ -180,7 +180,7 @@ def test_tabulated_truth_equals_the_direct_reference(grid, agent_is_sensor, vert
 def test_field_rmse_from_coefficients_is_exact(grid):
     from romexp.sim.loop import _TabulatedTruth, horizontal_rmse
 
-    basis, model, ds = _three_component_case(grid)
+    basis, _model, ds = _three_component_case(grid)
     wind = TrueWind(ds, basis.components)
     tab = _TabulatedTruth(wind, basis, np.zeros((0, 3)), True)
     rng = np.random.default_rng(0)

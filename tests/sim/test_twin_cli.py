@@ -23,7 +23,7 @@ TWIN_TINY = [
 ]
 
 
-def test_twin_closed_loop_end_to_end(tmp_path, tiny_cache):  # noqa: F811
+def test_twin_closed_loop_end_to_end(tmp_path, tiny_cache):
     r = run_romexp(
         [*TWIN_TINY, "figures=true", "skill.max_lead_h=3", "tracking=none"], tmp_path, tiny_cache, tracked=False
     )

@@ -43,5 +43,5 @@ def test_run_logged_to_sqlite_and_failed_status(tmp_path):
 
 def test_unreachable_server_reported_at_start():
     tr = MLflowTracker(uri="http://127.0.0.1:9", experiment="t")
-    with pytest.raises(ConnectionError, match="tracking.uri"):
+    with pytest.raises(ConnectionError, match=r"tracking\.uri"):
         tr.start({})

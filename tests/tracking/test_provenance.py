@@ -95,6 +95,7 @@ def test_sweep_plot_draws_categories(tmp_path):
 
     df = pd.DataFrame({"romexp.planner": ["sqp", "rti", "sqp", "rti"], "d_f_km": [1.0, 2.0, 3.0, 4.0]})
     path, fig = plot_sweep(df, x="romexp.planner", metrics=("d_f_km",), path=tmp_path / "s.png", return_fig=True)
+    assert path.is_file()
     ax = fig.axes[0]
     assert [t.get_text() for t in ax.get_xticklabels()] == ["rti", "sqp"]
     line = ax.lines[0]

@@ -31,5 +31,5 @@ def test_aggregate_mean_std_over_seeds():
 
 def test_unknown_group_key_names_available_ones():
     df = pd.DataFrame({"planner.horizon_h": ["6"], "d_f_km": [1.0]})
-    with pytest.raises(KeyError, match="planner.horizon_h"):
+    with pytest.raises(KeyError, match=r"planner\.horizon_h"):
         aggregate(df, ["planner.horizon"])
