@@ -29,6 +29,7 @@ if TYPE_CHECKING:
 
     from romexp.data.contract import FlowData
     from romexp.rom.basis import ModalBasis
+    from romexp.rom.planning_basis import PlanningBasis
 
 
 @runtime_checkable
@@ -64,6 +65,16 @@ class FlowModel(Protocol):
 
     def forecast(self, a0: np.ndarray, dt: float, n: int) -> np.ndarray:
         """(n + 1, r): a0 and n steps of f_d."""
+
+
+class AnchoredFlowModel(FlowModel, Protocol):
+    """A forecast-anchored ``FlowModel`` (``anchored = True``; module docstring): its basis is the
+    forecast error's, and the planner plans on ``planning_basis(test)``."""
+
+    anchored: bool
+
+    def planning_basis(self, test: xr.Dataset) -> PlanningBasis:
+        """Forecast modes of ``test`` + the error modes (``romexp.rom.planning_basis``)."""
 
 
 @dataclass(frozen=True)

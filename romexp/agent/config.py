@@ -33,15 +33,14 @@ def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
         )
     if isinstance(overrides, str):
         raise ConfigError(f"overrides={overrides!r}: must be a list of 'key=value' strings")
-    outer = GlobalHydra.instance().is_initialized()
-    if outer:  # inside a Hydra app: compose in a fresh state, then give the app its own back
-        saved = GlobalHydra.instance().hydra
+    saved = GlobalHydra.instance().hydra  # not None (is_initialized) inside a Hydra app
+    if saved is not None:  # inside a Hydra app: compose in a fresh state, then give the app its own back
         GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
             cfg = compose("config", overrides=list(overrides))
     finally:
-        if outer:
+        if saved is not None:
             GlobalHydra.instance().initialize(saved)
     parts = {}
     for g in NEEDED:

@@ -20,6 +20,8 @@ line naming the argument ``forecast`` and what is missing.
 
 from __future__ import annotations
 
+from typing import NoReturn
+
 import numpy as np
 import xarray as xr
 
@@ -34,7 +36,7 @@ class ForecastError(ValueError):
     """The navigator's forecast is not usable; the message names the argument and the fix."""
 
 
-def _fail(what: str) -> None:
+def _fail(what: str) -> NoReturn:
     raise ForecastError(f"forecast: {what}")
 
 

@@ -149,7 +149,7 @@ class Navigator:
             )
         self.n_steps = int(round(n))
         self.source = None  # a data source (from_config): fit() without data loads its train span
-        self.origin_ = None  # (lat0, lon0) of the training data, when they are ERA5's
+        self.origin_: tuple[float, float] | None = None  # (lat0, lon0) of the training data, when they are ERA5's
 
     # ------------------------------------------------------------------ building
     @classmethod

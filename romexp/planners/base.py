@@ -41,6 +41,7 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -99,6 +100,15 @@ def resolve_initial(value, key: str = "initial"):
             "use null, dp or {_target_: romexp.planners.dp.DPPlanner, ...}"
         )
     return value
+
+
+class StartPlanner(Protocol):
+    """Role of the start planner (``initial``): set up on the MPC planner's context, sharing its
+    wind interpolant when given one, then asked for a plan like any planner."""
+
+    def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None: ...
+
+    def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult: ...
 
 
 @dataclass
@@ -164,6 +174,16 @@ class MPCBase:
         self.w_shape = check_float("w_shape", self.w_shape, 0.0, strict=False)
         self.initial = resolve_initial(self.initial, "initial")
 
+    # The fields' hints say what a config may give (``romexp.configcheck`` reads them);
+    # ``__post_init__`` resolves ``qp`` to a QPSolver and ``initial`` to a start planner or None.
+    @property
+    def _qp_solver(self) -> QPSolver:
+        return cast(QPSolver, self.qp)
+
+    @property
+    def _start_planner(self) -> StartPlanner | None:
+        return cast("StartPlanner | None", self.initial)
+
     @staticmethod
     def _check_hessian(key: str, value) -> str:
         if value not in HESSIANS:
@@ -207,20 +227,21 @@ class MPCBase:
             w_shape=self.w_shape,
             actuator=context.actuator,
         )
-        if self.initial is not None:  # shares the interpolant when it is the same spline
-            same = getattr(self.initial, "spline_degree", None) == self.spline_degree
-            self.initial.setup(context, self.wind if same else None)
+        start = self._start_planner
+        if start is not None:  # shares the interpolant when it is the same spline
+            same = getattr(start, "spline_degree", None) == self.spline_degree
+            start.setup(context, self.wind if same else None)
         self._call: tuple = (None, 0.0)  # (x0 m, t) of the current plan, for the start planner
         self.c = self.problem_.c
         # one QP solver per start: a hot-starting solver's previous working set is a good guess
         # only for the same start's next iteration (or next plan), not another start's
         self._qps: dict[str, QPSolver] = {}
-        self._qp_backup = None if getattr(self.qp, "plugin", None) == "daqp" else resolve_qp("daqp")
+        self._qp_backup: QPSolver | None = None if getattr(self.qp, "plugin", None) == "daqp" else resolve_qp("daqp")
         if self._qp_backup is not None:
             self._qp_backup.setup(N, self.c)
         self._prev: np.ndarray | None = None  # normalised u of the last plan
         self._fresh = True  # no successful plan since setup / reset / a failure
-        self.stats = {
+        self.stats: dict[str, Any] = {
             "plans": 0,
             "failures": 0,
             "multistart_runs": 0,
@@ -235,7 +256,7 @@ class MPCBase:
     def _qp_for(self, slot: str) -> QPSolver:
         qp = self._qps.get(slot)
         if qp is None:
-            qp = self._qps[slot] = copy.copy(self.qp)
+            qp = self._qps[slot] = copy.copy(self._qp_solver)
             qp.setup(self.N, self.c)
         return qp
 
@@ -249,10 +270,11 @@ class MPCBase:
     def _initial_start(self, x0n, A) -> dict[str, np.ndarray]:
         """{"initial": the start planner's plan in u / u_max, projected} (empty without one or
         when it fails)."""
-        if self.initial is None:
+        start = self._start_planner
+        if start is None:
             return {}
         x0, t = self._call
-        res = self.initial.plan(x0, t, A.T)
+        res = start.plan(x0, t, A.T)
         u = np.asarray(res.u, float)
         if not (res.success and u.shape == (self.N,) and np.all(np.isfinite(u))):
             self.stats["initial_failures"] += 1
@@ -265,7 +287,9 @@ class MPCBase:
         return self.problem_.feasible(np.concatenate([self._prev[1:], self._prev[-1:]]), z0)
 
     # ------------------------------------------------------------- SQP
-    def _qp_step(self, X, u, A, z0, hess, slot: str = "warm") -> tuple[np.ndarray | None, float, str, object]:
+    def _qp_step(
+        self, X, u, A, z0, hess, slot: str = "warm"
+    ) -> tuple[np.ndarray | None, float, str, np.ndarray | None]:
         P = self.problem_
         grad, H = P.gradient_hessian(X, u, A, hess)
         if not (np.all(np.isfinite(grad)) and np.all(np.isfinite(H))):

@@ -256,7 +256,7 @@ class CondensedProblem:
         level: float | None = None,
         clip_band: bool = True,
         pin: np.ndarray | None = None,
-    ):
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Forward projection: from z = z0, u~_i = clip(request_i, lo(z), hi(z)) with request_i the
         given u~_i or the rate (level - z) / c that reaches ``level`` this step, or, where
         ``pin``_i = -1 / +1, the bound lo(z) / hi(z) itself; then z_{i+1} is clipped into the
@@ -287,16 +287,17 @@ class CondensedProblem:
         if k:
             zout[:k] = z0 + c * np.cumsum(out[:k])
         act, zmin, Hz, um = self.actuator, self.z_min, self.Hz, self.u_max
+        assert act is not None  # the callers sweep only for a non-symmetric actuator
         for i in range(k, N):
             blo, bhi = act.bounds(zmin + Hz * z)
-            lo, hi = float(blo) / um, float(bhi) / um
+            lo_i, hi_i = float(blo) / um, float(bhi) / um
             ui = out[i] if level is None else (level - z) / c
             if pin is not None and pin[i]:
-                ui = hi if pin[i] > 0 else lo
-            ui = min(max(ui, lo), hi)
+                ui = hi_i if pin[i] > 0 else lo_i
+            ui = min(max(ui, lo_i), hi_i)
             if clip_band:
                 zi = min(max(z + c * ui, lb[i]), ub[i])
-                ui = min(max((zi - z) / c, lo), hi)
+                ui = min(max((zi - z) / c, lo_i), hi_i)
             out[i] = ui
             z = z + c * ui
             zout[i] = z

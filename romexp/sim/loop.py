@@ -43,6 +43,7 @@ from __future__ import annotations
 import time
 from bisect import bisect_right
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 import xarray as xr
@@ -51,7 +52,7 @@ from romexp import interrupts
 from romexp.data.contract import FlowData, require_forecast
 from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
-from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
+from romexp.interfaces import AnchoredFlowModel, Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
 from romexp.sim.domain import log_domain_exit
 from romexp.sim.scenario import Scenario
 from romexp.sim.truth import TrueWind
@@ -165,14 +166,14 @@ def decide(
     planner: Planner,
     actuator,
     pbasis,
-    obs: Observation | None,
+    obs: Observation,
     x: np.ndarray,
     t: float,
     dt: float,
     n: int,
     prev: PlanResult | None,
 ) -> Decision:
-    """Steps 2-5 of the loop (module docstring): estimate (``obs``; None or r = 0: no estimation),
+    """Steps 2-5 of the loop (module docstring): estimate (``obs``; r = 0: no estimation),
     compose the coefficients over the horizon, plan, fall back on failure, apply the actuator."""
     r = model.basis_.n_modes
     a_hat = estimator.step(obs) if r else np.zeros(0)
@@ -224,7 +225,8 @@ def anchoring(model: FlowModel, test: xr.Dataset):
     from romexp.rom.anchored import MISSING_FORECAST
 
     require_forecast(test, "test span", MISSING_FORECAST)
-    return TrueWind(test, model.basis_.components, forecast=True), model.planning_basis(test)
+    planning_basis = cast(AnchoredFlowModel, model).planning_basis(test)  # anchored: checked above
+    return TrueWind(test, model.basis_.components, forecast=True), planning_basis
 
 
 def run_closed_loop(
@@ -264,7 +266,7 @@ def run_closed_loop(
 
     x = np.empty((K + 1, 3))
     x[0] = scenario.start(grid)
-    rec = {k: [] for k in ("u", "vt", "vp", "rmse", "st", "ok", "ah", "at")}
+    rec: dict[str, list] = {k: [] for k in ("u", "vt", "vp", "rmse", "st", "ok", "ah", "at")}
     prev: PlanResult | None = None
     plans = []
     iterator = range(K)
@@ -275,6 +277,7 @@ def run_closed_loop(
     uses_truth = bool(getattr(estimator, "uses_truth", False))
     t_start = time.perf_counter()
     with single_thread_blas():
+        sim: _TabulatedTruth | _DirectTruth
         if truth == "tabulated":
             sim = _TabulatedTruth(wind, basis, sensors, scenario.agent_is_sensor, ref)
         elif truth == "direct":
@@ -467,7 +470,7 @@ class _TabulatedTruth:
         self.Bt = basis_table(basis)  # (G, nc, r + 1): [mean, mode 1..r] per component
         self.iu, self.iv = iu, iv
         self.iw = comps.index("w") if "w" in comps else None
-        self._last = None  # (x_k, basis values at x_k)
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # (x_k, basis values at x_k)
 
     def _bracket(self, t: float):
         return self.wind._bracket(t)

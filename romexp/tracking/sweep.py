@@ -34,6 +34,13 @@ PARENT_ENV = "ROMEXP_PARENT_RUN_ID"
 KEYS_ENV = "ROMEXP_SWEEP_KEYS"
 
 
+def _task_overrides(config: DictConfig) -> list[str]:
+    """The job's command-line overrides as given (``key=value``, interpolations unresolved)."""
+    task = OmegaConf.to_container(config.hydra.overrides.task, resolve=False)
+    assert isinstance(task, list)  # hydra.overrides.task is a list of strings
+    return [str(o) for o in task]
+
+
 def _swept_keys(config: DictConfig) -> list[str]:
     """Config keys the sweep varies: sweep overrides (``key=a,b``, ``range(..)``, ...) of the
     command line and of ``hydra.sweeper.params`` (a preset's grid); the command line wins."""
@@ -43,7 +50,7 @@ def _swept_keys(config: DictConfig) -> list[str]:
     params = OmegaConf.select(config, "hydra.sweeper.params", default=None)
     if params:
         lines += [f"{k}={v}" for k, v in params.items()]
-    lines += [str(o) for o in OmegaConf.to_container(config.hydra.overrides.task, resolve=False)]
+    lines += _task_overrides(config)
     swept: dict[str, bool] = {}
     try:
         parsed = OverridesParser.create().parse_overrides(lines)
@@ -145,7 +152,7 @@ class SweepCallback(Callback):
             )
         grid = OmegaConf.select(config, "hydra.sweeper.params", default=None)
         params = {
-            "sweep.overrides": " ".join(OmegaConf.to_container(config.hydra.overrides.task, resolve=False)),
+            "sweep.overrides": " ".join(_task_overrides(config)),
             "sweep.keys": ",".join(keys),
             "sweep.params": " ".join(f"{k}={v}" for k, v in (grid or {}).items()),
             "sweep.launcher": str(OmegaConf.select(config, "hydra.launcher._target_", default="?")),
@@ -220,10 +227,10 @@ class SweepCallback(Callback):
             keys = ["romexp.planner"] if "romexp.planner" in ok.columns else ["run_name"]
         short = short_keys([k.removeprefix("romexp.") for k in keys])
         short = {k: short[k.removeprefix("romexp.")] for k in keys}
-        overrides = " ".join(OmegaConf.to_container(config.hydra.overrides.task, resolve=False))
-        metrics = {"jobs": n_jobs, "jobs_failed": len(failed)}
-        with tempfile.TemporaryDirectory() as tmp:
-            tmp = Path(tmp)
+        overrides = " ".join(_task_overrides(config))
+        metrics: dict[str, float] = {"jobs": n_jobs, "jobs_failed": len(failed)}
+        with tempfile.TemporaryDirectory() as tmpdir:
+            tmp = Path(tmpdir)
             df.to_csv(tmp / "sweep_runs.csv", index=False)
             lines = [
                 f"# {tracker.run_name} ({tracker.experiment_})",
