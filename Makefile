@@ -1,4 +1,4 @@
-# Quick start: `make run` (set up, run the default experiment), `make test` (set up, check the
+# Quick start: `make run` (set up, run the default experiment), `make test` (set up, lint, check the
 # installed wheel, run the tests).
 PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV   ?= .venv
@@ -40,7 +40,7 @@ setup: $(STAMP)
 run: $(STAMP)
 	$(BIN)/romexp $(ARGS)
 
-test: $(STAMP) check-install
+test: $(STAMP) lint check-install
 	$(BIN)/python -m pytest -q $(ARGS)
 
 # ruff (lint rules and formatting) and mypy, configured in pyproject.toml; mypy's cache is .mypy_cache.
