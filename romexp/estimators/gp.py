@@ -11,7 +11,11 @@ mean ebar) it is the measured forecast error minus ebar. The GP keeps the points
 Prior. u and v deviations are independent zero-mean GPs (so far from all data the field is the
 basis mean: a = 0) with the separable squared-exponential kernel in (x, y, z, t)
     k((x, t), (x', t')) = s2 exp(-|x_h - x'_h|^2 / (2 l^2) - (z - z')^2 / (2 l_z^2) - (t - t')^2 / (2 tau^2)),
-l = ``length_scale_km``, l_z = ``length_scale_alt_km``, tau = ``time_scale_h``; s2 =
+l = ``length_scale_km``, l_z = ``length_scale_alt_km``, tau = ``time_scale_h``, each null =
+from the training error statistics: the squared-exponential scales fitted to the empirical
+correlograms of the forecast error of the training episodes (``model.error_scales_`` of an
+anchored model, ``romexp.rom.stationary.correlation_scales``; strato, episodes 0-9: about
+380 km, 0.34 km, 7 h: the levels, ~700 m apart, are nearly independent); s2 =
 ``signal_std_mps``^2 or, when null, the model's error statistics: the volume mean over the grid
 of Var(u) and Var(v) under the coefficient covariance (``coeff_cov_`` when the model has it,
 else diag of the POD energies), averaged over u and v, plus the unresolved variance of the
@@ -55,20 +59,22 @@ class GPCorrection:
 
     uses_truth = False
 
-    def __init__(self, length_scale_km: float = 300.0, length_scale_alt_km: float = 2.0,
-                 time_scale_h: float = 6.0, window_h: float = 6.0, max_points: int = 300,
+    def __init__(self, length_scale_km: float | None = 300.0, length_scale_alt_km: float | None = 2.0,
+                 time_scale_h: float | None = 6.0, window_h: float = 6.0, max_points: int = 300,
                  signal_std_mps: float | None = None):
         for name, val in (("length_scale_km", length_scale_km), ("length_scale_alt_km", length_scale_alt_km),
                           ("time_scale_h", time_scale_h), ("window_h", window_h)):
+            if val is None and name != "window_h":
+                continue
             if not (isinstance(val, numbers.Real) and np.isfinite(val) and val > 0):
                 raise ValueError(f"estimator.{name}={val!r}: must be a positive number")
         if isinstance(max_points, bool) or not isinstance(max_points, numbers.Integral) or max_points < 1:
             raise ValueError(f"estimator.max_points={max_points!r}: must be an integer >= 1")
         if signal_std_mps is not None and not (np.isfinite(signal_std_mps) and signal_std_mps > 0):
             raise ValueError(f"estimator.signal_std_mps={signal_std_mps!r}: must be > 0 or null (from the model)")
-        self.length_scale_km = float(length_scale_km)
-        self.length_scale_alt_km = float(length_scale_alt_km)
-        self.time_scale_h = float(time_scale_h)
+        self.length_scale_km = None if length_scale_km is None else float(length_scale_km)
+        self.length_scale_alt_km = None if length_scale_alt_km is None else float(length_scale_alt_km)
+        self.time_scale_h = None if time_scale_h is None else float(time_scale_h)
         self.window_h = float(window_h)
         self.max_points = int(max_points)
         self.signal_std_mps = signal_std_mps
@@ -78,7 +84,7 @@ class GPCorrection:
         """a0, P0 are not used: the GP's prior is the basis mean (a = 0) with covariance s2 k."""
         basis = model.basis_
         self.basis_ = basis
-        self.l_, self.lz_, self.tau_ = self.length_scale_km * KM, self.length_scale_alt_km * KM, self.time_scale_h * HOUR
+        self.l_, self.lz_, self.tau_ = gp_scales(self, model)
         self.window_s_ = self.window_h * HOUR
         comps = tuple(basis.components)
         W = basis.quadrature
@@ -161,6 +167,20 @@ class GPCorrection:
     @property
     def n_points_(self) -> int:
         return int(self.T_.size)
+
+
+def gp_scales(gp: GPCorrection, model) -> tuple[float, float, float]:
+    """(l, l_z, tau) in m, m, s: the configured ones, a null one from ``model.error_scales_``."""
+    given = (gp.length_scale_km, gp.length_scale_alt_km, gp.time_scale_h)
+    scales = getattr(model, "error_scales_", None)
+    if any(v is None for v in given) and not scales:
+        raise ValueError("estimator=gp: length_scale_km / length_scale_alt_km / time_scale_h = null take the "
+                         "training error's correlation scales, which this flow model does not provide "
+                         f"({type(model).__name__}: an anchored model with error modes on a uniform "
+                         "horizontal grid does); set the three scales")
+    keys = ("length_m", "length_alt_m", "time_s")
+    units = (KM, KM, HOUR)
+    return tuple(float(scales[k]) if v is None else v * u for v, k, u in zip(given, keys, units))
 
 
 def signal_variance(model) -> float:

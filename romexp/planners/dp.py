@@ -34,6 +34,7 @@ and branch-free (``axis_lut``): a binary search there made the sweep 3x slower.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -41,6 +42,7 @@ from numba import njit
 
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.planners.costs import COSTS, StationCost
+from romexp.planners.oracle import interpolate_coeffs, truth_modes
 from romexp.planners.wind import WindInterpolant
 from romexp.sim.actuator import Symmetric
 
@@ -169,13 +171,19 @@ class DPPlanner:
     ``w_shape`` (twr only), ``n_alt`` vertical levels, ``n_levels`` speeds of a continuous
     actuator (odd, >= 3; a discrete one has its 3 commands), ``refine`` and
     ``refine_radius_km`` (null = 2 R) of the horizontal grid around the target,
-    ``spline_degree`` of the wind interpolant.
+    ``spline_degree`` of the wind interpolant; ``wind``: "forecast" (the coefficients passed to
+    ``plan``) or "truth" (the DP ceiling, ``planner=dp_oracle``: the true wind of the test span,
+    ``PlanningContext.truth``, written exactly on its own POD modes as ``planner=oracle`` does,
+    ``romexp.planners.oracle.truth_modes``; the coefficients passed to ``plan`` are ignored).
     """
 
     def __init__(self, horizon_h: float = 6.0, cost: str = "quadratic", w_p: float = 1.0, w_u: float = 0.05,
                  w_terminal: float = 2.0, length_scale_km: float = 100.0, w_shape: float = 0.1, n_alt: int = 25,
                  n_levels: int = 5, refine: int = 1, refine_radius_km: float | None = None,
-                 spline_degree: int = 3) -> None:
+                 spline_degree: int = 3, wind: str = "forecast") -> None:
+        if wind not in ("forecast", "truth"):
+            raise ValueError(f"planner.wind={wind!r}: 'forecast' (the predicted wind) or 'truth' (the DP ceiling)")
+        self.wind_source = wind
         if not float(horizon_h) > 0:
             raise ValueError(f"planner.horizon_h={horizon_h!r}: must be > 0")
         if cost not in COSTS:
@@ -203,6 +211,10 @@ class DPPlanner:
 
     # ------------------------------------------------------------------ setup
     def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
+        if self.wind_source == "truth":
+            basis, self.truth_times_, self.truth_coeffs_ = truth_modes(context.truth)
+            context = dataclasses.replace(context, basis=basis)
+            wind = None
         self.context = context
         self.N = N = int(context.n_steps)
         self.dt = dt = float(context.dt)
@@ -283,6 +295,8 @@ class DPPlanner:
 
     def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
         t_start = time.perf_counter()
+        if self.wind_source == "truth":
+            coeffs = interpolate_coeffs(self.truth_times_, self.truth_coeffs_, t, self.dt, self.N)
         x0 = np.asarray(x0, float).reshape(3)
         try:
             C = self._coeffs(coeffs)

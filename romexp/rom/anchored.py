@@ -18,8 +18,18 @@ Statistics for the Kalman filters (after ``fit``):
     residual_cov(dt) (r, r) m2 s-2: covariance of the one-step residual a_{k+1} - f_d(a_k)
         over the training step dt_train inside segments, scaled by dt / dt_train (a random
         walk between samples) for another step dt (process noise Q).
-(Computed here by ``_coefficient_statistics``; to be replaced by
-``romexp.rom.statistics.coefficient_statistics`` once that module lands.)
+(Computed here by ``_coefficient_statistics``.) With an error model on STATIONARY modes
+(``error_model.modes = 'stationary'``, ``romexp.rom.stationary``: Karhunen-Loeve modes of the
+pooled stationary error covariance) both come from that covariance instead of the in-sample
+coefficients, which overstate a new episode's variance when the episodes are few:
+    coeff_cov_ = diag(lambda_i)                  (the KL eigenvalues: Phi^T W C W Phi),
+    residual_cov(dt) = diag(lambda_i (1 - exp(-2 dt / tau_i)))
+the exact one-step noise of the per-mode Ornstein-Uhlenbeck process a_i relaxing with tau_i
+and stationary variance lambda_i, so that P stays at lambda_i without measurements (a mode of
+tau_i = inf keeps the training residual's dt / dt_train scaling).
+``error_scales_`` (any model with error modes): the squared-exponential length, altitude and
+time scales and the rms of the training error (``romexp.rom.stationary.correlation_scales``),
+from which the GP correction takes its hyperparameters.
 """
 
 from __future__ import annotations
@@ -36,6 +46,7 @@ from romexp.rom.basis import ModalBasis
 from romexp.rom.dmd import sampling_step, snapshot_pairs
 from romexp.rom.planning_basis import PlanningBasis, build_planning_basis
 from romexp.rom.pod import dataset_component_weights
+from romexp.rom.stationary import correlation_scales, estimate_covariance
 
 MISSING_FORECAST = ("an anchored flow model (flow_model=forecast*) needs a forecast paired with the truth: "
                     "set data.forecast=true (navier_stokes) or data.forecast_paths (era5), or choose a "
@@ -97,11 +108,30 @@ class ForecastAnchored:
         self.train_dt_ = sampling_step(t, segs) if any(s.stop - s.start >= 2 for s in segs) else float("nan")
         self.train_coeffs_ = coeffs
         self.coeff_cov_, self._residual_cov = _coefficient_statistics(self, coeffs, segs, self.train_dt_)
+        self.stationary_ = getattr(self.error_model, "error_covariance_", None) is not None
+        if self.stationary_:
+            self.coeff_cov_ = np.diag(np.asarray(self.basis_.energies, float))
+        self.error_scales_ = None
+        if self.basis_.n_modes:
+            try:
+                cov = self.error_model.error_covariance_ if self.stationary_ else estimate_covariance(
+                    stack_velocity(err, self.basis_.components) - self.basis_.mean, self.basis_.grid, segs, t)
+                self.error_scales_ = correlation_scales(cov, self.basis_.grid, len(self.basis_.components))
+            except (ValueError, RuntimeError):   # a non-uniform grid, a correlogram the fit cannot follow
+                self.error_scales_ = None
         return self
 
     def residual_cov(self, dt: float) -> np.ndarray:
-        """Process noise over ``dt`` (s): the training one-step residual covariance times dt / dt_train."""
-        return self._residual_cov * (float(dt) / self.train_dt_)
+        """Process noise over ``dt`` (s): the training one-step residual covariance times dt / dt_train,
+        or with stationary modes the Ornstein-Uhlenbeck noise (module docstring)."""
+        Q = self._residual_cov * (float(dt) / self.train_dt_)
+        if not getattr(self, "stationary_", False):
+            return Q
+        tau = np.asarray(self.error_model.tau_, float)
+        lam = np.asarray(self.basis_.energies, float)
+        fin = np.isfinite(tau)
+        q = np.where(fin, lam * (1.0 - np.exp(-2.0 * float(dt) / np.where(fin, tau, 1.0))), np.diag(Q))
+        return np.diag(q)
 
     def planning_basis(self, test: xr.Dataset) -> PlanningBasis:
         """Forecast modes of ``test`` + the error modes (``romexp.rom.planning_basis``)."""

@@ -26,11 +26,15 @@ from romexp.conventions import HOUR
 from romexp.rom.dmd import sampling_step, snapshot_pairs
 from romexp.rom.opinf import check_integration, check_truncation, projected_training_data
 from romexp.rom.quadratic import QuadraticROM
+from romexp.rom.stationary import stationary_training_data
+
+MODES = ("pod", "stationary")
 
 
 def fit_ar1(a: np.ndarray, dt: float, segs: Sequence[slice] | None = None, tau_min_s: float = 0.0,
-            tau_max_s: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
-    """(tau (r,) s, m (r,) m/s) of the per-mode AR(1) fit (module docstring) to ``a`` (n, r)."""
+            tau_max_s: float = math.inf, zero_mean: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(tau (r,) s, m (r,) m/s) of the per-mode AR(1) fit (module docstring) to ``a`` (n, r);
+    ``zero_mean``: c = 0 (m = 0), phi = sum x y / sum x^2 (coefficients of an anomaly)."""
     X, Y = snapshot_pairs(a, segs)
     if X.shape[0] < 2:
         raise ValueError(f"AR(1) fit needs at least 2 snapshot pairs inside segments, got {X.shape[0]}")
@@ -40,7 +44,10 @@ def fit_ar1(a: np.ndarray, dt: float, segs: Sequence[slice] | None = None, tau_m
     tau, m = np.empty(r), np.zeros(r)
     for i in range(r):
         A = np.column_stack([X[:, i], np.ones(X.shape[0])])
-        (phi, c), *_ = np.linalg.lstsq(A, Y[:, i], rcond=None)
+        if zero_mean:
+            phi = float(X[:, i] @ Y[:, i]) / float(X[:, i] @ X[:, i]) if np.any(X[:, i]) else 1.0
+        else:
+            (phi, c), *_ = np.linalg.lstsq(A, Y[:, i], rcond=None)
         mean_x = float(X[:, i].mean())
         if not np.isfinite(phi):
             phi, c = 1.0, 0.0
@@ -49,7 +56,7 @@ def fit_ar1(a: np.ndarray, dt: float, segs: Sequence[slice] | None = None, tau_m
             tau[i], m[i] = math.inf, 0.0
             continue
         # refit the intercept for the clipped slope: c = mean(y) - phi mean(x)
-        c = float(Y[:, i].mean() - phi * mean_x)
+        c = 0.0 if zero_mean else float(Y[:, i].mean() - phi * mean_x)
         tau[i] = -dt / math.log(phi) if phi > 0 else 0.0
         m[i] = c / (1.0 - phi)
     return tau, m
@@ -58,15 +65,23 @@ def fit_ar1(a: np.ndarray, dt: float, segs: Sequence[slice] | None = None, tau_m
 class DampedPersistence(QuadraticROM):
     """POD basis of the training snapshots, each coefficient relaxing to its mean (AR(1)).
 
-    n_modes, energy: POD truncation. tau_min_h, tau_max_h: bounds on the fitted relaxation
+    n_modes, energy: truncation. modes: 'pod' (POD of the training snapshots) or 'stationary'
+    (Karhunen-Loeve modes of their horizontally stationary covariance, ``romexp.rom.stationary``:
+    for a forecast error seen in few independent episodes; the coefficients are then anomalies
+    about the shrunk mean and relax to 0, m = 0). tau_min_h, tau_max_h: bounds on the fitted relaxation
     times (h); tau_min_h also keeps the RK4 substeps stable (needs max_substep_s / tau <= 2.7).
     After ``fit``: ``basis_``, ``b_``, ``L_``, ``Q_`` (= 0), ``tau_`` (s, inf = persistence),
-    ``m_`` (m/s), ``train_coeffs_``.
+    ``m_`` (m/s), ``train_coeffs_``, ``error_covariance_`` (stationary modes: the
+    ``StationaryCovariance``, else None).
     """
 
     def __init__(self, n_modes: int | None = 10, energy: float | None = None, tau_min_h: float = 0.5,
-                 tau_max_h: float = math.inf, max_substep_s: float = 600.0, bound_factor: float = 3.0):
+                 tau_max_h: float = math.inf, max_substep_s: float = 600.0, bound_factor: float = 3.0,
+                 modes: str = "pod"):
         check_truncation(n_modes, energy)
+        if modes not in MODES:
+            raise ValueError(f"flow_model.modes={modes!r}: one of {', '.join(MODES)}")
+        self.modes = modes
         self.n_modes_requested, self.energy = n_modes, energy
         self.max_substep_s, self.bound_factor = check_integration(max_substep_s, bound_factor)
         for name, v in (("tau_min_h", tau_min_h), ("tau_max_h", tau_max_h)):
@@ -80,9 +95,15 @@ class DampedPersistence(QuadraticROM):
         self.tau_min_h, self.tau_max_h = float(tau_min_h), float(tau_max_h)
 
     def fit(self, train: xr.Dataset) -> "DampedPersistence":
-        self.basis_, coeffs, t, segs = projected_training_data(train, self.n_modes_requested, self.energy)
+        if self.modes == "stationary":
+            self.basis_, coeffs, t, segs, self.error_covariance_ = stationary_training_data(
+                train, self.n_modes_requested, self.energy)
+        else:
+            self.basis_, coeffs, t, segs = projected_training_data(train, self.n_modes_requested, self.energy)
+            self.error_covariance_ = None
         dt = sampling_step(t, segs)
-        self.tau_, self.m_ = fit_ar1(coeffs, dt, segs, self.tau_min_h * HOUR, self.tau_max_h * HOUR)
+        self.tau_, self.m_ = fit_ar1(coeffs, dt, segs, self.tau_min_h * HOUR, self.tau_max_h * HOUR,
+                                     zero_mean=self.modes == "stationary")
         rate = np.where(np.isfinite(self.tau_), 1.0 / np.where(np.isfinite(self.tau_), self.tau_, 1.0), 0.0)
         r = self.basis_.n_modes
         self.b_ = rate * self.m_

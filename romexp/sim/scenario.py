@@ -8,7 +8,10 @@ hx and hy the data's horizontal half-widths (so it scales with the box). ``advec
 changes z). ``sensors_km``: explicit fixed sensor positions [[x, y, alt], ...] in km;
 when ``None``, ``n_sensors`` are laid out deterministically: one at the domain centre and
 the rest on a ring at half the horizontal half-extent, altitudes evenly spread over the bounds.
-``actuator`` (``romexp.sim.actuator``): what vertical speeds the agent can apply; ``None``
+``start_random_km``: when set, the start is drawn uniformly in the disc of that radius (km)
+around the target (r = R sqrt(U1), theta = 2 pi U2) from ``start_seed`` (its own random stream,
+so the same seed gives the same start for every planner and estimator); ``start_km`` must then
+be null. ``actuator`` (``romexp.sim.actuator``): what vertical speeds the agent can apply; ``None``
 means ``Symmetric(u_max_mps)``, the paper's |u| <= u_max. A symmetric actuator must agree with
 ``u_max_mps`` (the yaml interpolates it); with any other actuator ``u_max_mps`` is unused and
 ``u_max`` (the planners' normaliser of u, and the metrics') is the actuator's largest speed.
@@ -41,6 +44,8 @@ class Scenario:
     u_max_mps: float = 1.0
     start_km: tuple[float, float] | None = None
     start_alt_km: float = 22.0
+    start_random_km: float | None = None
+    start_seed: int = 0
     target_km: tuple[float, float] = (0.0, 0.0)
     alt_min_km: float | None = None
     alt_max_km: float | None = None
@@ -66,6 +71,14 @@ class Scenario:
         need(isinstance(self.substeps, int) and self.substeps >= 1, "substeps", "must be an integer >= 1")
         need(self.start_km is None or len(self.start_km) == 2, "start_km", "must be [x_km, y_km] or None")
         need(len(self.target_km) == 2, "target_km", "must be [x_km, y_km]")
+        if self.start_random_km is not None:
+            v = self.start_random_km
+            need(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v >= 0,
+                 "start_random_km", "must be a radius >= 0 (km) or null")
+            need(self.start_km is None, "start_km", "must be null when scenario.start_random_km is set "
+                 "(the start is drawn around the target)")
+        need(isinstance(self.start_seed, (int, np.integer)) and not isinstance(self.start_seed, bool),
+             "start_seed", "must be an integer")
         steps = self.duration_h * 60.0 / self.dt_min
         need(abs(steps - round(steps)) < 1e-6 and round(steps) >= 1, "duration_h",
              f"must be a whole multiple of dt_min={self.dt_min} min")
@@ -119,12 +132,22 @@ class Scenario:
 
     def start(self, grid: Grid) -> np.ndarray:
         """Start position (x, y, z) in m; ``start_km=None`` means (-0.3 hx, +0.2 hy) from the domain
-        centre, hx and hy the grid's horizontal half-widths ((-150, 100) km on a +-500 km box)."""
+        centre, hx and hy the grid's horizontal half-widths ((-150, 100) km on a +-500 km box);
+        with ``start_random_km`` a seeded uniform draw in that disc around the target."""
+        if self.start_random_km is not None:
+            dx, dy = self.random_offset_km()
+            return np.array([(self.target_km[0] + dx) * KM, (self.target_km[1] + dy) * KM, self.start_alt_km * KM])
         if self.start_km is None:
             cx, cy = (grid.x[0] + grid.x[-1]) / 2, (grid.y[0] + grid.y[-1]) / 2
             hx, hy = (grid.x[-1] - grid.x[0]) / 2, (grid.y[-1] - grid.y[0]) / 2
             return np.array([cx - 0.3 * hx, cy + 0.2 * hy, self.start_alt_km * KM])
         return np.array([self.start_km[0] * KM, self.start_km[1] * KM, self.start_alt_km * KM])
+
+    def random_offset_km(self) -> tuple[float, float]:
+        """(dx, dy) km of the seeded start offset: uniform in the disc of radius start_random_km."""
+        u1, u2 = np.random.default_rng([int(self.start_seed), 0x5747A7]).random(2)
+        r = float(self.start_random_km) * np.sqrt(u1)
+        return r * np.cos(2 * np.pi * u2), r * np.sin(2 * np.pi * u2)
 
     def target(self) -> np.ndarray:
         return np.array([self.target_km[0] * KM, self.target_km[1] * KM])

@@ -14,3 +14,4 @@ n_levels: 5            # speeds of a continuous actuator per step (odd: down .. 
 refine: 1              # horizontal nodes: the basis grid; k > 1 splits cells near the target into k
 refine_radius_km: null # ... within this distance of the target (null = 2 radius_km)
 spline_degree: 3       # the wind interpolant (as the other planners)
+wind: forecast         # forecast: the predicted wind | truth: the true wind of the test span (planner=dp_oracle)

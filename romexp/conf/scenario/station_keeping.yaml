@@ -11,6 +11,8 @@ u_max_mps: 1.0              # the symmetric actuator's bound (unused by a rate t
 start_km: null              # [x_km, y_km] east/north of the domain centre; null = (-0.3 hx, +0.2 hy)
                             # with hx, hy the data's half-widths: (-150, 100) km on the built-in +-500 km box
 start_alt_km: 22.0
+start_random_km: null       # a radius (km): start drawn uniformly in that disc around the target (start_km null)
+start_seed: 0               # ... from this seed (+experiment=strato_48h: the run's seed)
 target_km: [0.0, 0.0]
 alt_min_km: null            # null = the data's altitude range
 alt_max_km: null

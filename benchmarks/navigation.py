@@ -1,0 +1,165 @@
+"""Navigation benchmark on the strato set (+experiment=strato_48h): planner x estimator matrix.
+
+Runs each configuration once per episode with the ``romexp`` console script (tracking=none, one
+run directory each, ``--jobs`` at a time), reads the runs' metrics.json / trajectory.nc and prints
+markdown tables of mean +- standard error over the episodes (SEM = sample std / sqrt(n)).
+
+    python benchmarks/navigation.py                      # the final matrix, test episodes 10-19
+    python benchmarks/navigation.py --validate           # leave-one-episode-out on episodes 0-9
+    python benchmarks/navigation.py --only dp_ekf,sqp_ekf --out benchmarks/results/strato_48h.md
+
+Episode k runs with seed k (its start offset and sensor noise), the same for every configuration.
+--validate: fold k trains on episodes {0..9} minus k and tests on k (never on 10-19); the
+validation configurations are VALIDATION below. Runs whose metrics.json exists are reused
+(``--fresh`` to rerun). Needs the strato data: $ROMEXP_STRATO_DIR or ../shared/data/strato.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+TEST_EPISODES = list(range(10, 20))
+TRAIN_EPISODES = list(range(10))
+
+FC = ["flow_model=forecast"]
+EKF = []                                   # the preset's: forecast_pod_stationary + ekf
+GP = ["estimator=gp"]
+ORC = ["estimator=oracle"]
+OLD = ["flow_model=forecast_pod"]          # sample-POD error modes (before the fix)
+SQP = ["planner=sqp", "planner.horizon_h=6"]
+DP = []                                    # the preset's dp settings
+MATRIX = {
+    "hold": ["planner=hold"],
+    "greedy": ["planner=greedy"],
+    "sqp_forecast": SQP + FC, "sqp_ekf": SQP + EKF, "sqp_gp": SQP + GP, "sqp_oracle_est": SQP + ORC,
+    "dp_forecast": DP + FC, "dp_ekf": DP + EKF, "dp_gp": DP + GP, "dp_oracle_est": DP + ORC,
+    "oracle_sqp": ["planner=oracle"], "oracle_dp": ["planner=dp_oracle"],
+}
+HOLD = ["planner=hold"]                    # estimation only: cheap runs along a held-altitude path
+VALIDATION = {
+    "hold_forecast": HOLD + FC, "hold_podekf": HOLD + OLD,
+    "hold_ekf30": HOLD + ["flow_model.error_model.n_modes=30"], "hold_ekf60": HOLD,
+    "hold_ekf120": HOLD + ["flow_model.error_model.n_modes=120"], "hold_gp": HOLD + GP,
+    "dp6q_forecast": ["planner.horizon_h=6", "planner.cost=quadratic"] + FC,
+    "dp6q_podekf": ["planner.horizon_h=6", "planner.cost=quadratic"] + OLD,
+    "dp6q_ekf": ["planner.horizon_h=6", "planner.cost=quadratic"],
+    "dp6q_gp": ["planner.horizon_h=6", "planner.cost=quadratic"] + GP,
+    "dp12t_ekf": ["planner.horizon_h=12", "planner.cost=twr"],
+    "dp24t_ekf": ["planner.horizon_h=24", "planner.cost=twr"],
+    "sqp6_ekf": SQP,
+}
+SUMMARY = [("twr50", "TWR50", 3), ("mean_dist_km", "mean dist (km)", 1), ("climb_h", "climb (h)", 1),
+           ("sink_h", "sink (h)", 1)]
+ESTIMATION = [("field_rmse_mps", "field RMSE (m/s)", 3), ("path_wind_rmse_mps", "path wind RMSE (m/s)", 3)]
+
+
+def run_one(name: str, overrides: list[str], episode: int, train: list[int], out: Path, fresh: bool) -> Path:
+    run_dir = out / name / f"ep{episode:02d}"
+    if (run_dir / "metrics.json").exists() and not fresh:
+        return run_dir
+    exe = Path(sys.executable).with_name("romexp")
+    cmd = [str(exe) if exe.exists() else "romexp", "+experiment=strato_48h", f"data.test_episode={episode}",
+           f"data.train_episodes=[{','.join(map(str, train))}]", f"seed={episode}", "tracking=none",
+           f"hydra.run.dir={run_dir}", *overrides]
+    env = dict(os.environ)
+    env.setdefault("ROMEXP_STRATO_DIR", str((ROOT / ".." / "shared" / "data" / "strato").resolve()))
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{name} episode {episode} failed:\n{' '.join(cmd)}\n{proc.stderr[-3000:]}")
+    return run_dir
+
+
+def mean_sem(x) -> tuple[float, float]:
+    x = np.asarray(x, float)
+    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else float("nan")
+
+
+def table(rows: dict[str, list[dict]], cols) -> str:
+    head = "| config | n | " + " | ".join(c[1] for c in cols) + " |"
+    lines = [head, "|" + "---|" * (len(cols) + 2)]
+    for name, ms in rows.items():
+        cells = []
+        for key, _, nd in cols:
+            m, s = mean_sem([r[key] for r in ms])
+            cells.append(f"{m:.{nd}f} ± {s:.{nd}f}")
+        lines.append(f"| {name} | {len(ms)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def rmse_time_table(dirs: dict[str, list[Path]], bin_h: float = 1.0, every: int = 4) -> str:
+    """Field RMSE per hourly bin, mean over episodes (every ``every``-th bin shown)."""
+    import xarray as xr
+
+    from romexp.metrics.estimation import rmse_vs_time
+
+    curves = {}
+    for name, ds in dirs.items():
+        per = []
+        for d in ds:
+            with xr.open_dataset(d / "trajectory.nc") as tr:
+                res = SimpleNamespace(t=tr["t_state"].values, u=tr["u_z"].values, field_rmse=tr["field_rmse"].values,
+                                      v_pred=np.column_stack([tr["wind_pred_u"].values, tr["wind_pred_v"].values]),
+                                      v_true=np.column_stack([tr["wind_true_u"].values, tr["wind_true_v"].values]))
+            per.append(rmse_vs_time(res, bin_h)["field_rmse_mps"].to_numpy())
+        n = min(p.size for p in per)
+        curves[name] = np.mean([p[:n] for p in per], axis=0)
+    n = min(c.size for c in curves.values())
+    hours = list(range(0, n, every))
+    lines = ["| t (h) | " + " | ".join(curves) + " |", "|" + "---|" * (len(curves) + 1)]
+    for h in hours:
+        lines.append(f"| {h * bin_h:g} | " + " | ".join(f"{c[h]:.3f}" for c in curves.values()) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--validate", action="store_true", help="leave-one-episode-out on episodes 0-9")
+    ap.add_argument("--folds", default=None, help="validation folds (held-out training episodes), e.g. 0,2,4")
+    ap.add_argument("--only", default=None, help="comma-separated configuration names")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--runs", default=str(ROOT / "outputs" / "bench" / "navigation"))
+    ap.add_argument("--fresh", action="store_true")
+    ap.add_argument("--out", default=None, help="also write the tables to this markdown file")
+    args = ap.parse_args(argv)
+    configs = VALIDATION if args.validate else MATRIX
+    if args.only:
+        configs = {k: configs[k] for k in args.only.split(",")}
+    if args.validate:
+        folds = [int(f) for f in args.folds.split(",")] if args.folds else TRAIN_EPISODES
+        jobs = [(n, o, k, [e for e in TRAIN_EPISODES if e != k]) for n, o in configs.items() for k in folds]
+        out = Path(args.runs) / "validation"
+    else:
+        jobs = [(n, o, k, TRAIN_EPISODES) for n, o in configs.items() for k in TEST_EPISODES]
+        out = Path(args.runs) / "test"
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        futs = {pool.submit(run_one, n, o, k, tr, out, args.fresh): (n, k) for n, o, k, tr in jobs}
+        dirs: dict[str, list[Path]] = {n: [] for n in configs}
+        for f, (n, k) in futs.items():
+            dirs[n].append(f.result())
+    rows = {n: [json.loads((d / "metrics.json").read_text()) for d in ds] for n, ds in dirs.items()}
+    eps = "validation folds " + ",".join(map(str, folds)) if args.validate else "test episodes 10-19"
+    text = [f"## Navigation ({eps}; mean ± SEM over episodes)", "", table(rows, SUMMARY), "",
+            "## Estimation", "", table(rows, ESTIMATION)]
+    est = {k: v for k, v in dirs.items() if k.startswith("dp_") and k != "dp_oracle"} or \
+        {k: v for k, v in dirs.items() if "forecast" in k or "ekf" in k or "gp" in k}
+    if est:
+        text += ["", "## Field RMSE vs time (m/s, hourly bins, mean over episodes)", "", rmse_time_table(est)]
+    out_text = "\n".join(text)
+    print(out_text)
+    if args.out:
+        Path(args.out).write_text(out_text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
