@@ -38,12 +38,11 @@ ORC = ["estimator=oracle"]
 OLD = ["flow_model=forecast_pod"]          # sample-POD error modes (before the fix)
 SQP = ["planner=sqp", "planner.horizon_h=6"]
 DP = []                                    # the preset's dp settings
-MATRIX = {
-    "hold": ["planner=hold"],
-    "greedy": ["planner=greedy"],
-    "sqp_forecast": SQP + FC, "sqp_ekf": SQP + EKF, "sqp_gp": SQP + GP, "sqp_oracle_est": SQP + ORC,
-    "dp_forecast": DP + FC, "dp_ekf": DP + EKF, "dp_gp": DP + GP, "dp_oracle_est": DP + ORC,
-    "oracle_sqp": ["planner=oracle"], "oracle_dp": ["planner=dp_oracle"],
+MATRIX = {   # in run order: sqp and the baselines first, then dp, the estimation ceilings, the planning ceilings
+    "sqp_ekf": SQP + EKF, "sqp_forecast": SQP + FC, "hold": ["planner=hold"], "greedy": ["planner=greedy"],
+    "dp_ekf": DP + EKF, "dp_forecast": DP + FC, "dp_gp": DP + GP, "sqp_gp": SQP + GP,
+    "dp_oracle_est": DP + ORC, "sqp_oracle_est": SQP + ORC,
+    "oracle_dp": ["planner=dp_oracle"], "oracle_sqp": ["planner=oracle"],
 }
 HOLD = ["planner=hold"]                    # estimation only: cheap runs along a held-altitude path
 VALIDATION = {

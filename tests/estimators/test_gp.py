@@ -125,3 +125,12 @@ def test_signal_variance_from_the_model_statistics():
 def test_bad_parameters_fail_in_the_constructor(kw, key):
     with pytest.raises(ValueError, match=f"estimator.{key}="):
         GPCorrection(**kw)
+
+
+def test_null_scales_come_from_the_models_training_error_statistics():
+    model = _model()
+    model.error_scales_ = {"length_m": 210e3, "length_alt_m": 800.0, "time_s": 5 * 3600.0, "std_mps": 1.0}
+    gp = _reset(GPCorrection(length_scale_km=None, length_scale_alt_km=None, time_scale_h=2.0), model)
+    assert (gp.l_, gp.lz_, gp.tau_) == (210e3, 800.0, 2 * 3600.0)     # a given scale wins
+    with pytest.raises(ValueError, match="length_scale_km"):
+        _reset(GPCorrection(length_scale_km=None), _model())           # no statistics: one clear error
