@@ -16,7 +16,7 @@ defaults:
   - override /data: strato
   - override /flow_model: forecast_pod_stationary
   - override /estimator: ekf
-  - override /planner: dp
+  - override /planner: dp12_twr
   - override /scenario/actuator: rate_table
 
 data:
