@@ -57,6 +57,11 @@ VALIDATION = {
     "dp24t_ekf": ["planner.horizon_h=24", "planner.cost=twr"],
     "sqp6_ekf": SQP,
 }
+PAIRS = [("sqp_ekf", "sqp_forecast"), ("dp_ekf", "dp_forecast"), ("sqp_gp", "sqp_forecast"), ("dp_gp", "dp_forecast"),
+         ("dp_ekf", "sqp_ekf"), ("dp_forecast", "sqp_forecast"), ("dp_oracle_est", "sqp_oracle_est"),
+         ("oracle_dp", "oracle_sqp"),
+         ("hold_ekf60", "hold_forecast"), ("hold_ekf120", "hold_forecast"), ("hold_gp", "hold_forecast"),
+         ("hold_podekf", "hold_forecast"), ("dp12t_ekf", "dp6q_ekf"), ("dp12t_ekf", "sqp6_ekf")]
 SUMMARY = [("twr50", "TWR50", 3), ("mean_dist_km", "mean dist (km)", 1), ("climb_h", "climb (h)", 1),
            ("sink_h", "sink (h)", 1)]
 ESTIMATION = [("field_rmse_mps", "field RMSE (m/s)", 3), ("path_wind_rmse_mps", "path wind RMSE (m/s)", 3)]
@@ -92,6 +97,24 @@ def table(rows: dict[str, list[dict]], cols) -> str:
             m, s = mean_sem([r[key] for r in ms])
             cells.append(f"{m:.{nd}f} ± {s:.{nd}f}")
         lines.append(f"| {name} | {len(ms)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def paired_table(rows: dict[str, list[dict]], episodes: dict[str, list[int]]) -> str:
+    """Per-episode differences a - b (same episode, same seed), mean +- SEM, for the PAIRS present."""
+    keys = [("twr50", "TWR50", 3), ("field_rmse_mps", "field RMSE", 3), ("path_wind_rmse_mps", "path RMSE", 3)]
+    lines = ["| a - b | n | " + " | ".join(k[1] for k in keys) + " |", "|" + "---|" * (len(keys) + 2)]
+    for a, b in PAIRS:
+        if a not in rows or b not in rows:
+            continue
+        common = sorted(set(episodes[a]) & set(episodes[b]))
+        ra = {e: m for e, m in zip(episodes[a], rows[a])}
+        rb = {e: m for e, m in zip(episodes[b], rows[b])}
+        cells = []
+        for key, _, nd in keys:
+            m, s = mean_sem([ra[e][key] - rb[e][key] for e in common])
+            cells.append(f"{m:+.{nd}f} ± {s:.{nd}f}")
+        lines.append(f"| {a} - {b} | {len(common)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -146,11 +169,13 @@ def main(argv=None) -> int:
         for f, (n, k) in futs.items():
             dirs[n].append(f.result())
     rows = {n: [json.loads((d / "metrics.json").read_text()) for d in ds] for n, ds in dirs.items()}
+    episodes = {n: [int(d.name[2:]) for d in ds] for n, ds in dirs.items()}
     eps = "validation folds " + ",".join(map(str, folds)) if args.validate else "test episodes 10-19"
     text = [f"## Navigation ({eps}; mean ± SEM over episodes)", "", table(rows, SUMMARY), "",
-            "## Estimation", "", table(rows, ESTIMATION)]
-    est = {k: v for k, v in dirs.items() if k.startswith("dp_") and k != "dp_oracle"} or \
-        {k: v for k, v in dirs.items() if "forecast" in k or "ekf" in k or "gp" in k}
+            "## Estimation", "", table(rows, ESTIMATION), "",
+            "## Paired differences (per episode, same seed; mean ± SEM)", "", paired_table(rows, episodes)]
+    est = {k: v for k, v in dirs.items() if k in ("dp_forecast", "dp_ekf", "dp_gp", "dp_oracle_est")} or \
+        {k: v for k, v in dirs.items() if k.startswith("hold_")}
     if est:
         text += ["", "## Field RMSE vs time (m/s, hourly bins, mean over episodes)", "", rmse_time_table(est)]
     out_text = "\n".join(text)
