@@ -32,23 +32,34 @@ TEST_EPISODES = list(range(10, 20))
 TRAIN_EPISODES = list(range(10))
 
 FC = ["flow_model=forecast"]
-EKF = []                                   # the preset's: forecast_pod_stationary + ekf
+EKF = []  # the preset's: forecast_pod_stationary + ekf
 GP = ["estimator=gp"]
 ORC = ["estimator=oracle"]
-OLD = ["flow_model=forecast_pod"]          # sample-POD error modes (before the fix)
+OLD = ["flow_model=forecast_pod"]  # sample-POD error modes (before the fix)
 SQP = ["planner=sqp", "planner.horizon_h=6"]
-DP = []                                    # the preset's dp settings
-MATRIX = {   # in run order: sqp and the baselines first, then dp, the estimation ceilings, the planning ceilings
-    "sqp_ekf": SQP + EKF, "sqp_forecast": SQP + FC, "hold": ["planner=hold"], "greedy": ["planner=greedy"],
-    "dp_ekf": DP + EKF, "dp_forecast": DP + FC, "dp_gp": DP + GP, "sqp_gp": SQP + GP,
-    "dp_oracle_est": DP + ORC, "sqp_oracle_est": SQP + ORC,
-    "oracle_dp": ["planner=dp_oracle"], "oracle_sqp": ["planner=oracle"],
+DP = []  # the preset's dp settings
+MATRIX = {  # in run order: sqp and the baselines first, then dp, the estimation ceilings, the planning ceilings
+    "sqp_ekf": SQP + EKF,
+    "sqp_forecast": SQP + FC,
+    "hold": ["planner=hold"],
+    "greedy": ["planner=greedy"],
+    "dp_ekf": DP + EKF,
+    "dp_forecast": DP + FC,
+    "dp_gp": DP + GP,
+    "sqp_gp": SQP + GP,
+    "dp_oracle_est": DP + ORC,
+    "sqp_oracle_est": SQP + ORC,
+    "oracle_dp": ["planner=dp_oracle"],
+    "oracle_sqp": ["planner=oracle"],
 }
-HOLD = ["planner=hold"]                    # estimation only: cheap runs along a held-altitude path
+HOLD = ["planner=hold"]  # estimation only: cheap runs along a held-altitude path
 VALIDATION = {
-    "hold_forecast": HOLD + FC, "hold_podekf": HOLD + OLD,
-    "hold_ekf30": HOLD + ["flow_model.error_model.n_modes=30"], "hold_ekf60": HOLD,
-    "hold_ekf120": HOLD + ["flow_model.error_model.n_modes=120"], "hold_gp": HOLD + GP,
+    "hold_forecast": HOLD + FC,
+    "hold_podekf": HOLD + OLD,
+    "hold_ekf30": HOLD + ["flow_model.error_model.n_modes=30"],
+    "hold_ekf60": HOLD,
+    "hold_ekf120": HOLD + ["flow_model.error_model.n_modes=120"],
+    "hold_gp": HOLD + GP,
     "dp6q_forecast": ["planner.horizon_h=6", "planner.cost=quadratic"] + FC,
     "dp6q_podekf": ["planner.horizon_h=6", "planner.cost=quadratic"] + OLD,
     "dp6q_ekf": ["planner.horizon_h=6", "planner.cost=quadratic"],
@@ -57,13 +68,28 @@ VALIDATION = {
     "dp24t_ekf": ["planner.horizon_h=24", "planner.cost=twr"],
     "sqp6_ekf": SQP,
 }
-PAIRS = [("sqp_ekf", "sqp_forecast"), ("dp_ekf", "dp_forecast"), ("sqp_gp", "sqp_forecast"), ("dp_gp", "dp_forecast"),
-         ("dp_ekf", "sqp_ekf"), ("dp_forecast", "sqp_forecast"), ("dp_oracle_est", "sqp_oracle_est"),
-         ("oracle_dp", "oracle_sqp"),
-         ("hold_ekf60", "hold_forecast"), ("hold_ekf120", "hold_forecast"), ("hold_gp", "hold_forecast"),
-         ("hold_podekf", "hold_forecast"), ("dp12t_ekf", "dp6q_ekf"), ("dp12t_ekf", "sqp6_ekf")]
-SUMMARY = [("twr50", "TWR50", 3), ("mean_dist_km", "mean dist (km)", 1), ("climb_h", "climb (h)", 1),
-           ("sink_h", "sink (h)", 1)]
+PAIRS = [
+    ("sqp_ekf", "sqp_forecast"),
+    ("dp_ekf", "dp_forecast"),
+    ("sqp_gp", "sqp_forecast"),
+    ("dp_gp", "dp_forecast"),
+    ("dp_ekf", "sqp_ekf"),
+    ("dp_forecast", "sqp_forecast"),
+    ("dp_oracle_est", "sqp_oracle_est"),
+    ("oracle_dp", "oracle_sqp"),
+    ("hold_ekf60", "hold_forecast"),
+    ("hold_ekf120", "hold_forecast"),
+    ("hold_gp", "hold_forecast"),
+    ("hold_podekf", "hold_forecast"),
+    ("dp12t_ekf", "dp6q_ekf"),
+    ("dp12t_ekf", "sqp6_ekf"),
+]
+SUMMARY = [
+    ("twr50", "TWR50", 3),
+    ("mean_dist_km", "mean dist (km)", 1),
+    ("climb_h", "climb (h)", 1),
+    ("sink_h", "sink (h)", 1),
+]
 ESTIMATION = [("field_rmse_mps", "field RMSE (m/s)", 3), ("path_wind_rmse_mps", "path wind RMSE (m/s)", 3)]
 
 
@@ -72,9 +98,16 @@ def run_one(name: str, overrides: list[str], episode: int, train: list[int], out
     if (run_dir / "metrics.json").exists() and not fresh:
         return run_dir
     exe = Path(sys.executable).with_name("romexp")
-    cmd = [str(exe) if exe.exists() else "romexp", "+experiment=strato_48h", f"data.test_episode={episode}",
-           f"data.train_episodes=[{','.join(map(str, train))}]", f"seed={episode}", "tracking=none",
-           f"hydra.run.dir={run_dir}", *overrides]
+    cmd = [
+        str(exe) if exe.exists() else "romexp",
+        "+experiment=strato_48h",
+        f"data.test_episode={episode}",
+        f"data.train_episodes=[{','.join(map(str, train))}]",
+        f"seed={episode}",
+        "tracking=none",
+        f"hydra.run.dir={run_dir}",
+        *overrides,
+    ]
     env = dict(os.environ)
     env.setdefault("ROMEXP_STRATO_DIR", str((ROOT / ".." / "shared" / "data" / "strato").resolve()))
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
@@ -129,9 +162,13 @@ def rmse_time_table(dirs: dict[str, list[Path]], bin_h: float = 1.0, every: int 
         per = []
         for d in ds:
             with xr.open_dataset(d / "trajectory.nc") as tr:
-                res = SimpleNamespace(t=tr["t_state"].values, u=tr["u_z"].values, field_rmse=tr["field_rmse"].values,
-                                      v_pred=np.column_stack([tr["wind_pred_u"].values, tr["wind_pred_v"].values]),
-                                      v_true=np.column_stack([tr["wind_true_u"].values, tr["wind_true_v"].values]))
+                res = SimpleNamespace(
+                    t=tr["t_state"].values,
+                    u=tr["u_z"].values,
+                    field_rmse=tr["field_rmse"].values,
+                    v_pred=np.column_stack([tr["wind_pred_u"].values, tr["wind_pred_v"].values]),
+                    v_true=np.column_stack([tr["wind_true_u"].values, tr["wind_true_v"].values]),
+                )
             per.append(rmse_vs_time(res, bin_h)["field_rmse_mps"].to_numpy())
         n = min(p.size for p in per)
         curves[name] = np.mean([p[:n] for p in per], axis=0)
@@ -171,11 +208,22 @@ def main(argv=None) -> int:
     rows = {n: [json.loads((d / "metrics.json").read_text()) for d in ds] for n, ds in dirs.items()}
     episodes = {n: [int(d.name[2:]) for d in ds] for n, ds in dirs.items()}
     eps = "validation folds " + ",".join(map(str, folds)) if args.validate else "test episodes 10-19"
-    text = [f"## Navigation ({eps}; mean ± SEM over episodes)", "", table(rows, SUMMARY), "",
-            "## Estimation", "", table(rows, ESTIMATION), "",
-            "## Paired differences (per episode, same seed; mean ± SEM)", "", paired_table(rows, episodes)]
-    est = {k: v for k, v in dirs.items() if k in ("dp_forecast", "dp_ekf", "dp_gp", "dp_oracle_est")} or \
-        {k: v for k, v in dirs.items() if k.startswith("hold_")}
+    text = [
+        f"## Navigation ({eps}; mean ± SEM over episodes)",
+        "",
+        table(rows, SUMMARY),
+        "",
+        "## Estimation",
+        "",
+        table(rows, ESTIMATION),
+        "",
+        "## Paired differences (per episode, same seed; mean ± SEM)",
+        "",
+        paired_table(rows, episodes),
+    ]
+    est = {k: v for k, v in dirs.items() if k in ("dp_forecast", "dp_ekf", "dp_gp", "dp_oracle_est")} or {
+        k: v for k, v in dirs.items() if k.startswith("hold_")
+    }
     if est:
         text += ["", "## Field RMSE vs time (m/s, hourly bins, mean over episodes)", "", rmse_time_table(est)]
     out_text = "\n".join(text)

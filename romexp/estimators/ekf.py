@@ -19,8 +19,7 @@ from __future__ import annotations
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from romexp.estimators.noise import (check_covariance_option, filter_covariances, measurement_noise,
-                                     representation_std)
+from romexp.estimators.noise import check_covariance_option, filter_covariances, measurement_noise, representation_std
 from romexp.interfaces import FlowModel, Observation
 
 
@@ -59,8 +58,14 @@ class EKFEstimator:
 
     uses_truth = False
 
-    def __init__(self, process_std_frac: float = 0.3, representation_std_mps: float | None = None,
-                 initial_std_frac: float = 1.0, covariance: str = "auto", process_scale: float = 1.0):
+    def __init__(
+        self,
+        process_std_frac: float = 0.3,
+        representation_std_mps: float | None = None,
+        initial_std_frac: float = 1.0,
+        covariance: str = "auto",
+        process_scale: float = 1.0,
+    ):
         self.process_std_frac = process_std_frac
         self.representation_std_mps = representation_std_mps
         self.initial_std_frac = initial_std_frac
@@ -70,19 +75,25 @@ class EKFEstimator:
             if not getattr(self, name) > 0:
                 raise ValueError(f"estimator.{name}={getattr(self, name)!r}: must be > 0")
         if representation_std_mps is not None and representation_std_mps < 0:
-            raise ValueError(f"estimator.representation_std_mps={representation_std_mps!r}: must be >= 0 or null (auto)")
+            raise ValueError(
+                f"estimator.representation_std_mps={representation_std_mps!r}: must be >= 0 or null (auto)"
+            )
 
     def reset(self, model: FlowModel, a0: np.ndarray, P0: np.ndarray, dt: float) -> None:
         r = np.size(a0)
         self.model_, self.dt_ = model, dt
-        P, Q, self.covariance_source_ = filter_covariances(model, P0, dt, self.covariance, self.initial_std_frac,
-                                                           self.process_std_frac, self.process_scale)
+        P, Q, self.covariance_source_ = filter_covariances(
+            model, P0, dt, self.covariance, self.initial_std_frac, self.process_std_frac, self.process_scale
+        )
         self.filter_ = _ModelEKF(model, dt, r, dim_z=1)
         self.filter_.x = np.asarray(a0, float).reshape(r, 1).copy()
         self.filter_.P = P
         self.filter_.Q = Q
-        self.rep_std_ = (representation_std(model.basis_) if self.representation_std_mps is None
-                         else float(self.representation_std_mps))
+        self.rep_std_ = (
+            representation_std(model.basis_)
+            if self.representation_std_mps is None
+            else float(self.representation_std_mps)
+        )
         self.first_ = True
 
     def step(self, obs: Observation) -> np.ndarray:
@@ -91,7 +102,7 @@ class EKFEstimator:
             f.predict()
         self.first_ = False
         C = obs.C
-        if C.shape[0] == 0:                      # nothing measured: the prediction stands
+        if C.shape[0] == 0:  # nothing measured: the prediction stands
             return f.x[:, 0].copy()
         R = measurement_noise(C.shape[0], obs.noise_std, self.rep_std_)
         f.set_measurement_size(R)

@@ -59,11 +59,21 @@ class GPCorrection:
 
     uses_truth = False
 
-    def __init__(self, length_scale_km: float | None = 300.0, length_scale_alt_km: float | None = 2.0,
-                 time_scale_h: float | None = 6.0, window_h: float = 6.0, max_points: int = 300,
-                 signal_std_mps: float | None = None):
-        for name, val in (("length_scale_km", length_scale_km), ("length_scale_alt_km", length_scale_alt_km),
-                          ("time_scale_h", time_scale_h), ("window_h", window_h)):
+    def __init__(
+        self,
+        length_scale_km: float | None = 300.0,
+        length_scale_alt_km: float | None = 2.0,
+        time_scale_h: float | None = 6.0,
+        window_h: float = 6.0,
+        max_points: int = 300,
+        signal_std_mps: float | None = None,
+    ):
+        for name, val in (
+            ("length_scale_km", length_scale_km),
+            ("length_scale_alt_km", length_scale_alt_km),
+            ("time_scale_h", time_scale_h),
+            ("window_h", window_h),
+        ):
             if val is None and name != "window_h":
                 continue
             if not (isinstance(val, numbers.Real) and np.isfinite(val) and val > 0):
@@ -89,8 +99,9 @@ class GPCorrection:
         comps = tuple(basis.components)
         W = basis.quadrature
         self.PhiW_ = [basis.modes[:, comps.index(c)] * W[comps.index(c)][None] for c in ("u", "v")]  # (r, z, y, x)
-        self.signal_var_ = (float(self.signal_std_mps) ** 2 if self.signal_std_mps is not None
-                            else signal_variance(model))
+        self.signal_var_ = (
+            float(self.signal_std_mps) ** 2 if self.signal_std_mps is not None else signal_variance(model)
+        )
         r = basis.n_modes
         self.X_ = np.zeros((0, 3))
         self.T_ = np.zeros(0)
@@ -129,8 +140,11 @@ class GPCorrection:
         p = pos.shape[0] if np.size(obs.y) else 0
         n_old = keep.size
         n_keep_old = max(0, min(n_old, self.max_points - p))
-        keep = keep[n_old - n_keep_old:]
-        pos, D = pos[max(0, p - self.max_points):p], np.asarray(obs.y, float).reshape(-1, 2)[max(0, p - self.max_points):]
+        keep = keep[n_old - n_keep_old :]
+        pos, D = (
+            pos[max(0, p - self.max_points) : p],
+            np.asarray(obs.y, float).reshape(-1, 2)[max(0, p - self.max_points) :],
+        )
         Xo, To = self.X_[keep], self.T_[keep]
         Tn = np.full(pos.shape[0], float(obs.t))
         Kon = self.spatial_kernel(Xo, pos) * self.time_kernel(To[:, None] - Tn[None])
@@ -160,8 +174,8 @@ class GPCorrection:
                 jitter *= 10.0
         else:
             raise np.linalg.LinAlgError("GP: the Gram matrix of the measured points is not positive definite")
-        alpha = scipy.linalg.cho_solve(cf, self.D_, check_finite=False)        # (n, 2)
-        w = self.time_kernel(obs.t - self.T_)[:, None] * alpha                 # (n, 2)
+        alpha = scipy.linalg.cho_solve(cf, self.D_, check_finite=False)  # (n, 2)
+        w = self.time_kernel(obs.t - self.T_)[:, None] * alpha  # (n, 2)
         return np.einsum("nc,nci->i", w, self.B_)
 
     @property
@@ -174,10 +188,12 @@ def gp_scales(gp: GPCorrection, model) -> tuple[float, float, float]:
     given = (gp.length_scale_km, gp.length_scale_alt_km, gp.time_scale_h)
     scales = getattr(model, "error_scales_", None)
     if any(v is None for v in given) and not scales:
-        raise ValueError("estimator=gp: length_scale_km / length_scale_alt_km / time_scale_h = null take the "
-                         "training error's correlation scales, which this flow model does not provide "
-                         f"({type(model).__name__}: an anchored model with error modes on a uniform "
-                         "horizontal grid does); set the three scales")
+        raise ValueError(
+            "estimator=gp: length_scale_km / length_scale_alt_km / time_scale_h = null take the "
+            "training error's correlation scales, which this flow model does not provide "
+            f"({type(model).__name__}: an anchored model with error modes on a uniform "
+            "horizontal grid does); set the three scales"
+        )
     keys = ("length_m", "length_alt_m", "time_s")
     units = (KM, KM, HOUR)
     return tuple(float(scales[k]) if v is None else v * u for v, k, u in zip(given, keys, units))
@@ -192,7 +208,7 @@ def signal_variance(model) -> float:
     vol = basis.grid.cell_volume / basis.grid.volume
     var = []
     for c in ("u", "v"):
-        phi = basis.modes[:, comps.index(c)].reshape(basis.n_modes, -1)       # (r, G)
-        M = (phi * vol.reshape(-1)) @ phi.T                                    # <phi_i,c phi_j,c>_vol
+        phi = basis.modes[:, comps.index(c)].reshape(basis.n_modes, -1)  # (r, G)
+        M = (phi * vol.reshape(-1)) @ phi.T  # <phi_i,c phi_j,c>_vol
         var.append(float(np.trace(M @ P)))
     return float(np.mean(var) + representation_std(basis) ** 2)

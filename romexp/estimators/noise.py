@@ -68,22 +68,34 @@ def check_covariance_option(covariance: str) -> str:
     return covariance
 
 
-def filter_covariances(model, P0_loop: np.ndarray, dt: float, covariance: str, initial_std_frac: float,
-                       process_std_frac: float, process_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, str]:
+def filter_covariances(
+    model,
+    P0_loop: np.ndarray,
+    dt: float,
+    covariance: str,
+    initial_std_frac: float,
+    process_std_frac: float,
+    process_scale: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray, str]:
     """(P0, Q, source) of the module docstring; source is 'model' or 'diagonal'."""
-    use_model = covariance == "model" or (covariance == "auto" and bool(getattr(model, "anchored", False))
-                                          and has_statistics(model))
+    use_model = covariance == "model" or (
+        covariance == "auto" and bool(getattr(model, "anchored", False)) and has_statistics(model)
+    )
     if not use_model:
         P0 = np.asarray(P0_loop, float) * initial_std_frac**2
         return P0, process_noise(model.basis_, process_std_frac, dt), "diagonal"
     if not has_statistics(model):
-        raise ValueError(f"estimator.covariance='model': the flow model {type(model).__name__} exposes no "
-                         "coeff_cov_ / residual_cov(dt) (its training spans hold no step pair); "
-                         "use covariance=auto or diagonal")
+        raise ValueError(
+            f"estimator.covariance='model': the flow model {type(model).__name__} exposes no "
+            "coeff_cov_ / residual_cov(dt) (its training spans hold no step pair); "
+            "use covariance=auto or diagonal"
+        )
     r = model.basis_.n_modes
     P0 = np.asarray(model.coeff_cov_, float) * initial_std_frac**2
     Q = np.asarray(model.residual_cov(dt), float) * process_scale
     if P0.shape != (r, r) or Q.shape != (r, r):
-        raise ValueError(f"flow model {type(model).__name__}: coeff_cov_ {P0.shape} and residual_cov(dt) "
-                         f"{Q.shape} must be ({r}, {r}), the number of modes")
+        raise ValueError(
+            f"flow model {type(model).__name__}: coeff_cov_ {P0.shape} and residual_cov(dt) "
+            f"{Q.shape} must be ({r}, {r}), the number of modes"
+        )
     return P0, Q, "model"

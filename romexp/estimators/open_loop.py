@@ -1,6 +1,6 @@
 """Open-loop estimator: the ROM propagated from the initial estimate, no measurement used.
 
-    a_{k} = f_d(a_{k-1}),  a_0 given (the baseline the EKF must beat).
+a_{k} = f_d(a_{k-1}),  a_0 given (the baseline the EKF must beat).
 """
 
 from __future__ import annotations

@@ -13,8 +13,7 @@ from __future__ import annotations
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-from romexp.estimators.noise import (check_covariance_option, filter_covariances, measurement_noise,
-                                     representation_std)
+from romexp.estimators.noise import check_covariance_option, filter_covariances, measurement_noise, representation_std
 from romexp.interfaces import FlowModel, Observation
 
 
@@ -25,9 +24,17 @@ class UKFEstimator:
 
     uses_truth = False
 
-    def __init__(self, process_std_frac: float = 0.3, representation_std_mps: float | None = None,
-                 initial_std_frac: float = 1.0, alpha: float = 0.5, beta: float = 2.0, kappa: float = 0.0,
-                 covariance: str = "auto", process_scale: float = 1.0):
+    def __init__(
+        self,
+        process_std_frac: float = 0.3,
+        representation_std_mps: float | None = None,
+        initial_std_frac: float = 1.0,
+        alpha: float = 0.5,
+        beta: float = 2.0,
+        kappa: float = 0.0,
+        covariance: str = "auto",
+        process_scale: float = 1.0,
+    ):
         self.process_std_frac = process_std_frac
         self.representation_std_mps = representation_std_mps
         self.initial_std_frac = initial_std_frac
@@ -38,22 +45,29 @@ class UKFEstimator:
             if not getattr(self, name) > 0:
                 raise ValueError(f"estimator.{name}={getattr(self, name)!r}: must be > 0")
         if representation_std_mps is not None and representation_std_mps < 0:
-            raise ValueError(f"estimator.representation_std_mps={representation_std_mps!r}: must be >= 0 or null (auto)")
+            raise ValueError(
+                f"estimator.representation_std_mps={representation_std_mps!r}: must be >= 0 or null (auto)"
+            )
 
     def reset(self, model: FlowModel, a0: np.ndarray, P0: np.ndarray, dt: float) -> None:
         r = np.size(a0)
-        P, Q, self.covariance_source_ = filter_covariances(model, P0, dt, self.covariance, self.initial_std_frac,
-                                                           self.process_std_frac, self.process_scale)
+        P, Q, self.covariance_source_ = filter_covariances(
+            model, P0, dt, self.covariance, self.initial_std_frac, self.process_std_frac, self.process_scale
+        )
         points = MerweScaledSigmaPoints(r, alpha=self.alpha, beta=self.beta, kappa=self.kappa)
         self.C_ = np.zeros((0, r))
-        f = UnscentedKalmanFilter(dim_x=r, dim_z=1, dt=dt, fx=lambda a, dt: model.step(a, dt),
-                                  hx=lambda a: self.C_ @ a, points=points)
+        f = UnscentedKalmanFilter(
+            dim_x=r, dim_z=1, dt=dt, fx=lambda a, dt: model.step(a, dt), hx=lambda a: self.C_ @ a, points=points
+        )
         f.x = np.asarray(a0, float).copy()
         f.P = P
         f.Q = Q
         self.filter_ = f
-        self.rep_std_ = (representation_std(model.basis_) if self.representation_std_mps is None
-                         else float(self.representation_std_mps))
+        self.rep_std_ = (
+            representation_std(model.basis_)
+            if self.representation_std_mps is None
+            else float(self.representation_std_mps)
+        )
         self.first_ = True
 
     def step(self, obs: Observation) -> np.ndarray:
@@ -63,7 +77,7 @@ class UKFEstimator:
         else:
             f.predict()
         self.first_ = False
-        if obs.C.shape[0] == 0:                  # nothing measured: the prediction stands
+        if obs.C.shape[0] == 0:  # nothing measured: the prediction stands
             return np.asarray(f.x, float).copy()
         self.C_ = obs.C
         R = measurement_noise(obs.C.shape[0], obs.noise_std, self.rep_std_)

@@ -76,10 +76,12 @@ def _locate(ax, lut, inv, q):
 
 @njit
 def _tri(Vn, k, wz, jy, wy, jx, wx):
-    a = (Vn[k, jy, jx] * (1.0 - wx) + Vn[k, jy, jx + 1] * wx) * (1.0 - wy) \
-        + (Vn[k, jy + 1, jx] * (1.0 - wx) + Vn[k, jy + 1, jx + 1] * wx) * wy
-    b = (Vn[k + 1, jy, jx] * (1.0 - wx) + Vn[k + 1, jy, jx + 1] * wx) * (1.0 - wy) \
-        + (Vn[k + 1, jy + 1, jx] * (1.0 - wx) + Vn[k + 1, jy + 1, jx + 1] * wx) * wy
+    a = (Vn[k, jy, jx] * (1.0 - wx) + Vn[k, jy, jx + 1] * wx) * (1.0 - wy) + (
+        Vn[k, jy + 1, jx] * (1.0 - wx) + Vn[k, jy + 1, jx + 1] * wx
+    ) * wy
+    b = (Vn[k + 1, jy, jx] * (1.0 - wx) + Vn[k + 1, jy, jx + 1] * wx) * (1.0 - wy) + (
+        Vn[k + 1, jy + 1, jx] * (1.0 - wx) + Vn[k + 1, jy + 1, jx + 1] * wx
+    ) * wy
     return a * (1.0 - wz) + b * wz
 
 
@@ -109,8 +111,9 @@ def _backward(V, xs, lx, ix, ys, ly, iy, W, dt, lpos, q, kz, tz, eff, klo, khi):
                     jx, wx = _locate(xs, lx, ix, xs[c] + dt * Wi[a, b, c, 0])
                     jy, wy = _locate(ys, ly, iy, ys[b] + dt * Wi[a, b, c, 1])
                     for k in range(k0, k1 + 1):
-                        H[k] = (Vn[k, jy, jx] * (1.0 - wx) + Vn[k, jy, jx + 1] * wx) * (1.0 - wy) \
-                            + (Vn[k, jy + 1, jx] * (1.0 - wx) + Vn[k, jy + 1, jx + 1] * wx) * wy
+                        H[k] = (Vn[k, jy, jx] * (1.0 - wx) + Vn[k, jy, jx + 1] * wx) * (1.0 - wy) + (
+                            Vn[k, jy + 1, jx] * (1.0 - wx) + Vn[k, jy + 1, jx + 1] * wx
+                        ) * wy
                     best = np.inf
                     for h in range(nc):
                         k = kz[a, h]
@@ -177,10 +180,22 @@ class DPPlanner:
     ``romexp.planners.oracle.truth_modes``; the coefficients passed to ``plan`` are ignored).
     """
 
-    def __init__(self, horizon_h: float = 6.0, cost: str = "quadratic", w_p: float = 1.0, w_u: float = 0.05,
-                 w_terminal: float = 2.0, length_scale_km: float = 100.0, w_shape: float = 0.1, n_alt: int = 25,
-                 n_levels: int = 5, refine: int = 1, refine_radius_km: float | None = None,
-                 spline_degree: int = 3, wind: str = "forecast") -> None:
+    def __init__(
+        self,
+        horizon_h: float = 6.0,
+        cost: str = "quadratic",
+        w_p: float = 1.0,
+        w_u: float = 0.05,
+        w_terminal: float = 2.0,
+        length_scale_km: float = 100.0,
+        w_shape: float = 0.1,
+        n_alt: int = 25,
+        n_levels: int = 5,
+        refine: int = 1,
+        refine_radius_km: float | None = None,
+        spline_degree: int = 3,
+        wind: str = "forecast",
+    ) -> None:
         if wind not in ("forecast", "truth"):
             raise ValueError(f"planner.wind={wind!r}: 'forecast' (the predicted wind) or 'truth' (the DP ceiling)")
         self.wind_source = wind
@@ -224,9 +239,18 @@ class DPPlanner:
         self.actuator = context.actuator if context.actuator is not None else Symmetric(float(context.u_max))
         self.target = np.asarray(context.target, float)[:2]
         self.radius = float(context.radius)
-        self.cost_ = StationCost(kind=self.cost, n_steps=N, target=self.target, radius=self.radius,
-                                 u_max=float(context.u_max), w_p=self.w_p, w_u=self.w_u, w_terminal=self.w_terminal,
-                                 length_scale=self.length_scale_km * 1e3, w_shape=self.w_shape)
+        self.cost_ = StationCost(
+            kind=self.cost,
+            n_steps=N,
+            target=self.target,
+            radius=self.radius,
+            u_max=float(context.u_max),
+            w_p=self.w_p,
+            w_u=self.w_u,
+            w_terminal=self.w_terminal,
+            length_scale=self.length_scale_km * 1e3,
+            w_shape=self.w_shape,
+        )
         self.q_ = self.cost_.weights
         self.wind = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
         self.r = self.wind.n_modes
@@ -280,14 +304,31 @@ class DPPlanner:
         W = _wind_at_nodes(ext, self.tab_).reshape((self.N,) + self.V_.shape[1:] + (2,))
         V = self.V_
         V[self.N] = self.q_[self.N] * self.lpos_[None]
-        _backward(V, *self.axes_[0], *self.axes_[1], W, self.dt, self.lpos_, self.q_, self.kz_, self.tz_, self.eff_, self.klo_,
-                  self.khi_)
+        _backward(
+            V,
+            *self.axes_[0],
+            *self.axes_[1],
+            W,
+            self.dt,
+            self.lpos_,
+            self.q_,
+            self.kz_,
+            self.tz_,
+            self.eff_,
+            self.klo_,
+            self.khi_,
+        )
         return V
 
     def value_at(self, i: int, points: np.ndarray) -> np.ndarray:
         """V_i (of the last plan) at positions (n, 3), trilinear, clamped to the grid box."""
-        return _interp(self.V_[i], *self.axes_[0], *self.axes_[1], *self.axes_[2],
-                       np.ascontiguousarray(np.atleast_2d(points), float))
+        return _interp(
+            self.V_[i],
+            *self.axes_[0],
+            *self.axes_[1],
+            *self.axes_[2],
+            np.ascontiguousarray(np.atleast_2d(points), float),
+        )
 
     def _next_z(self, z: float, u: np.ndarray) -> np.ndarray:
         """Altitude after one step: clipped to the band (or, from outside it, not moving further away)."""
@@ -304,9 +345,14 @@ class DPPlanner:
                 raise FloatingPointError("non-finite x0 or coeffs")
         except (ValueError, FloatingPointError) as exc:
             u = np.zeros(self.N)
-            return PlanResult(u=u, x=np.repeat(np.nan_to_num(x0)[None], self.N + 1, axis=0), success=False,
-                              solve_time_s=time.perf_counter() - t_start, message=f"{type(exc).__name__}: {exc}",
-                              info={"fallback": True})
+            return PlanResult(
+                u=u,
+                x=np.repeat(np.nan_to_num(x0)[None], self.N + 1, axis=0),
+                success=False,
+                solve_time_s=time.perf_counter() - t_start,
+                message=f"{type(exc).__name__}: {exc}",
+                info={"fallback": True},
+            )
         self.values(C)
         ext = np.column_stack([np.ones(self.N), C])
         u = np.empty(self.N)
@@ -327,6 +373,17 @@ class DPPlanner:
             x[i + 1] = pts[h]
         J = self.cost_.total(x, u)
         V0 = float(self.value_at(0, x0[None])[0])
-        return PlanResult(u=u, x=x, success=True, solve_time_s=time.perf_counter() - t_start, iterations=1, cost=J,
-                          message="ok", info={"value": V0, "final_distance_km": float(np.hypot(*(x[-1, :2] - self.target))
-                                                                                     / 1e3), "grid": self.grid_shape})
+        return PlanResult(
+            u=u,
+            x=x,
+            success=True,
+            solve_time_s=time.perf_counter() - t_start,
+            iterations=1,
+            cost=J,
+            message="ok",
+            info={
+                "value": V0,
+                "final_distance_km": float(np.hypot(*(x[-1, :2] - self.target)) / 1e3),
+                "grid": self.grid_shape,
+            },
+        )

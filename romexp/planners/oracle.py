@@ -29,17 +29,25 @@ def truth_modes(truth) -> tuple[ModalBasis, np.ndarray, np.ndarray]:
     """(basis, snapshot times (T,) s, coefficients (T, r)) writing the horizontal wind of the test
     span ``truth`` exactly (module docstring); ``truth`` None is a clear error."""
     if truth is None:
-        raise ValueError("an oracle planner (planner=oracle, dp_oracle) plans in the true wind and needs the test "
-                         "span (PlanningContext.truth); the closed loop provides it")
+        raise ValueError(
+            "an oracle planner (planner=oracle, dp_oracle) plans in the true wind and needs the test "
+            "span (PlanningContext.truth); the closed loop provides it"
+        )
     comps = ("u", "v")
     snaps = stack_velocity(truth, comps)
     grid = Grid.from_dataset(truth)
     if np.abs(snaps - snaps[:1]).max() <= 1e-12 * max(float(np.abs(snaps).max()), 1.0):
         # a steady truth is its mean exactly; POD has no mode to give, the planner's wind takes
         # at least one: a zero mode whose coefficient stays 0
-        basis = ModalBasis(grid=grid, components=comps, component_weights=np.ones(2), mean=snaps[0].copy(),
-                           modes=np.zeros((1,) + snaps.shape[1:]), energies=np.zeros(1),
-                           spectrum=np.zeros(snaps.shape[0]))
+        basis = ModalBasis(
+            grid=grid,
+            components=comps,
+            component_weights=np.ones(2),
+            mean=snaps[0].copy(),
+            modes=np.zeros((1,) + snaps.shape[1:]),
+            energies=np.zeros(1),
+            spectrum=np.zeros(snaps.shape[0]),
+        )
     else:
         basis = fit_pod(snaps, grid, comps, np.ones(2))
     return basis, np.asarray(truth["time"].values, float), basis.project(snaps)

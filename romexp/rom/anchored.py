@@ -39,8 +39,14 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from romexp.data.contract import (error_dataset, forecast_components, require_forecast, segments,
-                                  stack_velocity, validate_dataset)
+from romexp.data.contract import (
+    error_dataset,
+    forecast_components,
+    require_forecast,
+    segments,
+    stack_velocity,
+    validate_dataset,
+)
 from romexp.data.grid import Grid
 from romexp.rom.basis import ModalBasis
 from romexp.rom.dmd import sampling_step, snapshot_pairs
@@ -48,9 +54,11 @@ from romexp.rom.planning_basis import PlanningBasis, build_planning_basis
 from romexp.rom.pod import dataset_component_weights
 from romexp.rom.stationary import correlation_scales, estimate_covariance
 
-MISSING_FORECAST = ("an anchored flow model (flow_model=forecast*) needs a forecast paired with the truth: "
-                    "set data.forecast=true (navier_stokes) or data.forecast_paths (era5), or choose a "
-                    "flow model that is not anchored")
+MISSING_FORECAST = (
+    "an anchored flow model (flow_model=forecast*) needs a forecast paired with the truth: "
+    "set data.forecast=true (navier_stokes) or data.forecast_paths (era5), or choose a "
+    "flow model that is not anchored"
+)
 
 
 def _coefficient_statistics(model, coeffs: np.ndarray, segs, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -79,10 +87,15 @@ class ForecastAnchored:
 
     def __init__(self, error_model: Any = None, planning_tol_mps: float = 1e-3):
         if error_model is not None and not callable(getattr(error_model, "fit", None)):
-            raise ValueError(f"flow_model.error_model={error_model!r}: must be a flow model (a config "
-                             "with _target_, e.g. romexp.rom.ar1.DampedPersistence) or null")
-        if isinstance(planning_tol_mps, bool) or not isinstance(planning_tol_mps, (int, float)) \
-                or not planning_tol_mps > 0:
+            raise ValueError(
+                f"flow_model.error_model={error_model!r}: must be a flow model (a config "
+                "with _target_, e.g. romexp.rom.ar1.DampedPersistence) or null"
+            )
+        if (
+            isinstance(planning_tol_mps, bool)
+            or not isinstance(planning_tol_mps, (int, float))
+            or not planning_tol_mps > 0
+        ):
             raise ValueError(f"flow_model.planning_tol_mps={planning_tol_mps!r}: must be a number > 0 (m/s)")
         self.error_model = error_model
         self.planning_tol_mps = float(planning_tol_mps)
@@ -94,11 +107,15 @@ class ForecastAnchored:
         if self.error_model is None:
             comps = forecast_components(train)
             grid = Grid.from_dataset(train)
-            self.basis_ = ModalBasis(grid=grid, components=comps,
-                                     component_weights=dataset_component_weights(train, comps),
-                                     mean=np.zeros((len(comps), *grid.shape)),
-                                     modes=np.zeros((0, len(comps), *grid.shape)), energies=np.zeros(0),
-                                     spectrum=None)
+            self.basis_ = ModalBasis(
+                grid=grid,
+                components=comps,
+                component_weights=dataset_component_weights(train, comps),
+                mean=np.zeros((len(comps), *grid.shape)),
+                modes=np.zeros((0, len(comps), *grid.shape)),
+                energies=np.zeros(0),
+                spectrum=None,
+            )
         else:
             self.error_model.fit(err)
             self.basis_ = self.error_model.basis_
@@ -114,10 +131,15 @@ class ForecastAnchored:
         self.error_scales_ = None
         if self.basis_.n_modes:
             try:
-                cov = self.error_model.error_covariance_ if self.stationary_ else estimate_covariance(
-                    stack_velocity(err, self.basis_.components) - self.basis_.mean, self.basis_.grid, segs, t)
+                cov = (
+                    self.error_model.error_covariance_
+                    if self.stationary_
+                    else estimate_covariance(
+                        stack_velocity(err, self.basis_.components) - self.basis_.mean, self.basis_.grid, segs, t
+                    )
+                )
                 self.error_scales_ = correlation_scales(cov, self.basis_.grid, len(self.basis_.components))
-            except (ValueError, RuntimeError):   # a non-uniform grid, a correlogram the fit cannot follow
+            except (ValueError, RuntimeError):  # a non-uniform grid, a correlogram the fit cannot follow
                 self.error_scales_ = None
         return self
 

@@ -31,8 +31,14 @@ from romexp.rom.stationary import stationary_training_data
 MODES = ("pod", "stationary")
 
 
-def fit_ar1(a: np.ndarray, dt: float, segs: Sequence[slice] | None = None, tau_min_s: float = 0.0,
-            tau_max_s: float = math.inf, zero_mean: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def fit_ar1(
+    a: np.ndarray,
+    dt: float,
+    segs: Sequence[slice] | None = None,
+    tau_min_s: float = 0.0,
+    tau_max_s: float = math.inf,
+    zero_mean: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
     """(tau (r,) s, m (r,) m/s) of the per-mode AR(1) fit (module docstring) to ``a`` (n, r);
     ``zero_mean``: c = 0 (m = 0), phi = sum x y / sum x^2 (coefficients of an anomaly)."""
     X, Y = snapshot_pairs(a, segs)
@@ -75,9 +81,16 @@ class DampedPersistence(QuadraticROM):
     ``StationaryCovariance``, else None).
     """
 
-    def __init__(self, n_modes: int | None = 10, energy: float | None = None, tau_min_h: float = 0.5,
-                 tau_max_h: float = math.inf, max_substep_s: float = 600.0, bound_factor: float = 3.0,
-                 modes: str = "pod"):
+    def __init__(
+        self,
+        n_modes: int | None = 10,
+        energy: float | None = None,
+        tau_min_h: float = 0.5,
+        tau_max_h: float = math.inf,
+        max_substep_s: float = 600.0,
+        bound_factor: float = 3.0,
+        modes: str = "pod",
+    ):
         check_truncation(n_modes, energy)
         if modes not in MODES:
             raise ValueError(f"flow_model.modes={modes!r}: one of {', '.join(MODES)}")
@@ -90,20 +103,24 @@ class DampedPersistence(QuadraticROM):
         if not tau_max_h > tau_min_h:
             raise ValueError(f"flow_model.tau_max_h={tau_max_h!r}: must be > tau_min_h={tau_min_h!r}")
         if tau_min_h * HOUR < self.max_substep_s / 2.5:
-            raise ValueError(f"flow_model.tau_min_h={tau_min_h!r}: must be >= max_substep_s / 2.5 = "
-                             f"{self.max_substep_s / 2.5 / HOUR:.3g} h (RK4 stability)")
+            raise ValueError(
+                f"flow_model.tau_min_h={tau_min_h!r}: must be >= max_substep_s / 2.5 = "
+                f"{self.max_substep_s / 2.5 / HOUR:.3g} h (RK4 stability)"
+            )
         self.tau_min_h, self.tau_max_h = float(tau_min_h), float(tau_max_h)
 
     def fit(self, train: xr.Dataset) -> "DampedPersistence":
         if self.modes == "stationary":
             self.basis_, coeffs, t, segs, self.error_covariance_ = stationary_training_data(
-                train, self.n_modes_requested, self.energy)
+                train, self.n_modes_requested, self.energy
+            )
         else:
             self.basis_, coeffs, t, segs = projected_training_data(train, self.n_modes_requested, self.energy)
             self.error_covariance_ = None
         dt = sampling_step(t, segs)
-        self.tau_, self.m_ = fit_ar1(coeffs, dt, segs, self.tau_min_h * HOUR, self.tau_max_h * HOUR,
-                                     zero_mean=self.modes == "stationary")
+        self.tau_, self.m_ = fit_ar1(
+            coeffs, dt, segs, self.tau_min_h * HOUR, self.tau_max_h * HOUR, zero_mean=self.modes == "stationary"
+        )
         rate = np.where(np.isfinite(self.tau_), 1.0 / np.where(np.isfinite(self.tau_), self.tau_, 1.0), 0.0)
         r = self.basis_.n_modes
         self.b_ = rate * self.m_

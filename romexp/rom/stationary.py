@@ -54,13 +54,13 @@ from romexp.rom.pod import dataset_component_weights, n_modes_for_energy
 class StationaryCovariance:
     """The separable model of the module docstring, with the empirical correlograms."""
 
-    vertical: np.ndarray      # (nc * nz, nc * nz) m2 s-2: Cv of the stacked column (component-major)
-    corr_x: np.ndarray        # (nx,) correlation at lags 0..nx-1 grid steps
-    corr_y: np.ndarray        # (ny,)
-    corr_t: np.ndarray        # (nt,) correlation at time lags 0..nt-1 sampling steps (inside segments)
-    dx: float                 # m, horizontal grid steps
+    vertical: np.ndarray  # (nc * nz, nc * nz) m2 s-2: Cv of the stacked column (component-major)
+    corr_x: np.ndarray  # (nx,) correlation at lags 0..nx-1 grid steps
+    corr_y: np.ndarray  # (ny,)
+    corr_t: np.ndarray  # (nt,) correlation at time lags 0..nt-1 sampling steps (inside segments)
+    dx: float  # m, horizontal grid steps
     dy: float
-    dt: float                 # s, the sampling step (nan without a time pair)
+    dt: float  # s, the sampling step (nan without a time pair)
 
 
 def _psd_toeplitz(r: np.ndarray) -> np.ndarray:
@@ -72,8 +72,10 @@ def _psd_toeplitz(r: np.ndarray) -> np.ndarray:
 def _uniform_step(c: np.ndarray, name: str) -> float:
     d = np.diff(np.asarray(c, float))
     if d.size == 0 or not np.allclose(d, d[0], rtol=1e-3):
-        raise ValueError(f"stationary error modes need a uniform horizontal grid: {name} spacing varies "
-                         f"({d.min() if d.size else 0:g} to {d.max() if d.size else 0:g} m); use the POD modes")
+        raise ValueError(
+            f"stationary error modes need a uniform horizontal grid: {name} spacing varies "
+            f"({d.min() if d.size else 0:g} to {d.max() if d.size else 0:g} m); use the POD modes"
+        )
     return float(d[0])
 
 
@@ -123,20 +125,28 @@ def estimate_covariance(A: np.ndarray, grid: Grid, segs: Sequence[slice], times:
         dt = float(np.median(np.concatenate([np.diff(t[s]) for s in segs if s.stop - s.start >= 2])))
     else:
         corr_t, dt = np.ones(1), float("nan")
-    return StationaryCovariance(vertical=0.5 * (Cv + Cv.T), corr_x=corr_x, corr_y=corr_y, corr_t=corr_t,
-                                dx=dx, dy=dy, dt=dt)
+    return StationaryCovariance(
+        vertical=0.5 * (Cv + Cv.T), corr_x=corr_x, corr_y=corr_y, corr_t=corr_t, dx=dx, dy=dy, dt=dt
+    )
 
 
-def kl_basis(cov: StationaryCovariance, grid: Grid, components: tuple[str, ...], component_weights: np.ndarray,
-             mean: np.ndarray, n_modes: int | None, energy: float | None = None) -> ModalBasis:
+def kl_basis(
+    cov: StationaryCovariance,
+    grid: Grid,
+    components: tuple[str, ...],
+    component_weights: np.ndarray,
+    mean: np.ndarray,
+    n_modes: int | None,
+    energy: float | None = None,
+) -> ModalBasis:
     """The leading Karhunen-Loeve modes of ``cov`` (module docstring) as an error basis: ``n_modes``
     of them, or the fewest holding ``energy`` of the variance (capped at ``n_modes`` if both)."""
     nc, (nz, ny, nx) = len(components), grid.shape
     q = np.asarray(component_weights, float)[:, None, None, None] * (grid.cell_volume / grid.volume)[None]
-    wv = q.sum(axis=(2, 3)).reshape(-1)                              # column weights (nc * nz,)
+    wv = q.sum(axis=(2, 3)).reshape(-1)  # column weights (nc * nz,)
     sv = np.sqrt(wv)
     lv, Vv = np.linalg.eigh(sv[:, None] * cov.vertical * sv[None])
-    Vv = Vv / sv[:, None]                                           # <v_i, v_j>_Wv = delta_ij
+    Vv = Vv / sv[:, None]  # <v_i, v_j>_Wv = delta_ij
     ly, Vy = np.linalg.eigh(_psd_toeplitz(cov.corr_y) / ny)
     lx, Vx = np.linalg.eigh(_psd_toeplitz(cov.corr_x) / nx)
     lv, ly, lx = (np.clip(v, 0.0, None) for v in (lv, ly, lx))
@@ -148,18 +158,26 @@ def kl_basis(cov: StationaryCovariance, grid: Grid, components: tuple[str, ...],
         n_modes = k if n_modes is None else min(k, int(n_modes))
     n_modes = rank if n_modes is None else int(n_modes)
     if not 1 <= n_modes <= rank:
-        raise ValueError(f"flow_model.n_modes={n_modes}: the stationary error covariance has {rank} modes "
-                         f"of non-zero energy; choose 1..{rank}")
+        raise ValueError(
+            f"flow_model.n_modes={n_modes}: the stationary error covariance has {rank} modes "
+            f"of non-zero energy; choose 1..{rank}"
+        )
     iv, iy, ix = np.unravel_index(order[:n_modes], (lv.size, ly.size, lx.size))
     modes = np.einsum("mr,yr,xr->rmyx", Vv[:, iv], Vy[:, iy] * np.sqrt(ny), Vx[:, ix] * np.sqrt(nx))
     modes = modes.reshape(n_modes, nc, nz, ny, nx)
     flat = modes.reshape(n_modes, -1)
-    G = (flat * q.reshape(-1)) @ flat.T                             # exact quadrature: re-orthonormalise
+    G = (flat * q.reshape(-1)) @ flat.T  # exact quadrature: re-orthonormalise
     L = np.linalg.cholesky(0.5 * (G + G.T))
     modes = scipy.linalg.solve_triangular(L, flat, lower=True).reshape(modes.shape)
-    return ModalBasis(grid=grid, components=tuple(components), component_weights=np.asarray(component_weights, float),
-                      mean=np.asarray(mean, float), modes=modes, energies=lam[order[:n_modes]].copy(),
-                      spectrum=lam[order].copy())
+    return ModalBasis(
+        grid=grid,
+        components=tuple(components),
+        component_weights=np.asarray(component_weights, float),
+        mean=np.asarray(mean, float),
+        modes=modes,
+        energies=lam[order[:n_modes]].copy(),
+        spectrum=lam[order].copy(),
+    )
 
 
 def _se_scale(corr: np.ndarray, step: float) -> float:
@@ -168,7 +186,7 @@ def _se_scale(corr: np.ndarray, step: float) -> float:
     below = np.flatnonzero(~(c > np.exp(-2.0)))
     k = int(below[0]) if below.size else c.size
     if k < 2:
-        return float(step) / 2.0                                     # decorrelated within one step
+        return float(step) / 2.0  # decorrelated within one step
     h = np.arange(k) * step
     (l,), _ = scipy.optimize.curve_fit(lambda h, l: np.exp(-0.5 * (h / l) ** 2), h, c[:k], p0=[h[-1]])
     return float(abs(l))
@@ -181,19 +199,24 @@ def correlation_scales(cov: StationaryCovariance, grid: Grid, n_components: int)
     sd = np.sqrt(np.clip(np.diag(Cv), 1e-30, None))
     R = Cv / np.outer(sd, sd)
     dz, rz = [], []
-    for c in range(n_components):                                    # same-component pairs of levels
+    for c in range(n_components):  # same-component pairs of levels
         for i in range(nz):
             for j in range(nz):
                 dz.append(abs(grid.z[i] - grid.z[j]))
                 rz.append(R[c * nz + i, c * nz + j])
     dz, rz = np.array(dz), np.array(rz)
     keep = rz > np.exp(-2.0)
-    (lz,), _ = scipy.optimize.curve_fit(lambda h, l: np.exp(-0.5 * (h / l) ** 2), dz[keep], rz[keep],
-                                        p0=[float(np.ptp(grid.z)) / 4 or 1.0])
+    (lz,), _ = scipy.optimize.curve_fit(
+        lambda h, l: np.exp(-0.5 * (h / l) ** 2), dz[keep], rz[keep], p0=[float(np.ptp(grid.z)) / 4 or 1.0]
+    )
     lh = 0.5 * (_se_scale(cov.corr_x, cov.dx) + _se_scale(cov.corr_y, cov.dy))
     tau = _se_scale(cov.corr_t, cov.dt) if np.isfinite(cov.dt) and cov.corr_t.size > 1 else float("inf")
-    return {"length_m": lh, "length_alt_m": float(abs(lz)), "time_s": tau,
-            "std_mps": float(np.sqrt(np.mean(np.diag(Cv))))}
+    return {
+        "length_m": lh,
+        "length_alt_m": float(abs(lz)),
+        "time_s": tau,
+        "std_mps": float(np.sqrt(np.mean(np.diag(Cv)))),
+    }
 
 
 def stationary_training_data(train: xr.Dataset, n_modes: int | None, energy: float | None = None):

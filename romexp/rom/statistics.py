@@ -35,12 +35,12 @@ StepMap = Callable[[np.ndarray, float], np.ndarray]
 class CoefficientStatistics:
     """P0 (``cov``), the lead-n residual second moments and the sample counts behind them."""
 
-    mean: np.ndarray            # (r,) m/s, pooled mean of the training coefficients
-    cov: np.ndarray             # (r, r) m2 s-2, P0
-    dt_train: float             # s, the training sampling step
-    residual_covs: np.ndarray   # (n_max + 1, r, r) m2 s-2, Q_n at lead n dt_train; [0] = 0
-    n_samples: int              # M
-    n_pairs: np.ndarray         # (n_max + 1,) M_n ([0] = M)
+    mean: np.ndarray  # (r,) m/s, pooled mean of the training coefficients
+    cov: np.ndarray  # (r, r) m2 s-2, P0
+    dt_train: float  # s, the training sampling step
+    residual_covs: np.ndarray  # (n_max + 1, r, r) m2 s-2, Q_n at lead n dt_train; [0] = 0
+    n_samples: int  # M
+    n_pairs: np.ndarray  # (n_max + 1,) M_n ([0] = M)
 
     def residual_cov(self, dt: float) -> np.ndarray:
         """Q(dt) (r, r) m2 s-2 over a step dt (s) > 0 (module docstring: interpolation in the lead)."""
@@ -56,8 +56,9 @@ class CoefficientStatistics:
         return (1.0 - s) * self.residual_covs[n] + s * self.residual_covs[n + 1]
 
 
-def coefficient_statistics(A_segments: Sequence[np.ndarray], step: StepMap, dt_train: float,
-                           max_lead_steps: int = 1) -> CoefficientStatistics:
+def coefficient_statistics(
+    A_segments: Sequence[np.ndarray], step: StepMap, dt_train: float, max_lead_steps: int = 1
+) -> CoefficientStatistics:
     """P0 and Q_1..Q_nmax (module docstring) of trajectories ``A_segments`` [(T_s, r), ...].
 
     ``step(a, dt) -> a_next`` is the model's discrete map; ``dt_train`` (s) the sampling step
@@ -75,8 +76,7 @@ def coefficient_statistics(A_segments: Sequence[np.ndarray], step: StepMap, dt_t
         raise ValueError("coefficient_statistics: no training sample (empty segment list)")
     r = segs[0].shape[1]
     if any(A.ndim != 2 or A.shape[1] != r for A in segs):
-        raise ValueError(f"coefficient_statistics: every segment must be (T_s, r={r}); got "
-                         f"{[A.shape for A in segs]}")
+        raise ValueError(f"coefficient_statistics: every segment must be (T_s, r={r}); got {[A.shape for A in segs]}")
     allA = np.concatenate(segs, axis=0)
     if not np.all(np.isfinite(allA)):
         raise ValueError("coefficient_statistics: training coefficients contain NaN or inf")
@@ -88,7 +88,7 @@ def coefficient_statistics(A_segments: Sequence[np.ndarray], step: StepMap, dt_t
     counts[0] = allA.shape[0]
     for A in segs:
         T = A.shape[0]
-        pred = A[:-1].copy()                        # f^n(a_k), k = 0..T-1-n, advanced lead by lead
+        pred = A[:-1].copy()  # f^n(a_k), k = 0..T-1-n, advanced lead by lead
         for n in range(1, min(max_lead_steps, T - 1) + 1):
             pred = np.array([step(a, dt_train) for a in pred[: T - n]])
             e = A[n:] - pred
@@ -96,16 +96,25 @@ def coefficient_statistics(A_segments: Sequence[np.ndarray], step: StepMap, dt_t
             counts[n] += e.shape[0]
     if np.any(counts[1:] == 0):
         n_bad = int(np.flatnonzero(counts == 0)[0])
-        raise ValueError(f"coefficient_statistics: no segment has {n_bad + 1} samples for lead {n_bad}; "
-                         f"lower max_lead_steps (longest segment: {max(A.shape[0] for A in segs)})")
+        raise ValueError(
+            f"coefficient_statistics: no segment has {n_bad + 1} samples for lead {n_bad}; "
+            f"lower max_lead_steps (longest segment: {max(A.shape[0] for A in segs)})"
+        )
     Qs[1:] /= counts[1:, None, None]
     Qs = 0.5 * (Qs + np.transpose(Qs, (0, 2, 1)))
-    return CoefficientStatistics(mean=mean, cov=0.5 * (cov + cov.T), dt_train=dt_train, residual_covs=Qs,
-                                 n_samples=int(allA.shape[0]), n_pairs=counts)
+    return CoefficientStatistics(
+        mean=mean,
+        cov=0.5 * (cov + cov.T),
+        dt_train=dt_train,
+        residual_covs=Qs,
+        n_samples=int(allA.shape[0]),
+        n_pairs=counts,
+    )
 
 
-def uniform_segments(coeffs: np.ndarray, times: np.ndarray, segments: Sequence[slice],
-                     rtol: float = 0.01) -> tuple[list[np.ndarray], float]:
+def uniform_segments(
+    coeffs: np.ndarray, times: np.ndarray, segments: Sequence[slice], rtol: float = 0.01
+) -> tuple[list[np.ndarray], float]:
     """Split trajectories at segment boundaries and where the step departs from the median
     step inside segments by more than ``rtol``: (pieces [(T_s, r)], dt_train (s))."""
     t = np.asarray(times, float)

@@ -64,8 +64,11 @@ class Scenario:
 
         for key in ("duration_h", "dt_min", "radius_km", "u_max_mps"):
             v = getattr(self, key)
-            need(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > 0,
-                 key, "must be a positive number")
+            need(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > 0,
+                key,
+                "must be a positive number",
+            )
         need(self.noise_mps >= 0, "noise_mps", "must be >= 0")
         need(isinstance(self.n_sensors, int) and self.n_sensors >= 0, "n_sensors", "must be an integer >= 0")
         need(isinstance(self.substeps, int) and self.substeps >= 1, "substeps", "must be an integer >= 1")
@@ -73,15 +76,27 @@ class Scenario:
         need(len(self.target_km) == 2, "target_km", "must be [x_km, y_km]")
         if self.start_random_km is not None:
             v = self.start_random_km
-            need(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v >= 0,
-                 "start_random_km", "must be a radius >= 0 (km) or null")
-            need(self.start_km is None, "start_km", "must be null when scenario.start_random_km is set "
-                 "(the start is drawn around the target)")
-        need(isinstance(self.start_seed, (int, np.integer)) and not isinstance(self.start_seed, bool),
-             "start_seed", "must be an integer")
+            need(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v >= 0,
+                "start_random_km",
+                "must be a radius >= 0 (km) or null",
+            )
+            need(
+                self.start_km is None,
+                "start_km",
+                "must be null when scenario.start_random_km is set (the start is drawn around the target)",
+            )
+        need(
+            isinstance(self.start_seed, (int, np.integer)) and not isinstance(self.start_seed, bool),
+            "start_seed",
+            "must be an integer",
+        )
         steps = self.duration_h * 60.0 / self.dt_min
-        need(abs(steps - round(steps)) < 1e-6 and round(steps) >= 1, "duration_h",
-             f"must be a whole multiple of dt_min={self.dt_min} min")
+        need(
+            abs(steps - round(steps)) < 1e-6 and round(steps) >= 1,
+            "duration_h",
+            f"must be a whole multiple of dt_min={self.dt_min} min",
+        )
         if self.alt_min_km is not None and self.alt_max_km is not None:
             need(self.alt_max_km > self.alt_min_km, "alt_max_km", f"must be > alt_min_km={self.alt_min_km}")
         if self.sensors_km is not None:
@@ -90,11 +105,16 @@ class Scenario:
         if self.actuator is None:
             self.actuator = Symmetric(self.u_max_mps)
         for attr in ("bounds", "apply", "commands", "check_band", "u_max"):
-            need(hasattr(self.actuator, attr), "actuator",
-                 f"must be an actuator (romexp.sim.actuator: Symmetric, RateTable), it has no '{attr}'")
+            need(
+                hasattr(self.actuator, attr),
+                "actuator",
+                f"must be an actuator (romexp.sim.actuator: Symmetric, RateTable), it has no '{attr}'",
+            )
         if isinstance(self.actuator, Symmetric) and abs(self.actuator.u_max_mps - self.u_max_mps) > 1e-12:
-            raise ScenarioError(f"scenario.actuator.u_max_mps={self.actuator.u_max_mps:g} differs from "
-                                f"scenario.u_max_mps={self.u_max_mps:g}: set the same value (or only u_max_mps)")
+            raise ScenarioError(
+                f"scenario.actuator.u_max_mps={self.actuator.u_max_mps:g} differs from "
+                f"scenario.u_max_mps={self.u_max_mps:g}: set the same value (or only u_max_mps)"
+            )
         if self.alt_min_km is not None and self.alt_max_km is not None:
             self.actuator.check_band(self.alt_min_km * KM, self.alt_max_km * KM)
 
@@ -115,8 +135,10 @@ class Scenario:
         """N for a planner horizon; it must be a positive whole multiple of dt."""
         n = horizon_h * HOUR / self.dt
         if not (horizon_h > 0 and abs(n - round(n)) < 1e-6):
-            raise ScenarioError(f"planner.horizon_h={horizon_h!r}: must be a positive whole multiple of "
-                                f"scenario.dt_min={self.dt_min} min ({self.dt_min / 60:g} h)")
+            raise ScenarioError(
+                f"planner.horizon_h={horizon_h!r}: must be a positive whole multiple of "
+                f"scenario.dt_min={self.dt_min} min ({self.dt_min / 60:g} h)"
+            )
         return int(round(n))
 
     def altitude_bounds(self, grid: Grid) -> tuple[float, float]:
@@ -125,8 +147,10 @@ class Scenario:
         hi = grid.z[-1] if self.alt_max_km is None else self.alt_max_km * KM
         for key, v in (("alt_min_km", lo), ("alt_max_km", hi)):
             if not grid.z[0] - 1e-6 <= v <= grid.z[-1] + 1e-6:
-                raise ScenarioError(f"scenario.{key}={v / KM:g}: outside the data's altitude range "
-                                    f"[{grid.z[0] / KM:g}, {grid.z[-1] / KM:g}] km")
+                raise ScenarioError(
+                    f"scenario.{key}={v / KM:g}: outside the data's altitude range "
+                    f"[{grid.z[0] / KM:g}, {grid.z[-1] / KM:g}] km"
+                )
         self.actuator.check_band(float(lo), float(hi))
         return float(lo), float(hi)
 
@@ -174,14 +198,18 @@ class Scenario:
         s = self.start(grid)
         self._check_inside(grid, s[None], "start_km")
         if not z_lo <= s[2] <= z_hi:
-            raise ScenarioError(f"scenario.start_alt_km={self.start_alt_km}: outside the altitude bounds "
-                                f"[{z_lo / KM:g}, {z_hi / KM:g}] km")
+            raise ScenarioError(
+                f"scenario.start_alt_km={self.start_alt_km}: outside the altitude bounds "
+                f"[{z_lo / KM:g}, {z_hi / KM:g}] km"
+            )
         t = self.target()
         self._check_inside(grid, np.array([[t[0], t[1], z_lo]]), "target_km")
         half = min(grid.x[-1] - grid.x[0], grid.y[-1] - grid.y[0]) / 2
         if self.radius_km * KM >= half:
-            raise ScenarioError(f"scenario.radius_km={self.radius_km}: not smaller than the data domain's "
-                                f"horizontal half-extent {half / KM:.0f} km")
+            raise ScenarioError(
+                f"scenario.radius_km={self.radius_km}: not smaller than the data domain's "
+                f"horizontal half-extent {half / KM:.0f} km"
+            )
         self.sensor_positions(grid)
 
     @staticmethod
@@ -191,4 +219,5 @@ class Scenario:
             raise ScenarioError(
                 f"scenario.{key}: position {np.round(bad, 1).tolist()} km is outside the data domain "
                 f"x [{grid.x[0] / KM:g}, {grid.x[-1] / KM:g}], y [{grid.y[0] / KM:g}, {grid.y[-1] / KM:g}], "
-                f"alt [{grid.z[0] / KM:g}, {grid.z[-1] / KM:g}] km")
+                f"alt [{grid.z[0] / KM:g}, {grid.z[-1] / KM:g}] km"
+            )

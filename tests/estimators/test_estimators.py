@@ -37,7 +37,7 @@ def test_ekf_converges_from_wrong_guess(basis):
         a_hat = ekf.step(Observation(t=k * dt, positions=pos, y=y, C=C, noise_std=sigma))
         errs.append(np.linalg.norm(a_hat - a_true[k]))
     e_initial = np.linalg.norm(a_true[0])
-    assert errs[0] > 0.3 * e_initial          # one update cannot resolve the unobserved directions
+    assert errs[0] > 0.3 * e_initial  # one update cannot resolve the unobserved directions
     assert np.mean(errs[-20:]) < 0.05 * e_initial
     assert np.trace(ekf.covariance_) < 0.01 * np.trace(initial_covariance(basis))
 
@@ -49,8 +49,10 @@ def test_ekf_without_dynamics_cannot_converge_on_unobserved_modes(basis):
     est = OpenLoopEstimator()
     est.reset(model, np.zeros(basis.n_modes), initial_covariance(basis), 600.0)
     C = np.zeros((2, basis.n_modes))
-    errs = [np.linalg.norm(est.step(Observation(k * 600.0, np.zeros((1, 3)), np.zeros(2), C, 1.0)) - a_true[k])
-            for k in range(151)]
+    errs = [
+        np.linalg.norm(est.step(Observation(k * 600.0, np.zeros((1, 3)), np.zeros(2), C, 1.0)) - a_true[k])
+        for k in range(151)
+    ]
     assert np.mean(errs[-20:]) > 0.3 * np.linalg.norm(a_true[0])
 
 
@@ -66,8 +68,15 @@ def test_ekf_mobile_sensor_changes_C(basis):
     errs = []
     for k in range(n + 1):
         s = k / n
-        pos = np.array([[g.x[0] + (g.x[-1] - g.x[0]) * s, g.y[0] + (g.y[-1] - g.y[0]) * (0.5 + 0.4 * np.sin(7 * s)),
-                         g.z[0] + (g.z[-1] - g.z[0]) * (0.5 + 0.45 * np.cos(5 * s))]])
+        pos = np.array(
+            [
+                [
+                    g.x[0] + (g.x[-1] - g.x[0]) * s,
+                    g.y[0] + (g.y[-1] - g.y[0]) * (0.5 + 0.4 * np.sin(7 * s)),
+                    g.z[0] + (g.z[-1] - g.z[0]) * (0.5 + 0.45 * np.cos(5 * s)),
+                ]
+            ]
+        )
         _, C = basis.measurement_matrix(pos)
         y = C @ a_true[k] + 0.1 * rng.standard_normal(2)
         errs.append(np.linalg.norm(ekf.step(Observation(k * dt, pos, y, C, 0.1)) - a_true[k]))
@@ -115,7 +124,7 @@ def test_oracle_in_the_loop_gets_the_truth_projection_and_attains_the_projection
     for k in range(3):
         floor = horizontal_rmse(basis, res.a_hat[k], fields[k])
         np.testing.assert_allclose(res.field_rmse[k], floor, rtol=1e-9)
-        assert floor > 0.1                                          # the unresolved part is there
+        assert floor > 0.1  # the unresolved part is there
         for d in rng.standard_normal((5, n)) * 0.1:
             assert horizontal_rmse(basis, res.a_hat[k] + d, fields[k]) > floor
     est = OracleEstimator()
@@ -133,8 +142,10 @@ def test_ukf_and_ekf_agree_on_nearly_linear_case(basis):
     a_true = model.forecast(2.0 * np.sqrt(basis.energies), dt, n)
     pos = _sensors(basis.grid, 2)
     _, C = basis.measurement_matrix(pos)
-    ekf, ukf = EKFEstimator(process_std_frac=0.05, representation_std_mps=0.0), UKFEstimator(
-        process_std_frac=0.05, representation_std_mps=0.0)
+    ekf, ukf = (
+        EKFEstimator(process_std_frac=0.05, representation_std_mps=0.0),
+        UKFEstimator(process_std_frac=0.05, representation_std_mps=0.0),
+    )
     for est in (ekf, ukf):
         est.reset(model, np.zeros(basis.n_modes), initial_covariance(basis), dt)
     diffs, errs = [], []

@@ -45,10 +45,10 @@ def test_far_from_every_measurement_the_correction_is_the_prior_mean():
     basis = model.basis_
     a = np.array([2.0, -1.5, 0.7, 3.0])
     near = np.array([[0.0, 0.0, 22e3]])
-    far = near + [[30 * 300e3, 0.0, 0.0]]                      # 30 length scales east
+    far = near + [[30 * 300e3, 0.0, 0.0]]  # 30 length scales east
     gp = _reset(GPCorrection(window_h=48.0), model)
     a_near = gp.step(_obs(basis, near, a, 0.0, 0.0))
-    assert np.linalg.norm(a_near) > 0.01 * np.linalg.norm(a)             # one point: a local correction
+    assert np.linalg.norm(a_near) > 0.01 * np.linalg.norm(a)  # one point: a local correction
     # no new data: the estimate relaxes by the time kernel exactly (one point: a(t) = a(t0) k_t(t - t0))
     for t in (3600.0, 6 * 3600.0, 12 * 3600.0):
         empty = Observation(t=t, positions=np.zeros((0, 3)), y=np.zeros(0), C=np.zeros((0, 4)), noise_std=0.0)
@@ -68,14 +68,16 @@ def test_dense_formula_and_sklearn_agree_with_the_cached_implementation():
     model = _model(r=3, grid=small_grid(7, 6, 5))
     basis = model.basis_
     rng = np.random.default_rng(3)
-    gp = _reset(GPCorrection(length_scale_km=250.0, length_scale_alt_km=4.0, time_scale_h=1.5, window_h=1.0,
-                             max_points=20), model)
+    gp = _reset(
+        GPCorrection(length_scale_km=250.0, length_scale_alt_km=4.0, time_scale_h=1.5, window_h=1.0, max_points=20),
+        model,
+    )
     sensors = np.array([[-2e5, 1e5, 20e3], [3e5, -2e5, 25e3], [0.0, 3e5, 18e3]])
     hist = []
     for k in range(12):
         t = k * 600.0
         agent = np.array([[-4e5 + 6e4 * k, 5e4 * np.sin(k), 16e3 + 1e3 * k]])
-        pos = np.vstack([sensors, agent]) if k % 3 else agent           # sensors report 2 steps in 3
+        pos = np.vstack([sensors, agent]) if k % 3 else agent  # sensors report 2 steps in 3
         obs = _obs(basis, pos, rng.standard_normal(3) * np.sqrt(basis.energies), t, 0.3, rng)
         got = gp.step(obs)
         hist += [(p, t, d) for p, d in zip(pos, obs.y.reshape(-1, 2))]
@@ -90,19 +92,23 @@ def test_dense_formula_and_sklearn_agree_with_the_cached_implementation():
 
     def k4(A, B):
         d = A[:, None, :] - B[None, :, :]
-        return s2 * np.exp(-0.5 * ((d[..., 0]**2 + d[..., 1]**2) / l**2 + d[..., 2]**2 / lz**2 + d[..., 3]**2 / tau**2))
+        return s2 * np.exp(
+            -0.5 * ((d[..., 0] ** 2 + d[..., 1] ** 2) / l**2 + d[..., 2] ** 2 / lz**2 + d[..., 3] ** 2 / tau**2)
+        )
 
     X4 = np.column_stack([X, T])
-    G4 = np.column_stack([_grid_points(basis.grid), np.full(basis.grid.x.size * basis.grid.y.size
-                                                            * basis.grid.z.size, t)])
+    G4 = np.column_stack(
+        [_grid_points(basis.grid), np.full(basis.grid.x.size * basis.grid.y.size * basis.grid.z.size, t)]
+    )
     noise = np.full(len(kept), 0.09) + JITTER * s2
-    mean = k4(G4, X4) @ np.linalg.solve(k4(X4, X4) + np.diag(noise), D)           # (G, 2) dense formula
+    mean = k4(G4, X4) @ np.linalg.solve(k4(X4, X4) + np.diag(noise), D)  # (G, 2) dense formula
     shape = basis.mean.shape[1:]
     dense = basis.project(basis.mean + np.stack([mean[:, 0].reshape(shape), mean[:, 1].reshape(shape)]))
     np.testing.assert_allclose(got, dense, rtol=1e-9, atol=1e-12 * np.abs(dense).max())
     kern = ConstantKernel(s2, "fixed") * RBF([l, l, lz, tau], "fixed")
-    sk = np.stack([GaussianProcessRegressor(kern, alpha=noise, optimizer=None).fit(X4, D[:, c]).predict(G4)
-                   for c in (0, 1)])
+    sk = np.stack(
+        [GaussianProcessRegressor(kern, alpha=noise, optimizer=None).fit(X4, D[:, c]).predict(G4) for c in (0, 1)]
+    )
     skl = basis.project(basis.mean + sk.reshape((2,) + shape))
     np.testing.assert_allclose(got, skl, rtol=1e-8, atol=1e-11 * np.abs(skl).max())
 
@@ -113,15 +119,23 @@ def test_signal_variance_from_the_model_statistics():
     b = model.basis_
     np.testing.assert_allclose(signal_variance(model), b.energies.sum() / 2 + representation_std(b) ** 2, rtol=1e-12)
     model.coeff_cov_ = np.diag(b.energies) + 0.5
-    np.testing.assert_allclose(signal_variance(model), (b.energies.sum() + 2.0) / 2 + representation_std(b) ** 2,
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        signal_variance(model), (b.energies.sum() + 2.0) / 2 + representation_std(b) ** 2, rtol=1e-12
+    )
     gp = _reset(GPCorrection(signal_std_mps=2.0), model)
     assert gp.signal_var_ == 4.0
 
 
-@pytest.mark.parametrize("kw, key", [({"length_scale_km": 0}, "length_scale_km"), ({"window_h": -1}, "window_h"),
-                                     ({"max_points": 0}, "max_points"), ({"max_points": 2.5}, "max_points"),
-                                     ({"signal_std_mps": 0.0}, "signal_std_mps")])
+@pytest.mark.parametrize(
+    "kw, key",
+    [
+        ({"length_scale_km": 0}, "length_scale_km"),
+        ({"window_h": -1}, "window_h"),
+        ({"max_points": 0}, "max_points"),
+        ({"max_points": 2.5}, "max_points"),
+        ({"signal_std_mps": 0.0}, "signal_std_mps"),
+    ],
+)
 def test_bad_parameters_fail_in_the_constructor(kw, key):
     with pytest.raises(ValueError, match=f"estimator.{key}="):
         GPCorrection(**kw)
@@ -131,6 +145,6 @@ def test_null_scales_come_from_the_models_training_error_statistics():
     model = _model()
     model.error_scales_ = {"length_m": 210e3, "length_alt_m": 800.0, "time_s": 5 * 3600.0, "std_mps": 1.0}
     gp = _reset(GPCorrection(length_scale_km=None, length_scale_alt_km=None, time_scale_h=2.0), model)
-    assert (gp.l_, gp.lz_, gp.tau_) == (210e3, 800.0, 2 * 3600.0)     # a given scale wins
+    assert (gp.l_, gp.lz_, gp.tau_) == (210e3, 800.0, 2 * 3600.0)  # a given scale wins
     with pytest.raises(ValueError, match="length_scale_km"):
-        _reset(GPCorrection(length_scale_km=None), _model())           # no statistics: one clear error
+        _reset(GPCorrection(length_scale_km=None), _model())  # no statistics: one clear error

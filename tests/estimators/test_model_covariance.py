@@ -9,24 +9,23 @@ from romexp.estimators import EKFEstimator, UKFEstimator
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Observation
 
-P_MODEL = np.array([[4.0, 3.0], [3.0, 5.0]])     # m2 s-2, modes correlated
-Q_HOURLY = np.array([[0.4, 0.1], [0.1, 0.3]])   # m2 s-2 over 1 h
+P_MODEL = np.array([[4.0, 3.0], [3.0, 5.0]])  # m2 s-2, modes correlated
+Q_HOURLY = np.array([[0.4, 0.1], [0.1, 0.3]])  # m2 s-2 over 1 h
 
 
 def _model(with_stats=True, anchored=True):
     basis = smooth_orthonormal_basis(small_grid(5, 5, 3), r=2)
-    m = KnownROM(basis, np.zeros(2), np.zeros((2, 2)), np.zeros((2, 2, 2)))   # da/dt = 0: F = I
+    m = KnownROM(basis, np.zeros(2), np.zeros((2, 2)), np.zeros((2, 2, 2)))  # da/dt = 0: F = I
     if with_stats:
         m.coeff_cov_ = P_MODEL
         m.residual_cov = lambda dt: Q_HOURLY * dt / 3600.0
-    m.anchored = anchored          # forecast-error coefficients: 'auto' takes the statistics
+    m.anchored = anchored  # forecast-error coefficients: 'auto' takes the statistics
     return m
 
 
 def _obs(C, y, sigma, t=0.0):
     C = np.atleast_2d(np.asarray(C, float))
-    return Observation(t=t, positions=np.zeros((C.shape[0] // 2 or 1, 3)), y=np.asarray(y, float), C=C,
-                       noise_std=sigma)
+    return Observation(t=t, positions=np.zeros((C.shape[0] // 2 or 1, 3)), y=np.asarray(y, float), C=C, noise_std=sigma)
 
 
 def _kf(P, Q, a, C, y, R, first):
@@ -47,9 +46,9 @@ def test_one_scalar_measurement_moves_the_correlated_mode_by_the_kalman_gain(cls
     est.reset(model, np.zeros(2), initial_covariance(model.basis_), 600.0)
     assert est.covariance_source_ == "model"
     a = est.step(_obs([[1.0, 0.0]], [y], sigma))
-    K = P_MODEL[:, 0] / (P_MODEL[0, 0] + sigma**2)                 # P C^T (C P C^T + R)^-1
+    K = P_MODEL[:, 0] / (P_MODEL[0, 0] + sigma**2)  # P C^T (C P C^T + R)^-1
     np.testing.assert_allclose(a, K * y, rtol=1e-12)
-    assert a[1] > 0.5 * a[0]                                        # mode 2 moved, unmeasured
+    assert a[1] > 0.5 * a[0]  # mode 2 moved, unmeasured
     # the next step predicts with Q = residual_cov(dt) and updates again
     P1 = P_MODEL - np.outer(K, K) * (P_MODEL[0, 0] + sigma**2)
     Pp = P1 + Q_HOURLY / 6.0

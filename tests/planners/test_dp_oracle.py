@@ -14,8 +14,17 @@ from romexp.planners.oracle import truth_modes
 
 
 def _ctx(basis, truth, n=6):
-    return PlanningContext(basis=basis, dt=600.0, n_steps=n, target=np.array([0.0, 0.0]), z_min=15e3,
-                           z_max=30e3, u_max=1.0, radius=50e3, truth=truth)
+    return PlanningContext(
+        basis=basis,
+        dt=600.0,
+        n_steps=n,
+        target=np.array([0.0, 0.0]),
+        z_min=15e3,
+        z_max=30e3,
+        u_max=1.0,
+        radius=50e3,
+        truth=truth,
+    )
 
 
 def test_dp_oracle_plans_in_the_truth_and_ignores_the_forecast():
@@ -27,7 +36,7 @@ def test_dp_oracle_plans_in_the_truth_and_ignores_the_forecast():
     oracle.setup(_ctx(basis, truth))
     r1 = oracle.plan(x0, t, np.zeros((7, 3)))
     r2 = oracle.plan(x0, t, np.full((7, 3), 50.0))
-    np.testing.assert_array_equal(r1.u, r2.u)                     # the forecast passed in is ignored
+    np.testing.assert_array_equal(r1.u, r2.u)  # the forecast passed in is ignored
     # the same DP given the true coefficients on the truth's own basis plans the same path
     tb, times, coeffs = truth_modes(truth)
     plain = DPPlanner(horizon_h=1.0, n_alt=9)

@@ -45,14 +45,14 @@ def test_fit_ar1_recovers_known_tau_and_mean():
 def test_fit_ar1_never_pairs_across_segments():
     tau = np.array([4.0 * 3600.0])
     parts = [ou(400, tau, np.array([0.0]), np.array([1.0]), seed=s) + 10.0 * s for s in range(6)]
-    a = np.concatenate(parts)     # each piece is offset: pairs across the cuts would look persistent
+    a = np.concatenate(parts)  # each piece is offset: pairs across the cuts would look persistent
     edges = np.cumsum([0] + [len(p) for p in parts])
     segs = [slice(int(x), int(y)) for x, y in zip(edges[:-1], edges[1:])]
     good, _ = fit_ar1(a - np.repeat(10.0 * np.arange(6), 400)[:, None], DT, segs)
     mixed, _ = fit_ar1(a, DT)
     assert good[0] == pytest.approx(tau[0], rel=0.2)
     assert mixed[0] > 3 * tau[0]
-    grow = np.exp(np.arange(50) * 0.1)[:, None]   # a growing series is clipped to persistence
+    grow = np.exp(np.arange(50) * 0.1)[:, None]  # a growing series is clipped to persistence
     assert fit_ar1(grow, DT)[0][0] == math.inf
 
 
@@ -65,7 +65,7 @@ def test_damped_persistence_model_is_the_ou_relaxation(grid):
     a0 = np.array([2.0, -1.0])
     traj = model.forecast(a0, 600.0, 36)
     exact = model.m_ + (a0 - model.m_) * np.exp(-np.arange(37)[:, None] * 600.0 / model.tau_)
-    np.testing.assert_allclose(traj, exact, rtol=1e-6, atol=1e-6)   # RK4, h = tau / 12
+    np.testing.assert_allclose(traj, exact, rtol=1e-6, atol=1e-6)  # RK4, h = tau / 12
     with pytest.raises(ValueError, match="tau_min_h"):
         DampedPersistence(tau_min_h=0.01)
 
@@ -76,7 +76,7 @@ def test_anchored_fits_the_error_and_exposes_statistics(grid):
     err = error_dataset(train)
     assert model.anchored and model.basis_ is model.error_model.basis_
     e = stack_velocity(err)
-    np.testing.assert_allclose(model.basis_.mean, e.mean(axis=0), atol=1e-12)       # ebar
+    np.testing.assert_allclose(model.basis_.mean, e.mean(axis=0), atol=1e-12)  # ebar
     a = model.basis_.project(e)
     np.testing.assert_allclose(model.coeff_cov_, np.cov(a, rowvar=False, bias=True), atol=1e-10)
     X = np.concatenate([a[s][:-1] for s in segments(err)])
@@ -84,11 +84,13 @@ def test_anchored_fits_the_error_and_exposes_statistics(grid):
     res = Y - np.array([model.step(x, DT) for x in X])
     np.testing.assert_allclose(model.residual_cov(DT), res.T @ res / len(res), atol=1e-10)
     np.testing.assert_allclose(model.residual_cov(600.0), model.residual_cov(DT) / 6.0)
-    assert len(X) == 40 - 8     # 8 segments of 5: no pair across a forecast issue
+    assert len(X) == 40 - 8  # 8 segments of 5: no pair across a forecast issue
     np.testing.assert_array_equal(model.forecast(a[0], 600.0, 4), model.error_model.forecast(a[0], 600.0, 4))
 
 
-@pytest.mark.parametrize("inner", [lambda: OpInf(n_modes=3, regularizers=[1e-1, 1.0, 10.0]), lambda: DMDModel(n_modes=3)])
+@pytest.mark.parametrize(
+    "inner", [lambda: OpInf(n_modes=3, regularizers=[1e-1, 1.0, 10.0]), lambda: DMDModel(n_modes=3)]
+)
 def test_other_error_models_plug_in(grid, inner):
     train = forecast_dataset(grid, n=40, every=5, seed=3)
     model = ForecastAnchored(inner()).fit(train)

@@ -13,8 +13,7 @@ from conftest import small_grid
 from romexp.data.grid import Grid
 from romexp.rom.anchored import ForecastAnchored
 from romexp.rom.ar1 import DampedPersistence
-from romexp.rom.stationary import (StationaryCovariance, correlation_scales, estimate_covariance, kl_basis,
-                                   shrunk_mean)
+from romexp.rom.stationary import StationaryCovariance, correlation_scales, estimate_covariance, kl_basis, shrunk_mean
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
 from forecast_case import forecast_dataset  # noqa: E402
@@ -29,11 +28,11 @@ def test_shrunk_mean_keeps_a_shared_bias_and_drops_disagreeing_means():
     rng = np.random.default_rng(0)
     bias = rng.standard_normal((2, *g.shape))
     segs = [slice(0, 4), slice(4, 8), slice(8, 12), slice(12, 16)]
-    same = np.repeat(bias[None], 16, axis=0)                         # every episode the same mean
+    same = np.repeat(bias[None], 16, axis=0)  # every episode the same mean
     m, f = shrunk_mean(same, segs, _q(g))
     assert f == pytest.approx(1.0) and np.allclose(m, bias)
     signs = np.repeat([1.0, -1.0, 1.0, -1.0], 4)[:, None, None, None, None]
-    m, f = shrunk_mean(signs * bias[None] + 0.01 * bias[None], segs, _q(g))   # means +-bias: noise
+    m, f = shrunk_mean(signs * bias[None] + 0.01 * bias[None], segs, _q(g))  # means +-bias: noise
     assert f == 0.0 and np.all(m == 0.0)
 
 
@@ -57,16 +56,22 @@ def test_kl_basis_is_orthonormal_and_its_spectrum_is_the_mean_square():
     nc, nz = 2, 3
     A = np.random.default_rng(2).standard_normal((nc * nz, nc * nz))
     Cv = A @ A.T / 6
-    cov = StationaryCovariance(vertical=Cv, corr_x=0.7 ** np.arange(7), corr_y=0.5 ** np.arange(6),
-                               corr_t=np.ones(1), dx=float(np.diff(g.x)[0]), dy=float(np.diff(g.y)[0]),
-                               dt=np.nan)
+    cov = StationaryCovariance(
+        vertical=Cv,
+        corr_x=0.7 ** np.arange(7),
+        corr_y=0.5 ** np.arange(6),
+        corr_t=np.ones(1),
+        dx=float(np.diff(g.x)[0]),
+        dy=float(np.diff(g.y)[0]),
+        dt=np.nan,
+    )
     b = kl_basis(cov, g, ("u", "v"), np.ones(2), np.zeros((2, *g.shape)), n_modes=20)
     G = b.inner(b.modes, b.modes)
     np.testing.assert_allclose(G, np.eye(20), atol=1e-10)
     assert np.all(np.diff(b.energies) <= 1e-12)
     # total variance tr(W C): column weights per level times Cv's diagonal, x y weights summing to 1
     wv = _q(g).sum(axis=(2, 3)).reshape(-1)
-    assert b.spectrum.sum() == pytest.approx(float(wv @ np.diag(Cv)), rel=0.05)   # trapezoid ends vs uniform
+    assert b.spectrum.sum() == pytest.approx(float(wv @ np.diag(Cv)), rel=0.05)  # trapezoid ends vs uniform
     with pytest.raises(ValueError, match="n_modes"):
         kl_basis(cov, g, ("u", "v"), np.ones(2), np.zeros((2, *g.shape)), n_modes=10_000)
 
@@ -77,9 +82,16 @@ def test_correlation_scales_recover_squared_exponential_lengths():
     dz = np.abs(g.z[:, None] - g.z[None])
     Rz = np.exp(-0.5 * (dz / lz) ** 2)
     Cv = np.kron(np.eye(2), 4.0 * Rz)
-    se = lambda h, s: np.exp(-0.5 * (h / s) ** 2)    # noqa: E731
-    cov = StationaryCovariance(vertical=Cv, corr_x=se(np.arange(21) * 50e3, l), corr_y=se(np.arange(21) * 50e3, l),
-                               corr_t=se(np.arange(48) * 3600.0, tau), dx=50e3, dy=50e3, dt=3600.0)
+    se = lambda h, s: np.exp(-0.5 * (h / s) ** 2)  # noqa: E731
+    cov = StationaryCovariance(
+        vertical=Cv,
+        corr_x=se(np.arange(21) * 50e3, l),
+        corr_y=se(np.arange(21) * 50e3, l),
+        corr_t=se(np.arange(48) * 3600.0, tau),
+        dx=50e3,
+        dy=50e3,
+        dt=3600.0,
+    )
     s = correlation_scales(cov, g, 2)
     assert s["length_m"] == pytest.approx(l, rel=1e-6)
     assert s["length_alt_m"] == pytest.approx(lz, rel=1e-6)
@@ -94,7 +106,7 @@ def test_stationary_anchored_model_p0_is_the_kl_spectrum_and_q_keeps_it_stationa
     lam = m.basis_.energies
     np.testing.assert_allclose(m.coeff_cov_, np.diag(lam))
     np.testing.assert_allclose(m.basis_.inner(m.basis_.modes, m.basis_.modes), np.eye(6), atol=1e-10)
-    assert np.all(m.error_model.m_ == 0.0)                            # anomalies relax to 0
+    assert np.all(m.error_model.m_ == 0.0)  # anomalies relax to 0
     for dt in (600.0, 3600.0):
         F = m.step_jacobian(np.zeros(6), dt)
         # P = diag(lam) is a fixed point of the prediction F P F^T + Q(dt) (the OU process is stationary)

@@ -13,8 +13,8 @@ import scipy.linalg
 from romexp.rom.statistics import coefficient_statistics, fit_statistics, uniform_segments
 
 H = 3600.0
-THETA = np.array([[1.0 / 6, 0.3 / 6], [-0.5 / 6, 1.0 / 4]]) / H     # 1/s, decay over 4-6 h, rotation
-B = np.array([[1.0, 0.0], [0.8, 0.6]]) * 1e-2                     # m s-1 / sqrt(s)
+THETA = np.array([[1.0 / 6, 0.3 / 6], [-0.5 / 6, 1.0 / 4]]) / H  # 1/s, decay over 4-6 h, rotation
+B = np.array([[1.0, 0.0], [0.8, 0.6]]) * 1e-2  # m s-1 / sqrt(s)
 SIGMA = scipy.linalg.solve_continuous_lyapunov(THETA, B @ B.T)
 F = scipy.linalg.expm(-THETA * H)
 
@@ -99,7 +99,7 @@ def test_residual_cov_interpolates_linearly_in_the_lead(ou):
     _, st = ou
     Q1, Q2 = st.residual_covs[1], st.residual_covs[2]
     np.testing.assert_allclose(st.residual_cov(H), Q1, rtol=1e-14)
-    np.testing.assert_allclose(st.residual_cov(H / 6), Q1 / 6, rtol=1e-14)   # random-walk part below dt_train
+    np.testing.assert_allclose(st.residual_cov(H / 6), Q1 / 6, rtol=1e-14)  # random-walk part below dt_train
     np.testing.assert_allclose(st.residual_cov(1.5 * H), 0.5 * (Q1 + Q2), rtol=1e-14)
     np.testing.assert_allclose(st.residual_cov(5 * H), Q2 * 2.5, rtol=1e-14)  # beyond the last lead
     # for the OU process the rule is close to the truth at a short lead: Q(h) ~ 2 sym(Theta Sigma) h

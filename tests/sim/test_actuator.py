@@ -101,8 +101,9 @@ def test_shipped_table_resolves_from_any_directory(monkeypatch, tmp_path):
     assert a.bounds(19.69e3)[1] == pytest.approx(0.341) and a.bounds(19.69e3)[0] == pytest.approx(-0.279)
     shared = Path("/work/shared/data/strato/actuator_rates.csv")
     if shared.exists():  # the shipped copy is the shared table
-        np.testing.assert_allclose(RateTable(str(shared)).bounds(np.linspace(14e3, 20e3, 31)),
-                                   a.bounds(np.linspace(14e3, 20e3, 31)))
+        np.testing.assert_allclose(
+            RateTable(str(shared)).bounds(np.linspace(14e3, 20e3, 31)), a.bounds(np.linspace(14e3, 20e3, 31))
+        )
 
 
 def test_scenario_actuator_default_mismatch_and_band(table, grid):
@@ -152,8 +153,17 @@ def test_closed_loop_applies_the_rate_table(basis, table, discrete):
     ds = dataset_from_basis(basis, np.zeros((6, n)))
     model = KnownROM(basis, np.zeros(n), np.zeros((n, n)), np.zeros((n, n, n)))
     act = RateTable(str(table), discrete=discrete)
-    sc = Scenario(duration_h=4.0, dt_min=10.0, start_km=(0.0, 0.0), start_alt_km=16.0, alt_min_km=16.0,
-                  alt_max_km=19.0, n_sensors=2, noise_mps=0.0, actuator=act)
+    sc = Scenario(
+        duration_h=4.0,
+        dt_min=10.0,
+        start_km=(0.0, 0.0),
+        start_alt_km=16.0,
+        alt_min_km=16.0,
+        alt_max_km=19.0,
+        n_sensors=2,
+        noise_mps=0.0,
+        actuator=act,
+    )
     for req in (5.0, -5.0):
         planner = ScriptedPlanner(u=req)
         res = run_closed_loop(FlowData(ds, ds), model, OracleEstimator(), planner, sc)

@@ -11,8 +11,12 @@ from romexp.sim.scenario import Scenario, ScenarioError
 
 def test_random_start_is_uniform_in_the_disc_and_seeded():
     g = small_grid()
-    starts = np.array([Scenario(start_random_km=25.0, start_seed=s, target_km=(30.0, -20.0), start_alt_km=20.0)
-                       .start(g) for s in range(4000)])
+    starts = np.array(
+        [
+            Scenario(start_random_km=25.0, start_seed=s, target_km=(30.0, -20.0), start_alt_km=20.0).start(g)
+            for s in range(4000)
+        ]
+    )
     d = np.hypot(starts[:, 0] / 1e3 - 30.0, starts[:, 1] / 1e3 + 20.0)
     assert d.max() <= 25.0 + 1e-9 and np.all(starts[:, 2] == 20e3)
     # uniform in area: P(d < r) = (r / R)^2, the mean of (d / R)^2 is 1/2, the mean angle vector 0
@@ -25,9 +29,14 @@ def test_random_start_is_uniform_in_the_disc_and_seeded():
     assert not np.array_equal(a, Scenario(start_random_km=25.0, start_seed=8).start(g))
 
 
-@pytest.mark.parametrize("kw, key", [({"start_random_km": -1.0}, "start_random_km"),
-                                     ({"start_random_km": 5.0, "start_km": (1.0, 2.0)}, "start_km"),
-                                     ({"start_seed": 1.5}, "start_seed")])
+@pytest.mark.parametrize(
+    "kw, key",
+    [
+        ({"start_random_km": -1.0}, "start_random_km"),
+        ({"start_random_km": 5.0, "start_km": (1.0, 2.0)}, "start_km"),
+        ({"start_seed": 1.5}, "start_seed"),
+    ],
+)
 def test_random_start_bad_values(kw, key):
     with pytest.raises(ScenarioError, match=f"scenario.{key}"):
         Scenario(**kw)
