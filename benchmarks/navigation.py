@@ -141,8 +141,8 @@ def paired_table(rows: dict[str, list[dict]], episodes: dict[str, list[int]]) ->
         if a not in rows or b not in rows:
             continue
         common = sorted(set(episodes[a]) & set(episodes[b]))
-        ra = {e: m for e, m in zip(episodes[a], rows[a])}
-        rb = {e: m for e, m in zip(episodes[b], rows[b])}
+        ra = dict(zip(episodes[a], rows[a]))
+        rb = dict(zip(episodes[b], rows[b]))
         cells = []
         for key, _, nd in keys:
             m, s = mean_sem([ra[e][key] - rb[e][key] for e in common])
@@ -203,7 +203,7 @@ def main(argv=None) -> int:
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         futs = {pool.submit(run_one, n, o, k, tr, out, args.fresh): (n, k) for n, o, k, tr in jobs}
         dirs: dict[str, list[Path]] = {n: [] for n in configs}
-        for f, (n, k) in futs.items():
+        for f, (n, _k) in futs.items():
             dirs[n].append(f.result())
     rows = {n: [json.loads((d / "metrics.json").read_text()) for d in ds] for n, ds in dirs.items()}
     episodes = {n: [int(d.name[2:]) for d in ds] for n, ds in dirs.items()}

@@ -26,6 +26,8 @@ from romexp.interfaces import FlowModel, Observation
 class _ModelEKF(ExtendedKalmanFilter):
     """filterpy's EKF with the state prediction done by the nonlinear discrete map."""
 
+    x: np.ndarray  # (dim_x, 1) state, set by filterpy's constructor
+
     def __init__(self, model: FlowModel, dt: float, dim_x: int, dim_z: int):
         super().__init__(dim_x=dim_x, dim_z=dim_z)
         self.model, self.dt = model, dt

@@ -58,6 +58,12 @@ class GPCorrection:
     """GP regression of the measured deviations, projected on the modes (module docstring)."""
 
     uses_truth = False
+    length_scale_km: float | None
+    length_scale_alt_km: float | None
+    time_scale_h: float | None
+    window_h: float
+    max_points: int
+    signal_std_mps: float | None
 
     def __init__(
         self,
@@ -109,7 +115,7 @@ class GPCorrection:
         self.noise_ = np.zeros(0)
         self.B_ = np.zeros((0, 2, r))
         self.K_ = np.zeros((0, 0))
-        self.cache_ = {}
+        self.cache_: dict = {}
 
     def spatial_kernel(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """k_s (n, m) between positions A (n, 3) and B (m, 3), without s2."""
@@ -196,7 +202,9 @@ def gp_scales(gp: GPCorrection, model) -> tuple[float, float, float]:
         )
     keys = ("length_m", "length_alt_m", "time_s")
     units = (KM, KM, HOUR)
-    return tuple(float(scales[k]) if v is None else v * u for v, k, u in zip(given, keys, units))
+    assert scales is not None or all(v is not None for v in given)  # refused above otherwise
+    out = [float(scales[k]) if v is None else v * u for v, k, u in zip(given, keys, units)]  # type: ignore[index]  # scales is set when a v is None
+    return out[0], out[1], out[2]
 
 
 def signal_variance(model) -> float:

@@ -35,12 +35,13 @@ and branch-free (``axis_lut``): a binary search there made the sweep 3x slower.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import time
 
 import numpy as np
-from romexp.kernels._jit import njit
 
 from romexp.interfaces import PlanningContext, PlanResult
+from romexp.kernels._jit import njit
 from romexp.planners.costs import COSTS, StationCost
 from romexp.planners.oracle import interpolate_coeffs, truth_modes
 from romexp.planners.wind import WindInterpolant
@@ -89,7 +90,8 @@ def _tri(Vn, k, wz, jy, wy, jx, wx):
 def _backward(V, xs, lx, ix, ys, ly, iy, W, dt, lpos, q, kz, tz, eff, klo, khi):
     """Fill V[N-1..0] (V (N + 1, nz, ny, nx), V[N] set) by the recursion of the module docstring.
 
-    xs, ys: the node axes (lx, ix and ly, iy their ``axis_lut``); W (N, nz, ny, nx, 2): the predicted wind at the nodes per step; lpos (ny, nx) l at the
+    xs, ys: the node axes (lx, ix and ly, iy their ``axis_lut``); W (N, nz, ny, nx, 2): the predicted
+    wind at the nodes per step; lpos (ny, nx) l at the
     nodes; q (N + 1,); kz, tz (nz, nc) the vertical arrival's lower level and weight per level
     and command; eff (nz, nc) the effort terms; klo, khi (nz,) the range of levels the
     commands of a level touch. Per node the horizontal (bilinear) values of V_{i+1} at the
@@ -158,7 +160,7 @@ def refined_axis(ax: np.ndarray, centre: float, half_width: float, factor: int) 
     if factor <= 1:
         return ax.copy()
     out = [ax[:1]]
-    for a, b in zip(ax[:-1], ax[1:]):
+    for a, b in itertools.pairwise(ax):
         if abs(0.5 * (a + b) - centre) <= half_width:
             out.append(np.linspace(a, b, factor + 1)[1:])
         else:

@@ -101,7 +101,7 @@ class ForecastAnchored:
         self.planning_tol_mps = float(planning_tol_mps)
 
     # ------------------------------------------------------------------ fit
-    def fit(self, train: xr.Dataset) -> "ForecastAnchored":
+    def fit(self, train: xr.Dataset) -> ForecastAnchored:
         require_forecast(train, "training dataset", MISSING_FORECAST)
         err = validate_dataset(error_dataset(train), name="forecast error of the training dataset")
         if self.error_model is None:

@@ -109,7 +109,7 @@ class DampedPersistence(QuadraticROM):
             )
         self.tau_min_h, self.tau_max_h = float(tau_min_h), float(tau_max_h)
 
-    def fit(self, train: xr.Dataset) -> "DampedPersistence":
+    def fit(self, train: xr.Dataset) -> DampedPersistence:
         if self.modes == "stationary":
             self.basis_, coeffs, t, segs, self.error_covariance_ = stationary_training_data(
                 train, self.n_modes_requested, self.energy

@@ -44,8 +44,8 @@ import scipy.linalg
 import scipy.optimize
 import xarray as xr
 
-from romexp.data.grid import Grid
 from romexp.data.contract import segments, stack_velocity, validate_dataset, velocity_components
+from romexp.data.grid import Grid
 from romexp.rom.basis import ModalBasis
 from romexp.rom.pod import dataset_component_weights, n_modes_for_energy
 
@@ -198,13 +198,14 @@ def correlation_scales(cov: StationaryCovariance, grid: Grid, n_components: int)
     Cv = cov.vertical
     sd = np.sqrt(np.clip(np.diag(Cv), 1e-30, None))
     R = Cv / np.outer(sd, sd)
-    dz, rz = [], []
+    dz_l: list[float] = []
+    rz_l: list[float] = []
     for c in range(n_components):  # same-component pairs of levels
         for i in range(nz):
             for j in range(nz):
-                dz.append(abs(grid.z[i] - grid.z[j]))
-                rz.append(R[c * nz + i, c * nz + j])
-    dz, rz = np.array(dz), np.array(rz)
+                dz_l.append(abs(grid.z[i] - grid.z[j]))
+                rz_l.append(R[c * nz + i, c * nz + j])
+    dz, rz = np.array(dz_l), np.array(rz_l)
     keep = rz > np.exp(-2.0)
     (lz,), _ = scipy.optimize.curve_fit(
         lambda h, l: np.exp(-0.5 * (h / l) ** 2), dz[keep], rz[keep], p0=[float(np.ptp(grid.z)) / 4 or 1.0]

@@ -23,6 +23,7 @@ and Q_n -> Sigma - F^n Sigma F^nT with F = exp(-Theta dt_train) (tests).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -123,12 +124,12 @@ def uniform_segments(
     if steps.size == 0:
         raise ValueError("training statistics: no segment holds two samples (no step to learn from)")
     dt_train = float(np.median(steps))
-    pieces = []
+    pieces: list[np.ndarray] = []
     for s in segments:
         ts, As = t[s], a[s]
         cut = np.flatnonzero(np.abs(np.diff(ts) - dt_train) > rtol * dt_train) + 1
         edges = [0, *cut.tolist(), ts.size]
-        pieces.extend(As[i:j] for i, j in zip(edges[:-1], edges[1:]) if j > i)
+        pieces.extend(As[i:j] for i, j in itertools.pairwise(edges) if j > i)
     return pieces, dt_train
 
 

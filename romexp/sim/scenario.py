@@ -3,7 +3,8 @@
 Horizontal positions are (x, y) in km in the data's frame (x east, y north, origin at the
 domain centre for built-in and ERA5 data); altitudes in km. ``None`` altitude bounds mean the
 data's altitude range. ``start_km=None`` starts at (-0.3 hx, +0.2 hy) from the domain centre,
-hx and hy the data's horizontal half-widths (so it scales with the box). ``advect_vertical``: whether the true vertical wind moves the agent
+hx and hy the data's horizontal half-widths (so it scales with the box). ``advect_vertical``: whether
+the true vertical wind moves the agent
 (default False: an altitude-controlled balloon holds its commanded altitude, so only u_z
 changes z). ``sensors_km``: explicit fixed sensor positions [[x, y, alt], ...] in km;
 when ``None``, ``n_sensors`` are laid out deterministically: one at the domain centre and
@@ -170,6 +171,7 @@ class Scenario:
     def random_offset_km(self) -> tuple[float, float]:
         """(dx, dy) km of the seeded start offset: uniform in the disc of radius start_random_km."""
         u1, u2 = np.random.default_rng([int(self.start_seed), 0x5747A7]).random(2)
+        assert self.start_random_km is not None  # called only when a random start is configured
         r = float(self.start_random_km) * np.sqrt(u1)
         return r * np.cos(2 * np.pi * u2), r * np.sin(2 * np.pi * u2)
 

@@ -26,7 +26,7 @@ def test_ekf_converges_from_wrong_guess(basis):
     rng = np.random.default_rng(0)
     a_true = _truth_run(model, 3.0 * np.sqrt(basis.energies) * rng.standard_normal(basis.n_modes), dt, n)
     pos = _sensors(basis.grid, 2)
-    ybar, C = basis.measurement_matrix(pos)
+    _ybar, C = basis.measurement_matrix(pos)
     assert np.linalg.matrix_rank(C) < basis.n_modes
     sigma = 0.1
     ekf = EKFEstimator(process_std_frac=0.02, representation_std_mps=0.0)
@@ -106,7 +106,7 @@ def test_oracle_in_the_loop_gets_the_truth_projection_and_attains_the_projection
     a = rng.standard_normal((4, n)) * np.sqrt(basis.energies)
     ds = dataset_from_basis(basis, a)
     g = basis.grid
-    Z, Y, X = np.meshgrid(g.z, g.y, g.x, indexing="ij")
+    _Z, Y, X = np.meshgrid(g.z, g.y, g.x, indexing="ij")
     unresolved = 0.5 * np.sin(7 * np.pi * X / X.max()) * np.cos(5 * np.pi * Y / Y.max())  # not in the span
     ds["u"].values[:] += unresolved[None]
     model = KnownROM(basis, np.zeros(n), np.zeros((n, n)), np.zeros((n, n, n)))

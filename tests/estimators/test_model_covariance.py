@@ -83,9 +83,9 @@ def test_auto_falls_back_and_model_is_required_when_asked():
         est = cls(covariance="model")
         est.reset(plain, np.zeros(2), initial_covariance(plain.basis_), 600.0)
         assert est.covariance_source_ == "model"
-    with pytest.raises(ValueError, match="covariance='model'.*KnownROM"):
+    with pytest.raises(ValueError, match=r"covariance='model'.*KnownROM"):
         EKFEstimator(covariance="model").reset(model, np.zeros(2), initial_covariance(model.basis_), 600.0)
-    with pytest.raises(ValueError, match="estimator.covariance='full'"):
+    with pytest.raises(ValueError, match=r"estimator\.covariance='full'"):
         UKFEstimator(covariance="full")
     with pytest.raises(ValueError, match="process_scale"):
         EKFEstimator(process_scale=0.0)

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.interpolate import RegularGridInterpolator
-from test_baselines import DT, U_MAX, Z_MAX, Z_MIN, N, basis_two_layer
 
 from romexp.data.grid import Grid
 from romexp.interfaces import Planner, PlanningContext
@@ -16,6 +15,7 @@ from romexp.planners.costs import StationCost, outside
 from romexp.planners.dp import DPPlanner, axis_lut, refined_axis
 from romexp.rom.basis import ModalBasis
 from romexp.sim.actuator import RateTable, Symmetric
+from test_baselines import DT, U_MAX, Z_MAX, Z_MIN, N, basis_two_layer
 
 
 def ctx(basis, target_x=2e5, actuator=None, z_min=Z_MIN, z_max=Z_MAX, n=N, radius=5e4):

@@ -54,5 +54,5 @@ def test_dp_oracle_needs_the_truth_and_a_known_wind_option():
     basis = smooth_orthonormal_basis(small_grid(), r=2)
     with pytest.raises(ValueError, match="true wind"):
         DPPlanner(horizon_h=1.0, wind="truth").setup(_ctx(basis, None))
-    with pytest.raises(ValueError, match="planner.wind"):
+    with pytest.raises(ValueError, match=r"planner\.wind"):
         DPPlanner(wind="reanalysis")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -17,7 +18,7 @@ from romexp.rom.dmd import DMDModel
 from romexp.rom.opinf import OpInf
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
-from forecast_case import forecast_dataset  # noqa: E402
+from forecast_case import forecast_dataset
 
 DT = 3600.0
 
@@ -47,7 +48,7 @@ def test_fit_ar1_never_pairs_across_segments():
     parts = [ou(400, tau, np.array([0.0]), np.array([1.0]), seed=s) + 10.0 * s for s in range(6)]
     a = np.concatenate(parts)  # each piece is offset: pairs across the cuts would look persistent
     edges = np.cumsum([0] + [len(p) for p in parts])
-    segs = [slice(int(x), int(y)) for x, y in zip(edges[:-1], edges[1:])]
+    segs = [slice(int(x), int(y)) for x, y in itertools.pairwise(edges)]
     good, _ = fit_ar1(a - np.repeat(10.0 * np.arange(6), 400)[:, None], DT, segs)
     mixed, _ = fit_ar1(a, DT)
     assert good[0] == pytest.approx(tau[0], rel=0.2)

@@ -16,7 +16,7 @@ from romexp.rom.ar1 import DampedPersistence
 from romexp.rom.stationary import StationaryCovariance, correlation_scales, estimate_covariance, kl_basis, shrunk_mean
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
-from forecast_case import forecast_dataset  # noqa: E402
+from forecast_case import forecast_dataset
 
 
 def _q(grid, nc=2):

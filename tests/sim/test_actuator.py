@@ -81,7 +81,7 @@ def test_rate_table_bad_input_one_clear_error(table, tmp_path):
         RateTable(str(tmp_path / "missing.csv"))
     bad = tmp_path / "bad.csv"
     bad.write_text("altitude_km,climb_mps\n16,0.3\n")
-    with pytest.raises(ActuatorError, match="missing column.*sink_mps"):
+    with pytest.raises(ActuatorError, match=r"missing column.*sink_mps"):
         RateTable(str(bad))
     bad.write_text("altitude_km,climb_mps,sink_mps\n16,0.3,-0.1\n")
     with pytest.raises(ActuatorError, match=">= 0"):
@@ -110,7 +110,7 @@ def test_scenario_actuator_default_mismatch_and_band(table, grid):
     sc = Scenario()
     assert isinstance(sc.actuator, Symmetric) and sc.u_max == sc.u_max_mps == 1.0
     assert Scenario(u_max_mps=2.5).actuator.u_max == 2.5
-    with pytest.raises(ScenarioError, match="differs from scenario.u_max_mps"):
+    with pytest.raises(ScenarioError, match=r"differs from scenario\.u_max_mps"):
         Scenario(u_max_mps=2.0, actuator=Symmetric(1.0))
     with pytest.raises(ScenarioError, match="actuator"):
         Scenario(actuator="up")
