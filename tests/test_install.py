@@ -84,7 +84,8 @@ def test_help_of_both_commands(installed):
     r = _run(installed, "romexp", "--help")
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.startswith("romexp: flow-aware path planning")
-    assert "planner: dp, greedy, hold, oracle, rti, sqp" in r.stdout and "twr50" in r.stdout
+    planners = ", ".join(sorted(p.stem for p in (REPO / "romexp" / "conf" / "planner").glob("*.yaml")))
+    assert f"planner: {planners}" in r.stdout and "twr50" in r.stdout  # every shipped option is listed
     s = _run(installed, "romexp-skill", "--help")
     assert s.returncode == 0, s.stderr[-2000:]
     assert s.stdout.startswith("romexp-skill: forecast skill") and "flow-aware path planning" not in s.stdout

@@ -1,5 +1,8 @@
 """The closed loop (paper Sec. III-IV): estimate, forecast, plan, apply the first input.
 
+Length: the loop and its two truth paths (tabulated, and the direct reference the tests compare
+it with) belong together; the shared navigator step is public for ``romexp.agent``; ~570 lines.
+
 At each sampling instant t_k = t0 + k dt, k = 0..K-1 (t0 the test span's first time):
 1. sensors (fixed ones and, optionally, the agent) measure the TRUE horizontal wind plus
    Gaussian noise; y = measurement - ubar(x_s), C = modes at x_s;

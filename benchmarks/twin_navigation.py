@@ -1,0 +1,98 @@
+"""Navigation on the built-in identical-twin experiment (+experiment=twin): the planner x estimator
+matrix of ``benchmarks/navigation.py`` on the Navier-Stokes twin, one run per seed (the seed draws
+the start inside the station and the sensor noise), tables of mean +- SEM over the seeds.
+
+    python benchmarks/twin_navigation.py [--seeds 0,1,2,3,4] [--jobs 2] [--out FILE]
+
+The twin's forecast is re-issued every 24 h from the perturbed truth with 10 % model error;
+the error model is the preset's forecast_pod (POD of the training errors, AR(1) per mode).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from navigation import ESTIMATION, SUMMARY, mean_sem, table
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = ["+experiment=twin", "scenario.start_random_km=25", "figures=false", "skill.enabled=false", "tracking=none"]
+FC = ["flow_model=forecast"]
+ORC = ["estimator=oracle"]
+SQP = ["planner=sqp"]
+DP = ["planner=dp"]
+MATRIX = {
+    "hold": ["planner=hold"],
+    "greedy": ["planner=greedy"],
+    "sqp_forecast": SQP + FC,
+    "sqp_ekf": SQP,
+    "sqp_oracle_est": SQP + ORC,
+    "dp_forecast": DP + FC,
+    "dp_ekf": DP,
+    "dp_oracle_est": DP + ORC,
+    "oracle_sqp": ["planner=oracle"],
+    "oracle_dp": ["planner=dp_oracle"],
+}
+PAIRS = [("sqp_ekf", "sqp_forecast"), ("dp_ekf", "dp_forecast"), ("dp_ekf", "sqp_ekf"), ("oracle_dp", "oracle_sqp")]
+
+
+def run_one(name: str, overrides: list[str], seed: int, out: Path) -> Path:
+    run_dir = out / name / f"seed{seed}"
+    if (run_dir / "metrics.json").exists():
+        return run_dir
+    exe = Path(sys.executable).with_name("romexp")
+    cmd = [str(exe), *BASE, f"seed={seed}", f"scenario.start_seed={seed}", f"hydra.run.dir={run_dir}", *overrides]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{name} seed {seed} failed:\n{' '.join(cmd)}\n{proc.stderr[-3000:]}")
+    return run_dir
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0,1,2,3,4")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--runs", default=str(ROOT / "outputs" / "bench" / "twin"))
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    seeds = [int(s) for s in args.seeds.split(",")]
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        futs = {pool.submit(run_one, n, o, s, Path(args.runs)): (n, s) for n, o in MATRIX.items() for s in seeds}
+        dirs: dict[str, list[Path]] = {n: [] for n in MATRIX}
+        for f, (n, _s) in futs.items():
+            dirs[n].append(f.result())
+    rows = {n: [json.loads((d / "metrics.json").read_text()) for d in ds] for n, ds in dirs.items()}
+    lines = ["| a - b | n | TWR50 | field RMSE | path RMSE |", "|---|---|---|---|---|"]
+    for a, b in PAIRS:
+        cells = []
+        for key in ("twr50", "field_rmse_mps", "path_wind_rmse_mps"):
+            m, s = mean_sem([x[key] - y[key] for x, y in zip(rows[a], rows[b])])
+            cells.append(f"{m:+.3f} ± {s:.3f}")
+        lines.append(f"| {a} - {b} | {len(seeds)} | " + " | ".join(cells) + " |")
+    text = "\n".join(
+        [
+            f"## Twin navigation (seeds {args.seeds}; mean ± SEM)",
+            "",
+            table(rows, SUMMARY),
+            "",
+            "## Estimation",
+            "",
+            table(rows, ESTIMATION),
+            "",
+            "## Paired differences (same seed)",
+            "",
+            *lines,
+        ]
+    )
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text + f"\n\nCommand: python benchmarks/twin_navigation.py --seeds {args.seeds}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
