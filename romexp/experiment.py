@@ -50,10 +50,10 @@ def component_name(cfg: DictConfig, group: str) -> str:
     return target.rsplit(".", 1)[-1]
 
 
-def build(cfg: DictConfig) -> dict[str, Any]:
-    """Check keys and types of every group, then instantiate it; errors name the key first."""
+def build(cfg: DictConfig, groups: tuple[str, ...] = GROUPS) -> dict[str, Any]:
+    """Check keys and types of every group of ``groups``, then instantiate it; errors name the key first."""
     parts = {}
-    for g in GROUPS:
+    for g in groups:
         if g not in cfg:
             raise KeyError(f"config group '{g}' is missing from the composed config")
         check_node(g, cfg[g])
@@ -62,7 +62,8 @@ def build(cfg: DictConfig) -> dict[str, Any]:
         except Exception as exc:
             cause = exc.__cause__ or exc
             raise ConfigError(f"{g} ({cfg[g].get('_target_', '?')}): {cause}") from exc
-    parts["scenario"].horizon_steps(parts["planner"].horizon_h)
+    if "scenario" in parts and "planner" in parts:
+        parts["scenario"].horizon_steps(parts["planner"].horizon_h)
     return parts
 
 

@@ -20,10 +20,8 @@ CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
-    from hydra.utils import instantiate
 
-    from romexp.configcheck import check_node
-    from romexp.experiment import ConfigError
+    from romexp.experiment import ConfigError, build
 
     conf = Path(config_dir).resolve() if config_dir is not None else CONF_DIR
     if not (conf / "config.yaml").is_file():
@@ -42,16 +40,7 @@ def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
     finally:
         if saved is not None:
             GlobalHydra.instance().initialize(saved)
-    parts = {}
-    for g in NEEDED:
-        if g not in cfg:
-            raise ConfigError(f"config group '{g}' is missing from the composed config")
-        check_node(g, cfg[g])
-        try:
-            parts[g] = instantiate(cfg[g], _convert_="all")
-        except Exception as exc:
-            cause = exc.__cause__ or exc
-            raise ConfigError(f"{g} ({cfg[g].get('_target_', '?')}): {cause}") from exc
+    parts = build(cfg, NEEDED)  # the same checks and error messages as a romexp run
     sc = parts["scenario"]
     nav = cls(
         parts["flow_model"],

@@ -39,6 +39,16 @@ from romexp.planners.wind import WindInterpolant
 from romexp.sim.actuator import Symmetric
 
 
+def horizon_coeffs(coeffs, r: int, n: int) -> np.ndarray:
+    """The first ``n`` rows of forecast coefficients (n + 1, r), the last row repeated when fewer."""
+    C = np.asarray(coeffs, float)
+    if C.ndim != 2 or C.shape[1] != r:
+        raise ValueError(f"coeffs must be (N + 1, {r}), got {C.shape}")
+    if C.shape[0] < n:
+        C = np.vstack([C, np.repeat(C[-1:], n - C.shape[0], axis=0)])
+    return C[:n]
+
+
 class _BaselineBase:
     horizon_h: float
 
@@ -61,12 +71,7 @@ class _BaselineBase:
         self._roll = self.wind.rollout_function(self.N, self.dt)
 
     def _coeffs(self, coeffs) -> np.ndarray:
-        C = np.asarray(coeffs, float)
-        if C.ndim != 2 or C.shape[1] != self.r:
-            raise ValueError(f"coeffs must be (N + 1, {self.r}), got {C.shape}")
-        if C.shape[0] < self.N:
-            C = np.vstack([C, np.repeat(C[-1:], self.N - C.shape[0], axis=0)])
-        return C[: self.N]
+        return horizon_coeffs(coeffs, self.r, self.N)
 
     def _positions(self, x0, u, C) -> np.ndarray:
         X = np.asarray(self._roll(x0, u[None, :], np.ascontiguousarray(C.T)))

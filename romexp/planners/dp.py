@@ -42,6 +42,7 @@ import numpy as np
 
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.kernels._jit import njit
+from romexp.planners.baselines import horizon_coeffs
 from romexp.planners.costs import COSTS, StationCost
 from romexp.planners.oracle import interpolate_coeffs, truth_modes
 from romexp.planners.wind import WindInterpolant
@@ -292,12 +293,7 @@ class DPPlanner:
 
     # ------------------------------------------------------------------- plan
     def _coeffs(self, coeffs) -> np.ndarray:
-        C = np.asarray(coeffs, float)
-        if C.ndim != 2 or C.shape[1] != self.r:
-            raise ValueError(f"coeffs must be (N + 1, {self.r}), got {C.shape}")
-        if C.shape[0] < self.N:
-            C = np.vstack([C, np.repeat(C[-1:], self.N - C.shape[0], axis=0)])
-        return C[: self.N]
+        return horizon_coeffs(coeffs, self.r, self.N)
 
     def values(self, coeffs: np.ndarray) -> np.ndarray:
         """V_0..V_N (N + 1, n_alt, ny, nx) on the nodes for forecast ``coeffs`` (the backward pass)."""
