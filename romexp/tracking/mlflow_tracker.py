@@ -124,6 +124,19 @@ END_REASON_TAG = "romexp.end_reason"
 _OPEN: dict[int, MLflowTracker] = {}  # runs this process started and has not ended, oldest first
 
 
+_CLIENTS: dict[str, Any] = {}
+
+
+def _client(uri: str):
+    """One ``MlflowClient`` per store URI and process: creating one costs ~0.3 s (the store's
+    engine and schema check), which a sweep's jobs in one process would otherwise pay each time."""
+    from mlflow.tracking import MlflowClient
+
+    if uri not in _CLIENTS:
+        _CLIENTS[uri] = MlflowClient(tracking_uri=uri)
+    return _CLIENTS[uri]
+
+
 def end_open_runs(status: str, reason: str) -> list[str]:
     """End every run this process opened and did not end, newest first (a sweep's jobs before
     their parent): after an interrupt (KILLED) or an error outside the jobs (FAILED). Their ids."""
@@ -163,7 +176,6 @@ class MLflowTracker:
         """Open the run (checking the store first); returns its id."""
         if not self.enabled:
             return None
-        from mlflow.tracking import MlflowClient
 
         self.experiment_ = experiment_name(self.experiment)
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
@@ -174,7 +186,7 @@ class MLflowTracker:
             with _store_init_lock(uri):
                 # for a SQLite store this creates the tables (MLflow's migrations) on first use:
                 # serialized, or concurrent first jobs break each other's migrations
-                self.client_ = MlflowClient(tracking_uri=uri)
+                self.client_ = _client(uri)
             exp = self._retry(self.client_.get_experiment_by_name, self.experiment_)
         except Exception as exc:
             raise TrackingStoreError(
