@@ -1,6 +1,9 @@
 """Shared shell of the MPC planners: parameters, set-up, the condensed SQP iteration, multistart,
 and the never-raising ``plan`` with its fallback.
 
+Length: the shared parameters with their checks, set-up, the SQP iteration with the actuator
+projection, multistart and fallback are one mechanism that sqp.py and rti.py configure; ~470 lines.
+
 Problem (``romexp.planners.condensed``; seed paper eq. MPCopt), at sampling instant t with the
 forecast coefficients a_i = coeffs[i] (rows 0..N-1 are used):
     min (1/N) sum_{i<N} [w_p ||x~_h,i - x~_ref||^2 + w_u u~_i^2] + w_terminal ||x~_h,N - x~_ref||^2
