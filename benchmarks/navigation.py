@@ -51,6 +51,7 @@ MATRIX = {  # in run order: sqp and the baselines first, then dp, the estimation
     "sqp_oracle_est": SQP + ORC,
     "oracle_dp": ["planner=dp_oracle"],
     "oracle_sqp": ["planner=oracle"],
+    "sqpdp_ekf": ["planner=sqp_dp"],  # SQP started from the DP plan
 }
 HOLD = ["planner=hold"]  # estimation only: cheap runs along a held-altitude path
 VALIDATION = {
@@ -69,6 +70,7 @@ VALIDATION = {
     "sqp6_ekf": SQP,
 }
 PAIRS = [
+    ("sqpdp_ekf", "sqp_ekf"),
     ("sqp_ekf", "sqp_forecast"),
     ("dp_ekf", "dp_forecast"),
     ("sqp_gp", "sqp_forecast"),
