@@ -135,11 +135,11 @@ def table(rows: dict[str, list[dict]], cols) -> str:
     return "\n".join(lines)
 
 
-def paired_table(rows: dict[str, list[dict]], episodes: dict[str, list[int]]) -> str:
+def paired_table(rows: dict[str, list[dict]], episodes: dict[str, list[int]], pairs=None) -> str:
     """Per-episode differences a - b (same episode, same seed), mean +- SEM, for the PAIRS present."""
     keys = [("twr50", "TWR50", 3), ("field_rmse_mps", "field RMSE", 3), ("path_wind_rmse_mps", "path RMSE", 3)]
     lines = ["| a - b | n | " + " | ".join(k[1] for k in keys) + " |", "|" + "---|" * (len(keys) + 2)]
-    for a, b in PAIRS:
+    for a, b in PAIRS if pairs is None else pairs:
         if a not in rows or b not in rows:
             continue
         common = sorted(set(episodes[a]) & set(episodes[b]))

@@ -17,7 +17,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from navigation import ESTIMATION, SUMMARY, mean_sem, table
+from navigation import ESTIMATION, SUMMARY, paired_table, table
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ["+experiment=twin", "scenario.start_random_km=25", "figures=false", "skill.enabled=false", "tracking=none"]
@@ -66,13 +66,7 @@ def main(argv=None) -> int:
         for f, (n, _s) in futs.items():
             dirs[n].append(f.result())
     rows = {n: [json.loads((d / "metrics.json").read_text()) for d in ds] for n, ds in dirs.items()}
-    lines = ["| a - b | n | TWR50 | field RMSE | path RMSE |", "|---|---|---|---|---|"]
-    for a, b in PAIRS:
-        cells = []
-        for key in ("twr50", "field_rmse_mps", "path_wind_rmse_mps"):
-            m, s = mean_sem([x[key] - y[key] for x, y in zip(rows[a], rows[b])])
-            cells.append(f"{m:+.3f} ± {s:.3f}")
-        lines.append(f"| {a} - {b} | {len(seeds)} | " + " | ".join(cells) + " |")
+    seeds_of = {n: [int(d.name[4:]) for d in ds] for n, ds in dirs.items()}
     text = "\n".join(
         [
             f"## Twin navigation (seeds {args.seeds}; mean ± SEM)",
@@ -85,7 +79,7 @@ def main(argv=None) -> int:
             "",
             "## Paired differences (same seed)",
             "",
-            *lines,
+            paired_table(rows, seeds_of, PAIRS),
         ]
     )
     print(text)

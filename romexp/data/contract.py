@@ -57,6 +57,21 @@ def _fail(name: str, what: str) -> NoReturn:
     raise DatasetError(f"{name}: {what}")
 
 
+def _check_layout(da: xr.DataArray, var: str, name: str, fix: str) -> None:
+    """A velocity variable has dims ``DIMS`` and m/s units (when it states units)."""
+    if tuple(da.dims) != DIMS:
+        _fail(name, f"variable '{var}' has dims {tuple(da.dims)}; expected {DIMS}{fix}")
+    units = da.attrs.get("units")
+    if units is not None and units not in VELOCITY_UNITS:
+        _fail(name, f"variable '{var}' has units '{units}'; expected m/s ('m s-1')")
+
+
+def _check_finite(da: xr.DataArray, var: str, name: str, fix: str) -> None:
+    bad = int(np.count_nonzero(~np.isfinite(da.values)))
+    if bad:
+        _fail(name, f"variable '{var}' has {bad} NaN or infinite values; {fix}")
+
+
 def validate_dataset(ds: xr.Dataset, name: str = "dataset", min_times: int = 2) -> xr.Dataset:
     """Check ``ds`` against the contract and return it; raise ``DatasetError`` naming the problem."""
     if not isinstance(ds, xr.Dataset):
@@ -71,16 +86,7 @@ def validate_dataset(ds: xr.Dataset, name: str = "dataset", min_times: int = 2) 
     for var in ("u", "v", "w"):
         if var not in ds.data_vars:
             continue
-        da = ds[var]
-        if tuple(da.dims) != DIMS:
-            _fail(
-                name,
-                f"variable '{var}' has dims {tuple(da.dims)}; expected {DIMS} "
-                "(transpose with ds.transpose('time', 'z', 'y', 'x'))",
-            )
-        units = da.attrs.get("units")
-        if units is not None and units not in VELOCITY_UNITS:
-            _fail(name, f"variable '{var}' has units '{units}'; expected m/s ('m s-1')")
+        _check_layout(ds[var], var, name, " (transpose with ds.transpose('time', 'z', 'y', 'x'))")
     for dim in DIMS:
         if dim not in ds.coords:
             _fail(name, f"coordinate '{dim}' is missing; coordinates must be given in m and s")
@@ -106,9 +112,7 @@ def validate_dataset(ds: xr.Dataset, name: str = "dataset", min_times: int = 2) 
         _fail(name, f"has {ds.sizes['time']} time step(s); at least {min_times} are needed")
     for var in ("u", "v", "w"):
         if var in ds.data_vars:
-            bad = int(np.count_nonzero(~np.isfinite(ds[var].values)))
-            if bad:
-                _fail(name, f"variable '{var}' has {bad} NaN or infinite values; fill or crop them before use")
+            _check_finite(ds[var], var, name, "fill or crop them before use")
     if "segment" in ds.coords and ds["segment"].dims != ("time",):
         _fail(name, "coordinate 'segment' must lie along 'time'")
     _validate_forecast(ds, name)
@@ -135,23 +139,13 @@ def _validate_forecast(ds: xr.Dataset, name: str) -> None:
         _fail(name, "variable 'forecast_w' is present but 'w' is not; drop forecast_w or add w")
     for c in present:
         var = FORECAST_PREFIX + c
-        da = ds[var]
-        if tuple(da.dims) != DIMS:
-            _fail(
-                name,
-                f"variable '{var}' has dims {tuple(da.dims)}; expected {DIMS}, the same grid "
-                "and times as the truth (pair the forecast with the truth by time first)",
-            )
-        units = da.attrs.get("units")
-        if units is not None and units not in VELOCITY_UNITS:
-            _fail(name, f"variable '{var}' has units '{units}'; expected m/s ('m s-1')")
-        bad = int(np.count_nonzero(~np.isfinite(da.values)))
-        if bad:
-            _fail(
-                name,
-                f"variable '{var}' has {bad} NaN or infinite values; the forecast must cover "
-                "every grid point and time of the truth",
-            )
+        _check_layout(
+            ds[var],
+            var,
+            name,
+            ", the same grid and times as the truth (pair the forecast with the truth by time first)",
+        )
+        _check_finite(ds[var], var, name, "the forecast must cover every grid point and time of the truth")
     issue = ds.attrs.get("forecast_issue_time")
     if issue is not None:
         try:

@@ -7,19 +7,8 @@ import pytest
 
 from romexp.data.contract import error_dataset, forecast_fields, stack_velocity
 from romexp.data.synthetic import NavierStokesSource
+from test_synthetic_source import TINY  # the same tiny, short NS configuration
 
-TINY = dict(
-    nx=8,
-    ny=8,
-    nz=8,
-    spinup_h=6.0,
-    train_days=0.25,
-    test_hours=3.0,
-    gap_h=2.0,
-    snapshot_dt_min=60.0,
-    perturbation=0.3,
-    progress=False,
-)
 # recorded before the twin existed (commit 453c45f): the default data must not change
 TINY_KEY = "41b1d1a50788cb944892"
 TINY_TRAIN_SHA = "1fb509c95841681ee274e3bfed0be98960658a1538e827354a66e3220da3c8ba"

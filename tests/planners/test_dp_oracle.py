@@ -8,23 +8,9 @@ import numpy as np
 import pytest
 
 from conftest import dataset_from_basis, small_grid, smooth_orthonormal_basis
-from romexp.interfaces import PlanningContext
 from romexp.planners.dp import DPPlanner
 from romexp.planners.oracle import truth_modes
-
-
-def _ctx(basis, truth, n=6):
-    return PlanningContext(
-        basis=basis,
-        dt=600.0,
-        n_steps=n,
-        target=np.array([0.0, 0.0]),
-        z_min=15e3,
-        z_max=30e3,
-        u_max=1.0,
-        radius=50e3,
-        truth=truth,
-    )
+from test_oracle import _context as _ctx  # the same planning context as the SQP oracle's tests
 
 
 def test_dp_oracle_plans_in_the_truth_and_ignores_the_forecast():
