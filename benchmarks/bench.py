@@ -229,14 +229,14 @@ def component_times(data, model, scenario, n: int = 72, calls: int = 200) -> dic
     }
 
 
-def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, **over) -> dict:
-    """One DP plan (``planner=dp``, conf defaults + ``over``) at the horizon: wall p50/p95 and CPU
-    median (ms) over ``calls`` plans from varied positions and ROM forecasts (the first, which
+def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, group: str = "dp", **over) -> dict:
+    """One DP plan (``planner=<group>``: dp or dp_forward, conf defaults + ``over``) at the horizon:
+    wall p50/p95 and CPU median (ms) over ``calls`` plans from varied positions and ROM forecasts (the first, which
     loads the compiled kernels, excluded); the grid size and the setup time."""
     from romexp.sim.loop import planning_context
 
     N = scenario.horizon_steps(horizon_h)
-    p = _conf("planner", "dp", horizon_h=float(horizon_h), **over)
+    p = _conf("planner", group, horizon_h=float(horizon_h), **over)
     t0 = time.perf_counter()
     p.setup(planning_context(model, scenario, N))
     setup_s = time.perf_counter() - t0
@@ -244,18 +244,21 @@ def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, **over) 
     rng = np.random.default_rng(0)
     g = basis.grid
     x0 = scenario.start(g)
-    wall, cpu = [], []
+    wall, cpu, states = [], [], []
     for k in range(calls + 1):
         a0 = rng.standard_normal(basis.n_modes) * np.sqrt(basis.energies)
         coeffs = model.forecast(a0, scenario.dt, N)
         x = x0 + np.array([rng.uniform(-2e5, 2e5), rng.uniform(-2e5, 2e5), 0.0])
         x[2] = rng.uniform(p.z_min, p.z_max)
         w0, c0 = time.perf_counter(), time.process_time()
-        p.plan(x, k * scenario.dt, coeffs)
+        res = p.plan(x, k * scenario.dt, coeffs)
+        states.append(res.info.get("states", 0))
         wall.append(time.perf_counter() - w0)
         cpu.append(time.process_time() - c0)
     wall, cpu = np.array(wall[1:]) * 1e3, np.array(cpu[1:]) * 1e3
     return {
+        "group": group,
+        "states": int(max(states)),
         "N": N,
         "grid": tuple(int(n) for n in p.grid_shape),
         "commands": int(p.cmds_.shape[1]),
@@ -269,10 +272,12 @@ def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, **over) 
 
 def print_dp_timing(t: dict) -> None:
     nz, ny, nx = t["grid"]
+    label = "DP plan" if t["group"] == "dp" else "forward-DP plan"
+    what = f"{t['states']} states at most, " if t["group"] != "dp" else ""
     print(
-        f"  DP plan, N = {t['N']}        p50 {t['p50_ms']:.1f} ms, p95 {t['p95_ms']:.1f} ms wall "
-        f"(CPU p50 {t['cpu_p50_ms']:.1f}, p95 {t['cpu_p95_ms']:.1f} ms; {nx} x {ny} x {nz} nodes, "
-        f"{t['commands']} commands; setup {t['setup_s']:.2f} s)"
+        f"  {label}, N = {t['N']}        p50 {t['p50_ms']:.1f} ms, p95 {t['p95_ms']:.1f} ms wall "
+        f"(CPU p50 {t['cpu_p50_ms']:.1f}, p95 {t['cpu_p95_ms']:.1f} ms; {nx} x {ny} x {nz} nodes, {what}"
+        f"{t['commands']} commands; setup {t['setup_s']:.2f} s; planner={t['group']})"
     )
 
 
@@ -442,7 +447,7 @@ def main(argv=None) -> None:
         help="J_cl study instead of the table: every planner once per seed of --seeds, against the reference",
     )
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], help="seeds of --study")
-    ap.add_argument("--dp", action="store_true", help="only time single DP plans at a 6-h horizon (planner=dp)")
+    ap.add_argument("--dp", action="store_true", help="only time single DP plans at 6 h (dp, dp_forward)")
     ap.add_argument("--overhead", action="store_true", help="only the per-job overhead rows (benchmarks/overhead.py)")
     ap.add_argument("--no-overhead", action="store_true", help="skip the per-job overhead rows")
     ap.add_argument(
@@ -482,6 +487,7 @@ def main(argv=None) -> None:
         return
     if a.dp:
         print_dp_timing(dp_timing(model, scenario))
+        print_dp_timing(dp_timing(model, scenario, group="dp_forward"))
         return
     if a.breakdown:
         breakdown(model, scenario, a.breakdown)
@@ -533,6 +539,7 @@ def main(argv=None) -> None:
     wind = f"  wind v, J, H at {comp['forecast_n']} stages {comp['wind_derivs_ms']:8.3f} ms"
     print(f"{wind}   (WindInterpolant.derivatives)")
     print_dp_timing(dp_timing(model, scenario))
+    print_dp_timing(dp_timing(model, scenario, group="dp_forward"))
     if not a.no_overhead:
         from overhead import measure, print_overhead  # benchmarks/overhead.py: fresh romexp processes
 

@@ -8,7 +8,9 @@ markdown tables of mean +- standard error over the episodes (SEM = sample std / 
     python benchmarks/navigation.py --validate           # leave-one-episode-out on episodes 0-9
     python benchmarks/navigation.py --only dp_ekf,sqp_ekf --out benchmarks/results/strato_48h.md
 
-Episode k runs with seed k (its start offset and sensor noise), the same for every configuration.
+Episode k runs with seed k (its start offset and sensor noise), the same for every configuration;
+``--starts S`` adds S - 1 more start offsets per episode (seeds k + 1000 j), whose metrics are averaged
+per episode before the statistics (the episode stays the unit of the standard error).
 --validate: fold k trains on episodes {0..9} minus k and tests on k (never on 10-19); the
 validation configurations are VALIDATION below. Runs whose metrics.json exists are reused
 (``--fresh`` to rerun). Needs the strato data: $ROMEXP_STRATO_DIR or ../shared/data/strato.
@@ -37,22 +39,32 @@ GP = ["estimator=gp"]
 ORC = ["estimator=oracle"]
 OLD = ["flow_model=forecast_pod"]  # sample-POD error modes (before the fix)
 SQP = ["planner=sqp", "planner.horizon_h=6"]
-DP = []  # the preset's dp settings
-MATRIX = {  # in run order: sqp and the baselines first, then dp, the estimation ceilings, the planning ceilings
-    "sqp_ekf": SQP + EKF,
-    "sqp_forecast": SQP + FC,
+FDP = []  # the preset's planner: dp_forward (12 h, quadratic)
+BDP = ["planner=dp12_twr"]  # the backward (semi-Lagrangian) DP with the settings validated for it
+MATRIX = {  # in run order: the baselines and sqp first, then the forward DP, then the backward DP
     "hold": ["planner=hold"],
     "greedy": ["planner=greedy"],
-    "dp_ekf": DP + EKF,
-    "dp_forecast": DP + FC,
-    "dp_gp": DP + GP,
+    "sqp_forecast": SQP + FC,
+    "sqp_ekf": SQP + EKF,
     "sqp_gp": SQP + GP,
-    "dp_oracle_est": DP + ORC,
     "sqp_oracle_est": SQP + ORC,
-    "oracle_dp": ["planner=dp_oracle"],
-    "oracle_sqp": ["planner=oracle"],
-    "sqpdp_ekf": ["planner=sqp_dp"],  # SQP started from the DP plan
+    "sqp_truth": ["planner=oracle"],  # SQP (6 h) in the true wind
+    "sqpdpf_ekf": ["planner=sqp_dp_forward", "planner.horizon_h=6"],  # SQP started from the forward DP
+    "fdp_forecast": FDP + FC,
+    "fdp_ekf": FDP + EKF,
+    "fdp_gp": FDP + GP,
+    "fdp_oracle_est": FDP + ORC,
+    "fdp_truth": ["planner=dp_forward_oracle"],  # the forward DP in the true wind
+    "dp_ekf": BDP + EKF,
+    "dp_truth": ["planner=dp_oracle"],
 }
+# 25 fixed sensors besides the agent: 5 soundings (the station and 150 km N, S, E, W of it) x 5 levels
+_COLUMNS = ((0, 0), (150, 0), (-150, 0), (0, 150), (0, -150))
+SONDES = [
+    "scenario.sensors_km=["
+    + ",".join(f"[{x},{y},{z}]" for x, y in _COLUMNS for z in (15.5, 16.5, 17.5, 18.5, 19.5))
+    + "]"
+]
 HOLD = ["planner=hold"]  # estimation only: cheap runs along a held-altitude path
 VALIDATION = {
     "hold_forecast": HOLD + FC,
@@ -61,30 +73,58 @@ VALIDATION = {
     "hold_ekf60": HOLD,
     "hold_ekf120": HOLD + ["flow_model.error_model.n_modes=120"],
     "hold_gp": HOLD + GP,
-    "dp6q_forecast": ["planner.horizon_h=6", "planner.cost=quadratic"] + FC,
-    "dp6q_podekf": ["planner.horizon_h=6", "planner.cost=quadratic"] + OLD,
-    "dp6q_ekf": ["planner.horizon_h=6", "planner.cost=quadratic"],
-    "dp6q_gp": ["planner.horizon_h=6", "planner.cost=quadratic"] + GP,
-    "dp12t_ekf": ["planner.horizon_h=12", "planner.cost=twr"],
-    "dp24t_ekf": ["planner.horizon_h=24", "planner.cost=twr"],
+    "dp6q_forecast": BDP + ["planner.horizon_h=6", "planner.cost=quadratic"] + FC,
+    "dp6q_podekf": BDP + ["planner.horizon_h=6", "planner.cost=quadratic"] + OLD,
+    "dp6q_ekf": BDP + ["planner.horizon_h=6", "planner.cost=quadratic"],
+    "dp6q_gp": BDP + ["planner.horizon_h=6", "planner.cost=quadratic"] + GP,
+    "dp12t_ekf": BDP + ["planner.horizon_h=12", "planner.cost=twr"],
+    "dp24t_ekf": BDP + ["planner.horizon_h=24", "planner.cost=twr"],
     "sqp6_ekf": SQP,
+    "sqp6_forecast": SQP + FC,
+    "sqp_truth": ["planner=oracle"],
+    "dp_truth": ["planner=dp_oracle"],
+    "fdp_truth": ["planner=dp_forward_oracle"],
+    "fdp10_truth": ["planner=dp_forward_oracle", "planner.cell_km=10"],
+    "fdp10_ekf": ["planner=dp_forward", "planner.cell_km=10"],
+    "fdp_ekf_q": ["planner=dp_forward"],
+    "fdp_forecast_q": ["planner=dp_forward"] + FC,
+    "sqp6_ekf_sondes": SQP + SONDES,
+    "sqp6_forecast_sondes": SQP + FC + SONDES,
+    "fdp6_ekf": ["planner=dp_forward", "planner.horizon_h=6"],
+    "sqpfdp_ekf": ["planner=sqp_dp_forward", "planner.horizon_h=6"],
+    "fdpr2_ekf": ["planner=dp_forward", "planner.refine=2"],
+    "fdp10q12_truth": ["planner=dp_forward_oracle"],
+    "fdp10q6_truth": ["planner=dp_forward_oracle", "planner.horizon_h=6"],
+    "fdp_ekf": ["planner=dp_forward"],
+    "fdp_forecast": ["planner=dp_forward"] + FC,
 }
 PAIRS = [
-    ("sqpdp_ekf", "sqp_ekf"),
     ("sqp_ekf", "sqp_forecast"),
-    ("dp_ekf", "dp_forecast"),
     ("sqp_gp", "sqp_forecast"),
-    ("dp_gp", "dp_forecast"),
+    ("sqp_oracle_est", "sqp_forecast"),
+    ("fdp_ekf", "fdp_forecast"),
+    ("fdp_gp", "fdp_forecast"),
+    ("fdp_oracle_est", "fdp_forecast"),
+    ("fdp_forecast", "sqp_forecast"),
+    ("fdp_ekf", "sqp_ekf"),
+    ("fdp_gp", "sqp_gp"),
+    ("fdp_oracle_est", "sqp_oracle_est"),
+    ("fdp_truth", "sqp_truth"),
+    ("sqpdpf_ekf", "sqp_ekf"),
     ("dp_ekf", "sqp_ekf"),
-    ("dp_forecast", "sqp_forecast"),
-    ("dp_oracle_est", "sqp_oracle_est"),
-    ("oracle_dp", "oracle_sqp"),
+    ("dp_truth", "sqp_truth"),
+    ("fdp_ekf", "dp_ekf"),
     ("hold_ekf60", "hold_forecast"),
     ("hold_ekf120", "hold_forecast"),
     ("hold_gp", "hold_forecast"),
     ("hold_podekf", "hold_forecast"),
-    ("dp12t_ekf", "dp6q_ekf"),
-    ("dp12t_ekf", "sqp6_ekf"),
+    ("fdp_ekf_q", "sqp6_ekf"),
+    ("fdp_forecast_q", "sqp6_forecast"),
+    ("fdp_ekf_q", "fdp_forecast_q"),
+    ("sqp6_ekf", "sqp6_forecast"),
+    ("sqpfdp_ekf", "sqp6_ekf"),
+    ("fdp10q12_truth", "sqp_truth"),
+    ("sqp6_ekf_sondes", "sqp6_forecast_sondes"),
 ]
 SUMMARY = [
     ("twr50", "TWR50", 3),
@@ -95,8 +135,11 @@ SUMMARY = [
 ESTIMATION = [("field_rmse_mps", "field RMSE (m/s)", 3), ("path_wind_rmse_mps", "path wind RMSE (m/s)", 3)]
 
 
-def run_one(name: str, overrides: list[str], episode: int, train: list[int], out: Path, fresh: bool) -> Path:
-    run_dir = out / name / f"ep{episode:02d}"
+def run_one(
+    name: str, overrides: list[str], episode: int, train: list[int], out: Path, fresh: bool, start: int = 0
+) -> Path:
+    """One run; start j > 0 is another start offset of the episode (seed episode + 1000 j)."""
+    run_dir = out / name / (f"ep{episode:02d}" + (f"s{start}" if start else ""))
     if (run_dir / "metrics.json").exists() and not fresh:
         return run_dir
     exe = Path(sys.executable).with_name("romexp")
@@ -105,7 +148,7 @@ def run_one(name: str, overrides: list[str], episode: int, train: list[int], out
         "+experiment=strato_48h",
         f"data.test_episode={episode}",
         f"data.train_episodes=[{','.join(map(str, train))}]",
-        f"seed={episode}",
+        f"seed={episode + 1000 * start}",
         "tracking=none",
         f"hydra.run.dir={run_dir}",
         *overrides,
@@ -182,6 +225,22 @@ def rmse_time_table(dirs: dict[str, list[Path]], bin_h: float = 1.0, every: int 
     return "\n".join(lines)
 
 
+def per_episode(dirs: dict[str, list[Path]]) -> tuple[dict[str, list[dict]], dict[str, list[int]]]:
+    """Each configuration's metrics per episode (numeric ones averaged over the episode's starts)
+    and the episodes, in order: the episode is the unit of the standard errors."""
+    rows, episodes = {}, {}
+    for n, ds in dirs.items():
+        by: dict[int, list[dict]] = {}
+        for d in ds:
+            by.setdefault(int(d.name[2:4]), []).append(json.loads((d / "metrics.json").read_text()))
+        episodes[n] = sorted(by)
+        rows[n] = [
+            {k: float(np.mean([m[k] for m in by[e]])) for k, v in by[e][0].items() if isinstance(v, (int, float))}
+            for e in episodes[n]
+        ]
+    return rows, episodes
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--validate", action="store_true", help="leave-one-episode-out on episodes 0-9")
@@ -190,6 +249,9 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--runs", default=str(ROOT / "outputs" / "bench" / "navigation"))
     ap.add_argument("--fresh", action="store_true")
+    ap.add_argument(
+        "--starts", type=int, default=1, help="start offsets per episode (seeds k, k + 1000, ...), averaged per episode"
+    )
     ap.add_argument("--out", default=None, help="also write the tables to this markdown file")
     args = ap.parse_args(argv)
     configs = VALIDATION if args.validate else MATRIX
@@ -203,13 +265,18 @@ def main(argv=None) -> int:
         jobs = [(n, o, k, TRAIN_EPISODES) for n, o in configs.items() for k in TEST_EPISODES]
         out = Path(args.runs) / "test"
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        futs = {pool.submit(run_one, n, o, k, tr, out, args.fresh): (n, k) for n, o, k, tr in jobs}
+        futs = {
+            pool.submit(run_one, n, o, k, tr, out, args.fresh, j): (n, k)
+            for n, o, k, tr in jobs
+            for j in range(args.starts)
+        }
         dirs: dict[str, list[Path]] = {n: [] for n in configs}
         for f, (n, _k) in futs.items():
             dirs[n].append(f.result())
-    rows = {n: [json.loads((d / "metrics.json").read_text()) for d in ds] for n, ds in dirs.items()}
-    episodes = {n: [int(d.name[2:]) for d in ds] for n, ds in dirs.items()}
+    rows, episodes = per_episode(dirs)
     eps = "validation folds " + ",".join(map(str, folds)) if args.validate else "test episodes 10-19"
+    if args.starts > 1:
+        eps += f", {args.starts} starts per episode averaged"
     text = [
         f"## Navigation ({eps}; mean ± SEM over episodes)",
         "",
@@ -223,7 +290,7 @@ def main(argv=None) -> int:
         "",
         paired_table(rows, episodes),
     ]
-    est = {k: v for k, v in dirs.items() if k in ("dp_forecast", "dp_ekf", "dp_gp", "dp_oracle_est")} or {
+    est = {k: v for k, v in dirs.items() if k in ("fdp_forecast", "fdp_ekf", "fdp_gp", "fdp_oracle_est")} or {
         k: v for k, v in dirs.items() if k.startswith("hold_")
     }
     if est:

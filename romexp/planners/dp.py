@@ -26,6 +26,13 @@ wind from the spline at the state), so the plan is a path of the Euler model its
 to the smaller |u|. ``PlanResult.cost`` is J of that path, ``info["value"]`` V_0(x0): they
 differ by the interpolation error only.
 
+Limitation (measured on the strato set): at 10-min steps a state moves a small fraction a of a
+cell per step, and the linear interpolation of V at that fraction diffuses it by about
+sqrt(N a (1 - a) / 2) cells, ~100 km over a 12-h horizon on the 50-km strato grid. In the true
+wind this DP held station less than the local SQP (TWR50 0.41 vs 0.48 on the test episodes);
+``planner=dp_forward`` (``romexp.planners.dp_forward``) integrates paths exactly from the current
+state instead, and is the strato preset's planner.
+
 Measured (``benchmarks/bench.py --dp``, 60 plans from varied states and forecasts): N = 36 on
 the default 24 x 24 x 25 nodes with 5 speeds, 22 ms of CPU per plan (p95 22 ms); wall p50/p95
 82/108 ms while the 2 cores were shared by ~16 runnable processes. The index lookups are O(1)
@@ -47,6 +54,7 @@ from romexp.planners.costs import COSTS, StationCost
 from romexp.planners.oracle import interpolate_coeffs, truth_modes
 from romexp.planners.wind import WindInterpolant
 from romexp.sim.actuator import Symmetric
+from romexp.threads import single_thread_blas
 
 
 def axis_lut(ax: np.ndarray) -> tuple[np.ndarray, float]:
@@ -127,19 +135,12 @@ def _backward(V, xs, lx, ix, ys, ly, iy, W, dt, lpos, q, kz, tz, eff, klo, khi):
                     V[i, a, b, c] = q[i] * lpos[b, c] + best
 
 
-@njit
-def _wind_at_nodes(ext, tab):
-    """W (N, 2 G) = ext (N, r + 1) @ tab (r + 1, 2 G), in plain loops (no BLAS threads: a
-    multi-threaded BLAS on shared cores took 6x longer for this product)."""
-    N, m = ext.shape
-    G2 = tab.shape[1]
-    W = np.zeros((N, G2))
-    for i in range(N):
-        for j in range(m):
-            e = ext[i, j]
-            for g in range(G2):
-                W[i, g] += e * tab[j, g]
-    return W
+def wind_at_nodes(ext: np.ndarray, tab: np.ndarray) -> np.ndarray:
+    """W (N, 2 G) = ext (N, r + 1) @ tab (r + 1, 2 G): the predicted wind at every node per step, one
+    BLAS product on a single thread (``romexp.threads.single_thread_blas``: threaded BLAS on shared
+    cores was slower; serial dgemm is 7x faster than the compiled plain loops it replaced)."""
+    with single_thread_blas():
+        return np.ascontiguousarray(ext) @ tab
 
 
 @njit
@@ -284,12 +285,15 @@ class DPPlanner:
         self.eff_ = np.ascontiguousarray(self.cost_.effort(applied))
         XY = np.stack(np.meshgrid(self.xs_, self.ys_, indexing="xy"), axis=-1)  # (ny, nx, 2)
         self.lpos_ = np.ascontiguousarray(self.cost_.position(XY))
-        self.V_ = np.empty((N + 1, nz, ny, nx))
+        if self._value_function:
+            self.V_ = np.empty((N + 1, nz, ny, nx))
+
+    _value_function = True  # subclasses that never form V (planners.dp_forward) skip its memory
 
     @property
     def grid_shape(self) -> tuple[int, int, int]:
         """(n_alt, ny, nx) of the DP nodes."""
-        return self.V_.shape[1:]
+        return (self.zs_.size, self.ys_.size, self.xs_.size)
 
     # ------------------------------------------------------------------- plan
     def _coeffs(self, coeffs) -> np.ndarray:
@@ -299,7 +303,7 @@ class DPPlanner:
         """V_0..V_N (N + 1, n_alt, ny, nx) on the nodes for forecast ``coeffs`` (the backward pass)."""
         C = self._coeffs(coeffs)
         ext = np.column_stack([np.ones(self.N), C])
-        W = _wind_at_nodes(ext, self.tab_).reshape((self.N,) + self.V_.shape[1:] + (2,))
+        W = wind_at_nodes(ext, self.tab_).reshape((self.N,) + self.V_.shape[1:] + (2,))
         V = self.V_
         V[self.N] = self.q_[self.N] * self.lpos_[None]
         _backward(

@@ -21,6 +21,7 @@ from romexp.data.era5_geometry import R_EARTH, standard_atmosphere_altitude
 from romexp.estimators import EKFEstimator
 from romexp.planners.baselines import GreedyPlanner
 from romexp.planners.dp import DPPlanner
+from romexp.planners.dp_forward import ForwardDPPlanner
 from romexp.planners.sqp import SQPPlanner
 from romexp.rom.anchored import ForecastAnchored
 from romexp.rom.ar1 import DampedPersistence
@@ -126,6 +127,7 @@ class Recording:
 
 PLANNERS = {
     "dp": lambda: DPPlanner(horizon_h=2.0, n_alt=9),
+    "dp_forward": lambda: ForwardDPPlanner(horizon_h=2.0, n_alt=9, stage_min=40.0),
     "greedy": lambda: GreedyPlanner(horizon_h=2.0),
     "sqp": lambda: SQPPlanner(horizon_h=2.0),
 }
@@ -137,6 +139,7 @@ PLANNERS = {
         ("anchored", "dp", False),
         ("anchored", "dp", True),
         ("anchored", "sqp", False),
+        ("anchored", "dp_forward", True),
         ("not_anchored", "dp", False),
         ("forecast_only", "greedy", False),
     ],

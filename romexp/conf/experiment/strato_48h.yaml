@@ -10,13 +10,14 @@
 #   10-min steps a pump/vent duty cycle within the step gives any mean speed in [-sink(z), climb(z)],
 #   and the SQP needs a continuous input; the band 15-19.6 km lies inside the table (14.89-19.69);
 # - the agent is the only sensor (n_sensors=0): what a real balloon has;
-# - flow model forecast + stationary error modes (forecast_pod_stationary), EKF, DP planner with the
-#   settings validated leave-one-episode-out on episodes 0-9 (benchmarks/results/strato_48h.md).
+# - flow model forecast + stationary error modes (forecast_pod_stationary), EKF, and the forward DP
+#   (planner=dp_forward: 12 h, quadratic cost), chosen leave-one-episode-out on episodes 0-9
+#   (benchmarks/results/strato_48h.md).
 defaults:
   - override /data: strato
   - override /flow_model: forecast_pod_stationary
   - override /estimator: ekf
-  - override /planner: dp12_twr
+  - override /planner: dp_forward
   - override /scenario/actuator: rate_table
 
 data:

@@ -1,0 +1,154 @@
+"""Forward dynamic programming over the reachable states (romexp.planners.dp_forward)."""
+
+from __future__ import annotations
+
+import inspect
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.interpolate import RegularGridInterpolator
+
+from romexp.interfaces import Planner
+from romexp.planners.dp_forward import ForwardDPPlanner, merge
+from romexp.sim.actuator import Symmetric
+from test_baselines import DT, U_MAX, Z_MAX, Z_MIN, N, basis_two_layer
+from test_dp import C, ctx, rate_table
+
+
+def planner(target_x=2e5, actuator=None, basis=None, n=N, **kw):
+    kw.setdefault("stage_min", 20.0)  # 2 steps per stage
+    p = ForwardDPPlanner(horizon_h=n * DT / 3600.0, **kw)
+    p.setup(ctx(basis_two_layer() if basis is None else basis, target_x, actuator, n=n))
+    return p
+
+
+def test_protocol_and_config():
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.load(Path(__file__).resolve().parents[2] / "romexp" / "conf" / "planner" / "dp_forward.yaml")
+    p = instantiate(cfg)
+    assert isinstance(p, Planner) and (p.horizon_h, p.cost, p.stage_min, p.cell_km) == (12.0, "quadratic", 60.0, 10.0)
+    assert set(inspect.signature(ForwardDPPlanner.__init__).parameters) - {"self"} == set(cfg) - {"_target_"}
+    for bad in (dict(stage_min=0.0), dict(cell_km=-1.0), dict(max_states=0), dict(n_levels=4), dict(cost="l1")):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            ForwardDPPlanner(**bad)
+
+
+def _wind_reference(p, coeffs):
+    """The wind of every step at arbitrary points, trilinear between the nodes (SciPy), clamped."""
+    W = p.winds(coeffs)
+    lo = np.array([p.xs_[0], p.ys_[0], p.zs_[0]])
+    hi = np.array([p.xs_[-1], p.ys_[-1], p.zs_[-1]])
+    fs = [[RegularGridInterpolator((p.zs_, p.ys_, p.xs_), W[i, ..., m]) for m in range(2)] for i in range(p.N)]
+    return lambda i, x: np.array([f(np.clip(x, lo, hi)[::-1][None])[0] for f in fs[i]])
+
+
+def _euler(p, x0, fractions_per_stage, wind):
+    """The agent model of the module docstring under one fraction per stage, by hand."""
+    x = [np.asarray(x0, float)]
+    u = []
+    for (i0, k), f in zip(p.stages_, fractions_per_stage, strict=True):
+        for i in range(i0, i0 + k):
+            z = x[-1][2]
+            lo, hi = p.actuator.bounds(z)
+            cmd = f * hi if f > 0 else -f * lo
+            zn = float(np.clip(z + DT * cmd, min(z, Z_MIN), max(z, Z_MAX)))
+            u.append(cmd if p.actuator.discrete else (zn - z) / DT)
+            v = wind(i, x[-1])
+            x.append(np.array([x[-1][0] + DT * v[0], x[-1][1] + DT * v[1], zn]))
+    return np.array(x), np.array(u)
+
+
+@pytest.mark.parametrize("cost", ["quadratic", "twr"])
+def test_no_merge_is_the_exhaustive_search(cost):
+    """With cells far below the spread of the paths nothing merges: the plan is the best of all
+    n_levels^stages command sequences (enumerated and rolled out by hand), and its J is exact."""
+    rng = np.random.default_rng(0)
+    basis = basis_two_layer()
+    basis.modes = rng.normal(size=(2,) + basis.mean.shape) * 3.0
+    n = 6
+    p = planner(1.5e5, basis=basis, n=n, cost=cost, cell_km=1e-6, cell_alt_m=1e-3)
+    coeffs = rng.normal(size=(n + 1, 2))
+    x0 = np.array([0.0, 2e4, 21.5e3])
+    res = p.plan(x0, 0.0, coeffs)
+    wind = _wind_reference(p, coeffs)
+    best = np.inf
+    for seq in itertools.product(p.fractions_, repeat=len(p.stages_)):
+        x, u = _euler(p, x0, seq, wind)
+        best = min(best, p.cost_.total(x, u))
+    assert len(p.stages_) == 3 and p.fractions_.size == 5
+    assert res.cost == pytest.approx(best, rel=1e-10)
+    assert res.cost == pytest.approx(p.cost_.total(res.x, res.u), rel=1e-12)  # J of the returned path
+    assert res.info["value"] == pytest.approx(res.cost, rel=1e-12)  # the search's cost-to-come is that J
+    assert res.info["states"] == 5 ** len(p.stages_)  # no merge happened
+
+
+def test_path_is_the_euler_model_and_merging_only_costs_a_little():
+    rng = np.random.default_rng(1)
+    basis = basis_two_layer()
+    basis.modes = rng.normal(size=(2,) + basis.mean.shape) * 3.0
+    n = 8
+    coeffs = rng.normal(size=(n + 1, 2))
+    x0 = np.array([0.0, 0.0, 20.0e3])
+    exact = planner(1e5, basis=basis, n=n, cell_km=1e-6, cell_alt_m=1e-3).plan(x0, 0.0, coeffs)
+    p = planner(1e5, basis=basis, n=n, cell_km=20.0)
+    res = p.plan(x0, 0.0, coeffs)
+    assert res.info["states"] < 5**4  # merging happened
+    assert exact.cost <= res.cost <= exact.cost * 1.05
+    seq = [p.fractions_[int(np.argmin(np.abs(p.fractions_ - res.u[i0] / U_MAX)))] for i0, _ in p.stages_]
+    x, u = _euler(p, x0, seq, _wind_reference(p, coeffs))
+    np.testing.assert_allclose(res.x, x, atol=1e-6)
+    np.testing.assert_allclose(res.u, u, atol=1e-12)
+
+
+@pytest.mark.parametrize("cost", ["quadratic", "twr"])
+@pytest.mark.parametrize("target_x, sign", [(2e5, +1), (-2e5, -1)])
+def test_picks_the_layer_toward_the_target(cost, target_x, sign):
+    p = planner(target_x, cost=cost)
+    x0 = np.array([0.0, 0.0, 21.5e3])  # just below the split: the eastward layer is above
+    res = p.plan(x0, 0.0, C())
+    assert res.success and res.u.shape == (N,) and res.x.shape == (N + 1, 3)
+    assert sign * res.u[0] > 0 and sign * res.x[-1, 0] > 1e4
+    assert -sign * p.plan(x0, 0.0, C(-2.0)).u[0] > 0  # the coefficient flips the layers
+
+
+@pytest.mark.parametrize("discrete", [False, True])
+def test_rate_table_respected_and_discrete_returns_commands(tmp_path, discrete):
+    act = rate_table(tmp_path, discrete)
+    for target_x, z0 in ((2e5, 21.5e3), (-2e5, 23.5e3), (2e5, Z_MAX - 100.0), (-2e5, Z_MIN + 50.0)):
+        p = planner(target_x, actuator=act)
+        res = p.plan(np.array([0.0, 0.0, z0]), 0.0, C())
+        z = res.x[:, 2]
+        lo, hi = act.bounds(z[:-1])
+        assert np.all(res.u >= lo - 1e-12) and np.all(res.u <= hi + 1e-12)
+        assert np.all((z >= Z_MIN - 1e-9) & (z <= Z_MAX + 1e-9))
+        if discrete:
+            assert np.isclose(res.u[:, None], act.commands(z[:-1])).any(axis=1).all()
+            np.testing.assert_allclose(z[1:], np.clip(z[:-1] + DT * res.u, Z_MIN, Z_MAX), atol=1e-6)
+        else:
+            np.testing.assert_allclose(z[1:], z[:-1] + DT * res.u, atol=1e-6)
+    p = planner(2e5, actuator=act)
+    res = p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, C())
+    assert res.u[0] > 0  # climbs toward the eastward layer, no faster than the table allows
+    W = p.winds(C())
+    for c in range(p.fractions_.size):  # and beats holding any one command throughout
+        assert res.cost <= p.rollout(res.x[0], np.full(len(p.stages_), c), W)[2] + 1e-12
+
+
+def test_discrete_symmetric_and_fallback():
+    p = planner(2e5, actuator=Symmetric(U_MAX, discrete=True))
+    res = p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, C())
+    assert set(np.unique(res.u)) <= {-U_MAX, 0.0, U_MAX} and res.u[0] == U_MAX
+    bad = p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, np.full((N + 1, 1), np.nan))
+    assert not bad.success and np.all(bad.u == 0.0)
+
+
+def test_merge_keeps_the_cheapest_per_cell_then_caps():
+    X = np.array([[0.0, 0, 0], [1, 1, 0], [12, 0, 0], [14, 3, 0], [0, 0, 25], [3, 3, 3]])
+    g = np.array([5.0, 2.0, 1.0, 0.5, 9.0, 2.0])
+    keep = merge(X, g, cell=np.array([10.0, 10.0, 10.0]), origin=np.zeros(3), max_states=10)
+    assert sorted(keep.tolist()) == [1, 3, 4]  # 1 beats 0 and ties 5 (first wins), 3 beats 2
+    assert merge(X, g, np.array([10.0, 10.0, 10.0]), np.zeros(3), max_states=2).tolist() == [3, 1]
