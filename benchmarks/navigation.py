@@ -94,6 +94,8 @@ VALIDATION = {
     "sqpfdp_ekf": ["planner=sqp_dp_forward", "planner.horizon_h=6"],
     "fdpr2_ekf": ["planner=dp_forward", "planner.refine=2"],
     "fdp10q12_truth": ["planner=dp_forward_oracle"],
+    "fdp24_truth": ["planner=dp_forward_oracle", "planner.horizon_h=24"],
+    "fdp24_ekf": ["planner=dp_forward", "planner.horizon_h=24"],
     "fdp10q6_truth": ["planner=dp_forward_oracle", "planner.horizon_h=6"],
     "fdp_ekf": ["planner=dp_forward"],
     "fdp_forecast": ["planner=dp_forward"] + FC,

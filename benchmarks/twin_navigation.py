@@ -5,7 +5,8 @@ the start inside the station and the sensor noise), tables of mean +- SEM over t
     python benchmarks/twin_navigation.py [--seeds 0,1,2,3,4] [--jobs 2] [--out FILE]
 
 The twin's forecast is re-issued every 24 h from the perturbed truth with 10 % model error;
-the error model is the preset's forecast_pod (POD of the training errors, AR(1) per mode).
+the error model is the preset's forecast_pod_stationary (stationary KL error modes, AR(1) per
+mode); ``*_podekf`` rows use the sample POD of the training errors (forecast_pod) instead.
 """
 
 from __future__ import annotations
@@ -24,20 +25,29 @@ BASE = ["+experiment=twin", "scenario.start_random_km=25", "figures=false", "ski
 FC = ["flow_model=forecast"]
 ORC = ["estimator=oracle"]
 SQP = ["planner=sqp"]
-DP = ["planner=dp"]
+FDP = ["planner=dp_forward"]
+POD = ["flow_model=forecast_pod"]
 MATRIX = {
     "hold": ["planner=hold"],
     "greedy": ["planner=greedy"],
     "sqp_forecast": SQP + FC,
     "sqp_ekf": SQP,
+    "sqp_podekf": SQP + POD,
     "sqp_oracle_est": SQP + ORC,
-    "dp_forecast": DP + FC,
-    "dp_ekf": DP,
-    "dp_oracle_est": DP + ORC,
-    "oracle_sqp": ["planner=oracle"],
-    "oracle_dp": ["planner=dp_oracle"],
+    "sqp_truth": ["planner=oracle"],
+    "fdp_forecast": FDP + FC,
+    "fdp_ekf": FDP,
+    "fdp_oracle_est": FDP + ORC,
+    "fdp_truth": ["planner=dp_forward_oracle"],
 }
-PAIRS = [("sqp_ekf", "sqp_forecast"), ("dp_ekf", "dp_forecast"), ("dp_ekf", "sqp_ekf"), ("oracle_dp", "oracle_sqp")]
+PAIRS = [
+    ("sqp_ekf", "sqp_forecast"),
+    ("sqp_podekf", "sqp_forecast"),
+    ("fdp_ekf", "fdp_forecast"),
+    ("fdp_ekf", "sqp_ekf"),
+    ("fdp_forecast", "sqp_forecast"),
+    ("fdp_truth", "sqp_truth"),
+]
 
 
 def run_one(name: str, overrides: list[str], seed: int, out: Path) -> Path:

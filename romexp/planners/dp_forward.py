@@ -267,6 +267,12 @@ class ForwardDPPlanner(DPPlanner):
             c.w_shape,
         )
 
+    def values(self, coeffs: np.ndarray) -> np.ndarray:
+        raise TypeError("ForwardDPPlanner keeps no value function; planner=dp (DPPlanner.values) does")
+
+    def value_at(self, i: int, points: np.ndarray) -> np.ndarray:
+        raise TypeError("ForwardDPPlanner keeps no value function; planner=dp (DPPlanner.value_at) does")
+
     def _run_stage(self, X, g, i0, k, W, fractions):
         nc = fractions.size
         Xn = np.empty((X.shape[0] * nc, 3))

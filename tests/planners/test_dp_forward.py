@@ -152,3 +152,10 @@ def test_merge_keeps_the_cheapest_per_cell_then_caps():
     keep = merge(X, g, cell=np.array([10.0, 10.0, 10.0]), origin=np.zeros(3), max_states=10)
     assert sorted(keep.tolist()) == [1, 3, 4]  # 1 beats 0 and ties 5 (first wins), 3 beats 2
     assert merge(X, g, np.array([10.0, 10.0, 10.0]), np.zeros(3), max_states=2).tolist() == [3, 1]
+
+
+def test_no_value_function():
+    p = planner()
+    with pytest.raises(TypeError, match="no value function"):
+        p.values(C())
+    assert not hasattr(p, "V_")
