@@ -58,6 +58,18 @@ MATRIX = {  # in run order: the baselines and sqp first, then the forward DP, th
     "dp_ekf": BDP + EKF,
     "dp_truth": ["planner=dp_oracle"],
 }
+X3 = ["data.error_scale=3"]  # sensitivity: the archived forecast error tripled (about 3 m/s rms), train and test
+MATRIX.update(
+    {
+        "sqp_forecast_x3": SQP + FC + X3,
+        "sqp_ekf_x3": SQP + EKF + X3,
+        "sqp_gp_x3": SQP + GP + X3,
+        "sqp_truth_x3": ["planner=oracle"] + X3,
+        "fdp_forecast_x3": FDP + FC + X3,
+        "fdp_ekf_x3": FDP + EKF + X3,
+        "fdp_truth_x3": ["planner=dp_forward_oracle"] + X3,
+    }
+)
 # 25 fixed sensors besides the agent: 5 soundings (the station and 150 km N, S, E, W of it) x 5 levels
 _COLUMNS = ((0, 0), (150, 0), (-150, 0), (0, 150), (0, -150))
 SONDES = [
@@ -114,6 +126,12 @@ PAIRS = [
     ("fdp_truth", "sqp_truth"),
     ("sqpdpf_ekf", "sqp_ekf"),
     ("dp_ekf", "sqp_ekf"),
+    ("sqp_ekf_x3", "sqp_forecast_x3"),
+    ("sqp_gp_x3", "sqp_forecast_x3"),
+    ("fdp_ekf_x3", "fdp_forecast_x3"),
+    ("fdp_forecast_x3", "sqp_forecast_x3"),
+    ("fdp_ekf_x3", "sqp_ekf_x3"),
+    ("fdp_truth_x3", "sqp_truth_x3"),
     ("dp_truth", "sqp_truth"),
     ("fdp_ekf", "dp_ekf"),
     ("hold_ekf60", "hold_forecast"),

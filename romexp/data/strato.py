@@ -14,6 +14,10 @@ whole episode, time 0 at its 00 UTC (``attrs['t0']``). Training time is seconds 
 training episode's start; each time's forecast issue time is the per-time coordinate
 ``forecast_issue`` (s, same origin), the test span's the attribute ``forecast_issue_time`` (0).
 
+``error_scale`` (default 1, the archived set): a sensitivity knob on forecast quality, the truth
+replaced by forecast + error_scale (truth - forecast) in every span, so the error keeps its
+correlations in space, altitude and time and scales in amplitude (2: an error of about 2 m/s rms).
+
 Directory: ``dir``, else the environment variable ``ROMEXP_STRATO_DIR``, else
 ``../shared/data/strato`` beside the repository root (the folder holding romexp's
 pyproject.toml; the current directory for an installed package).
@@ -29,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from romexp.data.contract import FORECAST_PREFIX, FlowData
 from romexp.data.era5 import DEFAULT_EDDY_VISCOSITY, ERA5Error, ERA5Source
 
 ENV_DIR = "ROMEXP_STRATO_DIR"
@@ -72,6 +77,17 @@ def episodes(folder: Path) -> list[tuple[str, Path, Path]]:
     return out
 
 
+def scale_error(ds: xr.Dataset, scale: float) -> xr.Dataset:
+    """``ds`` with every wind component c that has a forecast replaced by f_c + scale (c - f_c)."""
+    out = ds.copy()
+    for c in ("u", "v", "w"):
+        f = FORECAST_PREFIX + c
+        if c in ds and f in ds:
+            out[c] = (ds[f] + scale * (ds[c] - ds[f])).assign_attrs(ds[c].attrs)
+    out.attrs["error_scale"] = float(scale)
+    return out
+
+
 def _pick(spec, dates: list[str], key: str) -> int:
     """Index of an episode given as an index or a date ('YYYY-MM-DD' or 'YYYYMMDD')."""
     if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
@@ -97,6 +113,7 @@ class StratoSource(ERA5Source):
     dir: the data directory (None: $ROMEXP_STRATO_DIR, else ../shared/data/strato).
     train_episodes: dates or indices of the training episodes (None: the first 10, less the test one).
     test_episode: date or index of the test episode (default 10, the first after the default training set).
+    error_scale: truth := forecast + error_scale (truth - forecast) (module docstring; 1 = as archived).
     The other keys are ERA5Source's (area, levels_hpa, hours, eddy viscosity, vertical wind, checks).
     """
 
@@ -115,7 +132,13 @@ class StratoSource(ERA5Source):
         check_radius_km: float | None = None,
         check_altitudes_km: Sequence[float | None] | None = None,
         check_duration_h: float | None = None,
+        error_scale: float = 1.0,
     ):
+        if isinstance(error_scale, bool) or not (
+            isinstance(error_scale, (int, float)) and np.isfinite(error_scale) and error_scale >= 0
+        ):
+            raise ERA5Error(f"data.error_scale={error_scale!r}: must be a number >= 0 (1 = the archived truth)")
+        self.error_scale = float(error_scale)
         super().__init__(
             paths=None,
             area=area,
@@ -181,7 +204,10 @@ class StratoSource(ERA5Source):
 
     def load(self):
         self.select()
-        return super().load()
+        data = super().load()
+        if self.error_scale == 1.0:
+            return data
+        return FlowData(scale_error(data.train, self.error_scale), scale_error(data.test, self.error_scale))
 
     def spans(self, ds: xr.Dataset, names: str) -> dict[str, tuple[np.ndarray, str]]:
         """Train: the times of the training episodes' files; test: those of the test episode's file."""

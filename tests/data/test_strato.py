@@ -148,3 +148,20 @@ def test_bad_strato_settings_are_one_clear_line(tmp_path, monkeypatch):
         ERA5Error, match=r"truth_20240105\.nc: episode 20240105 has no forecast file forecast_20240105\.nc"
     ):
         StratoSource(str(d)).select()
+
+
+def test_error_scale_multiplies_the_forecast_error_and_nothing_else(tmp_path):
+    d = _fake(tmp_path / "s")
+    kw = dict(train_episodes=[0, 1], test_episode=2)
+    base = StratoSource(str(d), **kw).load()
+    twice = StratoSource(str(d), error_scale=2.5, **kw).load()
+    for a, b in ((base.train, twice.train), (base.test, twice.test)):
+        np.testing.assert_allclose(b["u"] - b["forecast_u"], 2.5 * (a["u"] - a["forecast_u"]), atol=1e-9)
+        np.testing.assert_allclose(b["v"], a["v"], atol=1e-12)  # v has no error in the fake: unchanged
+        np.testing.assert_array_equal(b["forecast_u"], a["forecast_u"])
+        assert b.attrs["error_scale"] == 2.5 and b["u"].attrs == a["u"].attrs
+    zero = StratoSource(str(d), error_scale=0.0, **kw).load()
+    np.testing.assert_allclose(zero.test["u"], zero.test["forecast_u"], atol=1e-12)  # a perfect forecast
+    for bad in (-1.0, float("nan"), True, "2"):
+        with pytest.raises(ERA5Error, match=r"data\.error_scale=.*must be a number >= 0"):
+            StratoSource(str(d), error_scale=bad)

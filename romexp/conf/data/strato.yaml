@@ -15,3 +15,4 @@ vertical_wind: true     # the files carry no w: u and v only
 check_radius_km: ${scenario.radius_km}
 check_altitudes_km: ['${scenario.alt_min_km}', '${scenario.alt_max_km}', '${scenario.start_alt_km}']
 check_duration_h: ${scenario.duration_h}
+error_scale: 1.0        # sensitivity to forecast quality: truth := forecast + error_scale (truth - forecast)
