@@ -12,8 +12,8 @@ Episode k runs with seed k (its start offset and sensor noise), the same for eve
 ``--starts S`` adds S - 1 more start offsets per episode (seeds k + 1000 j), whose metrics are averaged
 per episode before the statistics (the episode stays the unit of the standard error).
 --validate: fold k trains on episodes {0..9} minus k and tests on k (never on 10-19); the
-validation configurations are VALIDATION below. Runs whose metrics.json exists are reused
-(``--fresh`` to rerun). Needs the strato data: $ROMEXP_STRATO_DIR or ../shared/data/strato.
+validation configurations are VALIDATION below. A finished run of the same overrides (its
+metrics.json and .hydra/overrides.yaml) is reused (``--fresh`` to rerun). Needs the strato data: $ROMEXP_STRATO_DIR or ../shared/data/strato.
 """
 
 from __future__ import annotations
@@ -155,13 +155,22 @@ SUMMARY = [
 ESTIMATION = [("field_rmse_mps", "field RMSE (m/s)", 3), ("path_wind_rmse_mps", "path wind RMSE (m/s)", 3)]
 
 
+def reusable(run_dir: Path, overrides: list[str]) -> bool:
+    """A finished run (metrics.json) of exactly these overrides (its .hydra/overrides.yaml; hydra.*
+    keys aside): a directory left by another configuration of the same name is rerun, not reused."""
+    import yaml
+
+    done, recorded = run_dir / "metrics.json", run_dir / ".hydra" / "overrides.yaml"
+    if not (done.exists() and recorded.exists()):
+        return False
+    return yaml.safe_load(recorded.read_text()) == [o for o in overrides if not o.startswith("hydra.")]
+
+
 def run_one(
     name: str, overrides: list[str], episode: int, train: list[int], out: Path, fresh: bool, start: int = 0
 ) -> Path:
     """One run; start j > 0 is another start offset of the episode (seed episode + 1000 j)."""
     run_dir = out / name / (f"ep{episode:02d}" + (f"s{start}" if start else ""))
-    if (run_dir / "metrics.json").exists() and not fresh:
-        return run_dir
     exe = Path(sys.executable).with_name("romexp")
     cmd = [
         str(exe) if exe.exists() else "romexp",
@@ -173,6 +182,8 @@ def run_one(
         f"hydra.run.dir={run_dir}",
         *overrides,
     ]
+    if not fresh and reusable(run_dir, cmd[1:]):
+        return run_dir
     env = dict(os.environ)
     env.setdefault("ROMEXP_STRATO_DIR", str((ROOT / ".." / "shared" / "data" / "strato").resolve()))
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)

@@ -18,7 +18,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from navigation import ESTIMATION, SUMMARY, paired_table, table
+from navigation import ESTIMATION, SUMMARY, paired_table, reusable, table
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ["+experiment=twin", "scenario.start_random_km=25", "figures=false", "skill.enabled=false", "tracking=none"]
@@ -52,10 +52,10 @@ PAIRS = [
 
 def run_one(name: str, overrides: list[str], seed: int, out: Path) -> Path:
     run_dir = out / name / f"seed{seed}"
-    if (run_dir / "metrics.json").exists():
-        return run_dir
     exe = Path(sys.executable).with_name("romexp")
     cmd = [str(exe), *BASE, f"seed={seed}", f"scenario.start_seed={seed}", f"hydra.run.dir={run_dir}", *overrides]
+    if reusable(run_dir, cmd[1:]):  # a finished run of exactly these overrides
+        return run_dir
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"{name} seed {seed} failed:\n{' '.join(cmd)}\n{proc.stderr[-3000:]}")
