@@ -13,7 +13,8 @@ Episode k runs with seed k (its start offset and sensor noise), the same for eve
 per episode before the statistics (the episode stays the unit of the standard error).
 --validate: fold k trains on episodes {0..9} minus k and tests on k (never on 10-19); the
 validation configurations are VALIDATION below. A finished run of the same overrides (its
-metrics.json and .hydra/overrides.yaml) is reused (``--fresh`` to rerun). Needs the strato data: $ROMEXP_STRATO_DIR or ../shared/data/strato.
+metrics.json and .hydra/overrides.yaml) is reused (``--fresh`` to rerun).
+Needs the strato data: $ROMEXP_STRATO_DIR or ../shared/data/strato.
 """
 
 from __future__ import annotations
