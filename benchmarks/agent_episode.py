@@ -1,8 +1,8 @@
 """Time romexp.agent.Navigator.act over one 48-h strato episode at 3-min steps (960 calls).
 
-    .venv/bin/python benchmarks/agent_episode.py [--planner dp] [--dt-min 3] [--episode 10]
+    .venv/bin/python benchmarks/agent_episode.py [--planner dp_forward] [--dt-min 3] [--episode 10]
 
-The navigator comes from romexp's configs (forecast_pod + EKF on the error modes, the strato
+The navigator comes from romexp's configs (forecast_pod_stationary + EKF on the error modes, the strato
 balloon's rate table), is fitted on the first 10 episodes, and is reset with the test
 episode's forecast FILE opened as it is (ERA5 layout); an external loop advects the point in
 the episode's truth (explicit Euler on the truth, sensor noise 0.5 m/s) and calls act. Prints
@@ -28,7 +28,7 @@ STRATO = Path(os.environ.get("ROMEXP_STRATO_DIR", "/work/shared/data/strato"))
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--planner", default="dp")
+    ap.add_argument("--planner", default="dp_forward")
     ap.add_argument("--dt-min", type=float, default=3.0)
     ap.add_argument("--episode", type=int, default=10)
     ap.add_argument("--hours", type=float, default=48.0)
@@ -38,7 +38,7 @@ def main() -> None:
             f"data.dir={STRATO}",
             "data=strato",
             f"data.test_episode={a.episode}",
-            "flow_model=forecast_pod",
+            "flow_model=forecast_pod_stationary",
             "estimator=ekf",
             f"planner={a.planner}",
             "scenario/actuator=rate_table",

@@ -37,7 +37,6 @@ MATRIX = {
     "sqp_truth": ["planner=oracle"],
     "fdp_forecast": FDP + FC,
     "fdp_ekf": FDP,
-    "fdp_oracle_est": FDP + ORC,
     "fdp_truth": ["planner=dp_forward_oracle"],
 }
 PAIRS = [
