@@ -26,8 +26,12 @@ from romexp.kernels._jit import njit
 def fused_operator(L: np.ndarray, Qs: np.ndarray) -> np.ndarray:
     """M = [L | Qu] (r, r + r (r + 1) / 2): f(a) = b + M z(a), z = [a, (a_i a_j)_{i <= j}],
     Qu[k, (i, j)] = Qs[k, i, j] for i = j and 2 Qs[k, i, j] for i < j (the distinct products of
-    the symmetric quadratic term, half the work of the full sum). Qs (r, r, r) symmetric in (i, j)."""
+    the symmetric quadratic term, half the work of the full sum). Qs (r, r, r) symmetric in (i, j).
+    A linear model (Qs = 0, e.g. ``romexp.rom.ar1``) gets M = L alone: the kernels then skip the
+    products (the same numbers: the skipped terms are exact zeros), r / (r + r (r + 1) / 2) of the work."""
     r = L.shape[0]
+    if not np.any(Qs):
+        return np.ascontiguousarray(L, dtype=np.float64)
     iu, ju = np.triu_indices(r)
     Qu = np.where((iu == ju)[None, :], Qs[:, iu, ju], 2.0 * Qs[:, iu, ju])
     return np.ascontiguousarray(np.hstack([L, Qu]), dtype=np.float64)
@@ -35,14 +39,16 @@ def fused_operator(L: np.ndarray, Qs: np.ndarray) -> np.ndarray:
 
 @njit
 def _rhs(b, M, x, out, row, z):
-    """out[row] = f(x) = b + M z(x) (``fused_operator``); z (r + r (r + 1) / 2,) scratch."""
+    """out[row] = f(x) = b + M z(x) (``fused_operator``); z (M.shape[1],) scratch (r: linear, no products)."""
     r = x.size
     m = r
+    quadratic = M.shape[1] > r
     for i in range(r):
         z[i] = x[i]
-        for j in range(i, r):
-            z[m] = x[i] * x[j]
-            m += 1
+        if quadratic:
+            for j in range(i, r):
+                z[m] = x[i] * x[j]
+                m += 1
     n = z.size
     n4 = n // 4 * 4
     for k in range(r):
@@ -133,7 +139,8 @@ def quad_step_jacobian(b, M, L, Qs, a0, nsub, h):
 
     Stage s of a substep from a: x_s = a + c_s K_{s-1} (c = 0, h/2, h/2, h), K_s = f(x_s), and
     dK_s/da = f'(x_s) (I + c_s dK_{s-1}/da) with f'(x)[k, m] = L[k, m] + 2 sum_j Qs[k, m, j] x_j;
-    the substep's Jacobian is I + h (dK_0 + 2 dK_1 + 2 dK_2 + dK_3) / 6."""
+    the substep's Jacobian is I + h (dK_0 + 2 dK_1 + 2 dK_2 + dK_3) / 6. A linear model passes
+    M = L and Qs (r, 0): f' = L."""
     r = a0.size
     a = np.empty(r)
     J = np.zeros((r, r))
@@ -155,8 +162,9 @@ def quad_step_jacobian(b, M, L, Qs, a0, nsub, h):
             for k in range(r):  # F = f'(x)
                 for m in range(r):
                     acc = 0.0
-                    for j in range(r):
-                        acc += Qs[k, m * r + j] * x[j]
+                    if Qs.shape[1] > 0:
+                        for j in range(r):
+                            acc += Qs[k, m * r + j] * x[j]
                     F[k, m] = L[k, m] + 2.0 * acc
             for i in range(r):  # DK[st] = F (I + c DK[st - 1])
                 for j in range(r):

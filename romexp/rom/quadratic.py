@@ -95,7 +95,9 @@ class QuadraticROM:
             r = self.n_modes
             b, L = (np.ascontiguousarray(x, dtype=np.float64) for x in (self.b_, self.L_))
             Qs = np.ascontiguousarray(self._Qsym, dtype=np.float64)
-            c = (key, (b, rk4.fused_operator(L, Qs), L, Qs.reshape(r, r * r)))
+            M = rk4.fused_operator(L, Qs)
+            Qf = Qs.reshape(r, r * r) if M.shape[1] > r else np.zeros((r, 0))  # linear: no quadratic term
+            c = (key, (b, M, L, Qf))
             self.__dict__["_kernel_ops"] = c
         return c[1]
 

@@ -119,3 +119,25 @@ def test_the_python_mode_runs_the_same_source():
     np.testing.assert_allclose(
         py(kb, M, a0, 3, 2, 600.0, 1e6)[0], rk4.quad_forecast(kb, M, a0, 3, 2, 600.0, 1e6)[0], rtol=1e-14, atol=0
     )
+
+
+def test_linear_model_takes_the_short_operator_with_the_same_numbers():
+    """Qs = 0 (an AR(1) error model): M = L alone and no quadratic columns, and the forecast and
+    the Jacobian equal those of the full fused operator with its zero columns, bit for bit, and the
+    NumPy reference."""
+    r = 9
+    b, L, _, a0 = operators(r, seed=5)
+    Qs = np.zeros((r, r, r))
+    M = rk4.fused_operator(L, Qs)
+    assert M.shape == (r, r)
+    full = np.ascontiguousarray(np.hstack([L, np.zeros((r, r * (r + 1) // 2))]))
+    short = rk4.quad_forecast(b, M, a0, 30, 2, 300.0, 1e6)[0]
+    np.testing.assert_array_equal(short, rk4.quad_forecast(b, full, a0, 30, 2, 300.0, 1e6)[0])
+    np.testing.assert_allclose(short, ref.forecast(b, L, Qs, a0, 30, 2, 300.0, 1e6)[0], rtol=0, atol=1e-12)
+    a1, J = rk4.quad_step_jacobian(b, M, L, np.zeros((r, 0)), a0, 2, 300.0)
+    fa1, fJ = rk4.quad_step_jacobian(b, full, L, np.zeros((r, r * r)), a0, 2, 300.0)
+    np.testing.assert_array_equal(a1, fa1)
+    np.testing.assert_array_equal(J, fJ)
+    wa1, wJ = ref.step_with_jacobian(b, L, Qs, a0, 2, 300.0)
+    np.testing.assert_allclose(a1, wa1, rtol=0, atol=1e-13 * np.abs(wa1).max())
+    np.testing.assert_allclose(J, wJ, rtol=0, atol=1e-13 * np.abs(wJ).max())
