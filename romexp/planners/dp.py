@@ -346,15 +346,19 @@ class DPPlanner:
             if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(C))):
                 raise FloatingPointError("non-finite x0 or coeffs")
         except (ValueError, FloatingPointError) as exc:
-            u = np.zeros(self.N)
             return PlanResult(
-                u=u,
+                u=np.zeros(self.N),
                 x=np.repeat(np.nan_to_num(x0)[None], self.N + 1, axis=0),
                 success=False,
                 solve_time_s=time.perf_counter() - t_start,
                 message=f"{type(exc).__name__}: {exc}",
                 info={"fallback": True},
             )
+        return self._solve(x0, C, t_start)
+
+    def _solve(self, x0: np.ndarray, C: np.ndarray, t_start: float) -> PlanResult:
+        """The plan from checked x0 (3,) and horizon coefficients C (N, r) (``plan`` checks them and
+        falls back to u = 0 on bad input; subclasses replace only this)."""
         self.values(C)
         ext = np.column_stack([np.ones(self.N), C])
         u = np.empty(self.N)

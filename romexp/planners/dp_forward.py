@@ -47,8 +47,7 @@ import numpy as np
 
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.kernels._jit import njit
-from romexp.planners.dp import DPPlanner, _locate, wind_at_nodes
-from romexp.planners.oracle import interpolate_coeffs
+from romexp.planners.dp import DPPlanner, _locate, _tri, wind_at_nodes
 
 _KINDS = {"quadratic": 0, "twr": 1}
 
@@ -136,19 +135,11 @@ def _stage(
                 jx, wx = _locate(xs, lx, ix, x)
                 jy, wy = _locate(ys, ly, iy, y)
                 kk, wz = _locate(zs, lz, iz, z)
-                Wi = W[i]
-                vel = np.zeros(2)
-                for m in range(2):
-                    a = (Wi[kk, jy, jx, m] * (1.0 - wx) + Wi[kk, jy, jx + 1, m] * wx) * (1.0 - wy) + (
-                        Wi[kk, jy + 1, jx, m] * (1.0 - wx) + Wi[kk, jy + 1, jx + 1, m] * wx
-                    ) * wy
-                    b = (Wi[kk + 1, jy, jx, m] * (1.0 - wx) + Wi[kk + 1, jy, jx + 1, m] * wx) * (1.0 - wy) + (
-                        Wi[kk + 1, jy + 1, jx, m] * (1.0 - wx) + Wi[kk + 1, jy + 1, jx + 1, m] * wx
-                    ) * wy
-                    vel[m] = a * (1.0 - wz) + b * wz
+                vx = _tri(W[i, :, :, :, 0], kk, wz, jy, wy, jx, wx)  # the wind, trilinear between nodes
+                vy = _tri(W[i, :, :, :, 1], kk, wz, jy, wy, jx, wx)
                 applied = u if discrete else (zn - z) / dt
-                x = x + dt * vel[0]
-                y = y + dt * vel[1]
+                x = x + dt * vx
+                y = y + dt * vy
                 z = zn
                 cost += w_eff * (applied / u_max) ** 2 + q[i + 1] * _position_cost(
                     kind, x, y, tx, ty, radius, inv_l, w_shape
@@ -349,24 +340,8 @@ class ForwardDPPlanner(DPPlanner):
             j = int(parents[s][j])
         return seq, best, n_states
 
-    def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
-        t_start = time.perf_counter()
-        if self.wind_source == "truth":
-            coeffs = interpolate_coeffs(self.truth_times_, self.truth_coeffs_, t, self.dt, self.N)
-        x0 = np.asarray(x0, float).reshape(3)
-        try:
-            C = self._coeffs(coeffs)
-            if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(C))):
-                raise FloatingPointError("non-finite x0 or coeffs")
-        except (ValueError, FloatingPointError) as exc:
-            return PlanResult(
-                u=np.zeros(self.N),
-                x=np.repeat(np.nan_to_num(x0)[None], self.N + 1, axis=0),
-                success=False,
-                solve_time_s=time.perf_counter() - t_start,
-                message=f"{type(exc).__name__}: {exc}",
-                info={"fallback": True},
-            )
+    def _solve(self, x0: np.ndarray, C: np.ndarray, t_start: float) -> PlanResult:
+        """The plan from checked inputs (``DPPlanner.plan`` checks them and handles the fallback)."""
         W = self.winds(C)
         seq, best, n_states = self.search(x0, W)
         x, u, J = self.rollout(x0, seq, W)
