@@ -273,6 +273,24 @@ def per_episode(dirs: dict[str, list[Path]]) -> tuple[dict[str, list[dict]], dic
     return rows, episodes
 
 
+def span(eps: list[int]) -> str:
+    """[10, 11, ..., 19] -> '10-19' (a contiguous run), else the list."""
+    return f"{eps[0]}-{eps[-1]}" if eps == list(range(eps[0], eps[-1] + 1)) else ",".join(map(str, eps))
+
+
+def parse_episodes(spec: str) -> list[int]:
+    """'20-59' or '20,21,30-39' -> episode numbers; the training episodes 0-9 are refused."""
+    out: list[int] = []
+    for part in spec.split(","):
+        a, _, b = part.partition("-")
+        out.extend(range(int(a), int(b or a) + 1))
+    if set(out) & set(TRAIN_EPISODES):
+        raise SystemExit(f"--episodes {spec}: episodes 0-9 are the training episodes; test on 10 and above")
+    if max(out) > 99:
+        raise SystemExit(f"--episodes {spec}: run directories hold two-digit episode numbers; use 10-99")
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--validate", action="store_true", help="leave-one-episode-out on episodes 0-9")
@@ -285,7 +303,14 @@ def main(argv=None) -> int:
         "--starts", type=int, default=1, help="start offsets per episode (seeds k, k + 1000, ...), averaged per episode"
     )
     ap.add_argument("--out", default=None, help="also write the tables to this markdown file")
+    ap.add_argument(
+        "--episodes",
+        default=None,
+        help="test episodes instead of 10-19, e.g. 20-59 (episodes made by benchmarks/strato_episodes.py "
+        "in $ROMEXP_STRATO_DIR beside the shared ones); training stays 0-9",
+    )
     args = ap.parse_args(argv)
+    test_episodes = parse_episodes(args.episodes) if args.episodes else TEST_EPISODES
     configs = VALIDATION if args.validate else MATRIX
     if args.only:
         configs = {k: configs[k] for k in args.only.split(",")}
@@ -294,7 +319,7 @@ def main(argv=None) -> int:
         jobs = [(n, o, k, [e for e in TRAIN_EPISODES if e != k]) for n, o in configs.items() for k in folds]
         out = Path(args.runs) / "validation"
     else:
-        jobs = [(n, o, k, TRAIN_EPISODES) for n, o in configs.items() for k in TEST_EPISODES]
+        jobs = [(n, o, k, TRAIN_EPISODES) for n, o in configs.items() for k in test_episodes]
         out = Path(args.runs) / "test"
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         futs = {
@@ -306,7 +331,7 @@ def main(argv=None) -> int:
         for f, (n, _k) in futs.items():
             dirs[n].append(f.result())
     rows, episodes = per_episode(dirs)
-    eps = "validation folds " + ",".join(map(str, folds)) if args.validate else "test episodes 10-19"
+    eps = "validation folds " + ",".join(map(str, folds)) if args.validate else f"test episodes {span(test_episodes)}"
     if args.starts > 1:
         eps += f", {args.starts} starts per episode averaged"
     text = [
