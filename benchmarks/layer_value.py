@@ -78,9 +78,10 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     folder = Path(os.environ.get("ROMEXP_STRATO_DIR", ROOT / ".." / "shared" / "data" / "strato"))
     files = sorted(folder.glob("truth_*.nc"))
-    lo, _, hi = a.episodes.partition("-")
-    test = range(int(lo), int(hi or lo) + 1)
-    if len(files) < 11 or max(test) >= len(files) or min(test) < 10:
+    from navigation import parse_episodes
+
+    test = parse_episodes(a.episodes)
+    if max(test) >= len(files):
         raise SystemExit(f"--episodes {a.episodes}: {folder} has episodes 0-{len(files) - 1}; test on 10 and above")
     errors = [t - f for f, t in (load(p) for p in files[:10])]
     rho = lag_corr(errors, a.horizon_h)

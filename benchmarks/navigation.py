@@ -278,14 +278,16 @@ def span(eps: list[int]) -> str:
     return f"{eps[0]}-{eps[-1]}" if eps == list(range(eps[0], eps[-1] + 1)) else ",".join(map(str, eps))
 
 
-def parse_episodes(spec: str) -> list[int]:
-    """'20-59' or '20,21,30-39' -> episode numbers; the training episodes 0-9 are refused."""
+def parse_episodes(
+    spec: str, lowest: int = 10, why: str = "episodes 0-9 are the training episodes; test on 10 and above"
+) -> list[int]:
+    """'20-59' or '20,21,30-39' -> episode numbers; any below ``lowest`` is refused, saying ``why``."""
     out: list[int] = []
     for part in spec.split(","):
         a, _, b = part.partition("-")
         out.extend(range(int(a), int(b or a) + 1))
-    if set(out) & set(TRAIN_EPISODES):
-        raise SystemExit(f"--episodes {spec}: episodes 0-9 are the training episodes; test on 10 and above")
+    if min(out) < lowest:
+        raise SystemExit(f"--episodes {spec}: {why}")
     if max(out) > 99:
         raise SystemExit(f"--episodes {spec}: run directories hold two-digit episode numbers; use 10-99")
     return out

@@ -29,7 +29,7 @@ It needs BLE and JAX, which romexp does not depend on; run it in a venv of its o
     .venv/bin/python benchmarks/strato_episodes.py compare ../shared/data/strato /work/strato_more --from 20240301
 
 Then ``ROMEXP_STRATO_DIR=/work/strato_more python benchmarks/navigation.py --episodes 20-59``.
-Never BLE's evaluation seeds 0-99: episode k is seed 1000 + k (k >= 0), as in the shared set. Dates
+Never BLE's evaluation seeds 0-99: episode k is seed 1000 + k, as in the shared set (k >= 20 here). Dates
 continue the shared set's: episode k starts 2024-01-01 + 3k days (k = 20 is 2024-03-01).
 """
 
@@ -47,9 +47,8 @@ import numpy as np
 SEED0 = 1000
 DATE0 = dt.datetime(2024, 1, 1)
 DAYS_APART = 3
-LAT0, LON0 = 49.0, -81.0  # the paper's ERA5 domain centre (README of the shared set)
 HOURS = 48
-R_EARTH_KM = 6371.0
+FIRST_NEW = 20  # episodes 0-19 are the shared set's; new draws of their seeds would not be those episodes
 
 
 def _ble():
@@ -91,9 +90,7 @@ def keys_for_seed(jax, seed: int):
     env.reset: rng = PRNGKey(seed); rng, arena_rng = split(rng); arena.reset(arena_rng):
     rng, atmosphere_key, time_key = split(rng, 3); rng, wind_key = split(rng); wind_field.reset(wind_key):
     noise_key, forecast_key = split(wind_key)."""
-    rng = jax.random.PRNGKey(seed)
-    rng, arena_rng = jax.random.split(rng)
-    rng = arena_rng
+    _, rng = jax.random.split(jax.random.PRNGKey(seed))  # the arena's key
     rng, _atm, _time = jax.random.split(rng, 3)
     rng, wind_key = jax.random.split(rng, 2)
     noise_key, forecast_key = jax.random.split(wind_key, num=2)
@@ -177,13 +174,10 @@ def template_date(folder: Path) -> str:
 
 
 def parse_range(spec: str) -> list[int]:
-    out: list[int] = []
-    for part in spec.split(","):
-        a, _, b = part.partition("-")
-        out.extend(range(int(a), int(b or a) + 1))
-    if any(k < 0 for k in out):
-        raise SystemExit(f"--episodes {spec}: episode numbers start at 0 (seed 1000 + k; BLE's 0-99 are never used)")
-    return out
+    """Episode numbers of ``--episodes`` (navigation.py's parser), new ones only (k >= 20)."""
+    from navigation import parse_episodes
+
+    return parse_episodes(spec, FIRST_NEW, "episodes 0-19 are the shared set's; generate 20 and above")
 
 
 def episode_stats(truth_file: Path) -> dict[str, float]:
@@ -257,7 +251,7 @@ def main(argv: list[str] | None = None) -> None:
         print(compare(c.a, c.b, c.b_from, c.a_to))
         return
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--episodes", default="20-49", help="episode numbers k (seed 1000 + k), e.g. 20-49")
+    ap.add_argument("--episodes", default="20-59", help="episode numbers k >= 20 (seed 1000 + k), e.g. 20-59")
     ap.add_argument("--out", type=Path, default=Path("/tmp/strato_more"))
     ap.add_argument("--shared", type=Path, default=Path("/work/shared/data/strato"), help="the shared set (template)")
     ap.add_argument("--link-shared", action="store_true", help="also link the shared episodes into --out")
@@ -269,8 +263,9 @@ def main(argv: list[str] | None = None) -> None:
         for p in a.shared.iterdir():
             if not (a.out / p.name).exists():
                 (a.out / p.name).symlink_to(p.resolve())
+    episodes = parse_range(a.episodes)  # bad input fails before BLE and JAX are loaded
     ctx = _ble()
-    for k in parse_range(a.episodes):
+    for k in episodes:
         date = DATE0 + dt.timedelta(days=DAYS_APART * k)
         if (a.out / f"truth_{date:%Y%m%d}.nc").exists():
             continue
