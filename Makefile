@@ -10,7 +10,7 @@ LOCK   ?= requirements.lock
 LOCK_VENV  ?= $(VENV)/.lock-venv
 LOCK_EXTRA ?=
 
-.PHONY: setup run test lint check-install bench ui clean lock
+.PHONY: setup run test lint check-install bench ui clean lock ble ble-setup test-ble
 
 # (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
@@ -63,3 +63,32 @@ ui: $(STAMP)
 
 clean:
 	rm -rf outputs/runs outputs/multirun .pytest_cache .mypy_cache .ruff_cache
+
+# The Balloon Learning Environment (BLE 1.0.1) in its own virtualenv (it pins numpy 1.24 and
+# TensorFlow 2.13): the pinned versions of ble-requirements.lock, and a .pth file that loads
+# romexp/ble/py311_shim.py (BLE 1.0.1 on Python 3.11) before BLE is imported. `make ble` then
+# flies romexp's navigator and BLE's StationSeeker and Perciatelli44 on BLE_SEEDS and prints the
+# table (romexp-ble --help for the options; ARGS are passed on, e.g. ARGS="experiment=ble").
+BLE_VENV   ?= .ble-venv
+BLE_STAMP  := $(BLE_VENV)/.installed-stamp
+BLE_LOCK   ?= ble-requirements.lock
+BLE_SEEDS  ?= 1000-1009
+BLE_WORKERS ?= 2
+BLE_OUT    ?= outputs/ble/ble_$(BLE_SEEDS).json
+
+$(BLE_STAMP): $(BLE_LOCK)
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || { echo "make ble: BLE 1.0.1 needs Python 3.11 (PYTHON=$(PYTHON)); set PYTHON=/path/to/python3.11"; exit 1; }
+	@test -x $(BLE_VENV)/bin/python || $(PYTHON) -m venv $(BLE_VENV)
+	$(BLE_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(BLE_VENV)/bin/python -m pip install --quiet -r $(BLE_LOCK)
+	@echo 'import runpy; runpy.run_path("$(CURDIR)/romexp/ble/py311_shim.py")' > "$$($(BLE_VENV)/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/zz_romexp_ble_shim.pth"
+	@touch $(BLE_STAMP)
+
+ble-setup: $(STAMP) $(BLE_STAMP)
+
+ble: ble-setup
+	$(BIN)/romexp-ble --seeds $(BLE_SEEDS) --workers $(BLE_WORKERS) --out $(BLE_OUT) $(ARGS)
+
+# BLE's tests of the bridge (they skip without BLE's virtualenv; this target builds it first)
+test-ble: ble-setup
+	ROMEXP_BLE_PYTHON=$(CURDIR)/$(BLE_VENV)/bin/python $(BIN)/python -m pytest -q tests/ble $(ARGS)

@@ -3,9 +3,24 @@
 nav = Navigator(flow_model, estimator, planner, dt_s=600.0).fit(train)   # or Navigator.from_config([...])
 nav.reset(forecast, station=(0.0, 0.0), alt_limits=(15e3, 20e3))
 cmd = nav.act(t, (x, y, alt), (u_measured, v_measured))                 # cmd.u_mps, cmd.index
+
+A three-action balloon steered by pressure (BLE, real superpressure balloons):
+nav = PressureNavigator(correction=ErrorGP()); nav.reset(forecast, lat, lon, start, duration_s, p_floor_pa)
+nav.observe(t_meas, (x, y, p), (u, v)); cmd = nav.act(t, (x, y, p))                 # cmd.action 0/1/2
 """
 
 from romexp.agent.forecast import ForecastError, prepare_forecast
 from romexp.agent.navigator import Command, Navigator, NavigatorError
+from romexp.agent.pressure import PressureCommand, PressureNavigator, PressureNavigatorError, forecast_from_grid
 
-__all__ = ["Command", "ForecastError", "Navigator", "NavigatorError", "prepare_forecast"]
+__all__ = [
+    "Command",
+    "ForecastError",
+    "Navigator",
+    "NavigatorError",
+    "PressureCommand",
+    "PressureNavigator",
+    "PressureNavigatorError",
+    "forecast_from_grid",
+    "prepare_forecast",
+]

@@ -1,0 +1,368 @@
+"""A navigator for a balloon that steers by pressure with three actions (down, stay, up).
+
+This is the navigator of real superpressure balloons and of the Balloon Learning Environment
+(BLE): the state is (x, y) east/north of the station (m) and the pressure p (Pa); the commands
+are pump (down: p rises), stay, vent (up: p falls), at rates that depend on the pressure and on
+the sun (``romexp.sim.sun.PressureRates``: pumping runs on the battery). What it uses, as a
+real balloon has it: the episode's forecast, the time of day (``start`` + t), the station's
+latitude/longitude (for the sun), and the wind the balloon measures where it is.
+
+Algorithm (``romexp.planners.pressure_dp``):
+1. ``reset``: one backward DP over the whole episode on the forecast, on a node grid of
+   ``grid_km`` over +-``half_width_km`` x ``n_levels`` pressures from ``p_top_pa`` to the floor
+   given, at stages of ``stage_min``: the value V = hours outside ``radius_km`` until the end.
+2. every ``replan_min`` (and when the balloon nears the window's edge): a DP over the next
+   ``horizon_h``, on the nodes within +-``window_km`` of the balloon, on the forecast corrected
+   by the GP of the measured forecast error (``correction``: ``romexp.estimators.error_gp.ErrorGP``; None =
+   the raw forecast), with step 1's value at its end as the terminal cost;
+3. every ``act``: the action of least value one stage ahead from the EXACT state (x, y, p, t)
+   (corrected wind at the point, the rates now, the step-2 value interpolated in time and
+   space), ties to ``stay``.
+The ceiling (the least pressure venting reaches, 5.6-6.2 kPa in BLE) is learned in flight: it
+starts at ``ceiling_init_pa`` (default: the rate table's 10 % quantile of the measured
+ceilings) and moves to the pressure where a vent command last failed to lower the pressure.
+
+Units (``romexp.conventions``): SI inside; ``position = (x, y, p)`` in m, m, Pa; t in s since
+the episode's start; winds (u, v) in m/s east/north.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from romexp.conventions import HOUR, KM, MINUTE
+from romexp.planners.pressure_dp import (
+    backward_values,
+    grid_wind,
+    interp_matrix,
+    q_values,
+    terminal_value,
+)
+from romexp.sim.sun import PressureRates, solar_elevation_deg, unix_seconds
+
+DOWN, STAY, UP = 0, 1, 2
+FORECAST_DIMS = ("time", "pressure", "y", "x")
+
+
+class PressureNavigatorError(ValueError):
+    """A pressure navigator's argument is not usable; the message names it and the fix."""
+
+
+@dataclass(frozen=True)
+class PressureCommand:
+    """The navigator's decision at one ``act``."""
+
+    action: int  # 0 down (pump), 1 stay, 2 up (vent)
+    q: np.ndarray  # (3,) values of the actions (hours outside the radius to the episode's end)
+    replanned: bool  # a horizon DP ran at this call
+    solve_time_s: float
+
+
+def forecast_from_grid(u, v, x_km, y_km, pressure_pa, time_h) -> xr.Dataset:
+    """A forecast Dataset (u, v on time s, pressure Pa, y m, x m) from arrays ordered (x, y, p, t)."""
+    u, v = (np.transpose(np.asarray(a, float), (3, 2, 1, 0)) for a in (u, v))
+    coords = {
+        "time": np.asarray(time_h, float) * HOUR,
+        "pressure": np.asarray(pressure_pa, float),
+        "y": np.asarray(y_km, float) * KM,
+        "x": np.asarray(x_km, float) * KM,
+    }
+    return xr.Dataset({"u": (FORECAST_DIMS, u), "v": (FORECAST_DIMS, v)}, coords=coords)
+
+
+def _positive(key: str, v) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v) or v <= 0:
+        raise PressureNavigatorError(f"navigator.{key}={v!r}: must be a positive number")
+    return float(v)
+
+
+def _point(v, n: int, what: str) -> np.ndarray:
+    try:
+        a = np.asarray(v, float).reshape(-1)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
+    if a.size != n or not np.all(np.isfinite(a)):
+        raise PressureNavigatorError(f"{what}={v!r}: must be {n} finite numbers")
+    return a
+
+
+class PressureNavigator:
+    """Forecast DP + in-flight error correction for a three-action balloon (module docstring)."""
+
+    def __init__(
+        self,
+        rates: PressureRates | None = None,
+        correction=None,
+        grid_km: float = 10.0,
+        half_width_km: float = 400.0,
+        window_km: float = 250.0,
+        n_levels: int = 25,
+        p_top_pa: float = 5500.0,
+        stage_min: float = 15.0,
+        horizon_h: float = 6.0,
+        replan_min: float = 30.0,
+        radius_km: float = 50.0,
+        shaping: float = 0.02,
+        return_speed_mps: float = 5.0,
+        ceiling_init_pa: float | None = None,
+        coarse: int = 3,
+    ):
+        self.rates = rates if rates is not None else PressureRates()
+        if correction is not None and not all(callable(getattr(correction, m, None)) for m in ("add", "mean_grid")):
+            raise PressureNavigatorError(
+                f"navigator.correction={correction!r}: needs add() and mean_grid() "
+                "(romexp.estimators.error_gp.ErrorGP), or null for the raw forecast"
+            )
+        self.correction = correction
+        self.h = _positive("grid_km", grid_km) * KM
+        self.half_width = _positive("half_width_km", half_width_km) * KM
+        self.window = _positive("window_km", window_km) * KM
+        if isinstance(n_levels, bool) or not isinstance(n_levels, int) or n_levels < 3:
+            raise PressureNavigatorError(f"navigator.n_levels={n_levels!r}: must be an integer >= 3")
+        if isinstance(coarse, bool) or not isinstance(coarse, int) or coarse < 1:
+            raise PressureNavigatorError(f"navigator.coarse={coarse!r}: must be an integer >= 1")
+        self.n_levels, self.coarse = n_levels, coarse
+        self.p_top = _positive("p_top_pa", p_top_pa)
+        self.stage = _positive("stage_min", stage_min) * MINUTE
+        self.horizon = _positive("horizon_h", horizon_h) * HOUR
+        self.replan = _positive("replan_min", replan_min) * MINUTE
+        self.radius = _positive("radius_km", radius_km) * KM
+        self.eps = float(shaping)
+        self.return_speed = _positive("return_speed_mps", return_speed_mps)
+        if ceiling_init_pa is None:
+            q = getattr(self.rates, "ceiling_quantiles", None)
+            ceiling_init_pa = float(q[1]) if q is not None else self.p_top
+        self.ceiling_init = _positive("ceiling_init_pa", ceiling_init_pa)
+        n = self.horizon / self.stage
+        if abs(n - round(n)) > 1e-9:
+            raise PressureNavigatorError(
+                f"navigator.horizon_h={horizon_h!r}: must be a whole number of stages (stage_min={stage_min!r})"
+            )
+        self.n_horizon = int(round(n))
+
+    # ------------------------------------------------------------------ episode
+    def reset(
+        self,
+        forecast: xr.Dataset,
+        lat_deg: float,
+        lon_deg: float,
+        start: dt.datetime,
+        duration_s: float,
+        p_floor_pa: float,
+    ) -> PressureNavigator:
+        """Start an episode: ``forecast`` (``forecast_from_grid`` layout: u, v on time s since the
+        start, pressure Pa, y, x m from the station), the station's latitude/longitude (deg), the
+        start's date and time (``datetime``, any time zone; naive = UTC), the episode's length (s)
+        and the highest pressure the balloon may go down to (Pa). Runs the episode's DP."""
+        tic = time.perf_counter()
+        missing = [v for v in ("u", "v") if v not in forecast]
+        if missing or any(tuple(forecast[v].dims) != FORECAST_DIMS for v in ("u", "v")):
+            raise PressureNavigatorError(
+                f"forecast: needs u and v with dims {FORECAST_DIMS} (romexp.agent.pressure.forecast_from_grid)"
+            )
+        if not isinstance(start, dt.datetime):
+            raise PressureNavigatorError(f"start={start!r}: must be a datetime (the episode's start, any time zone)")
+        self.duration = _positive("duration_s", duration_s)
+        self.p_floor = _positive("p_floor_pa", p_floor_pa)
+        if not self.p_floor > self.p_top + 1000.0:
+            raise PressureNavigatorError(
+                f"p_floor_pa={p_floor_pa!r}: must exceed navigator.p_top_pa={self.p_top:g} by 1 kPa or more"
+            )
+        ft = forecast["time"].values.astype(float)
+        if ft[0] > 1e-6 or ft[-1] < self.duration - 1e-6:
+            raise PressureNavigatorError(
+                f"forecast: its times [{ft[0] / HOUR:g}, {ft[-1] / HOUR:g}] h do not cover the episode "
+                f"[0, {self.duration / HOUR:g}] h; give the episode's whole forecast"
+            )
+        self.lat, self.lon = float(lat_deg), float(lon_deg)
+        self.t_start_unix = float(unix_seconds(start.astimezone(dt.timezone.utc) if start.tzinfo else start))
+        self.F = np.stack([forecast["u"].values, forecast["v"].values], axis=-1).astype(float)  # (T, P, Y, X, 2)
+        self.ft = ft
+        self.fp = forecast["pressure"].values.astype(float)
+        self.fy = forecast["y"].values.astype(float)
+        self.fx = forecast["x"].values.astype(float)
+        n = int(round(self.half_width / self.h))
+        self.xg = self.yg = np.arange(-n, n + 1) * self.h
+        self.pg = np.linspace(self.p_top, self.p_floor, self.n_levels)
+        eye = np.eye(ft.size)
+        self.Fg = grid_wind(
+            self.F,
+            eye,
+            interp_matrix(self.fp, self.pg),
+            interp_matrix(self.fy, self.yg),
+            interp_matrix(self.fx, self.xg),
+        )  # (T, K, ny, nx, 2)
+        self.ceiling = self.ceiling_init
+        S = int(np.ceil(self.duration / self.stage - 1e-9))
+        self.ts = np.arange(S + 1) * self.stage
+        self.V_T = terminal_value(self.xg, self.yg, self.n_levels, self.radius, self.return_speed)
+        self.V_, _ = backward_values(
+            lambda s: self._forecast_nodes(float(self.ts[s])),
+            lambda s: self._rates(float(self.ts[s]) + 0.5 * self.stage),
+            S,
+            self.V_T,
+            self.pg,
+            self.yg,
+            self.xg,
+            self.stage,
+            self.radius,
+            self.eps,
+            p_ceil=self.ceiling,
+        )
+        if self.correction is not None:
+            self.correction.reset()
+        self.local_ = None
+        self.t_plan_ = -np.inf
+        self._prev: tuple[float, float, int] | None = None
+        self.reset_time_s_ = time.perf_counter() - tic
+        self.n_replans_ = 0
+        return self
+
+    def _forecast_nodes(self, t: float, win: tuple[slice, slice] = (slice(None), slice(None))) -> np.ndarray:
+        """(K, ny, nx, 2) forecast wind at the nodes (of the window ``win`` = (y, x) slices) at time t."""
+        w = interp_matrix(self.ft, np.array([t]))[0]
+        i = int(np.flatnonzero(w)[0])
+        j = min(i + 1, w.size - 1)
+        a = self.Fg[i][:, win[0], win[1]]
+        return a if w[j] == 0.0 or j == i else w[i] * a + w[j] * self.Fg[j][:, win[0], win[1]]
+
+    def sun_elevation_deg(self, t: float) -> float:
+        return float(solar_elevation_deg(self.lat, self.lon, self.t_start_unix + t))
+
+    def _rates(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.rates.rates(self.pg, self.sun_elevation_deg(t))
+
+    def _global_value(self, t: float) -> np.ndarray:
+        f = np.clip(t / self.stage, 0.0, self.ts.size - 1.0)
+        i = min(int(f), self.ts.size - 2)
+        w = f - i
+        return (1.0 - w) * self.V_[i].astype(float) + w * self.V_[i + 1].astype(float)
+
+    def forecast_point(self, x: float, y: float, p: float, t: float) -> np.ndarray:
+        """(2,) forecast wind (m/s) at one point, multilinear as BLE reads its forecast (clipped)."""
+        a = self.F
+        for ax, q in ((self.ft, t), (self.fp, p), (self.fy, y), (self.fx, x)):
+            a = np.tensordot(interp_matrix(ax, np.array([q]))[0], a, axes=(0, 0))
+        return a
+
+    # ------------------------------------------------------------------ in flight
+    def observe(self, t: float, position, wind) -> None:
+        """Assimilate one measured wind (u, v) at ``position`` (x m, y m, p Pa) and time t (s)."""
+        x, y, p = _point(position, 3, "position")
+        u, v = _point(wind, 2, "wind")
+        if self.correction is not None:
+            e = np.array([u, v]) - self.forecast_point(x, y, p, float(t))
+            self.correction.add(x, y, p, float(t), e[0], e[1])
+
+    def _window(self, x: float, y: float) -> tuple[slice, slice]:
+        """(y, x) slices of the global node grid: +-window_km around (x, y), inside the grid."""
+        n = self.xg.size
+        m = min(int(round(self.window / self.h)), (n - 1) // 2)
+
+        def span(c: float) -> slice:
+            i = int(np.clip(round((c - self.xg[0]) / self.h), m, n - 1 - m))
+            return slice(i - m, i + m + 1)
+
+        return span(y), span(x)
+
+    def _plan(self, t: float, x: float, y: float) -> None:
+        M = max(1, min(self.n_horizon, int(np.ceil((self.duration - t) / self.stage - 1e-9))))
+        tm = t + np.arange(M + 1) * self.stage
+        win = self._window(x, y)
+        yg, xg = self.yg[win[0]], self.xg[win[1]]
+        corr = None
+        if self.correction is not None and getattr(self.correction, "n_points", 1) > 0:
+            yc, xc = yg[:: self.coarse], xg[:: self.coarse]
+            if xc[-1] != xg[-1]:
+                yc, xc = np.append(yc, yg[-1]), np.append(xc, xg[-1])
+            c = self.correction.mean_grid(tm[:M], self.pg, yc, xc)  # (M, K, nyc, nxc, 2)
+            Cy, Cx = interp_matrix(yc, yg), interp_matrix(xc, xg)
+            c = np.tensordot(c, Cx, axes=(3, 1))  # (M, K, nyc, 2, nx)
+            c = np.tensordot(c, Cy, axes=(2, 1))  # (M, K, 2, nx, ny)
+            corr = np.ascontiguousarray(np.transpose(c, (0, 1, 4, 3, 2)))  # (M, K, ny, nx, 2)
+        V_end = self._global_value(tm[-1])[:, win[0], win[1]]
+
+        def wind_at(s: int) -> np.ndarray:
+            w = self._forecast_nodes(float(tm[s]), win)
+            return w if corr is None else w + corr[s]
+
+        self.local_, _ = backward_values(
+            wind_at,
+            lambda s: self._rates(float(tm[s]) + 0.5 * self.stage),
+            M,
+            V_end,
+            self.pg,
+            yg,
+            xg,
+            self.stage,
+            self.radius,
+            self.eps,
+            p_ceil=self.ceiling,
+        )
+        self.local_axes_ = (yg, xg)
+        self.t_plan_ = t
+        self.n_replans_ += 1
+
+    def _learn_ceiling(self, p: float) -> None:
+        if self._prev is None:
+            return
+        p0, _, a = self._prev
+        self.ceiling = min(self.ceiling, p)  # the balloon is here: reachable
+        if a == UP and p > p0 - 2.0 and p < self.ceiling + 800.0:  # a vent that did not lower the pressure
+            self.ceiling = max(p, self.pg[0])
+
+    def act(self, t: float, position, measured_wind=None) -> PressureCommand:
+        """The action for the next step from the state at time t (s); ``measured_wind`` (u, v) at
+        ``position`` now, or None (none yet, or given by ``observe``)."""
+        if not hasattr(self, "V_"):
+            raise PressureNavigatorError("act: call reset(forecast, ...) first")
+        tic = time.perf_counter()
+        t = float(t)
+        x, y, p = _point(position, 3, "position")
+        if measured_wind is not None:
+            self.observe(t, (x, y, p), measured_wind)
+        self._learn_ceiling(p)
+        replanned = self.local_ is None or t - self.t_plan_ >= self.replan - 1e-6
+        if not replanned:  # the balloon nears the window's edge: replan around it
+            yg, xg = self.local_axes_
+            margin = 2 * self.h
+            inside = xg[0] + margin <= x <= xg[-1] - margin and yg[0] + margin <= y <= yg[-1] - margin
+            replanned = not inside and (
+                xg[0] > self.xg[0] or xg[-1] < self.xg[-1] or yg[0] > self.yg[0] or yg[-1] < self.yg[-1]
+            )
+        if replanned:
+            self._plan(t, x, y)
+        local = self.local_
+        assert local is not None
+        f = np.clip((t + self.stage - self.t_plan_) / self.stage, 0.0, local.shape[0] - 1.0)
+        i = min(int(f), local.shape[0] - 2)
+        Vn = (1.0 - (f - i)) * local[i].astype(float) + (f - i) * local[i + 1].astype(float)
+        corr = self.correction
+
+        def wind(pm: float) -> np.ndarray:
+            w = self.forecast_point(x, y, pm, t)
+            if corr is not None and getattr(corr, "n_points", 1) > 0:
+                w = w + corr.mean_points(x, y, pm, t)[0]
+            return w
+
+        cache: dict[float, np.ndarray] = {}
+
+        def uv(pm: float) -> np.ndarray:
+            if pm not in cache:
+                cache[pm] = wind(pm)
+            return cache[pm]
+
+        up, down = self.rates.rates(np.array([p]), self.sun_elevation_deg(t + 0.5 * self.stage))
+        q = q_values(
+            x, y, p, lambda pm: uv(pm)[0], lambda pm: uv(pm)[1], float(up[0]), float(down[0]), Vn,
+            self.pg, *self.local_axes_, self.stage, self.radius, self.eps, p_ceil=self.ceiling,
+        )  # fmt: skip
+        order = (STAY, DOWN, UP)  # ties go to stay
+        action = min(order, key=lambda a: (q[a], order.index(a)))
+        self._prev = (p, t, action)
+        return PressureCommand(action=action, q=q, replanned=replanned, solve_time_s=time.perf_counter() - tic)

@@ -1,0 +1,296 @@
+"""``romexp-ble``: fly romexp's navigator and BLE's own agents inside BLE 1.0.1's simulator.
+
+    romexp-ble --seeds 1000-1049 --workers 2 --out outputs/ble/ble.json            # preset experiment=ble
+    romexp-ble --seeds 1000-1049 --out raw.json --agents romexp --label raw navigator.correction=null
+    romexp-ble --table outputs/ble/ble.json raw.json                                # the paired table only
+
+Positional arguments are Hydra overrides that select the navigator (default: the ``ble`` preset);
+the composed config must have a ``navigator`` node (``romexp/conf/experiment/ble.yaml``).
+``--agents``: any of ``romexp`` (the navigator, shown as ``--label``), ``station_seeker``,
+``perciatelli44`` and ``random`` (BLE's agents). Every episode runs in a BLE worker process
+(``romexp/ble/worker.py``, BLE's own virtualenv made by ``make ble-setup``) built and seeded as
+BLE's ``eval.py``; the navigator runs in this environment and hears from the worker only what a
+balloon knows (``romexp.ble.worker``). ``--out`` is written after every finished chunk of seeds
+and reused: a run with the same agent, label and navigator config skips the seeds it already
+has (``--fresh`` reruns them), so an interrupted run loses at most the chunks in flight.
+The table: TWR50 mean +- SEM (std / sqrt(n)) per agent, control time per act and per episode,
+and the paired differences (the same seeds) of the first agent against the others.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import json
+import multiprocessing as mp
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import romexp
+from romexp.ble import stats
+
+WORKER = Path(__file__).resolve().with_name("worker.py")
+BLE_AGENTS = ("station_seeker", "perciatelli44", "random")
+DEFAULT_OVERRIDES = ["experiment=ble"]
+CHUNK = 5  # seeds per worker process (BLE's import costs ~10 s)
+
+
+class BLERunError(Exception):
+    """A romexp-ble argument or set-up problem: one line naming it and the fix."""
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'1000-1049' or '1000,1003,1010-1012' -> the seeds (ascending as given, no repeats)."""
+    out: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        try:
+            if "-" in part:
+                a, b = (int(v) for v in part.split("-"))
+                if b < a:
+                    raise ValueError
+                out.extend(range(a, b + 1))
+            else:
+                out.append(int(part))
+        except ValueError:
+            raise BLERunError(
+                f"--seeds={text!r}: {part!r} is not a seed or a range A-B with A <= B (e.g. --seeds 1000-1049)"
+            ) from None
+    if any(s < 0 for s in out) or len(set(out)) != len(out):
+        raise BLERunError(f"--seeds={text!r}: seeds must be non-negative and not repeated")
+    return out
+
+
+def find_ble_python(given: str | None) -> str:
+    """BLE's interpreter: --ble-python, $ROMEXP_BLE_PYTHON, ./.ble-venv, or the checkout's .ble-venv."""
+    cands = [given] if given else []
+    if os.environ.get("ROMEXP_BLE_PYTHON"):
+        cands.append(os.environ["ROMEXP_BLE_PYTHON"])
+    cands += [
+        str(Path.cwd() / ".ble-venv/bin/python"),
+        str(Path(romexp.__file__).resolve().parents[1] / ".ble-venv/bin/python"),
+    ]
+    for c in cands:
+        if c and Path(c).is_file():
+            r = subprocess.run([c, "-c", "import balloon_learning_environment"], capture_output=True, text=True)
+            if r.returncode == 0:
+                return c
+            if given or c == os.environ.get("ROMEXP_BLE_PYTHON"):
+                raise BLERunError(f"BLE python {c}: cannot import balloon_learning_environment; run 'make ble-setup'")
+    raise BLERunError(
+        "BLE is not set up (no .ble-venv/bin/python with balloon-learning-environment 1.0.1): run 'make ble-setup' "
+        "in the romexp checkout, or pass --ble-python PATH / set ROMEXP_BLE_PYTHON"
+    )
+
+
+def navigator_config(overrides: list[str]) -> dict:
+    """The ``navigator`` node of romexp's config composed with ``overrides`` (a plain dict)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
+    from omegaconf import OmegaConf
+
+    from romexp.agent.config import CONF_DIR
+
+    tries = [list(overrides)]
+    alt = [
+        ("+" + o if o.startswith("experiment=") else o[1:] if o.startswith("+experiment=") else o) for o in overrides
+    ]
+    if alt != list(overrides):
+        tries.append(alt)
+    err: Exception | None = None
+    for ov in tries:
+        try:
+            with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+                cfg = compose("config", overrides=ov)
+            break
+        except HydraException as exc:
+            err = exc
+    else:
+        raise BLERunError(f"navigator overrides {overrides}: {str(err).splitlines()[0]}")
+    nav = cfg.get("navigator")
+    if nav is None or "_target_" not in nav:
+        raise BLERunError(
+            f"navigator overrides {overrides}: the config has no navigator node; choose a navigator preset, "
+            "e.g. experiment=ble"
+        )
+    return OmegaConf.to_container(nav, resolve=True)  # type: ignore[return-value]
+
+
+def build_navigator(cfg: dict):
+    from hydra.utils import instantiate
+
+    return instantiate(cfg, _convert_="all")
+
+
+def _task(job: dict) -> list[dict]:
+    """One worker process: ``job['agent']`` on ``job['seeds']``; returns their results."""
+    cmd = [
+        job["python"],
+        str(WORKER),
+        "--seeds",
+        ",".join(map(str, job["seeds"])),
+        "--max-steps",
+        str(job["max_steps"]),
+    ]
+    pipe = job["kind"] == "romexp"
+    cmd += ["--agent", "pipe" if pipe else job["agent"]]
+    Path(job["log"]).parent.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1")
+    controller = None
+    if pipe:
+        from romexp.ble.controller import NavigatorController
+
+        controller = NavigatorController(build_navigator(job["navigator"]))
+    results = []
+    with open(job["log"], "a") as log:
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, env=env)
+        assert proc.stdin is not None and proc.stdout is not None
+        try:
+            for line in proc.stdout:
+                msg = json.loads(line)
+                op = msg["op"]
+                if op == "result":
+                    results.append(msg["result"])
+                    continue
+                assert controller is not None, f"unexpected message {op} from a BLE agent"
+                if op == "begin":
+                    controller.begin(msg["env"])
+                    reply: dict = {"ok": True}
+                elif op == "act":
+                    reply = {"action": controller.act(msg["state"])}
+                else:  # end
+                    reply = {"ok": True, "stats": controller.stats()}
+                proc.stdin.write(json.dumps(reply) + "\n")
+                proc.stdin.flush()
+        finally:
+            if proc.poll() is None:
+                proc.stdin.close()
+            rc = proc.wait()
+    if rc != 0 or len(results) != len(job["seeds"]):
+        raise RuntimeError(
+            f"BLE worker for {job['agent']} on seeds {job['seeds']} failed (exit {rc}); see {job['log']}"
+        )
+    return results
+
+
+def _save(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=str))
+    os.replace(tmp, path)
+
+
+def run(args) -> dict:
+    seeds = parse_seeds(args.seeds)
+    agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+    bad = [a for a in agents if a != "romexp" and a not in BLE_AGENTS]
+    if bad or not agents:
+        raise BLERunError(f"--agents={args.agents!r}: choose from romexp, {', '.join(BLE_AGENTS)}")
+    if args.workers < 1:
+        raise BLERunError(f"--workers={args.workers}: must be >= 1")
+    overrides = args.overrides or DEFAULT_OVERRIDES
+    nav_cfg = navigator_config(overrides) if "romexp" in agents else None
+    if nav_cfg is not None:
+        build_navigator(nav_cfg)  # a bad navigator config fails here, before any episode
+    python = find_ble_python(args.ble_python)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    data = json.loads(out.read_text()) if out.is_file() and not args.fresh else {}
+    data.setdefault("agents", {})
+    data.update(
+        romexp_version=romexp.__version__,
+        command=" ".join(["romexp-ble", *sys.argv[1:]]),
+        max_steps=args.max_steps,
+    )
+    jobs = []
+    for agent in agents:
+        label = args.label if agent == "romexp" else agent
+        entry = {"kind": agent if agent != "romexp" else "romexp", "navigator": nav_cfg if agent == "romexp" else None}
+        if agent == "romexp":
+            entry["overrides"] = overrides
+        old = data["agents"].get(label)
+        if old is None or old.get("navigator") != entry["navigator"] or old.get("max_steps", 960) != args.max_steps:
+            old = {**entry, "max_steps": args.max_steps, "results": {}}
+        data["agents"][label] = old
+        todo = [s for s in seeds if str(s) not in old["results"]]
+        if len(todo) < len(seeds):
+            print(f"romexp-ble: {label}: reusing {len(seeds) - len(todo)} finished seeds from {out}", flush=True)
+        for i in range(0, len(todo), CHUNK):
+            jobs.append(
+                {
+                    "agent": agent,
+                    "label": label,
+                    "kind": entry["kind"],
+                    "seeds": todo[i : i + CHUNK],
+                    "python": python,
+                    "navigator": nav_cfg,
+                    "max_steps": args.max_steps,
+                    "log": str(out.with_suffix("")) + f".logs/{label}_{todo[i]}.log",
+                }
+            )
+    _save(out, data)
+    t0 = time.perf_counter()
+    failed = []
+    with cf.ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn")) as pool:
+        futs = {pool.submit(_task, j): j for j in jobs}
+        for fut in cf.as_completed(futs):
+            j = futs[fut]
+            try:
+                res = fut.result()
+            except Exception as exc:  # one failed chunk must not lose the others' results
+                failed.append(f"{j['label']} {j['seeds']}: {exc}")
+                print(f"romexp-ble: FAILED {failed[-1]}", flush=True)
+                continue
+            for r in res:
+                data["agents"][j["label"]]["results"][str(r["seed"])] = r
+                print(
+                    f"{j['label']:>16s} seed {r['seed']}: TWR50 {r['twr50']:.4f}  wall {r['wall_s']:.0f} s  "
+                    f"control {r['controller_s']:.1f} s",
+                    flush=True,
+                )
+            _save(out, data)
+    data["wall_s_last_run"] = time.perf_counter() - t0
+    _save(out, data)
+    if failed:
+        raise BLERunError(f"{len(failed)} chunk(s) failed: {'; '.join(failed)}")
+    return data
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(
+        prog="romexp-ble",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__.split("\n\n", 1)[1],
+    )
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides selecting the navigator (default: experiment=ble)")
+    ap.add_argument("--seeds", help="seeds A-B or a list (develop on 1000 and above; 0-999 are held out)")
+    ap.add_argument("--workers", type=int, default=1, help="parallel episodes (one BLE process each)")
+    ap.add_argument("--out", help="results JSON (per-seed TWR50 and timing); reused when it exists")
+    ap.add_argument("--agents", default="romexp,station_seeker,perciatelli44")
+    ap.add_argument("--label", default="romexp", help="the name of the navigator's rows in --out")
+    ap.add_argument("--max-steps", type=int, default=960)
+    ap.add_argument("--ble-python", default=None, help="BLE's interpreter (default .ble-venv/bin/python)")
+    ap.add_argument("--fresh", action="store_true", help="rerun seeds already in --out")
+    ap.add_argument("--table", nargs="+", metavar="FILE", help="only print the table of saved results")
+    a = ap.parse_args(argv)
+    try:
+        if a.table:
+            data = stats.merge([json.loads(Path(f).read_text()) for f in a.table])
+            seeds = parse_seeds(a.seeds) if a.seeds else None
+        else:
+            if not a.seeds or not a.out:
+                raise BLERunError("--seeds and --out are required (or --table FILE...)")
+            data = run(a)
+            seeds = parse_seeds(a.seeds)
+    except BLERunError as exc:
+        print(f"romexp-ble: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+    first = a.label if not a.table else None
+    print(stats.table(data, seeds=seeds, first=first))
+
+
+if __name__ == "__main__":
+    main()
