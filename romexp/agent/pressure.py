@@ -38,6 +38,7 @@ import xarray as xr
 from romexp.conventions import HOUR, KM, MINUTE
 from romexp.planners.pressure_dp import (
     backward_values,
+    field_point,
     grid_wind,
     interp_matrix,
     q_values,
@@ -181,7 +182,7 @@ class PressureNavigator:
             )
         self.lat, self.lon = float(lat_deg), float(lon_deg)
         self.t_start_unix = float(unix_seconds(start.astimezone(dt.timezone.utc) if start.tzinfo else start))
-        self.F = np.stack([forecast["u"].values, forecast["v"].values], axis=-1).astype(float)  # (T, P, Y, X, 2)
+        self.F = np.ascontiguousarray(np.stack([forecast["u"].values, forecast["v"].values], axis=-1), dtype=float)
         self.ft = ft
         self.fp = forecast["pressure"].values.astype(float)
         self.fy = forecast["y"].values.astype(float)
@@ -245,10 +246,7 @@ class PressureNavigator:
 
     def forecast_point(self, x: float, y: float, p: float, t: float) -> np.ndarray:
         """(2,) forecast wind (m/s) at one point, multilinear as BLE reads its forecast (clipped)."""
-        a = self.F
-        for ax, q in ((self.ft, t), (self.fp, p), (self.fy, y), (self.fx, x)):
-            a = np.tensordot(interp_matrix(ax, np.array([q]))[0], a, axes=(0, 0))
-        return a
+        return field_point(self.F, self.ft, self.fp, self.fy, self.fx, float(t), float(p), float(y), float(x))
 
     # ------------------------------------------------------------------ in flight
     def observe(self, t: float, position, wind) -> None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import datetime as dt
 import json
 import multiprocessing as mp
 import os
@@ -29,11 +30,14 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 import romexp
 from romexp.ble import stats
 
 WORKER = Path(__file__).resolve().with_name("worker.py")
 BLE_AGENTS = ("station_seeker", "perciatelli44", "random")
+OWN_AGENTS = ("stay", "greedy", "truth")  # --sim romexp: floors, and the navigator in the true wind (ceiling)
 DEFAULT_OVERRIDES = ["experiment=ble"]
 CHUNK = 5  # seeds per worker process (BLE's import costs ~10 s)
 
@@ -126,7 +130,64 @@ def build_navigator(cfg: dict):
 
 
 def _task(job: dict) -> list[dict]:
-    """One worker process: ``job['agent']`` on ``job['seeds']``; returns their results."""
+    """One worker process: ``job['agent']`` on ``job['seeds']``; returns their results (BLAS on
+    one thread: the workers are the parallelism)."""
+    from romexp.threads import single_thread_blas
+
+    with single_thread_blas():
+        return _run_task(job)
+
+
+def _own_task(job: dict) -> list[dict]:
+    """Episodes in romexp's own simulator (``romexp.sim.pressure_balloon``) on the strato files."""
+    from romexp.agent.simple import GreedyLevelController, StayController
+    from romexp.ble.controller import NavigatorController
+    from romexp.sim import pressure_balloon as pb
+    from romexp.sim.sun import PressureRates
+
+    rates = PressureRates()
+    q = rates.ceiling_quantiles
+    out = []
+    for seed in job["seeds"]:
+        ep = job["episodes"][str(seed)]
+        episode = pb.strato_episode(ep["folder"], ep["k"])
+        rng = np.random.default_rng(seed)
+        start = pb.ble_like_start(rng)
+        ceiling = float(rng.uniform(q[0], q[-1])) if q is not None else 6000.0
+        when = None
+        init = job["starts"].get(str(seed))
+        if init is not None:  # the state BLE started this seed in
+            start = (init["x_km"], init["y_km"], init["pressure_pa"])
+            when = dt.datetime.fromisoformat(init["date_time"])
+        agent = job["agent"]
+        if agent == "stay":
+            ctrl = StayController()
+        elif agent == "greedy":
+            ctrl = GreedyLevelController()
+        else:
+            ctrl = NavigatorController(build_navigator(job["navigator"]))
+            if agent == "truth":  # the navigator planning in the true wind: the ceiling
+                ctrl.nav.correction = None
+                episode = {**episode, "forecast": episode["truth"]}
+        r = pb.run_episode(
+            ctrl,
+            episode,
+            start,
+            ceiling,
+            rates=rates,
+            start_date_time=when,
+            noise_mps=job["noise_mps"],
+            seed=seed,
+            max_steps=job["max_steps"],
+        )
+        r["initial"] = {"x_km": start[0], "y_km": start[1], "pressure_pa": start[2], "ceiling_pa": ceiling}
+        out.append(r)
+    return out
+
+
+def _run_task(job: dict) -> list[dict]:
+    if job["sim"] == "romexp":
+        return _own_task(job)
     cmd = [
         job["python"],
         str(WORKER),
@@ -176,6 +237,21 @@ def _task(job: dict) -> list[dict]:
     return results
 
 
+def strato_seeds(folder) -> dict:
+    """{seed: {folder, k}} of a strato-layout folder (the truth files' ``episode_seed``)."""
+    import xarray as xr
+
+    if folder is None or not Path(folder).is_dir():
+        raise BLERunError(f"--data={folder!r}: not a folder; give the strato set (e.g. ../shared/data/strato)")
+    dates = sorted(p.name[len("truth_") : -3] for p in Path(folder).glob("truth_*.nc"))
+    out = {}
+    for k, d in enumerate(dates):
+        with xr.open_dataset(Path(folder) / f"truth_{d}.nc") as ds:
+            if "episode_seed" in ds.attrs:
+                out[str(int(ds.attrs["episode_seed"]))] = {"folder": str(Path(folder).resolve()), "k": k}
+    return out
+
+
 def _save(path: Path, data: dict) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(data, indent=1, default=str))
@@ -185,16 +261,34 @@ def _save(path: Path, data: dict) -> None:
 def run(args) -> dict:
     seeds = parse_seeds(args.seeds)
     agents = [a.strip() for a in args.agents.split(",") if a.strip()]
-    bad = [a for a in agents if a != "romexp" and a not in BLE_AGENTS]
+    known = BLE_AGENTS if args.sim == "ble" else OWN_AGENTS
+    bad = [a for a in agents if a != "romexp" and a not in known]
     if bad or not agents:
-        raise BLERunError(f"--agents={args.agents!r}: choose from romexp, {', '.join(BLE_AGENTS)}")
+        raise BLERunError(f"--agents={args.agents!r}: with --sim {args.sim} choose from romexp, {', '.join(known)}")
     if args.workers < 1:
         raise BLERunError(f"--workers={args.workers}: must be >= 1")
     overrides = args.overrides or DEFAULT_OVERRIDES
-    nav_cfg = navigator_config(overrides) if "romexp" in agents else None
+    nav_cfg = navigator_config(overrides) if ("romexp" in agents or "truth" in agents) else None
     if nav_cfg is not None:
         build_navigator(nav_cfg)  # a bad navigator config fails here, before any episode
-    python = find_ble_python(args.ble_python)
+    episodes: dict = {}
+    starts: dict = {}
+    if args.sim == "ble":
+        python = find_ble_python(args.ble_python)
+    else:
+        python = ""
+        episodes = strato_seeds(args.data)
+        missing = [s for s in seeds if str(s) not in episodes]
+        if missing:
+            raise BLERunError(
+                f"--data={args.data!r}: no strato episode for seeds {missing[:5]}{'...' if len(missing) > 5 else ''} "
+                f"(it has {len(episodes)}: the files' episode_seed); make more with benchmarks/strato_episodes.py"
+            )
+        for f in args.starts or []:
+            for ag in json.loads(Path(f).read_text()).get("agents", {}).values():
+                for sd, r in ag.get("results", {}).items():
+                    if "initial" in r and "date_time" in r["initial"]:
+                        starts.setdefault(sd, r["initial"])
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     data = json.loads(out.read_text()) if out.is_file() and not args.fresh else {}
@@ -207,25 +301,36 @@ def run(args) -> dict:
     jobs = []
     for agent in agents:
         label = args.label if agent == "romexp" else agent
-        entry = {"kind": agent if agent != "romexp" else "romexp", "navigator": nav_cfg if agent == "romexp" else None}
+        entry = {
+            "kind": agent,
+            "sim": args.sim,
+            "navigator": nav_cfg if agent in ("romexp", "truth") else None,
+            "noise_mps": args.noise_mps,
+        }
         if agent == "romexp":
             entry["overrides"] = overrides
         old = data["agents"].get(label)
-        if old is None or old.get("navigator") != entry["navigator"] or old.get("max_steps", 960) != args.max_steps:
+        same = old is not None and all(old.get(k) == v for k, v in entry.items())
+        if not same or old.get("max_steps", 960) != args.max_steps:
             old = {**entry, "max_steps": args.max_steps, "results": {}}
         data["agents"][label] = old
         todo = [s for s in seeds if str(s) not in old["results"]]
         if len(todo) < len(seeds):
             print(f"romexp-ble: {label}: reusing {len(seeds) - len(todo)} finished seeds from {out}", flush=True)
-        for i in range(0, len(todo), CHUNK):
+        size = max(1, min(CHUNK, -(-len(todo) // args.workers)))  # every worker busy on a short list
+        for i in range(0, len(todo), size):
             jobs.append(
                 {
                     "agent": agent,
                     "label": label,
                     "kind": entry["kind"],
-                    "seeds": todo[i : i + CHUNK],
+                    "seeds": todo[i : i + size],
                     "python": python,
+                    "sim": args.sim,
                     "navigator": nav_cfg,
+                    "episodes": {str(s): episodes[str(s)] for s in todo[i : i + size]} if episodes else {},
+                    "starts": {str(s): starts[str(s)] for s in todo[i : i + size] if str(s) in starts},
+                    "noise_mps": args.noise_mps,
                     "max_steps": args.max_steps,
                     "log": str(out.with_suffix("")) + f".logs/{label}_{todo[i]}.log",
                 }
@@ -274,6 +379,10 @@ def main(argv=None) -> None:
     ap.add_argument("--max-steps", type=int, default=960)
     ap.add_argument("--ble-python", default=None, help="BLE's interpreter (default .ble-venv/bin/python)")
     ap.add_argument("--fresh", action="store_true", help="rerun seeds already in --out")
+    ap.add_argument("--sim", choices=["ble", "romexp"], default="ble", help="BLE's simulator or romexp's own")
+    ap.add_argument("--data", default=None, help="--sim romexp: the strato folder (episodes by episode_seed)")
+    ap.add_argument("--starts", nargs="*", help="--sim romexp: BLE result files whose initial states to start from")
+    ap.add_argument("--noise-mps", type=float, default=0.0, help="--sim romexp: noise std of the measured drift")
     ap.add_argument("--table", nargs="+", metavar="FILE", help="only print the table of saved results")
     a = ap.parse_args(argv)
     try:

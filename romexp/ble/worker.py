@@ -168,10 +168,18 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
         _recv(inp)
         ctrl_s += time.perf_counter() - t0
     state = state_message(bs, 0, None, None)
+    initial = {
+        **{k: state[k] for k in ("x_km", "y_km", "pressure_pa", "battery_soc", "date_time")},
+        "lat_deg": bs.center_latlng.lat().degrees,
+        "lon_deg": bs.center_latlng.lng().degrees,
+        "p_floor_pa": float(atm.at_height(altitude_safety.MIN_ALTITUDE).pressure),
+        "p_low_pa": float(atm.at_height(altitude_safety.MIN_ALTITUDE + altitude_safety.BUFFER).pressure),
+    }
     within = steps = 0
     total_reward, info, done = 0.0, {}, False
     actions = [0, 0, 0]
     reward = 0.0
+    p_lo = p_hi = float(bs.pressure)
     while steps < max_steps:
         t0 = time.perf_counter()
         if pipe is None:
@@ -202,6 +210,7 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
         }
         within += units.relative_distance(bs.x, bs.y) <= env.radius
         steps += 1
+        p_lo, p_hi = min(p_lo, float(bs.pressure)), max(p_hi, float(bs.pressure))
         state = state_message(bs, steps, action, measured)
         if done:
             break
@@ -220,6 +229,9 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
         "act_p50_ms": float(np.percentile(act_ms, 50)),
         "act_p95_ms": float(np.percentile(act_ms, 95)),
         "act_max_ms": float(np.max(act_ms)),
+        "initial": initial,
+        "p_min_pa": p_lo,
+        "p_max_pa": p_hi,
     }
     if pipe is None:
         agent.end()

@@ -143,3 +143,20 @@ def test_q_values_agree_with_the_stage_kernel_at_nodes():
     q = q_values(xg[i], yg[j], pg[k], wind(0), wind(1), 0.5, 0.4, Vn, pg, yg, xg, 900.0, 50e3, 0.02)
     assert q.min() == pytest.approx(out[k, j, i], abs=1e-12)
     assert int(np.argmin(q)) == pol[k, j, i]
+
+
+def test_field_point_is_grid_wind_at_one_node():
+    from romexp.planners.pressure_dp import field_point
+
+    rng = np.random.default_rng(3)
+    ft, fp, fy, fx = (
+        np.arange(4) * 3600.0,
+        np.linspace(5e3, 12e3, 5),
+        np.linspace(-1e6, 1e6, 7),
+        np.linspace(-1e6, 1e6, 6),
+    )
+    F = rng.normal(size=(4, 5, 7, 6, 2))
+    for q in ([1234.0, 7000.0, -3e5, 4e5], [-10.0, 4000.0, 2e6, -2e6], [3 * 3600.0, 12e3, 1e6, 1e6]):
+        ref = grid_wind(F, *(interp_matrix(ax, np.array([v])) for ax, v in zip((ft, fp, fy, fx), q, strict=True)))
+        got = field_point(F, ft, fp, fy, fx, *q)
+        np.testing.assert_allclose(got, ref[0, 0, 0, 0], atol=1e-12)

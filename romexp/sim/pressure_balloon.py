@@ -1,0 +1,184 @@
+"""romexp's own simulator of a three-action superpressure balloon, in BLE's terms.
+
+The same episode as BLE's (``romexp.ble.worker``), with romexp's parts: the true wind is the
+episode's truth file (the strato set: BLE's wind model and forecast error sampled hourly on a
+50-km grid and 10 pressure levels) read multilinearly in (t, p, y, x), so continuous in
+altitude; the balloon moves with the true wind at the start of each 3-min step (as BLE's); its
+pressure follows the command at the rates of ``romexp.sim.sun.PressureRates`` (by pressure and
+sun, BLE's measured medians) between its ceiling (drawn per episode from the measured ceilings,
+5.6-6.2 kPa) and the 50,500-ft pressure (below 50,000 ft a safety rule forces up, as BLE's);
+what the controller measures is the wind it drifted with over the previous step, exactly (or
+with ``noise_mps`` of Gaussian noise). Starts as BLE's: 200 km x Beta(1.2, 2) from the station
+in a uniform direction, the pressure uniform in [6.5 kPa, the 50,000-ft pressure], or a given
+start (e.g. the state BLE started the same seed in).
+
+Controllers follow the BLE worker's protocol (``begin(env)``, ``act(state) -> 0/1/2``), so the
+same ``romexp.ble.controller.NavigatorController`` flies in both simulators.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from romexp.conventions import HOUR, KM
+from romexp.planners.pressure_dp import interp_matrix
+from romexp.sim.sun import PressureRates, solar_elevation_deg, unix_seconds
+
+KM_PER_DEG = 111.32  # the strato set's degree (its grid is 50 km in these units)
+STEP_S = 180.0
+MAX_STEPS = 960
+P_FLOOR_PA = 11_500.0  # about 50,000 ft in the standard atmosphere
+P_LOW_PA = 11_100.0  # about 50,500 ft
+
+
+def strato_episode(folder: str | Path, k: int) -> dict:
+    """Episode k (0-based, by date) of a strato-layout folder: forecast and truth as
+    ``romexp.agent.pressure.forecast_from_grid`` Datasets (x, y in the file's own km from its centre)."""
+    folder = Path(folder)
+    dates = sorted(p.name[len("truth_") : -3] for p in folder.glob("truth_*.nc"))
+    if not 0 <= k < len(dates):
+        raise ValueError(f"episode {k}: {folder} has episodes 0-{len(dates) - 1}")
+    out: dict = {}
+    for kind in ("forecast", "truth"):
+        with xr.open_dataset(folder / f"{kind}_{dates[k]}.nc") as ds:
+            lat, lon = ds.latitude.values.astype(float), ds.longitude.values.astype(float)
+            lat0, lon0 = float(lat[lat.size // 2]), float(lon[lon.size // 2])
+            order = np.argsort(lat)  # south to north
+            u = ds.u.values.astype(float)[:, :, order, :]
+            v = ds.v.values.astype(float)[:, :, order, :]
+            t = (ds.valid_time.values - ds.valid_time.values[0]) / np.timedelta64(1, "s")
+            coords = {
+                "time": t.astype(float),
+                "pressure": ds.pressure_level.values.astype(float) * 100.0,
+                "y": (lat[order] - lat0) * KM_PER_DEG * KM,
+                "x": (lon - lon0) * KM_PER_DEG * math.cos(math.radians(lat0)) * KM,
+            }
+            dims = ("time", "pressure", "y", "x")
+            out[kind] = xr.Dataset({"u": (dims, u), "v": (dims, v)}, coords=coords)
+            out["start"] = dt.datetime.fromtimestamp(float(unix_seconds(ds.valid_time.values[:1])[0]), dt.timezone.utc)
+            out["lat_deg"], out["lon_deg"] = lat0, lon0
+            out["seed"] = int(ds.attrs.get("episode_seed", -1))
+    return out
+
+
+class FieldReader:
+    """Multilinear reads of a (time, pressure, y, x) u/v Dataset, clamped at its faces (as BLE clips)."""
+
+    def __init__(self, ds: xr.Dataset):
+        self.F = np.stack([ds.u.values, ds.v.values], axis=-1).astype(float)
+        self.axes = tuple(ds[c].values.astype(float) for c in ("time", "pressure", "y", "x"))
+
+    def __call__(self, x: float, y: float, p: float, t: float) -> np.ndarray:
+        a = self.F
+        for ax, q in zip(self.axes, (t, p, y, x), strict=True):
+            a = np.tensordot(interp_matrix(ax, np.array([q]))[0], a, axes=(0, 0))
+        return a
+
+
+def ble_like_start(rng: np.random.Generator, p_floor_pa: float = P_FLOOR_PA) -> tuple[float, float, float]:
+    """(x km, y km, p Pa) drawn as BLE's arena does (module docstring)."""
+    r = 200.0 * rng.beta(1.2, 2.0)
+    th = rng.uniform(0.0, 2 * np.pi)
+    return r * math.cos(th), r * math.sin(th), float(rng.uniform(6500.0, p_floor_pa))
+
+
+def run_episode(
+    controller,
+    episode: dict,
+    start: tuple[float, float, float],
+    ceiling_pa: float,
+    rates: PressureRates | None = None,
+    start_date_time: dt.datetime | None = None,
+    noise_mps: float = 0.0,
+    seed: int = 0,
+    max_steps: int = MAX_STEPS,
+    p_floor_pa: float = P_FLOOR_PA,
+    p_low_pa: float = P_LOW_PA,
+) -> dict:
+    """One episode of the controller in the episode's true wind; the BLE worker's result fields."""
+    rates = rates if rates is not None else PressureRates()
+    truth = FieldReader(episode["truth"])
+    fc = episode["forecast"]
+    when = start_date_time or episode["start"]
+    t_unix0 = float(unix_seconds(when))
+    rng = np.random.default_rng(seed)
+    env = {
+        "seed": seed,
+        "max_steps": max_steps,
+        "step_s": STEP_S,
+        "radius_km": 50.0,
+        "forecast": {
+            "x_km": (fc.x.values / KM).tolist(),
+            "y_km": (fc.y.values / KM).tolist(),
+            "pressure_pa": fc.pressure.values.tolist(),
+            "time_h": (fc.time.values / HOUR).tolist(),
+            "u": np.transpose(fc.u.values, (3, 2, 1, 0)),
+            "v": np.transpose(fc.v.values, (3, 2, 1, 0)),
+        },
+        "start_date_time": when.isoformat(),
+        "lat_deg": episode["lat_deg"],
+        "lon_deg": episode["lon_deg"],
+        "p_floor_pa": p_floor_pa,
+        "p_low_pa": p_low_pa,
+    }
+    tic = time.perf_counter()
+    ctrl = 0.0
+    controller.begin(env)
+    ctrl += time.perf_counter() - tic
+    x, y, p = (float(start[0]) * KM, float(start[1]) * KM, float(start[2]))
+    t, within, measured, act_ms = 0.0, 0, None, []
+    actions = [0, 0, 0]
+    for step in range(max_steps):
+        state = {
+            "step": step,
+            "x_km": x / KM,
+            "y_km": y / KM,
+            "pressure_pa": p,
+            "time_s": t,
+            "date_time": (when + dt.timedelta(seconds=t)).isoformat(),
+            "measured": measured,
+        }
+        t0 = time.perf_counter()
+        a = int(controller.act(state))
+        act_ms.append(1e3 * (time.perf_counter() - t0))
+        actions[a] += 1
+        if p > p_floor_pa:
+            a = 2  # the safety layer: below 50,000 ft, up
+        elif a == 0 and p >= p_low_pa:
+            a = 1
+        w = truth(x, y, p, t)
+        el = float(solar_elevation_deg(episode["lat_deg"], episode["lon_deg"], t_unix0 + t))
+        up, down = (float(r[0]) for r in rates.rates(np.array([p]), el))
+        p_new = p + down * STEP_S if a == 0 else max(p - up * STEP_S, min(p, ceiling_pa)) if a == 2 else p
+        meas_w = w + (rng.normal(0.0, noise_mps, 2) if noise_mps > 0 else 0.0)
+        measured = {
+            "u": float(meas_w[0]),
+            "v": float(meas_w[1]),
+            "x_km": x / KM,
+            "y_km": y / KM,
+            "pressure_pa": p,
+            "time_s": t,
+        }
+        x, y, p, t = x + w[0] * STEP_S, y + w[1] * STEP_S, p_new, t + STEP_S
+        within += math.hypot(x, y) <= 50.0 * KM
+    ctrl += sum(act_ms) / 1e3
+    result = {
+        "seed": seed,
+        "twr50": within / max_steps,
+        "steps": max_steps,
+        "final_dist_km": math.hypot(x, y) / KM,
+        "actions_down_stay_up": actions,
+        "controller_s": ctrl,
+        "act_p50_ms": float(np.percentile(act_ms, 50)),
+        "act_p95_ms": float(np.percentile(act_ms, 95)),
+        "wall_s": time.perf_counter() - tic,
+    }
+    if hasattr(controller, "stats"):
+        result["controller_stats"] = controller.stats()
+    return result

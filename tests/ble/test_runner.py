@@ -1,0 +1,87 @@
+"""romexp-ble: arguments, set-up errors and the table; the BLE episodes themselves need BLE's venv."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from romexp.ble import stats
+from romexp.ble.runner import BLERunError, find_ble_python, main, navigator_config, parse_seeds
+
+ANCHORS = Path(__file__).resolve().parents[3] / "shared" / "ble" / "anchors-1000-1019.json"
+
+
+def test_parse_seeds():
+    assert parse_seeds("1000-1003") == [1000, 1001, 1002, 1003]
+    assert parse_seeds("1000,1005-1006") == [1000, 1005, 1006]
+    for bad in ("1003-1000", "abc", "1000-", "1000,1000"):
+        with pytest.raises(BLERunError, match="--seeds"):
+            parse_seeds(bad)
+
+
+def test_missing_ble_is_one_line_with_the_fix(tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv("ROMEXP_BLE_PYTHON", raising=False)
+    monkeypatch.chdir(tmp_path)
+    import romexp.ble.runner as runner
+
+    monkeypatch.setattr(runner.romexp, "__file__", str(tmp_path / "romexp" / "__init__.py"))
+    with pytest.raises(BLERunError, match="make ble-setup"):
+        find_ble_python(None)
+    with pytest.raises(SystemExit) as e:
+        main(["--seeds", "1000", "--out", str(tmp_path / "x.json"), "--agents", "station_seeker"])
+    assert e.value.code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("romexp-ble: BLE is not set up")
+
+
+def test_bad_seed_range_and_agents_fail_before_any_episode(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["--seeds", "1010-1000", "--out", str(tmp_path / "x.json")])
+    assert "--seeds='1010-1000'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--seeds", "1000", "--out", str(tmp_path / "x.json"), "--agents", "romexp,dqn"])
+    assert "--agents" in capsys.readouterr().err
+
+
+def test_navigator_presets():
+    cfg = navigator_config(["experiment=ble"])
+    assert cfg["_target_"] == "romexp.agent.PressureNavigator"
+    raw = navigator_config(["experiment=ble", "navigator.correction=null"])
+    assert raw["correction"] is None
+    with pytest.raises(BLERunError, match="no navigator node"):
+        navigator_config(["experiment=twin"])
+
+
+def test_paired_statistics_by_hand():
+    a = {"1": {"twr50": 0.5}, "2": {"twr50": 0.7}, "3": {"twr50": 0.2}}
+    b = {"1": {"twr50": 0.4}, "2": {"twr50": 0.3}, "4": {"twr50": 0.9}}
+    m, e, n = stats.paired(a, b)
+    assert n == 2 and m == pytest.approx(0.25) and e == pytest.approx(np.std([0.1, 0.4], ddof=1) / np.sqrt(2))
+    res = {k: {**v, "controller_s": 1.0, "act_p50_ms": 1.0, "act_p95_ms": 2.0} for k, v in a.items()}
+    text = stats.table(
+        {"agents": {"nav": {"results": res}, "ss": {"results": {k: {**v, "controller_s": 0.5} for k, v in b.items()}}}}
+    )
+    assert "nav - ss: +0.250" in text and "0.467 +- 0.145" in text
+
+
+BLE_PY = os.environ.get("ROMEXP_BLE_PYTHON", "")
+
+
+X
+
+
+def test_station_seeker_equals_the_harness_anchors(tmp_path):
+    """BLE's StationSeeker through romexp-ble gives the shared harness's TWR50 to the digit (seeds 1000-1002)."""
+    anchors = json.loads(ANCHORS.read_text())["twr50"]["station_seeker"]
+    out = tmp_path / "ss.json"
+    cmd = [sys.executable, "-m", "romexp.ble.runner", "--seeds", "1000-1002", "--workers", "2", "--out", str(out)]
+    subprocess.run([*cmd, "--agents", "station_seeker"], check=True, timeout=1800)
+    res = json.loads(out.read_text())["agents"]["station_seeker"]["results"]
+    for s in ("1000", "1001", "1002"):
+        assert round(res[s]["twr50"], 4) == anchors[s]
