@@ -160,15 +160,17 @@ def _own_task(job: dict) -> list[dict]:
             start = (init["x_km"], init["y_km"], init["pressure_pa"])
             when = dt.datetime.fromisoformat(init["date_time"])
         agent = job["agent"]
+        ctrl: StayController | GreedyLevelController | NavigatorController
         if agent == "stay":
             ctrl = StayController()
         elif agent == "greedy":
             ctrl = GreedyLevelController()
         else:
-            ctrl = NavigatorController(build_navigator(job["navigator"]))
+            nav = build_navigator(job["navigator"])
             if agent == "truth":  # the navigator planning in the true wind: the ceiling
-                ctrl.nav.correction = None
+                nav.correction = None
                 episode = {**episode, "forecast": episode["truth"]}
+            ctrl = NavigatorController(nav)
         r = pb.run_episode(
             ctrl,
             episode,
