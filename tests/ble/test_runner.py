@@ -73,9 +73,10 @@ def test_paired_statistics_by_hand():
 BLE_PY = os.environ.get("ROMEXP_BLE_PYTHON", "")
 
 
-X
-
-
+@pytest.mark.skipif(not Path(BLE_PY).is_file(), reason="BLE's virtualenv: make test-ble (ROMEXP_BLE_PYTHON)")
+@pytest.mark.skipif(
+    not ANCHORS.is_file(), reason="the shared BLE harness's anchors (shared/ble) are not beside the checkout"
+)
 def test_station_seeker_equals_the_harness_anchors(tmp_path):
     """BLE's StationSeeker through romexp-ble gives the shared harness's TWR50 to the digit (seeds 1000-1002)."""
     anchors = json.loads(ANCHORS.read_text())["twr50"]["station_seeker"]
