@@ -156,9 +156,11 @@ def _own_task(job: dict) -> list[dict]:
         ceiling = float(rng.uniform(q[0], q[-1])) if q is not None else 6000.0
         when = None
         init = job["starts"].get(str(seed))
-        if init is not None:  # the state BLE started this seed in
+        if init is not None:  # the state, time and place BLE started this seed in (the sun's)
             start = (init["x_km"], init["y_km"], init["pressure_pa"])
             when = dt.datetime.fromisoformat(init["date_time"])
+            episode = {**episode, "lat_deg": init.get("lat_deg", episode["lat_deg"])}
+            episode["lon_deg"] = init.get("lon_deg", episode["lon_deg"])
         agent = job["agent"]
         ctrl: StayController | GreedyLevelController | NavigatorController
         if agent == "stay":

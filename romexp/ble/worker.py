@@ -241,17 +241,108 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
     return result
 
 
+def _noise_grid(component, xs, ys, ps, hours) -> np.ndarray:
+    """BLE's ``NoisyWindComponent.get_noise`` on the grid (t, p, y, x): its harmonics' opensimplex
+    values, weighted and scaled as BLE does, without BLE's per-call unit objects (1 ms a call)."""
+    from balloon_learning_environment.env.simplex_wind_noise import NOISE_MAGNITUDE
+
+    hs = component._harmonics
+    tw = sum(h.weight for h in hs)
+    scale = math.sqrt(tw / sum(h.weight**2 for h in hs)) / tw
+    out = np.zeros((len(hours), len(ps), len(ys), len(xs)))
+    for h in hs:
+        o, n4 = h._offsets, h._simplex_generator.noise4d
+        for it, t in enumerate(hours):
+            for ip, p in enumerate(ps):
+                for iy, y in enumerate(ys):
+                    for ix, x in enumerate(xs):
+                        out[it, ip, iy, ix] += h.weight * NOISE_MAGNITUDE * n4(
+                            x / h.x_spacing + o.x, y / h.y_spacing + o.y, p / h.pressure_spacing + o.pressure,
+                            t / h.time_spacing + o.time,
+                        )  # fmt: skip
+    return out * scale
+
+
+def dump_episode(env, seed: int, folder: str) -> dict:
+    """Write seed's forecast and truth in the strato layout (``forecast_S.nc``, ``truth_S.nc``): hourly
+    on BLE's 21 x 21 forecast grid and 10 pressure levels, 0-48 h; the truth is BLE's own
+    ``get_ground_truth`` (forecast + its simplex noise) at the nodes. These are data for romexp's own
+    simulator (``romexp.sim.pressure_balloon``), the "historical" world of an episode; no controller
+    ever receives them."""
+    import datetime as dt
+    import os
+
+    import xarray as xr
+    from balloon_learning_environment.utils import units
+
+    env.seed(seed)
+    env.reset()
+    sim = env.get_simulator_state()
+    gwf, bs = sim.wind_field, sim.balloon_state
+    fs, g = gwf.field_shape, gwf._grid
+    xs, ys, ps = (np.asarray(a, float) for a in g[:3])
+    hours = np.arange(49, dtype=float)
+    field = np.asarray(gwf.field, dtype=np.float64)  # (x, y, p, t9, 2): get_forecast at the nodes
+    t9 = np.asarray(g[3], float)
+    i = np.clip(np.searchsorted(t9, hours, side="right") - 1, 0, t9.size - 2)
+    w = ((hours - t9[i]) / (t9[i + 1] - t9[i]))[None, None, None, :, None]
+    fxy = field[:, :, :, i, :] * (1 - w) + field[:, :, :, i + 1, :] * w  # linear in time, as get_forecast
+    fc = np.transpose(fxy, (3, 2, 1, 0, 4))  # (t, p, y, x, 2)
+    err = np.stack(
+        [_noise_grid(c, xs, ys, ps, hours) for c in (gwf._noise_model.noise_u, gwf._noise_model.noise_v)], -1
+    )
+    for x, y, p, h in ((xs[3], ys[5], ps[2], 7.0), (xs[17], ys[11], ps[8], 31.0)):  # the same as BLE's own call
+        n = gwf._noise_model.get_wind_noise(units.Distance(km=x), units.Distance(km=y), p, dt.timedelta(hours=h))
+        got = err[int(h), list(ps).index(p), list(ys).index(y), list(xs).index(x)]
+        if not np.allclose(got, (n.u.meters_per_second, n.v.meters_per_second), atol=1e-6):
+            raise SystemExit(f"romexp-ble --dump: the noise grid differs from BLE's get_wind_noise ({got})")
+    tr = fc + err  # get_ground_truth = get_forecast + the noise model's value
+    lat0, lon0 = bs.center_latlng.lat().degrees, bs.center_latlng.lng().degrees
+    lat = lat0 + ys[::-1] / 111.32  # north to south, as ERA5 and the strato set
+    lon = lon0 + xs / (111.32 * math.cos(math.radians(lat0)))
+    start = bs.date_time.astimezone(dt.timezone.utc).replace(tzinfo=None)
+    times = np.array([np.datetime64(start + dt.timedelta(hours=float(h)), "ns") for h in hours])
+    os.makedirs(folder, exist_ok=True)
+    for kind, arr in (("forecast", fc), ("truth", tr)):
+        arr = arr[:, :, ::-1]
+        ds = xr.Dataset(
+            {
+                c: (
+                    ("valid_time", "pressure_level", "latitude", "longitude"),
+                    arr[..., i].astype(np.float32),
+                    {"units": "m s**-1"},
+                )
+                for i, c in enumerate("uv")
+            },
+            coords={"valid_time": times, "pressure_level": ps / 100.0, "latitude": lat, "longitude": lon},
+            attrs={
+                "kind": kind,
+                "episode_seed": seed,
+                "source": "BLE 1.0.1 (romexp-ble --dump): GenerativeWindField get_forecast / get_ground_truth",
+                "xy_limit_km": float(fs.latlng_displacement_km),
+            },
+        )
+        ds.to_netcdf(os.path.join(folder, f"{kind}_{seed}.nc"))
+    return {"seed": seed, "dumped": folder}
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--agent", required=True, help="station_seeker, perciatelli44, random, or pipe")
     ap.add_argument("--seeds", required=True, help="comma-separated seeds")
     ap.add_argument("--features", choices=["perciatelli", "none"], default=None)
     ap.add_argument("--max-steps", type=int, default=MAX_STEPS)
+    ap.add_argument("--dump", default=None, help="write each seed's forecast and truth (strato layout) here")
     a = ap.parse_args(argv)
     seeds = [int(s) for s in a.seeds.split(",") if s]
     proto_out = sys.stdout
     sys.stdout = sys.stderr  # BLE / TF / gin print to stdout: keep the protocol channel clean
     import_like_eval()
+    if a.dump:
+        env = make_env("none")
+        for s in seeds:
+            _send(proto_out, {"op": "result", "result": dump_episode(env, s, a.dump)})
+        return
     pipe = (sys.stdin, proto_out) if a.agent == "pipe" else None
     features = a.features or ("none" if pipe is not None else "perciatelli")
     agent = None if pipe is not None else BLEAgent(a.agent)

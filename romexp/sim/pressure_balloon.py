@@ -39,7 +39,10 @@ P_LOW_PA = 11_100.0  # about 50,500 ft
 
 def strato_episode(folder: str | Path, k: int) -> dict:
     """Episode k (0-based, by date) of a strato-layout folder: forecast and truth as
-    ``romexp.agent.pressure.forecast_from_grid`` Datasets (x, y in the file's own km from its centre)."""
+    ``romexp.agent.pressure.forecast_from_grid`` Datasets (x, y in the file's own km from its centre;
+    a file that ends before 48 h, as the shared set's at 47 h, is held at its last field to 48 h).
+    The files' dates and places are labels; BLE's episode of the seed starts elsewhere and at
+    another time (``romexp-ble --starts`` gives the simulator BLE's start, time and place)."""
     folder = Path(folder)
     dates = sorted(p.name[len("truth_") : -3] for p in folder.glob("truth_*.nc"))
     if not 0 <= k < len(dates):
@@ -52,13 +55,17 @@ def strato_episode(folder: str | Path, k: int) -> dict:
             order = np.argsort(lat)  # south to north
             u = ds.u.values.astype(float)[:, :, order, :]
             v = ds.v.values.astype(float)[:, :, order, :]
-            t = (ds.valid_time.values - ds.valid_time.values[0]) / np.timedelta64(1, "s")
+            t = ((ds.valid_time.values - ds.valid_time.values[0]) / np.timedelta64(1, "s")).astype(float)
             coords = {
                 "time": t.astype(float),
                 "pressure": ds.pressure_level.values.astype(float) * 100.0,
                 "y": (lat[order] - lat0) * KM_PER_DEG * KM,
                 "x": (lon - lon0) * KM_PER_DEG * math.cos(math.radians(lat0)) * KM,
             }
+            if t[-1] < MAX_STEPS * STEP_S:  # the shared files end at 47 h: the last hour holds the 47-h field
+                t = np.append(t, MAX_STEPS * STEP_S)
+                u, v = np.concatenate([u, u[-1:]]), np.concatenate([v, v[-1:]])
+                coords["time"] = t
             dims = ("time", "pressure", "y", "x")
             out[kind] = xr.Dataset({"u": (dims, u), "v": (dims, v)}, coords=coords)
             out["start"] = dt.datetime.fromtimestamp(float(unix_seconds(ds.valid_time.values[:1])[0]), dt.timezone.utc)
