@@ -155,12 +155,14 @@ def _own_task(job: dict) -> list[dict]:
         start = pb.ble_like_start(rng)
         ceiling = float(rng.uniform(q[0], q[-1])) if q is not None else 6000.0
         when = None
+        limits = {"p_floor_pa": pb.P_FLOOR_PA, "p_low_pa": pb.P_LOW_PA}
         init = job["starts"].get(str(seed))
         if init is not None:  # the state, time and place BLE started this seed in (the sun's)
             start = (init["x_km"], init["y_km"], init["pressure_pa"])
             when = dt.datetime.fromisoformat(init["date_time"])
             episode = {**episode, "lat_deg": init.get("lat_deg", episode["lat_deg"])}
             episode["lon_deg"] = init.get("lon_deg", episode["lon_deg"])
+            limits = {k: init.get(k, v) for k, v in limits.items()}
         agent = job["agent"]
         ctrl: StayController | GreedyLevelController | NavigatorController
         if agent == "stay":
@@ -183,6 +185,7 @@ def _own_task(job: dict) -> list[dict]:
             noise_mps=job["noise_mps"],
             seed=seed,
             max_steps=job["max_steps"],
+            **limits,
         )
         r["initial"] = {"x_km": start[0], "y_km": start[1], "pressure_pa": start[2], "ceiling_pa": ceiling}
         out.append(r)

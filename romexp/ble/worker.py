@@ -139,6 +139,20 @@ class BLEAgent:
         self.agent.end_episode(0.0, False)
 
 
+def initial_state(bs, atm) -> dict:
+    """Where, when and how an episode starts (the balloon's state after ``env.reset``)."""
+    from balloon_learning_environment.env.balloon import altitude_safety
+
+    s = state_message(bs, 0, None, None)
+    return {
+        **{k: s[k] for k in ("x_km", "y_km", "pressure_pa", "battery_soc", "date_time")},
+        "lat_deg": bs.center_latlng.lat().degrees,
+        "lon_deg": bs.center_latlng.lng().degrees,
+        "p_floor_pa": float(atm.at_height(altitude_safety.MIN_ALTITUDE).pressure),
+        "p_low_pa": float(atm.at_height(altitude_safety.MIN_ALTITUDE + altitude_safety.BUFFER).pressure),
+    }
+
+
 def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
     from balloon_learning_environment.env.balloon import altitude_safety
     from balloon_learning_environment.utils import units
@@ -168,13 +182,7 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
         _recv(inp)
         ctrl_s += time.perf_counter() - t0
     state = state_message(bs, 0, None, None)
-    initial = {
-        **{k: state[k] for k in ("x_km", "y_km", "pressure_pa", "battery_soc", "date_time")},
-        "lat_deg": bs.center_latlng.lat().degrees,
-        "lon_deg": bs.center_latlng.lng().degrees,
-        "p_floor_pa": float(atm.at_height(altitude_safety.MIN_ALTITUDE).pressure),
-        "p_low_pa": float(atm.at_height(altitude_safety.MIN_ALTITUDE + altitude_safety.BUFFER).pressure),
-    }
+    initial = initial_state(bs, atm)
     within = steps = 0
     total_reward, info, done = 0.0, {}, False
     actions = [0, 0, 0]
@@ -338,6 +346,17 @@ def main(argv=None) -> None:
     proto_out = sys.stdout
     sys.stdout = sys.stderr  # BLE / TF / gin print to stdout: keep the protocol channel clean
     import_like_eval()
+    if a.agent == "initial":  # only the episodes' starts (env.seed, env.reset), for romexp's own simulator
+        env = make_env("none")
+        for s in seeds:
+            env.seed(s)
+            env.reset()
+            sim = env.get_simulator_state()
+            _send(
+                proto_out,
+                {"op": "result", "result": {"seed": s, "initial": initial_state(sim.balloon_state, sim.atmosphere)}},
+            )
+        return
     if a.dump:
         env = make_env("none")
         for s in seeds:
