@@ -302,7 +302,7 @@ class PressureNavigator:
             self.eps,
             p_ceil=self.ceiling,
         )
-        self.local_axes_ = (yg, xg)
+        self.local_axes_, self.window_ = (yg, xg), win
         self.t_plan_ = t
         self.n_replans_ += 1
 
@@ -326,13 +326,11 @@ class PressureNavigator:
             self.observe(t, (x, y, p), measured_wind)
         self._learn_ceiling(p)
         replanned = self.local_ is None or t - self.t_plan_ >= self.replan - 1e-6
-        if not replanned:  # the balloon nears the window's edge: replan around it
+        if not replanned:  # the balloon nears the window's edge: replan around it, if the window can move
             yg, xg = self.local_axes_
             margin = 2 * self.h
             inside = xg[0] + margin <= x <= xg[-1] - margin and yg[0] + margin <= y <= yg[-1] - margin
-            replanned = not inside and (
-                xg[0] > self.xg[0] or xg[-1] < self.xg[-1] or yg[0] > self.yg[0] or yg[-1] < self.yg[-1]
-            )
+            replanned = not inside and self._window(x, y) != self.window_
         if replanned:
             self._plan(t, x, y)
         local = self.local_

@@ -132,6 +132,8 @@ def build_navigator(cfg: dict):
 def _task(job: dict) -> list[dict]:
     """One worker process: ``job['agent']`` on ``job['seeds']``; returns their results (BLAS on
     one thread: the workers are the parallelism)."""
+    import scipy.linalg  # noqa: F401  (its own OpenBLAS, loaded before the limit so that it is limited too)
+
     from romexp.threads import single_thread_blas
 
     with single_thread_blas():
