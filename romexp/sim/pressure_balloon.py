@@ -27,7 +27,7 @@ import numpy as np
 import xarray as xr
 
 from romexp.conventions import HOUR, KM
-from romexp.planners.pressure_dp import interp_matrix
+from romexp.planners.pressure_dp import field_point
 from romexp.sim.sun import PressureRates, solar_elevation_deg, unix_seconds
 
 KM_PER_DEG = 111.32  # the strato set's degree (its grid is 50 km in these units)
@@ -78,14 +78,11 @@ class FieldReader:
     """Multilinear reads of a (time, pressure, y, x) u/v Dataset, clamped at its faces (as BLE clips)."""
 
     def __init__(self, ds: xr.Dataset):
-        self.F = np.stack([ds.u.values, ds.v.values], axis=-1).astype(float)
-        self.axes = tuple(ds[c].values.astype(float) for c in ("time", "pressure", "y", "x"))
+        self.F = np.ascontiguousarray(np.stack([ds.u.values, ds.v.values], axis=-1), dtype=float)
+        self.axes = tuple(np.ascontiguousarray(ds[c].values, dtype=float) for c in ("time", "pressure", "y", "x"))
 
     def __call__(self, x: float, y: float, p: float, t: float) -> np.ndarray:
-        a = self.F
-        for ax, q in zip(self.axes, (t, p, y, x), strict=True):
-            a = np.tensordot(interp_matrix(ax, np.array([q]))[0], a, axes=(0, 0))
-        return a
+        return field_point(self.F, *self.axes, float(t), float(p), float(y), float(x))
 
 
 def ble_like_start(rng: np.random.Generator, p_floor_pa: float = P_FLOOR_PA) -> tuple[float, float, float]:
