@@ -1,0 +1,96 @@
+"""The three-action pressure navigator, flown in romexp's own simulator on made-up worlds."""
+
+from __future__ import annotations
+
+import datetime as dt
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from romexp.agent.pressure import PressureNavigator, PressureNavigatorError, forecast_from_grid
+from romexp.agent.simple import StayController
+from romexp.ble.controller import NavigatorController
+from romexp.estimators.error_gp import ErrorGP
+from romexp.sim import pressure_balloon as pb
+
+START = dt.datetime(2024, 1, 1, 12, tzinfo=dt.timezone.utc)
+P = np.array([6000.0, 7000.0, 8000.0, 9000.0, 10000.0, 11000.0, 12000.0])
+
+
+def world(u_of_p, hours=13) -> xr.Dataset:
+    """A wind uniform in x, y, t with u depending on the pressure level only."""
+    x = np.linspace(-600.0, 600.0, 13)
+    t = np.arange(hours, dtype=float)
+    u = np.broadcast_to(np.asarray(u_of_p, float)[None, None, :, None], (13, 13, P.size, t.size))
+    return forecast_from_grid(u, np.zeros_like(u), x, x, P, t)
+
+
+def small_nav(correction=None) -> PressureNavigator:
+    return PressureNavigator(
+        correction=correction, half_width_km=300.0, window_km=150.0, n_levels=13, p_top_pa=6000.0, horizon_h=3.0
+    )
+
+
+def fly(nav, forecast, truth, start=(150.0, 0.0, 9500.0), steps=240):
+    ep = {"forecast": forecast, "truth": truth, "start": START, "lat_deg": 0.0, "lon_deg": 0.0}
+    return pb.run_episode(
+        NavigatorController(nav), ep, start, 6000.0, max_steps=steps, p_floor_pa=11900.0, p_low_pa=11800.0
+    )
+
+
+def test_it_takes_the_layer_that_blows_home_and_stays():
+    fc = world([5.0, 5.0, 5.0, 0.0, -8.0, -8.0, -8.0])  # home below 10 kPa, calm at 9 kPa
+    r = fly(small_nav(), fc, fc)
+    stay = pb.run_episode(
+        StayController(), {"forecast": fc, "truth": fc, "start": START, "lat_deg": 0.0, "lon_deg": 0.0},
+        (150.0, 0.0, 9500.0), 6000.0, max_steps=240, p_floor_pa=11900.0, p_low_pa=11800.0,
+    )  # fmt: skip
+    assert r["actions_down_stay_up"][0] > 0  # it went down
+    assert r["twr50"] > stay["twr50"] + 0.15  # stay drifts home at 4 m/s, and on through the station
+    # 100 km to go at 8 m/s (3.5 h of 12), then it stays within the radius
+    assert r["twr50"] > 0.55 and r["final_dist_km"] < 50.0
+
+
+def test_the_measured_error_is_worth_it():
+    """The forecast says 6-8 kPa blow home and 9-12 kPa away; the truth is the reverse. Flying the
+    raw forecast the balloon climbs to 8 kPa and is carried off; correcting the forecast with what
+    it measures on the way, it goes back down to the layer that blows home."""
+    fc = world([-8.0, -8.0, -8.0, 2.0, 2.0, 2.0, 2.0])
+    truth = world([8.0, 8.0, 8.0, -8.0, -8.0, -8.0, -8.0])
+    raw = fly(small_nav(), fc, truth)
+    gp = ErrorGP(length_scale_km=300.0, length_scale_pa=700.0, time_scale_h=6.0)
+    corrected = fly(small_nav(gp), fc, truth)
+    assert raw["twr50"] < 0.2
+    assert corrected["twr50"] > raw["twr50"] + 0.3
+    assert gp.n_points > 0
+
+
+def test_reset_and_act_errors_name_the_argument():
+    fc = world([1.0] * P.size, hours=5)
+    nav = small_nav()
+    with pytest.raises(PressureNavigatorError, match="act: call reset"):
+        nav.act(0.0, (0.0, 0.0, 8000.0))
+    with pytest.raises(PressureNavigatorError, match="do not cover the episode"):
+        nav.reset(fc, 0.0, 0.0, START, 48 * 3600.0, 11800.0)
+    with pytest.raises(PressureNavigatorError, match="start="):
+        nav.reset(fc, 0.0, 0.0, "2024-01-01", 3600.0, 11800.0)
+    with pytest.raises(PressureNavigatorError, match="navigator.horizon_h"):
+        PressureNavigator(horizon_h=1.1, stage_min=15.0)
+    with pytest.raises(PressureNavigatorError, match="navigator.correction"):
+        PressureNavigator(correction=object())
+    nav.reset(fc, 0.0, 0.0, START, 3600.0, 11800.0)
+    with pytest.raises(PressureNavigatorError, match="position="):
+        nav.act(0.0, (0.0, 8000.0))
+    cmd = nav.act(0.0, (0.0, 0.0, 8000.0))  # no measurement yet: fine
+    assert cmd.action in (0, 1, 2) and cmd.q.shape == (3,)
+
+
+def test_ceiling_is_learned_from_a_vent_that_does_not_rise():
+    fc = world([1.0] * P.size, hours=5)
+    nav = small_nav()
+    nav.reset(fc, 0.0, 0.0, START, 3600.0, 11800.0)
+    c0 = nav.ceiling
+    nav._prev = (6400.0, 0.0, 2)  # vented at 6.4 kPa ...
+    nav.act(180.0, (0.0, 0.0, 6400.0))  # ... and is still there: the ceiling is here
+    assert nav.ceiling == pytest.approx(6400.0) and c0 < 6400.0
