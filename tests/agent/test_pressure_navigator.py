@@ -75,9 +75,9 @@ def test_reset_and_act_errors_name_the_argument():
         nav.reset(fc, 0.0, 0.0, START, 48 * 3600.0, 11800.0)
     with pytest.raises(PressureNavigatorError, match="start="):
         nav.reset(fc, 0.0, 0.0, "2024-01-01", 3600.0, 11800.0)
-    with pytest.raises(PressureNavigatorError, match="navigator.horizon_h"):
+    with pytest.raises(PressureNavigatorError, match=r"navigator\.horizon_h"):
         PressureNavigator(horizon_h=1.1, stage_min=15.0)
-    with pytest.raises(PressureNavigatorError, match="navigator.correction"):
+    with pytest.raises(PressureNavigatorError, match=r"navigator\.correction"):
         PressureNavigator(correction=object())
     nav.reset(fc, 0.0, 0.0, START, 3600.0, 11800.0)
     with pytest.raises(PressureNavigatorError, match="position="):
