@@ -29,6 +29,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,8 +37,9 @@ import romexp
 from romexp.ble import stats
 
 WORKER = Path(__file__).resolve().with_name("worker.py")
-BLE_AGENTS = ("station_seeker", "perciatelli44", "random")
-OWN_AGENTS = ("stay", "greedy", "truth")  # --sim romexp: floors, and the navigator in the true wind (ceiling)
+BLE_AGENTS = ("station_seeker", "perciatelli44", "random")  # BLE's own, run inside its worker
+FLOORS = ("stay", "greedy")  # romexp's floors (romexp.agent.simple), in either simulator
+OWN_AGENTS = ("truth",)  # --sim romexp only: the navigator planning in the true wind (the ceiling)
 DEFAULT_OVERRIDES = ["experiment=ble"]
 CHUNK = 5  # seeds per worker process (BLE's import costs ~10 s)
 
@@ -205,15 +207,23 @@ def _run_task(job: dict) -> list[dict]:
         "--max-steps",
         str(job["max_steps"]),
     ]
-    pipe = job["kind"] == "romexp"
+    pipe = job["kind"] in ("romexp", *FLOORS)
     cmd += ["--agent", "pipe" if pipe else job["agent"]]
     Path(job["log"]).parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1")
-    controller = None
+    controller: Any = None
     if pipe:
+        from romexp.agent.simple import GreedyLevelController, StayController
         from romexp.ble.controller import NavigatorController
 
-        controller = NavigatorController(build_navigator(job["navigator"]))
+        kind = job["kind"]
+        controller = (
+            NavigatorController(build_navigator(job["navigator"]))
+            if kind == "romexp"
+            else StayController()
+            if kind == "stay"
+            else GreedyLevelController()
+        )
     results = []
     with open(job["log"], "a") as log:
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, env=env)
@@ -232,7 +242,8 @@ def _run_task(job: dict) -> list[dict]:
                 elif op == "act":
                     reply = {"action": controller.act(msg["state"])}
                 else:  # end
-                    reply = {"ok": True, "stats": controller.stats()}
+                    stats_fn = getattr(controller, "stats", None)
+                    reply = {"ok": True, "stats": stats_fn() if callable(stats_fn) else {}}
                 proc.stdin.write(json.dumps(reply) + "\n")
                 proc.stdin.flush()
         finally:
@@ -270,7 +281,7 @@ def _save(path: Path, data: dict) -> None:
 def run(args) -> dict:
     seeds = parse_seeds(args.seeds)
     agents = [a.strip() for a in args.agents.split(",") if a.strip()]
-    known = BLE_AGENTS if args.sim == "ble" else OWN_AGENTS
+    known = (*FLOORS, *(BLE_AGENTS if args.sim == "ble" else OWN_AGENTS))
     bad = [a for a in agents if a != "romexp" and a not in known]
     if bad or not agents:
         raise BLERunError(f"--agents={args.agents!r}: with --sim {args.sim} choose from romexp, {', '.join(known)}")
