@@ -1,7 +1,7 @@
 """The ``romexp`` command: a Hydra application over romexp/conf/ (``romexp --help`` lists the options).
 
 A single run that fails exits non-zero with the error (a data or config error as one line and
-a hint, ``romexp.errors``). In a multirun sweep a failing job is reported (traceback in its run
+a hint, ``romexp.cli``). In a multirun sweep a failing job is reported (traceback in its run
 directory's ``error.txt``, its MLflow run FAILED) and the other jobs go on; the sweep's summary
 names the failures and the command exits non-zero. Ctrl-C or SIGTERM stops at once: the run
 (and a sweep's parent) ends KILLED, no further job starts, exit code 130 / 143
@@ -20,7 +20,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from romexp import interrupts
-from romexp.errors import friendly_errors, run_cli
+from romexp.cli import friendly_errors, run_cli
 from romexp.tracking.sweep import KEYS_ENV, job_name
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
@@ -57,7 +57,7 @@ def hydra_main(cfg: DictConfig) -> float:
 
 
 def main() -> None:
-    """The ``romexp`` console script (``romexp.errors.run_cli``: signals, one-line errors)."""
+    """The ``romexp`` console script (``romexp.cli.run_cli``: signals, one-line errors)."""
     run_cli(hydra_main, CONF_DIR, "romexp")
 
 

@@ -21,10 +21,7 @@ from typing import Any
 from hydra.utils import get_class
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-
-class ConfigTypeError(ValueError):
-    """A config value has the wrong type or a key is unknown; the message says what is allowed."""
-
+from romexp.errors import ConfigTypeError
 
 _NAMES = {
     float: "a number",

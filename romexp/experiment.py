@@ -24,16 +24,13 @@ from romexp import interrupts
 from romexp.configcheck import check_node
 from romexp.data.contract import validate_dataset
 from romexp.data.grid import Grid
+from romexp.errors import ConfigError
 from romexp.metrics import compute_metrics, format_table
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
 from romexp.sim import run_closed_loop
 from romexp.sim.truth import TrueWind
 
 GROUPS = ("data", "flow_model", "estimator", "planner", "scenario", "tracking")
-
-
-class ConfigError(ValueError):
-    """A component could not be built from its config group; the message names the group."""
 
 
 def component_name(cfg: DictConfig, group: str) -> str:

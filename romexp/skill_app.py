@@ -25,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from romexp import interrupts
 from romexp.app import CONF_DIR
-from romexp.errors import friendly_errors, run_cli
+from romexp.cli import friendly_errors, run_cli
 
 
 def run_skill(cfg: DictConfig, run_dir: Path, flow_model_name: str = "flow_model") -> dict:

@@ -209,7 +209,7 @@ def test_sweep_failing_before_its_first_job_ends_its_parent_failed(tmp_path):
 
 
 def test_override_check_reads_the_searchpath_and_stands_aside_when_it_cannot(tmp_path):
-    from romexp.errors import check_overrides
+    from romexp.cli import check_overrides
 
     (tmp_path / "planner").mkdir()
     (tmp_path / "planner" / "climb.yaml").write_text("_target_: my.Climb\nrate_mps: 0.5\n")

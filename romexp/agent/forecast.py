@@ -30,10 +30,7 @@ from romexp.data.contract import FORECAST_PREFIX, VELOCITY_UNITS, has_forecast
 from romexp.data.era5_geometry import G0, project, standard_atmosphere_altitude
 from romexp.data.era5_read import _PRESSURE_UNITS, DIM_ALIASES, UNITS, VAR_ALIASES
 from romexp.data.grid import Grid
-
-
-class ForecastError(ValueError):
-    """The navigator's forecast is not usable; the message names the argument and the fix."""
+from romexp.errors import ForecastError
 
 
 def _fail(what: str) -> NoReturn:

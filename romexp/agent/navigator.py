@@ -37,6 +37,7 @@ import xarray as xr
 from romexp.agent.forecast import prepare_forecast
 from romexp.conventions import HOUR, KM
 from romexp.data.era5_geometry import standard_atmosphere_altitude
+from romexp.errors import NavigatorError
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import PlanResult
 from romexp.sim.actuator import Symmetric
@@ -54,10 +55,6 @@ from romexp.sim.truth import TrueWind
 
 POSITION_UNITS = {"m": 1.0, "km": KM}
 ALTITUDE_UNITS = ("m", "hPa")
-
-
-class NavigatorError(ValueError):
-    """A navigator argument is not usable; the message names it and the fix."""
 
 
 @dataclass(frozen=True)

@@ -30,14 +30,11 @@ import numpy as np
 import xarray as xr
 
 from romexp.conventions import DIMS
+from romexp.errors import DatasetError
 
 VELOCITY_UNITS = {"m s-1", "m/s", "m s**-1", "m s^-1"}
 FORECAST_PREFIX = "forecast_"
 """A forecast of component ``c`` is the data variable ``forecast_<c>``."""
-
-
-class DatasetError(ValueError):
-    """A flow dataset breaks the contract; the message names the dataset, field and fix."""
 
 
 @dataclass(frozen=True)

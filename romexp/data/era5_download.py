@@ -28,6 +28,7 @@ from urllib.parse import urlparse
 import numpy as np
 
 from romexp.data.era5 import PAPER_AREA, PAPER_LEVELS_HPA
+from romexp.errors import DownloadError
 
 DATASET = "reanalysis-era5-pressure-levels"
 VARIABLES = ("u_component_of_wind", "v_component_of_wind", "vertical_velocity", "temperature", "geopotential")
@@ -71,10 +72,6 @@ ERA5_LEVELS_HPA = (
     975,
     1000,
 )
-
-
-class DownloadError(RuntimeError):
-    """The request cannot be built or sent; the message says what to do."""
 
 
 def _dates(days) -> list[dt.date]:

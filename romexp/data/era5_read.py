@@ -29,8 +29,8 @@ from typing import Any, NoReturn
 import numpy as np
 import xarray as xr
 
-from romexp.data.contract import DatasetError
 from romexp.data.era5_geometry import G0
+from romexp.errors import ERA5Error
 
 log = logging.getLogger("romexp.data.era5")
 
@@ -82,10 +82,6 @@ _DEGREE_UNITS = {
     "latitude": {"degrees_north", "degree_north", "degrees_N", "degreeN", "degrees", "degree"},
     "longitude": {"degrees_east", "degree_east", "degrees_E", "degreeE", "degrees", "degree"},
 }
-
-
-class ERA5Error(DatasetError):
-    """An ERA5 input cannot be used; the message names the file, the variable and the problem."""
 
 
 def fail(where: str, var: str | None, what: str) -> NoReturn:

@@ -33,15 +33,12 @@ from pathlib import Path
 import numpy as np
 
 from romexp.conventions import KM
+from romexp.errors import ActuatorError
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 REPO_ROOT = PACKAGE_DIR.parent
 DEFAULT_TABLE = "romexp/data/actuator_rates.csv"
 """The superpressure balloon's rates (copy of the shared strato/actuator_rates.csv, 14.9-19.7 km)."""
-
-
-class ActuatorError(ValueError):
-    """An actuator setting or table is not usable; the message names the key or file and the fix."""
 
 
 class _Base:

@@ -30,11 +30,8 @@ import numpy as np
 
 from romexp.conventions import HOUR, KM, MINUTE
 from romexp.data.grid import Grid
+from romexp.errors import ScenarioError
 from romexp.sim.actuator import Symmetric
-
-
-class ScenarioError(ValueError):
-    """A scenario value is not allowed; the message names the key, the value and the fix."""
 
 
 @dataclass

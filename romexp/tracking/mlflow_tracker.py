@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from romexp.errors import TrackingStoreError
 from romexp.tracking.provenance import environment_text, git_commit, kernel_tag, source_tags, version_tags
 from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, view_columns, view_tag
 
@@ -114,10 +115,6 @@ def preset_experiment(choice) -> str:
     items = list(choice) if isinstance(choice, (list, tuple)) else str(choice).strip("[]").split(",")
     items = [str(i).strip().strip("'\"") for i in items if str(i).strip()]
     return "+".join(items) or "romexp"
-
-
-class TrackingStoreError(ConnectionError):
-    """The tracking store cannot be reached or opened (reported when a run starts)."""
 
 
 END_REASON_TAG = "romexp.end_reason"
