@@ -41,7 +41,8 @@ ORC = ["estimator=oracle"]
 OLD = ["flow_model=forecast_pod"]  # sample-POD error modes (before the fix)
 SQP = ["planner=sqp", "planner.horizon_h=6"]
 FDP = []  # the preset's planner: dp_forward (12 h, quadratic)
-BDP = ["planner=dp12_twr"]  # the backward (semi-Lagrangian) DP with the settings validated for it
+BDP = ["+experiment=dp12_twr"]  # the backward (semi-Lagrangian) DP with the settings validated for it
+TRUTH = ["planner.wind=truth"]  # the planner in the true wind of the test span (its ceiling)
 MATRIX = {  # in run order: the baselines and sqp first, then the forward DP, then the backward DP
     "hold": ["planner=hold"],
     "greedy": ["planner=greedy"],
@@ -49,15 +50,15 @@ MATRIX = {  # in run order: the baselines and sqp first, then the forward DP, th
     "sqp_ekf": SQP + EKF,
     "sqp_gp": SQP + GP,
     "sqp_oracle_est": SQP + ORC,
-    "sqp_truth": ["planner=oracle"],  # SQP (6 h) in the true wind
-    "sqpdpf_ekf": ["planner=sqp_dp_forward", "planner.horizon_h=6"],  # SQP started from the forward DP
+    "sqp_truth": ["planner=sqp"] + TRUTH,  # SQP (6 h) in the true wind
+    "sqpdpf_ekf": ["+experiment=sqp_dp_forward", "planner.horizon_h=6"],  # SQP started from the forward DP
     "fdp_forecast": FDP + FC,
     "fdp_ekf": FDP + EKF,
     "fdp_gp": FDP + GP,
     "fdp_oracle_est": FDP + ORC,
-    "fdp_truth": ["planner=dp_forward_oracle"],  # the forward DP in the true wind
+    "fdp_truth": ["planner=dp_forward"] + TRUTH,  # the forward DP in the true wind
     "dp_ekf": BDP + EKF,
-    "dp_truth": ["planner=dp_oracle"],
+    "dp_truth": BDP + TRUTH,
 }
 X3 = ["data.error_scale=3"]  # sensitivity: the archived forecast error tripled (about 3 m/s rms), train and test
 MATRIX.update(
@@ -65,10 +66,10 @@ MATRIX.update(
         "sqp_forecast_x3": SQP + FC + X3,
         "sqp_ekf_x3": SQP + EKF + X3,
         "sqp_gp_x3": SQP + GP + X3,
-        "sqp_truth_x3": ["planner=oracle"] + X3,
+        "sqp_truth_x3": ["planner=sqp"] + TRUTH + X3,
         "fdp_forecast_x3": FDP + FC + X3,
         "fdp_ekf_x3": FDP + EKF + X3,
-        "fdp_truth_x3": ["planner=dp_forward_oracle"] + X3,
+        "fdp_truth_x3": ["planner=dp_forward"] + TRUTH + X3,
     }
 )
 # 25 fixed sensors besides the agent: 5 soundings (the station and 150 km N, S, E, W of it) x 5 levels
@@ -86,30 +87,30 @@ VALIDATION = {
     "hold_ekf60": HOLD,
     "hold_ekf120": HOLD + ["flow_model.error_model.n_modes=120"],
     "hold_gp": HOLD + GP,
-    "dp6q_forecast": BDP + ["planner.horizon_h=6", "planner.cost=quadratic"] + FC,
-    "dp6q_podekf": BDP + ["planner.horizon_h=6", "planner.cost=quadratic"] + OLD,
-    "dp6q_ekf": BDP + ["planner.horizon_h=6", "planner.cost=quadratic"],
-    "dp6q_gp": BDP + ["planner.horizon_h=6", "planner.cost=quadratic"] + GP,
-    "dp12t_ekf": BDP + ["planner.horizon_h=12", "planner.cost=twr"],
-    "dp24t_ekf": BDP + ["planner.horizon_h=24", "planner.cost=twr"],
+    "dp6q_forecast": BDP + ["planner.horizon_h=6", "planner/cost=quadratic"] + FC,
+    "dp6q_podekf": BDP + ["planner.horizon_h=6", "planner/cost=quadratic"] + OLD,
+    "dp6q_ekf": BDP + ["planner.horizon_h=6", "planner/cost=quadratic"],
+    "dp6q_gp": BDP + ["planner.horizon_h=6", "planner/cost=quadratic"] + GP,
+    "dp12t_ekf": BDP + ["planner.horizon_h=12", "planner/cost=twr"],
+    "dp24t_ekf": BDP + ["planner.horizon_h=24", "planner/cost=twr"],
     "sqp6_ekf": SQP,
     "sqp6_forecast": SQP + FC,
-    "sqp_truth": ["planner=oracle"],
-    "dp_truth": ["planner=dp_oracle"],
-    "fdp_truth": ["planner=dp_forward_oracle"],
-    "fdp10_truth": ["planner=dp_forward_oracle", "planner.cell_km=10"],
+    "sqp_truth": ["planner=sqp"] + TRUTH,
+    "dp_truth": BDP + TRUTH,
+    "fdp_truth": ["planner=dp_forward"] + TRUTH,
+    "fdp10_truth": ["planner=dp_forward"] + TRUTH + ["planner.cell_km=10"],
     "fdp10_ekf": ["planner=dp_forward", "planner.cell_km=10"],
     "fdp_ekf_q": ["planner=dp_forward"],
     "fdp_forecast_q": ["planner=dp_forward"] + FC,
     "sqp6_ekf_sondes": SQP + SONDES,
     "sqp6_forecast_sondes": SQP + FC + SONDES,
     "fdp6_ekf": ["planner=dp_forward", "planner.horizon_h=6"],
-    "sqpfdp_ekf": ["planner=sqp_dp_forward", "planner.horizon_h=6"],
+    "sqpfdp_ekf": ["+experiment=sqp_dp_forward", "planner.horizon_h=6"],
     "fdpr2_ekf": ["planner=dp_forward", "planner.refine=2"],
-    "fdp10q12_truth": ["planner=dp_forward_oracle"],
-    "fdp24_truth": ["planner=dp_forward_oracle", "planner.horizon_h=24"],
+    "fdp10q12_truth": ["planner=dp_forward"] + TRUTH,
+    "fdp24_truth": ["planner=dp_forward"] + TRUTH + ["planner.horizon_h=24"],
     "fdp24_ekf": ["planner=dp_forward", "planner.horizon_h=24"],
-    "fdp10q6_truth": ["planner=dp_forward_oracle", "planner.horizon_h=6"],
+    "fdp10q6_truth": ["planner=dp_forward"] + TRUTH + ["planner.horizon_h=6"],
     "fdp_ekf": ["planner=dp_forward"],
     "fdp_forecast": ["planner=dp_forward"] + FC,
 }
@@ -173,9 +174,12 @@ def run_one(
     """One run; start j > 0 is another start offset of the episode (seed episode + 1000 j)."""
     run_dir = out / name / (f"ep{episode:02d}" + (f"s{start}" if start else ""))
     exe = Path(sys.executable).with_name("romexp")
+    # a configuration's own experiment presets (+experiment=dp12_twr) join the strato preset's list
+    presets = ["strato_48h"] + [o.split("=", 1)[1] for o in overrides if o.startswith("+experiment=")]
+    overrides = [o for o in overrides if not o.startswith("+experiment=")]
     cmd = [
         str(exe) if exe.exists() else "romexp",
-        "+experiment=strato_48h",
+        f"+experiment=[{','.join(presets)}]" if len(presets) > 1 else "+experiment=strato_48h",
         f"data.test_episode={episode}",
         f"data.train_episodes=[{','.join(map(str, train))}]",
         f"seed={episode + 1000 * start}",

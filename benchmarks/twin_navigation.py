@@ -27,6 +27,7 @@ ORC = ["estimator=oracle"]
 SQP = ["planner=sqp"]
 FDP = ["planner=dp_forward"]
 POD = ["flow_model=forecast_pod"]
+TRUTH = ["planner.wind=truth"]  # the planner in the true wind of the test span (its ceiling)
 MATRIX = {
     "hold": ["planner=hold"],
     "greedy": ["planner=greedy"],
@@ -34,10 +35,10 @@ MATRIX = {
     "sqp_ekf": SQP,
     "sqp_podekf": SQP + POD,
     "sqp_oracle_est": SQP + ORC,
-    "sqp_truth": ["planner=oracle"],
+    "sqp_truth": ["planner=sqp"] + TRUTH,
     "fdp_forecast": FDP + FC,
     "fdp_ekf": FDP,
-    "fdp_truth": ["planner=dp_forward_oracle"],
+    "fdp_truth": ["planner=dp_forward"] + TRUTH,
 }
 PAIRS = [
     ("sqp_ekf", "sqp_forecast"),

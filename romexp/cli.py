@@ -226,18 +226,45 @@ def _primary(conf_dir: Path, name: str, depth: int = 0) -> tuple[set[str], dict[
     return keys, choices
 
 
-def _check_group_key(tok: str, group: str, key: str, options: list[str], dirs: list[Path], app: str) -> None:
-    """``planner.horizn_h=1``: a key that none of the group's chosen options has (options
-    with a defaults list of their own are left to Hydra)."""
-    from omegaconf import OmegaConf
+def _option_keys(group: str, opt: str, dirs: list[Path], depth: int = 0) -> set[str] | None:
+    """The keys an option of ``group`` gives: its own and, through its defaults list, those of the
+    same group's options it extends (``- dp``) and the names of its sub-groups (``- cost: quadratic``
+    gives the key ``cost``); None when it cannot be read here (then Hydra checks)."""
+    from omegaconf import DictConfig, OmegaConf
 
+    path = next((d / group / f"{opt}.yaml" for d in dirs if (d / group / f"{opt}.yaml").is_file()), None)
+    node = OmegaConf.load(path) if path is not None and depth < 5 else None
+    if not isinstance(node, DictConfig):
+        return None
+    keys = {str(k) for k in node if k != "defaults"}
+    for entry in node.get("defaults", []) or []:
+        if entry == "_self_":
+            continue
+        if isinstance(entry, str):  # another option of the same group
+            more = _option_keys(group, entry, dirs, depth + 1)
+            if more is None:
+                return None
+            keys |= more
+        elif OmegaConf.is_dict(entry) and len(entry) == 1:
+            name = str(next(iter(entry))).removeprefix("override ")
+            if name.startswith("/"):  # another group, placed by its own package: leave it to Hydra
+                return None
+            sub, _, package = name.partition("@")
+            keys.add((package or sub).split(".")[0])
+        else:
+            return None
+    return keys
+
+
+def _check_group_key(tok: str, group: str, key: str, options: list[str], dirs: list[Path], app: str) -> None:
+    """``planner.horizn_h=1``: a key that none of the group's chosen options has (an option's
+    defaults list is followed, ``_option_keys``)."""
     known: set[str] = set()
     for opt in options:
-        path = next((d / group / f"{opt}.yaml" for d in dirs if (d / group / f"{opt}.yaml").is_file()), None)
-        node = OmegaConf.load(path) if path is not None else None
-        if node is None or not OmegaConf.is_dict(node) or "defaults" in node:
+        keys = _option_keys(group, opt, dirs)
+        if keys is None:
             return
-        known |= {str(k) for k in node}
+        known |= keys
     if not known or key in known or (key.startswith("_") and key.endswith("_")):  # _target_, _convert_
         return
     near = _nearest(key, known)

@@ -13,6 +13,7 @@ Range checks (``horizon_h > 0``, ...) stay in the constructors, which name key a
 from __future__ import annotations
 
 import collections.abc
+import dataclasses
 import inspect
 import types
 import typing
@@ -68,6 +69,8 @@ def _fits(value: Any, hint: Any) -> bool | None:
         items = [_fits(v, args[0]) for v in value]
         return not any(r is False for r in items)
     if origin is dict or hint is dict:
+        return isinstance(value, (dict, DictConfig))
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):  # a settings object: given as a mapping
         return isinstance(value, (dict, DictConfig))
     return None
 

@@ -112,7 +112,8 @@ class PlanningContext:
     """What a planner may build on, once per run.
 
     ``dt`` is the sampling step (s) and ``n_steps`` the horizon N; positions are (x, y, z) in
-    m; ``truth`` is the held-out test dataset (only oracle planners may read it); ``t0`` (s)
+    m; ``truth`` is the held-out test dataset, given only to a planner whose ``uses_truth`` is true
+    (``planner.wind=truth``, ``romexp.planners.truth``); ``t0`` (s)
     the time of the loop's step 0 (the test span's first time): plan(t) is called at
     t = t0 + k dt. ``basis`` is what ``coeffs`` are on: the model's basis, or for an anchored
     model the planning basis (mean + modes @ coeffs is the predicted wind; not orthonormal).

@@ -1,9 +1,6 @@
 """Shared shell of the MPC planners: parameters, set-up, the condensed SQP iteration, multistart,
 and the never-raising ``plan`` with its fallback.
 
-Length: the shared parameters with their checks, set-up, the SQP iteration with the actuator
-projection, multistart and fallback are one mechanism that sqp.py and rti.py configure; ~470 lines.
-
 Problem (``romexp.planners.condensed``; seed paper eq. MPCopt), at sampling instant t with the
 forecast coefficients a_i = coeffs[i] (rows 0..N-1 are used):
     min (1/N) sum_{i<N} [w_p ||x~_h,i - x~_ref||^2 + w_u u~_i^2] + w_terminal ||x~_h,N - x~_ref||^2
@@ -25,7 +22,9 @@ box is frozen at each iterate's altitudes and every iterate is projected by a fo
 (``CondensedProblem.feasible``), so at convergence the bounds hold at the plan's own altitudes;
 u~ = u / u_max with u_max = ``context.u_max``. The symmetric actuator (or None) takes the closed
 forms, unchanged. ``cost`` "quadratic" (above) or "twr" (the smoothed time outside the station
-radius, ``smooth_km``, ``w_shape``; ``romexp.planners.costs``). ``initial``: a planner (e.g.
+radius, ``smooth_km``, ``w_shape``; ``cost`` is a ``romexp.planners.costs.CostSettings``).
+``wind`` "forecast" (the coefficients passed to ``plan``) or "truth" (the true wind of the test
+span, ``romexp.planners.truth``: the planning ceiling). ``initial``: a planner (e.g.
 ``romexp.planners.dp.DPPlanner``) set up on the same context whose plan is one more start
 ("initial") wherever the cold starts are solved; it is never screened out.
 
@@ -50,31 +49,13 @@ import numpy as np
 
 from romexp.conventions import HOUR, KM
 from romexp.interfaces import PlanningContext, PlanResult
+from romexp.planners.checks import check_choice, check_float, check_int
 from romexp.planners.condensed import HESSIANS, PROFILES, CondensedProblem
-from romexp.planners.costs import COSTS
+from romexp.planners.costs import CostSettings, resolve_cost
 from romexp.planners.qp import QPSolver, resolve_qp
+from romexp.planners.truth import TruthWind, check_wind
 from romexp.planners.wind import WindInterpolant
 from romexp.threads import single_thread_blas
-
-
-def check_int(key: str, value, lo: int, hi: int | None = None) -> int:
-    """``value`` as an int in [lo, hi], else a ValueError naming ``key``."""
-    ok = not isinstance(value, bool) and isinstance(value, (int, np.integer, float)) and float(value).is_integer()
-    if not ok or value < lo or (hi is not None and value > hi):
-        rng = f">= {lo}" if hi is None else f"in {lo}..{hi}"
-        raise ValueError(f"{key} must be an integer {rng}, got {value!r}")
-    return int(value)
-
-
-def check_float(key: str, value, lo: float, strict: bool) -> float:
-    """``value`` as a finite float > lo (strict) or >= lo, else a ValueError naming ``key``."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{key} must be a number, got {value!r}") from None
-    if isinstance(value, bool) or not math.isfinite(v) or (v <= lo if strict else v < lo):
-        raise ValueError(f"{key} must be a finite number {'>' if strict else '>='} {lo:g}, got {value!r}")
-    return v
 
 
 def resolve_initial(value, key: str = "initial"):
@@ -129,22 +110,20 @@ class Solution:
 class MPCBase:
     """Shared parameters (defaults = romexp/conf/planner/sqp.yaml) and machinery; see the module.
 
-    ``horizon_h`` (h, > 0; N comes from the context), weights ``w_p``, ``w_u``, ``w_terminal``
-    (>= 0), ``n_starts`` cold altitude profiles (0..3 of hold, climb, descend), ``n_levels``
+    ``horizon_h`` (h, > 0; N comes from the context), ``cost`` the station-keeping cost's settings
+    (``romexp.planners.costs.CostSettings``, or its kind "quadratic" | "twr"), ``wind`` "forecast" |
+    "truth", ``n_starts`` cold altitude profiles (0..3 of hold, climb, descend), ``n_levels``
     level profiles (>= 0), ``max_iter`` SQP iterations per start (>= 1), ``tol`` (> 0, QP step
     in u / u_max), ``tol_cost`` (>= 0, relative cost decrease), ``hessian`` "exact" |
     "vertical" | "gauss-newton", ``qp`` the QP component (``romexp.planners.qp``, or a
-    shorthand string), ``length_scale_km`` (> 0) the horizontal unit, ``spline_degree``
-    (1..3) of the wind interpolant; ``cost`` "quadratic" | "twr", ``smooth_km`` (> 0, twr: the
-    logistic's width s), ``w_shape`` (>= 0, twr: weight of (d - R)_+ / L, smoothed); ``initial``
+    shorthand string), ``spline_degree`` (1..3) of the wind interpolant; ``initial``
     null, "dp" (``DPPlanner()``), a ``{_target_: ...}`` planner mapping or a planner instance
     (what Hydra passes after building the mapping) used as one more start.
     """
 
     horizon_h: float = 6.0
-    w_p: float = 1.0
-    w_u: float = 0.05
-    w_terminal: float = 2.0
+    cost: CostSettings | str = "quadratic"
+    wind: str = "forecast"
     n_starts: int = 3
     n_levels: int = 5
     max_iter: int = 30
@@ -152,33 +131,34 @@ class MPCBase:
     tol_cost: float = 1e-4
     hessian: str = "gauss-newton"
     qp: QPSolver | str = "ipm"
-    length_scale_km: float = 100.0
     spline_degree: int = 3
-    cost: str = "quadratic"
-    smooth_km: float = 10.0
-    w_shape: float = 0.1
     initial: str | dict | None = None
 
     def __post_init__(self) -> None:
         self.horizon_h = check_float("horizon_h", self.horizon_h, 0.0, strict=True)
-        for key in ("w_p", "w_u", "w_terminal", "tol_cost"):
-            setattr(self, key, check_float(key, getattr(self, key), 0.0, strict=False))
+        self.cost = resolve_cost(self.cost)
+        self.wind = check_wind(self.wind)
+        self.tol_cost = check_float("tol_cost", self.tol_cost, 0.0, strict=False)
         self.tol = check_float("tol", self.tol, 0.0, strict=True)
-        self.length_scale_km = check_float("length_scale_km", self.length_scale_km, 0.0, strict=True)
         self.n_starts = check_int("n_starts", self.n_starts, 0, len(PROFILES))
         self.n_levels = check_int("n_levels", self.n_levels, 0)
         self.max_iter = check_int("max_iter", self.max_iter, 1)
         self.spline_degree = check_int("spline_degree", self.spline_degree, 1, 3)
         self.hessian = self._check_hessian("hessian", self.hessian)
         self.qp = resolve_qp(self.qp, "qp")
-        if self.cost not in COSTS:
-            raise ValueError(f"cost must be one of {', '.join(COSTS)}, got {self.cost!r}")
-        self.smooth_km = check_float("smooth_km", self.smooth_km, 0.0, strict=True)
-        self.w_shape = check_float("w_shape", self.w_shape, 0.0, strict=False)
         self.initial = resolve_initial(self.initial, "initial")
 
     # The fields' hints say what a config may give (``romexp.configcheck`` reads them);
     # ``__post_init__`` resolves ``qp`` to a QPSolver and ``initial`` to a start planner or None.
+    @property
+    def _costs(self) -> CostSettings:
+        return cast(CostSettings, self.cost)
+
+    @property
+    def uses_truth(self) -> bool:
+        """It (or its start planner) plans in the true wind: the closed loop then passes the test span."""
+        return self.wind == "truth" or bool(getattr(self.initial, "uses_truth", False))
+
     @property
     def _qp_solver(self) -> QPSolver:
         return cast(QPSolver, self.qp)
@@ -189,13 +169,15 @@ class MPCBase:
 
     @staticmethod
     def _check_hessian(key: str, value) -> str:
-        if value not in HESSIANS:
-            raise ValueError(f"{key} must be one of {', '.join(HESSIANS)}, got {value!r}")
-        return str(value)
+        return check_choice(key, value, HESSIANS)
 
     # ------------------------------------------------------------------ set-up
     def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
-        """Build the wind interpolant, the condensed problem and the QP solvers once."""
+        """Build the wind interpolant, the condensed problem and the QP solvers once (in the true
+        wind of ``context.truth`` for ``wind="truth"``, ``romexp.planners.truth``)."""
+        context, self.truth_ = TruthWind.for_planner(self.wind, context)
+        if self.truth_ is not None:
+            wind = None  # the truth's own basis
         self.context = context
         self.N = N = int(context.n_steps)
         self.dt = dt = float(context.dt)
@@ -208,12 +190,13 @@ class MPCBase:
                 "using context.n_steps",
                 stacklevel=2,
             )
-        self.L = self.length_scale_km * KM
+        costs = self._costs
+        self.L = costs.length_scale_km * KM
         self.Hz = self.z_max - self.z_min
-        self.wind = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
-        self.r = self.wind.n_modes
+        self.interpolant = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
+        self.r = self.interpolant.n_modes
         self.problem_ = CondensedProblem(
-            self.wind,
+            self.interpolant,
             N,
             dt,
             self.z_min,
@@ -221,19 +204,19 @@ class MPCBase:
             self.u_max,
             context.target,
             self.L,
-            self.w_p,
-            self.w_u,
-            self.w_terminal,
-            cost=self.cost,
+            costs.w_p,
+            costs.w_u,
+            costs.w_terminal,
+            cost=costs.kind,
             radius=float(context.radius),
-            smooth=self.smooth_km * KM,
-            w_shape=self.w_shape,
+            smooth=costs.smooth_km * KM,
+            w_shape=costs.w_shape,
             actuator=context.actuator,
         )
         start = self._start_planner
         if start is not None:  # shares the interpolant when it is the same spline
             same = getattr(start, "spline_degree", None) == self.spline_degree
-            start.setup(context, self.wind if same else None)
+            start.setup(context, self.interpolant if same else None)
         self._call: tuple = (None, 0.0)  # (x0 m, t) of the current plan, for the start planner
         self.c = self.problem_.c
         # one QP solver per start: a hot-starting solver's previous working set is a good guess
@@ -445,6 +428,8 @@ class MPCBase:
 
     def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
         t_start = time.perf_counter()
+        if self.truth_ is not None:  # wind="truth": the forecast passed in is ignored
+            coeffs = self.truth_.at(t, self.dt, self.N)
         try:
             x0n = self._normalise(x0)
             A = self._coeff_matrix(coeffs)

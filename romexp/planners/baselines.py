@@ -23,8 +23,9 @@ one-step ``"step"`` search is the default asked for, and it stays in a local opt
 score over altitude). The rest of the horizon repeats the rule along the predicted path, so
 the plan is the greedy closed loop under the forecast.
 
-Both planners never raise from ``plan``: on non-finite inputs they return ``success=False``
-with u = 0 and a rollout using the mean wind.
+Both take ``wind`` "forecast" | "truth" (``romexp.planners.truth``: plan in the true wind of the
+test span, the forecast passed in ignored). Both planners never raise from ``plan``: on non-finite
+inputs they return ``success=False`` with u = 0 and a rollout using the mean wind.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ import time
 import numpy as np
 
 from romexp.interfaces import PlanningContext, PlanResult
+from romexp.planners.checks import check_choice, check_float, check_int
+from romexp.planners.truth import TruthWind, check_wind
 from romexp.planners.wind import WindInterpolant
 from romexp.sim.actuator import Symmetric
 
@@ -52,13 +55,20 @@ def horizon_coeffs(coeffs, r: int, n: int) -> np.ndarray:
 class _BaselineBase:
     horizon_h: float
 
-    def __init__(self, horizon_h: float = 6.0, spline_degree: int = 3) -> None:
-        if not float(horizon_h) > 0:
-            raise ValueError(f"horizon_h must be > 0, got {horizon_h!r}")
-        self.horizon_h = float(horizon_h)
-        self.spline_degree = int(spline_degree)
+    def __init__(self, horizon_h: float = 6.0, spline_degree: int = 3, wind: str = "forecast") -> None:
+        self.horizon_h = check_float("horizon_h", horizon_h, 0.0, strict=True)
+        self.spline_degree = check_int("spline_degree", spline_degree, 1, 3)
+        self.wind = check_wind(wind)
+
+    @property
+    def uses_truth(self) -> bool:
+        """``wind="truth"``: it plans in the true wind of the test span (``romexp.planners.truth``)."""
+        return self.wind == "truth"
 
     def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
+        context, self.truth_ = TruthWind.for_planner(self.wind, context)
+        if self.truth_ is not None:
+            wind = None  # the truth's own basis
         self.context = context
         self.N = int(context.n_steps)
         self.dt = float(context.dt)
@@ -66,9 +76,9 @@ class _BaselineBase:
         self.target = np.asarray(context.target, float)[:2]
         self.radius = float(context.radius)
         self.actuator = context.actuator if context.actuator is not None else Symmetric(self.u_max)
-        self.wind = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
-        self.r = self.wind.n_modes
-        self._roll = self.wind.rollout_function(self.N, self.dt)
+        self.interpolant = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
+        self.r = self.interpolant.n_modes
+        self._roll = self.interpolant.rollout_function(self.N, self.dt)
 
     def _coeffs(self, coeffs) -> np.ndarray:
         return horizon_coeffs(coeffs, self.r, self.N)
@@ -83,6 +93,8 @@ class _BaselineBase:
 
     def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
         t0 = time.perf_counter()
+        if self.truth_ is not None:  # wind="truth": the forecast passed in is ignored
+            coeffs = self.truth_.at(t, self.dt, self.N)
         try:
             x0 = np.asarray(x0, float).reshape(3)
             C = self._coeffs(coeffs)
@@ -139,20 +151,17 @@ class GreedyPlanner(_BaselineBase):
         tie_mps: float = 1e-3,
         search: str = "step",
         spline_degree: int = 3,
+        wind: str = "forecast",
     ) -> None:
-        super().__init__(horizon_h=horizon_h, spline_degree=spline_degree)
-        self.n_levels = int(n_levels)
-        if self.n_levels < 2:
-            raise ValueError("n_levels must be >= 2")
-        if search not in ("step", "column"):
-            raise ValueError(f"search must be 'step' or 'column', got {search!r}")
-        self.search = search
+        super().__init__(horizon_h=horizon_h, spline_degree=spline_degree, wind=wind)
+        self.n_levels = check_int("n_levels", n_levels, 2)
+        self.search = check_choice("search", search, ("step", "column"))
         self.calm_inside = bool(calm_inside)
-        self.tie_mps = float(tie_mps)
+        self.tie_mps = check_float("tie_mps", tie_mps, 0.0, strict=False)
 
     def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
         super().setup(context, wind)
-        self._levels = self.wind.function.map(self.n_levels)
+        self._levels = self.interpolant.function.map(self.n_levels)
 
     def choose(self, x: np.ndarray, a: np.ndarray) -> float:
         """The greedy input u (m/s) at position x (3,) for coefficients a (r,)."""
@@ -174,7 +183,7 @@ class GreedyPlanner(_BaselineBase):
         if n == self.n_levels:
             W = np.asarray(self._levels(P, np.repeat(a[:, None], n, axis=1)))
         else:
-            W = np.asarray(self.wind.function.map(n)(P, np.repeat(a[:, None], n, axis=1)))
+            W = np.asarray(self.interpolant.function.map(n)(P, np.repeat(a[:, None], n, axis=1)))
         d = self.target - x[:2]
         dist = math.hypot(d[0], d[1])
         if self.calm_inside and dist <= self.radius:
@@ -192,7 +201,7 @@ class GreedyPlanner(_BaselineBase):
         x[0] = x0
         for i in range(self.N):
             u[i] = self.choose(x[i], C[i])
-            v = np.asarray(self.wind.function(x[i], C[i])).ravel()
+            v = np.asarray(self.interpolant.function(x[i], C[i])).ravel()
             x[i + 1] = x[i] + self.dt * np.array([v[0], v[1], u[i]])
             # a discrete command may overshoot the band: the altitude stops at it (as in the loop)
             x[i + 1, 2] = min(max(x[i + 1, 2], min(x[i, 2], self.z_min)), max(x[i, 2], self.z_max))

@@ -22,10 +22,12 @@ s^2 / (200 R), 10 m at s = 10 km, R = 50 km).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.special import expit
+
+from romexp.planners.checks import check_choice, check_float
 
 COSTS = ("quadratic", "twr")
 
@@ -132,3 +134,64 @@ class StationCost:
         """J of a path x (N + 1, >= 2) under inputs u (N,)."""
         x = np.asarray(x, float)
         return float(self.weights @ self.position(x[:, :2]) + np.sum(self.effort(u)))
+
+
+@dataclass(frozen=True, kw_only=True)
+class CostSettings:
+    """The station-keeping cost's settings, one object for every planner that optimises one
+    (``planner.cost``: the config group ``planner/cost``, options ``quadratic`` and ``twr``).
+
+    ``kind`` "quadratic" | "twr" (module docstring); weights ``w_p`` (quadratic: the mean squared
+    distance / L^2), ``w_u`` (effort (u / u_max)^2, horizon average), ``w_terminal`` (the end
+    point), all >= 0; ``length_scale_km`` L (> 0); ``w_shape`` (>= 0, twr: + w_shape (d - R)_+ / L);
+    ``smooth_km`` (> 0, twr in a gradient-based planner: the logistic's width s; the dynamic
+    programs use the exact indicator).
+    """
+
+    kind: str = "quadratic"
+    w_p: float = 1.0
+    w_u: float = 0.05
+    w_terminal: float = 2.0
+    length_scale_km: float = 100.0
+    w_shape: float = 0.1
+    smooth_km: float = 10.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", check_choice("cost", self.kind, COSTS))
+        for key in ("w_p", "w_u", "w_terminal", "w_shape"):
+            object.__setattr__(self, key, check_float(key, getattr(self, key), 0.0, strict=False))
+        for key in ("length_scale_km", "smooth_km"):
+            object.__setattr__(self, key, check_float(key, getattr(self, key), 0.0, strict=True))
+
+    def station_cost(self, n_steps: int, target, radius: float, u_max: float, smooth: bool = False) -> StationCost:
+        """The cost J of an N-step horizon (SI); ``smooth``: the smoothed TWR indicator (``smooth_km``)."""
+        return StationCost(
+            kind=self.kind,
+            n_steps=n_steps,
+            target=np.asarray(target, float),
+            radius=float(radius),
+            u_max=float(u_max),
+            w_p=self.w_p,
+            w_u=self.w_u,
+            w_terminal=self.w_terminal,
+            length_scale=self.length_scale_km * 1e3,
+            w_shape=self.w_shape,
+            smooth=self.smooth_km * 1e3 if smooth else 0.0,
+        )
+
+
+def resolve_cost(value, key: str = "cost") -> CostSettings:
+    """``planner.cost`` as a ``CostSettings``: one already, a kind ("quadratic", "twr": the other
+    settings at their defaults) or a mapping of its fields (a ``_target_`` key is ignored)."""
+    if isinstance(value, CostSettings):
+        return value
+    if isinstance(value, str):
+        return CostSettings(kind=check_choice(key, value, COSTS))
+    if isinstance(value, dict) or (hasattr(value, "keys") and hasattr(value, "items")):
+        known = {f.name for f in fields(CostSettings)}
+        items = {str(k): v for k, v in value.items() if str(k) != "_target_"}
+        unknown = sorted(set(items) - known)
+        if unknown:
+            raise ValueError(f"{key} must be a mapping of {', '.join(sorted(known))}, got {', '.join(unknown)}")
+        return CostSettings(**items)
+    raise ValueError(f"{key} must be one of {', '.join(COSTS)} or a mapping of the cost settings, got {value!r}")

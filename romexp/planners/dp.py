@@ -33,9 +33,7 @@ wind this DP held station less than the local SQP (TWR50 0.41 vs 0.48 on the tes
 ``planner=dp_forward`` (``romexp.planners.dp_forward``) integrates paths exactly from the current
 state instead, and is the strato preset's planner.
 
-Measured (``benchmarks/bench.py --dp``, 60 plans from varied states and forecasts): N = 36 on
-the default 24 x 24 x 25 nodes with 5 speeds, 22 ms of CPU per plan (p95 22 ms); wall p50/p95
-82/108 ms while the 2 cores were shared by ~16 runnable processes. The index lookups are O(1)
+The index lookups are O(1)
 and branch-free (``axis_lut``): a binary search there made the sweep 3x slower.
 """
 
@@ -44,14 +42,16 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import time
+from typing import Any
 
 import numpy as np
 
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.kernels._jit import njit
 from romexp.planners.baselines import horizon_coeffs
-from romexp.planners.costs import COSTS, StationCost
-from romexp.planners.oracle import interpolate_coeffs, truth_modes
+from romexp.planners.checks import check_float, check_int, check_optional_float
+from romexp.planners.costs import CostSettings, StationCost, resolve_cost
+from romexp.planners.truth import TruthWind, check_wind
 from romexp.planners.wind import WindInterpolant
 from romexp.sim.actuator import Symmetric
 from romexp.threads import single_thread_blas
@@ -170,29 +170,143 @@ def refined_axis(ax: np.ndarray, centre: float, half_width: float, factor: int) 
     return np.concatenate(out)
 
 
+@dataclasses.dataclass
+class DPSetup:
+    """What both dynamic programs (``DPPlanner``, ``romexp.planners.dp_forward.ForwardDPPlanner``) build
+    from a planning context: the band, the actuator, the station cost (exact indicator), the wind
+    interpolant (on the truth's basis for ``wind="truth"``) and its values on the (x, y, z) nodes."""
+
+    context: PlanningContext
+    N: int
+    dt: float
+    z_min: float
+    z_max: float
+    actuator: Any
+    target: np.ndarray  # (2,) m
+    radius: float  # m
+    cost: StationCost
+    interpolant: WindInterpolant
+    truth: TruthWind | None
+    xs: np.ndarray  # the node axes (m)
+    ys: np.ndarray
+    zs: np.ndarray
+    axes: tuple  # per axis (nodes, lut, 1 / bin width) for ``_locate``
+    tab: np.ndarray  # (r + 1, G * 2): ext_i @ tab is the wind at every node, (u, v) fastest
+
+    @property
+    def grid_shape(self) -> tuple[int, int, int]:
+        return (self.zs.size, self.ys.size, self.xs.size)
+
+    def winds(self, C: np.ndarray) -> np.ndarray:
+        """The wind at the nodes per step, (N, n_alt, ny, nx, 2) m/s, for horizon coefficients C (N, r)."""
+        ext = np.column_stack([np.ones(self.N), C])
+        return wind_at_nodes(ext, self.tab).reshape((self.N,) + self.grid_shape + (2,))
+
+
+def dp_setup(
+    context: PlanningContext,
+    wind_source: str,
+    costs: CostSettings,
+    interpolant: WindInterpolant | None,
+    spline_degree: int,
+    n_alt: int,
+    refine: int,
+    refine_half_width_m: float | None,
+) -> DPSetup:
+    """The shared set-up of the dynamic programs (``DPSetup``); the nodes: the basis grid's x and y
+    (intervals within ``refine_half_width_m`` of the target, default 2 R, split into ``refine``),
+    ``n_alt`` levels evenly spaced over the band."""
+    context, truth = TruthWind.for_planner(wind_source, context)
+    if truth is not None:
+        interpolant = None  # the truth's own basis
+    N, dt = int(context.n_steps), float(context.dt)
+    z_min, z_max = float(context.z_min), float(context.z_max)
+    if N < 1 or not z_max > z_min or not float(context.u_max) > 0:
+        raise ValueError("need n_steps >= 1, z_max > z_min and u_max > 0")
+    target = np.asarray(context.target, float)[:2]
+    radius = float(context.radius)
+    cost = costs.station_cost(N, target, radius, float(context.u_max))
+    if interpolant is None:
+        interpolant = WindInterpolant.build(context.basis, degree=spline_degree)
+    g = context.basis.grid
+    half = refine_half_width_m if refine_half_width_m is not None else 2.0 * radius
+    xs = refined_axis(g.x, target[0], half, refine)
+    ys = refined_axis(g.y, target[1], half, refine)
+    zs = np.linspace(z_min, z_max, n_alt)
+    Z, Y, X = np.meshgrid(zs, ys, xs, indexing="ij")
+    P = np.stack([X.ravel(), Y.ravel(), Z.ravel()])
+    r = interpolant.n_modes
+    tab = np.asarray(interpolant.table.map(P.shape[1])(P), float)  # (2, G (r + 1)), node-major blocks
+    return DPSetup(
+        context=context,
+        N=N,
+        dt=dt,
+        z_min=z_min,
+        z_max=z_max,
+        actuator=context.actuator if context.actuator is not None else Symmetric(float(context.u_max)),
+        target=target,
+        radius=radius,
+        cost=cost,
+        interpolant=interpolant,
+        truth=truth,
+        xs=xs,
+        ys=ys,
+        zs=zs,
+        axes=tuple((a,) + axis_lut(a) for a in (xs, ys, zs)),
+        tab=np.ascontiguousarray(tab.reshape(2, -1, r + 1).transpose(2, 1, 0).reshape(r + 1, -1)),
+    )
+
+
+def plan_inputs(setup: DPSetup, x0, t: float, coeffs, t_start: float) -> tuple[np.ndarray, np.ndarray] | PlanResult:
+    """(x0 (3,), horizon coefficients C (N, r)) checked, the true ones for ``wind="truth"``; or the
+    fallback plan (u = 0, ``success=False``) when they are not usable."""
+    if setup.truth is not None:  # wind="truth": the forecast passed in is ignored
+        coeffs = setup.truth.at(t, setup.dt, setup.N)
+    x0 = np.asarray(x0, float).reshape(3)
+    try:
+        C = horizon_coeffs(coeffs, setup.interpolant.n_modes, setup.N)
+        if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(C))):
+            raise FloatingPointError("non-finite x0 or coeffs")
+    except (ValueError, FloatingPointError) as exc:
+        return PlanResult(
+            u=np.zeros(setup.N),
+            x=np.repeat(np.nan_to_num(x0)[None], setup.N + 1, axis=0),
+            success=False,
+            solve_time_s=time.perf_counter() - t_start,
+            message=f"{type(exc).__name__}: {exc}",
+            info={"fallback": True},
+        )
+    return x0, C
+
+
+def check_dp_parameters(horizon_h, n_alt, n_levels, refine, spline_degree, wind) -> tuple:
+    """The parameters both dynamic programs take, checked (``romexp.planners.checks``)."""
+    return (
+        check_float("horizon_h", horizon_h, 0.0, strict=True),
+        check_int("n_alt", n_alt, 2),
+        check_int("n_levels", n_levels, 3, odd=True),
+        check_int("refine", refine, 1),
+        check_int("spline_degree", spline_degree, 1, 3),
+        check_wind(wind),
+    )
+
+
 class DPPlanner:
     """Dynamic programming over (x, y, z) nodes and the horizon's steps (module docstring).
 
-    Parameters: ``horizon_h`` (h; N comes from the context), ``cost`` ("quadratic" | "twr"),
-    weights ``w_p`` (quadratic only), ``w_u``, ``w_terminal``, ``length_scale_km`` (L),
-    ``w_shape`` (twr only), ``n_alt`` vertical levels, ``n_levels`` speeds of a continuous
-    actuator (odd, >= 3; a discrete one has its 3 commands), ``refine`` and
-    ``refine_radius_km`` (null = 2 R) of the horizontal grid around the target,
-    ``spline_degree`` of the wind interpolant; ``wind``: "forecast" (the coefficients passed to
-    ``plan``) or "truth" (the DP ceiling, ``planner=dp_oracle``: the true wind of the test span,
-    ``PlanningContext.truth``, written exactly on its own POD modes as ``planner=oracle`` does,
-    ``romexp.planners.oracle.truth_modes``; the coefficients passed to ``plan`` are ignored).
+    Parameters: ``horizon_h`` (h; N comes from the context), ``cost`` (``CostSettings`` or its kind
+    "quadratic" | "twr"; w_p counts for quadratic only, w_shape for twr only, the indicator is exact),
+    ``n_alt`` vertical levels, ``n_levels`` speeds of a continuous actuator (odd, >= 3; a discrete
+    one has its 3 commands), ``refine`` and ``refine_radius_km`` (null = 2 R) of the horizontal grid
+    around the target, ``spline_degree`` of the wind interpolant; ``wind``: "forecast" (the
+    coefficients passed to ``plan``) or "truth" (the true wind of the test span,
+    ``romexp.planners.truth``; the coefficients passed to ``plan`` are ignored).
     """
 
     def __init__(
         self,
         horizon_h: float = 6.0,
-        cost: str = "quadratic",
-        w_p: float = 1.0,
-        w_u: float = 0.05,
-        w_terminal: float = 2.0,
-        length_scale_km: float = 100.0,
-        w_shape: float = 0.1,
+        cost: CostSettings | str = "quadratic",
         n_alt: int = 25,
         n_levels: int = 5,
         refine: int = 1,
@@ -200,81 +314,34 @@ class DPPlanner:
         spline_degree: int = 3,
         wind: str = "forecast",
     ) -> None:
-        if wind not in ("forecast", "truth"):
-            raise ValueError(f"planner.wind={wind!r}: 'forecast' (the predicted wind) or 'truth' (the DP ceiling)")
-        self.wind_source = wind
-        if not float(horizon_h) > 0:
-            raise ValueError(f"planner.horizon_h={horizon_h!r}: must be > 0")
-        if cost not in COSTS:
-            raise ValueError(f"planner.cost={cost!r}: one of {', '.join(COSTS)}")
-        for key, v in (("w_p", w_p), ("w_u", w_u), ("w_terminal", w_terminal), ("w_shape", w_shape)):
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"planner.{key}={v!r}: must be a number >= 0")
-        if not float(length_scale_km) > 0:
-            raise ValueError(f"planner.length_scale_km={length_scale_km!r}: must be > 0")
-        if not (isinstance(n_alt, int) and n_alt >= 2):
-            raise ValueError(f"planner.n_alt={n_alt!r}: must be an integer >= 2")
-        if not (isinstance(n_levels, int) and n_levels >= 3 and n_levels % 2 == 1):
-            raise ValueError(f"planner.n_levels={n_levels!r}: must be an odd integer >= 3 (down .. 0 .. up)")
-        if not (isinstance(refine, int) and refine >= 1):
-            raise ValueError(f"planner.refine={refine!r}: must be an integer >= 1 (1 = the basis grid)")
-        if refine_radius_km is not None and not float(refine_radius_km) > 0:
-            raise ValueError(f"planner.refine_radius_km={refine_radius_km!r}: must be > 0 or null (2 R)")
-        self.horizon_h = float(horizon_h)
-        self.cost = cost
-        self.w_p, self.w_u, self.w_terminal, self.w_shape = float(w_p), float(w_u), float(w_terminal), float(w_shape)
-        self.length_scale_km = float(length_scale_km)
-        self.n_alt, self.n_levels, self.refine = n_alt, n_levels, refine
-        self.refine_radius_km = None if refine_radius_km is None else float(refine_radius_km)
-        self.spline_degree = int(spline_degree)
+        self.horizon_h, self.n_alt, self.n_levels, self.refine, self.spline_degree, self.wind = check_dp_parameters(
+            horizon_h, n_alt, n_levels, refine, spline_degree, wind
+        )
+        self.cost = resolve_cost(cost)
+        self.refine_radius_km = check_optional_float("refine_radius_km", refine_radius_km, 0.0, strict=True)
+
+    @property
+    def uses_truth(self) -> bool:
+        """``wind="truth"``: it plans in the true wind of the test span."""
+        return self.wind == "truth"
 
     # ------------------------------------------------------------------ setup
     def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
-        if self.wind_source == "truth":
-            basis, self.truth_times_, self.truth_coeffs_ = truth_modes(context.truth)
-            context = dataclasses.replace(context, basis=basis)
-            wind = None
-        self.context = context
-        self.N = N = int(context.n_steps)
-        self.dt = dt = float(context.dt)
-        self.z_min, self.z_max = float(context.z_min), float(context.z_max)
-        if N < 1 or not self.z_max > self.z_min or not float(context.u_max) > 0:
-            raise ValueError("need n_steps >= 1, z_max > z_min and u_max > 0")
-        self.actuator = context.actuator if context.actuator is not None else Symmetric(float(context.u_max))
-        self.target = np.asarray(context.target, float)[:2]
-        self.radius = float(context.radius)
-        self.cost_ = StationCost(
-            kind=self.cost,
-            n_steps=N,
-            target=self.target,
-            radius=self.radius,
-            u_max=float(context.u_max),
-            w_p=self.w_p,
-            w_u=self.w_u,
-            w_terminal=self.w_terminal,
-            length_scale=self.length_scale_km * 1e3,
-            w_shape=self.w_shape,
+        half = None if self.refine_radius_km is None else self.refine_radius_km * 1e3
+        s = self.setup_ = dp_setup(
+            context, self.wind, self.cost, wind, self.spline_degree, self.n_alt, self.refine, half
         )
-        self.q_ = self.cost_.weights
-        self.wind = wind if wind is not None else WindInterpolant.build(context.basis, degree=self.spline_degree)
-        self.r = self.wind.n_modes
-        g = context.basis.grid
-        half = (self.refine_radius_km * 1e3) if self.refine_radius_km is not None else 2.0 * self.radius
-        self.xs_ = refined_axis(g.x, self.target[0], half, self.refine)
-        self.ys_ = refined_axis(g.y, self.target[1], half, self.refine)
-        self.zs_ = np.linspace(self.z_min, self.z_max, self.n_alt)
-        nz, ny, nx = self.zs_.size, self.ys_.size, self.xs_.size
-        Z, Y, X = np.meshgrid(self.zs_, self.ys_, self.xs_, indexing="ij")
-        P = np.stack([X.ravel(), Y.ravel(), Z.ravel()])
-        tab = np.asarray(self.wind.table.map(P.shape[1])(P), float)  # (2, G (r + 1)), node-major blocks
-        # (r + 1, G * 2): W_i = ext_i @ tab_ is the wind at every node, (u, v) fastest
-        self.tab_ = np.ascontiguousarray(tab.reshape(2, -1, self.r + 1).transpose(2, 1, 0).reshape(self.r + 1, -1))
+        self.context, self.N, self.dt, self.z_min, self.z_max = s.context, s.N, s.dt, s.z_min, s.z_max
+        self.actuator, self.target, self.radius, self.cost_ = s.actuator, s.target, s.radius, s.cost
+        self.interpolant, self.r, self.q_ = s.interpolant, s.interpolant.n_modes, s.cost.weights
+        self.xs_, self.ys_, self.zs_, self.axes_, self.tab_ = s.xs, s.ys, s.zs, s.axes, s.tab
+        N, dt = self.N, self.dt
+        nz, ny, nx = s.grid_shape
         # commands per level, ordered by |u| (ties -> smaller |u|), arrival levels and effort
         cmds = self.actuator.commands(self.zs_, self.n_levels)
         order = np.argsort(np.abs(cmds), axis=1, kind="stable")
         self.cmds_ = np.take_along_axis(cmds, order, axis=1)
         zn = np.clip(self.zs_[:, None] + dt * self.cmds_, self.z_min, self.z_max)
-        self.axes_ = tuple((a,) + axis_lut(a) for a in (self.xs_, self.ys_, self.zs_))
         za, zl, zi = self.axes_[2]
         loc = [[_locate(za, zl, zi, float(z)) for z in row] for row in zn]
         self.kz_ = np.array([[k for k, _ in row] for row in loc], dtype=np.int64)
@@ -285,10 +352,7 @@ class DPPlanner:
         self.eff_ = np.ascontiguousarray(self.cost_.effort(applied))
         XY = np.stack(np.meshgrid(self.xs_, self.ys_, indexing="xy"), axis=-1)  # (ny, nx, 2)
         self.lpos_ = np.ascontiguousarray(self.cost_.position(XY))
-        if self._value_function:
-            self.V_ = np.empty((N + 1, nz, ny, nx))
-
-    _value_function = True  # subclasses that never form V (planners.dp_forward) skip its memory
+        self.V_ = np.empty((N + 1, nz, ny, nx))
 
     @property
     def grid_shape(self) -> tuple[int, int, int]:
@@ -301,9 +365,7 @@ class DPPlanner:
 
     def values(self, coeffs: np.ndarray) -> np.ndarray:
         """V_0..V_N (N + 1, n_alt, ny, nx) on the nodes for forecast ``coeffs`` (the backward pass)."""
-        C = self._coeffs(coeffs)
-        ext = np.column_stack([np.ones(self.N), C])
-        W = wind_at_nodes(ext, self.tab_).reshape((self.N,) + self.V_.shape[1:] + (2,))
+        W = self.setup_.winds(self._coeffs(coeffs))
         V = self.V_
         V[self.N] = self.q_[self.N] * self.lpos_[None]
         _backward(
@@ -338,34 +400,20 @@ class DPPlanner:
 
     def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
         t_start = time.perf_counter()
-        if self.wind_source == "truth":
-            coeffs = interpolate_coeffs(self.truth_times_, self.truth_coeffs_, t, self.dt, self.N)
-        x0 = np.asarray(x0, float).reshape(3)
-        try:
-            C = self._coeffs(coeffs)
-            if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(C))):
-                raise FloatingPointError("non-finite x0 or coeffs")
-        except (ValueError, FloatingPointError) as exc:
-            return PlanResult(
-                u=np.zeros(self.N),
-                x=np.repeat(np.nan_to_num(x0)[None], self.N + 1, axis=0),
-                success=False,
-                solve_time_s=time.perf_counter() - t_start,
-                message=f"{type(exc).__name__}: {exc}",
-                info={"fallback": True},
-            )
-        return self._solve(x0, C, t_start)
+        checked = plan_inputs(self.setup_, x0, t, coeffs, t_start)
+        if isinstance(checked, PlanResult):
+            return checked
+        return self._solve(*checked, t_start)
 
     def _solve(self, x0: np.ndarray, C: np.ndarray, t_start: float) -> PlanResult:
-        """The plan from checked x0 (3,) and horizon coefficients C (N, r) (``plan`` checks them and
-        falls back to u = 0 on bad input; subclasses replace only this)."""
+        """The plan from checked x0 (3,) and horizon coefficients C (N, r) (``plan_inputs``)."""
         self.values(C)
         ext = np.column_stack([np.ones(self.N), C])
         u = np.empty(self.N)
         x = np.empty((self.N + 1, 3))
         x[0] = x0
         for i in range(self.N):
-            v = self.wind.derivatives(x[i][None], ext[i][None], order=0)[0][0]
+            v = self.interpolant.derivatives(x[i][None], ext[i][None], order=0)[0][0]
             cmds = self.actuator.commands(x[i, 2], self.n_levels)
             cmds = cmds[np.argsort(np.abs(cmds), kind="stable")]
             zn = self._next_z(x[i, 2], cmds)

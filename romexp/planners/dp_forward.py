@@ -47,7 +47,11 @@ import numpy as np
 
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.kernels._jit import njit
-from romexp.planners.dp import DPPlanner, _locate, _tri, wind_at_nodes
+from romexp.planners.baselines import horizon_coeffs
+from romexp.planners.checks import check_float, check_int, check_optional_float
+from romexp.planners.costs import CostSettings, resolve_cost
+from romexp.planners.dp import _locate, _tri, check_dp_parameters, dp_setup, plan_inputs
+from romexp.planners.wind import WindInterpolant
 
 _KINDS = {"quadratic": 0, "twr": 1}
 
@@ -168,30 +172,24 @@ def merge(X: np.ndarray, g: np.ndarray, cell: np.ndarray, origin: np.ndarray, ma
     return keep
 
 
-class ForwardDPPlanner(DPPlanner):
+class ForwardDPPlanner:
     """Forward dynamic programming over the reachable states, merged by cell (module docstring).
 
-    Parameters of ``planner=dp`` (``horizon_h``, ``cost``, ``w_p``, ``w_u``, ``w_terminal``,
-    ``length_scale_km``, ``w_shape``, ``n_alt``, ``n_levels``, ``spline_degree``, ``wind``), where
-    ``n_alt`` sets the wind's node levels and ``refine`` splits every cell of the basis grid for the
-    wind's nodes; and ``stage_min`` (min; a command is held this long, rounded to whole sampling
-    steps), ``cell_km`` (horizontal merge cell), ``cell_alt_m`` (vertical merge cell; null = half
-    the least altitude gap one stage opens between neighbouring commands anywhere in the band, so
-    that two commands of one stage never merge by altitude alone), ``max_states`` (cap after each
-    merge).
+    Parameters shared with ``planner=dp`` (``romexp.planners.dp.DPPlanner``, set up by the same
+    ``dp_setup``): ``horizon_h``, ``cost`` (``CostSettings`` or its kind), ``n_alt`` (the wind's node
+    levels), ``n_levels`` (fractions of the actuator's limits per stage, odd >= 3), ``refine`` (every
+    cell of the basis grid split into ``refine`` for the wind's nodes), ``spline_degree``, ``wind``
+    ("forecast" | "truth"); and its own ``stage_min`` (min; a command is held this long, rounded to
+    whole sampling steps), ``cell_km`` (horizontal merge cell), ``cell_alt_m`` (vertical merge cell;
+    null = half the least altitude gap one stage opens between neighbouring commands anywhere in the
+    band, so that two commands of one stage never merge by altitude alone), ``max_states`` (cap
+    after each merge). It keeps no value function.
     """
-
-    _value_function = False
 
     def __init__(
         self,
         horizon_h: float = 12.0,
-        cost: str = "quadratic",
-        w_p: float = 1.0,
-        w_u: float = 0.05,
-        w_terminal: float = 2.0,
-        length_scale_km: float = 100.0,
-        w_shape: float = 0.1,
+        cost: CostSettings | str = "quadratic",
         n_alt: int = 25,
         n_levels: int = 5,
         refine: int = 1,
@@ -202,36 +200,34 @@ class ForwardDPPlanner(DPPlanner):
         cell_alt_m: float | None = None,
         max_states: int = 50_000,
     ) -> None:
-        super().__init__(
-            horizon_h=horizon_h,
-            cost=cost,
-            w_p=w_p,
-            w_u=w_u,
-            w_terminal=w_terminal,
-            length_scale_km=length_scale_km,
-            w_shape=w_shape,
-            n_alt=n_alt,
-            n_levels=n_levels,
-            refine=refine,
-            refine_radius_km=1e9,  # the wind's nodes: every cell refined
-            spline_degree=spline_degree,
-            wind=wind,
+        self.horizon_h, self.n_alt, self.n_levels, self.refine, self.spline_degree, self.wind = check_dp_parameters(
+            horizon_h, n_alt, n_levels, refine, spline_degree, wind
         )
-        if not (np.isfinite(stage_min) and stage_min > 0):
-            raise ValueError(f"planner.stage_min={stage_min!r}: must be > 0 (minutes a command is held)")
-        if not (np.isfinite(cell_km) and cell_km > 0):
-            raise ValueError(f"planner.cell_km={cell_km!r}: must be > 0 (horizontal merge cell)")
-        if cell_alt_m is not None and not (np.isfinite(cell_alt_m) and cell_alt_m > 0):
-            raise ValueError(f"planner.cell_alt_m={cell_alt_m!r}: must be > 0 or null (from the actuator)")
-        if isinstance(max_states, bool) or not (isinstance(max_states, int) and max_states >= 1):
-            raise ValueError(f"planner.max_states={max_states!r}: must be an integer >= 1")
-        self.stage_min = float(stage_min)
-        self.cell_km = float(cell_km)
-        self.cell_alt_m = None if cell_alt_m is None else float(cell_alt_m)
-        self.max_states = max_states
+        self.cost = resolve_cost(cost)
+        self.stage_min = check_float("stage_min", stage_min, 0.0, strict=True)
+        self.cell_km = check_float("cell_km", cell_km, 0.0, strict=True)
+        self.cell_alt_m = check_optional_float("cell_alt_m", cell_alt_m, 0.0, strict=True)
+        self.max_states = check_int("max_states", max_states, 1)
 
-    def setup(self, context: PlanningContext, wind=None) -> None:
-        super().setup(context, wind)
+    @property
+    def uses_truth(self) -> bool:
+        """``wind="truth"``: it plans in the true wind of the test span."""
+        return self.wind == "truth"
+
+    @property
+    def grid_shape(self) -> tuple[int, int, int]:
+        """(n_alt, ny, nx) of the wind's nodes."""
+        return self.setup_.grid_shape
+
+    def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
+        # the wind's nodes: every cell refined (an infinite half-width)
+        s = self.setup_ = dp_setup(
+            context, self.wind, self.cost, wind, self.spline_degree, self.n_alt, self.refine, float("inf")
+        )
+        self.context, self.N, self.dt, self.z_min, self.z_max = s.context, s.N, s.dt, s.z_min, s.z_max
+        self.actuator, self.target, self.radius, self.cost_ = s.actuator, s.target, s.radius, s.cost
+        self.interpolant, self.r, self.q_ = s.interpolant, s.interpolant.n_modes, s.cost.weights
+        self.xs_, self.ys_, self.zs_, self.axes_, self.tab_ = s.xs, s.ys, s.zs, s.axes, s.tab
         k = max(1, int(round(self.stage_min * 60.0 / self.dt)))
         self.stages_ = [(i, min(k, self.N - i)) for i in range(0, self.N, k)]
         m = 1 if self.actuator.discrete else (self.n_levels - 1) // 2
@@ -257,12 +253,6 @@ class ForwardDPPlanner(DPPlanner):
             1.0 / c.length_scale,
             c.w_shape,
         )
-
-    def values(self, coeffs: np.ndarray) -> np.ndarray:
-        raise TypeError("ForwardDPPlanner keeps no value function; planner=dp (DPPlanner.values) does")
-
-    def value_at(self, i: int, points: np.ndarray) -> np.ndarray:
-        raise TypeError("ForwardDPPlanner keeps no value function; planner=dp (DPPlanner.value_at) does")
 
     def _run_stage(self, X, g, i0, k, W, fractions):
         nc = fractions.size
@@ -296,8 +286,14 @@ class ForwardDPPlanner(DPPlanner):
 
     def winds(self, coeffs: np.ndarray) -> np.ndarray:
         """The predicted wind at the nodes per step, (N, n_alt, ny, nx, 2) m/s."""
-        ext = np.column_stack([np.ones(self.N), self._coeffs(coeffs)])
-        return wind_at_nodes(ext, self.tab_).reshape((self.N,) + self.grid_shape + (2,))
+        return self.setup_.winds(horizon_coeffs(coeffs, self.r, self.N))
+
+    def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
+        t_start = time.perf_counter()
+        checked = plan_inputs(self.setup_, x0, t, coeffs, t_start)
+        if isinstance(checked, PlanResult):
+            return checked
+        return self._solve(*checked, t_start)
 
     def rollout(self, x0: np.ndarray, commands: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """Path x (N + 1, 3), applied speeds u (N,) and cost J of one command (an index into
@@ -341,7 +337,7 @@ class ForwardDPPlanner(DPPlanner):
         return seq, best, n_states
 
     def _solve(self, x0: np.ndarray, C: np.ndarray, t_start: float) -> PlanResult:
-        """The plan from checked inputs (``DPPlanner.plan`` checks them and handles the fallback)."""
+        """The plan from checked inputs (``plan_inputs`` checks them and gives the fallback)."""
         W = self.winds(C)
         seq, best, n_states = self.search(x0, W)
         x, u, J = self.rollout(x0, seq, W)

@@ -15,7 +15,8 @@ import math
 from dataclasses import dataclass
 
 from romexp.interfaces import PlanningContext
-from romexp.planners.base import MPCBase, check_int
+from romexp.planners.base import MPCBase
+from romexp.planners.checks import check_int
 from romexp.planners.wind import WindInterpolant
 
 

@@ -12,7 +12,8 @@ continue from it, so iterations are spread over the sampling instants as in RTI.
 
 from dataclasses import dataclass
 
-from romexp.planners.base import MPCBase, check_int
+from romexp.planners.base import MPCBase
+from romexp.planners.checks import check_int
 
 
 @dataclass(eq=False, kw_only=True)

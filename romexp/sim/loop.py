@@ -258,8 +258,9 @@ def run_closed_loop(
     N = scenario.horizon_steps(planner.horizon_h)
     z_lo, z_hi = scenario.altitude_bounds(grid)
     sensors = scenario.sensor_positions(grid)
+    truth_span = data.test if getattr(planner, "uses_truth", False) else None  # planner.wind=truth
     planner.setup(
-        planning_context(model, scenario, N, data.test, basis=None if pbasis is None else pbasis.basis, t0=t0)
+        planning_context(model, scenario, N, truth_span, basis=None if pbasis is None else pbasis.basis, t0=t0)
     )
 
     r = basis.n_modes
@@ -332,10 +333,11 @@ def run_closed_loop(
     )
     result.out_of_domain = log_domain_exit(result.x, grid)  # logged once per run
     result.vertical_advection = bool(scenario.advect_vertical)
+    costs = getattr(planner, "cost", None)  # a CostSettings (romexp.planners.costs) for the optimising planners
     result.cost_weights = {
-        k: float(getattr(planner, k))
+        k: float(getattr(costs, k))
         for k in ("w_p", "w_u", "length_scale_km")
-        if isinstance(getattr(planner, k, None), (int, float))
+        if isinstance(getattr(costs, k, None), (int, float))
     }
     return result
 

@@ -104,7 +104,7 @@ def test_one_analysis_as_a_steady_test_wind(tmp_path):
 
 
 def test_oracle_planner_on_a_steady_test_field(tmp_path):
-    from romexp.planners.oracle import OraclePlanner
+    from romexp.planners import SQPPlanner
     from romexp.rom.persistence import Persistence
     from romexp.sim import Scenario
     from romexp.sim.loop import planning_context
@@ -113,20 +113,21 @@ def test_oracle_planner_on_a_steady_test_field(tmp_path):
     data = ERA5Source(str(f), steady=True, check_duration_h=2.0).load()
     model = Persistence(n_modes=2).fit(data.train)
     sc = Scenario(duration_h=2.0, dt_min=30.0, radius_km=30.0, start_alt_km=22.0)
-    planner = OraclePlanner(horizon_h=1.0, n_starts=1, max_iter=10)
+    planner = SQPPlanner(horizon_h=1.0, n_starts=1, max_iter=10, wind="truth")
     planner.setup(planning_context(model, sc, sc.horizon_steps(1.0), data.test))  # raised before
     truth = np.stack([data.test["u"].values[0], data.test["v"].values[0]])
-    np.testing.assert_array_equal(planner.truth_basis_.reconstruct(planner.true_coeffs(900.0)[0]), truth)
-    assert np.all(planner.true_coeffs(0.0) == 0.0)
+    tw = planner.truth_
+    np.testing.assert_array_equal(tw.basis.reconstruct(tw.at(900.0, planner.dt, planner.N)[0]), truth)
+    assert np.all(tw.at(0.0, planner.dt, planner.N) == 0.0)
     x0 = np.array([-20e3, 10e3, 22e3])
     res = planner.plan(x0, 0.0, np.zeros((planner.N + 1, model.basis_.n_modes)))
     assert res.success and np.all(np.isfinite(res.x))
     # the same plan as the general (POD) path on a truth that differs from it by 1e-6 m/s
     te2 = data.test.copy(deep=True)
     te2["u"].values[-1] += 1e-6 * np.random.default_rng(0).standard_normal(te2["u"].shape[1:])
-    other = OraclePlanner(horizon_h=1.0, n_starts=1, max_iter=10)
+    other = SQPPlanner(horizon_h=1.0, n_starts=1, max_iter=10, wind="truth")
     other.setup(planning_context(model, sc, sc.horizon_steps(1.0), te2))
-    assert other.truth_basis_.n_modes >= 1 and np.abs(other.truth_basis_.modes).max() > 0
+    assert other.truth_.basis.n_modes >= 1 and np.abs(other.truth_.basis.modes).max() > 0
     res2 = other.plan(x0, 0.0, np.zeros((other.N + 1, model.basis_.n_modes)))
     np.testing.assert_allclose(res.x, res2.x, atol=1.0)
     np.testing.assert_allclose(res.u, res2.u, atol=1e-4)

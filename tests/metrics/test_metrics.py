@@ -89,7 +89,7 @@ def test_closed_loop_records_the_planner_weights(basis):
     from conftest import rotating_rom
     from romexp.data.contract import FlowData
     from romexp.estimators import EKFEstimator
-    from romexp.planners import HoldPlanner
+    from romexp.planners import CostSettings, HoldPlanner
     from romexp.sim import Scenario, run_closed_loop
     from romexp.sim.truth import TrueWind  # noqa: F401  (the loop's truth)
 
@@ -102,7 +102,7 @@ def test_closed_loop_records_the_planner_weights(basis):
         coords={"time": t, "z": g.z, "y": g.y, "x": g.x},
     )
     planner = HoldPlanner(horizon_h=0.5)
-    planner.w_p, planner.w_u, planner.length_scale_km = 3.0, 0.0, 10.0
+    planner.cost = CostSettings(w_p=3.0, w_u=0.0, length_scale_km=10.0)  # as an optimising planner's
     sc = Scenario(duration_h=1.0, dt_min=10.0, start_km=[20.0, 0.0], start_alt_km=20.0, n_sensors=1)
     res = run_closed_loop(FlowData(ds, ds), model, EKFEstimator(), planner, sc)
     assert res.cost_weights == {"w_p": 3.0, "w_u": 0.0, "length_scale_km": 10.0}

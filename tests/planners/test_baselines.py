@@ -48,7 +48,7 @@ def C(a=0.0):
 def euler(p, x0, u, coeffs):
     x = [np.asarray(x0, float)]
     for i in range(u.size):
-        v = p.wind(x[-1][None], coeffs[i])[0]
+        v = p.interpolant(x[-1][None], coeffs[i])[0]
         x.append(x[-1] + DT * np.array([v[0], v[1], u[i]]))
     return np.array(x)
 
@@ -114,21 +114,23 @@ def test_non_finite_inputs_do_not_raise(cls):
     assert not res.success
 
 
-def test_planner_configs_instantiate_with_all_parameters():
+def test_planner_menu_is_one_option_per_algorithm_with_every_parameter():
     import inspect
-    from pathlib import Path
 
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    conf = Path(__file__).resolve().parents[2] / "romexp" / "conf" / "planner"
-    names = {f.stem for f in conf.glob("*.yaml")}
-    assert {"sqp", "rti", "hold", "greedy"} <= names
-    for name in ("sqp", "rti", "hold", "greedy"):
-        cfg = OmegaConf.load(conf / f"{name}.yaml")
-        assert "horizon_h" in cfg
-        planner = instantiate(cfg)
-        assert isinstance(planner, Planner) and planner.horizon_h == cfg.horizon_h
+    from helpers.configs import PLANNER_CONF, planner_yaml
+
+    names = {f.stem for f in PLANNER_CONF.glob("*.yaml")}
+    assert names == {"hold", "greedy", "sqp", "rti", "dp", "dp_forward"}
+    assert {f.stem for f in (PLANNER_CONF / "cost").glob("*.yaml")} == {"quadratic", "twr"}
+    for name in sorted(names):
+        cfg = planner_yaml(name)
+        assert cfg["wind"] == "forecast", name  # every planner: forecast | truth
+        planner = instantiate(OmegaConf.create(cfg))
+        assert isinstance(planner, Planner) and planner.horizon_h == cfg["horizon_h"]
+        assert planner.wind == "forecast" and not planner.uses_truth
         params = set(inspect.signature(type(planner).__init__).parameters) - {"self"}
         assert params == set(cfg) - {"_target_"}, name  # every parameter is in the yaml
 

@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 import inspect
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.interpolate import RegularGridInterpolator
 
+from helpers.configs import planner_yaml
 from romexp.data.grid import Grid
 from romexp.interfaces import Planner, PlanningContext
-from romexp.planners.costs import StationCost, outside
+from romexp.planners.costs import CostSettings, StationCost, outside
 from romexp.planners.dp import DPPlanner, axis_lut, refined_axis
 from romexp.rom.basis import ModalBasis
 from romexp.sim.actuator import RateTable, Symmetric
@@ -53,12 +53,19 @@ def test_protocol_and_config():
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.load(Path(__file__).resolve().parents[2] / "romexp" / "conf" / "planner" / "dp.yaml")
-    p = instantiate(cfg)
-    assert isinstance(p, Planner) and p.horizon_h == 6.0 and p.cost == "quadratic"
+    cfg = planner_yaml("dp")
+    p = instantiate(OmegaConf.create(cfg))
+    assert isinstance(p, Planner) and p.horizon_h == 6.0 and p.cost == CostSettings(kind="quadratic")
     assert set(inspect.signature(DPPlanner.__init__).parameters) - {"self"} == set(cfg) - {"_target_"}
-    for bad in (dict(cost="l1"), dict(n_levels=4), dict(n_alt=1), dict(w_u=-1.0), dict(refine=0)):
-        with pytest.raises(ValueError, match=next(iter(bad))):
+    for bad, match in (
+        (dict(cost="l1"), r"cost must be one of quadratic, twr, got 'l1'"),
+        (dict(n_levels=4), r"n_levels must be an odd integer >= 3, got 4"),
+        (dict(n_alt=1), r"n_alt must be an integer >= 2, got 1"),
+        (dict(cost={"w_u": -1.0}), r"w_u must be a finite number >= 0, got -1.0"),
+        (dict(refine=0), r"refine must be an integer >= 1, got 0"),
+        (dict(refine_radius_km=0.0), r"refine_radius_km must be a finite number > 0, got 0.0"),
+    ):
+        with pytest.raises(ValueError, match=match):
             DPPlanner(**bad)
 
 
@@ -71,7 +78,7 @@ def test_dp_picks_the_layer_toward_the_target(cost, target_x, sign):
     assert res.success and res.u.shape == (N,) and res.x.shape == (N + 1, 3)
     assert sign * res.u[0] > 0 and sign * (res.x[-1, 2] - 22.5e3) > 1e3 and sign * res.x[-1, 0] > 1e4
     # the path is the Euler model under the returned inputs (the planners' spline wind)
-    np.testing.assert_allclose(res.x, p.wind.rollout(x0, res.u, C(), DT), atol=1e-6)
+    np.testing.assert_allclose(res.x, p.interpolant.rollout(x0, res.u, C(), DT), atol=1e-6)
     # the forecast coefficient flips the layers: the other way
     assert -sign * p.plan(x0, 0.0, C(-2.0)).u[0] > 0
 
@@ -87,8 +94,8 @@ def test_dp_plan_costs_less_than_hold_and_greedy():
     g.setup(ctx(basis_two_layer(), 2e5))
     ug = g.plan(x0, 0.0, C()).u
     J = p.cost_.total
-    assert res.cost < J(p.wind.rollout(x0, ug, C(), DT), ug) and res.cost < J(
-        p.wind.rollout(x0, 0 * ug, C(), DT), 0 * ug
+    assert res.cost < J(p.interpolant.rollout(x0, ug, C(), DT), ug) and res.cost < J(
+        p.interpolant.rollout(x0, 0 * ug, C(), DT), 0 * ug
     )
 
 
@@ -149,7 +156,7 @@ def test_backward_pass_matches_a_scipy_reference():
     cmds = p.actuator.commands(Z.reshape(-1), p.n_levels)
     for i in range(n - 1, -1, -1):
         f = RegularGridInterpolator((p.zs_, p.ys_, p.xs_), ref[i + 1])
-        w = p.wind(nodes, coeffs[i])
+        w = p.interpolant(nodes, coeffs[i])
         best = np.full(nodes.shape[0], np.inf)
         for c in range(cmds.shape[1]):
             zn = np.clip(nodes[:, 2] + DT * cmds[:, c], Z_MIN, Z_MAX)

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import inspect
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.interpolate import RegularGridInterpolator
 
+from helpers.configs import planner_yaml
 from romexp.interfaces import Planner
+from romexp.planners.dp import DPPlanner
 from romexp.planners.dp_forward import ForwardDPPlanner, merge
 from romexp.sim.actuator import Symmetric
 from test_baselines import DT, U_MAX, Z_MAX, Z_MIN, N, basis_two_layer
@@ -28,13 +29,15 @@ def test_protocol_and_config():
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.load(Path(__file__).resolve().parents[2] / "romexp" / "conf" / "planner" / "dp_forward.yaml")
-    p = instantiate(cfg)
-    assert isinstance(p, Planner) and (p.horizon_h, p.cost, p.stage_min, p.cell_km) == (12.0, "quadratic", 60.0, 10.0)
+    cfg = planner_yaml("dp_forward")
+    p = instantiate(OmegaConf.create(cfg))
+    assert isinstance(p, Planner)
+    assert (p.horizon_h, p.cost.kind, p.stage_min, p.cell_km) == (12.0, "quadratic", 60.0, 10.0)
     assert set(inspect.signature(ForwardDPPlanner.__init__).parameters) - {"self"} == set(cfg) - {"_target_"}
     for bad in (dict(stage_min=0.0), dict(cell_km=-1.0), dict(max_states=0), dict(n_levels=4), dict(cost="l1")):
         with pytest.raises(ValueError, match=next(iter(bad))):
             ForwardDPPlanner(**bad)
+    assert not isinstance(p, DPPlanner)  # a sibling sharing dp_setup, not a subclass breaking its base
 
 
 def _wind_reference(p, coeffs):
@@ -154,8 +157,13 @@ def test_merge_keeps_the_cheapest_per_cell_then_caps():
     assert merge(X, g, np.array([10.0, 10.0, 10.0]), np.zeros(3), max_states=2).tolist() == [3, 1]
 
 
-def test_no_value_function():
+def test_no_value_function_and_the_same_setup_as_the_backward_dp():
     p = planner()
-    with pytest.raises(TypeError, match="no value function"):
-        p.values(C())
-    assert not hasattr(p, "V_")
+    assert not hasattr(p, "values") and not hasattr(p, "value_at") and not hasattr(p, "V_")
+    # the nodes and the wind there come from the shared dp_setup: the backward DP refined
+    # everywhere has the same ones
+    ref = DPPlanner(horizon_h=p.horizon_h, refine_radius_km=1e9)
+    ref.setup(p.context)
+    for a in ("xs_", "ys_", "zs_", "tab_"):
+        np.testing.assert_array_equal(getattr(p, a), getattr(ref, a))
+    np.testing.assert_array_equal(p.winds(C(1.0)), ref.setup_.winds(np.ones((N, 1))))

@@ -8,12 +8,12 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 
 import romexp
+from helpers.configs import planner_yaml
 from romexp.data.grid import Grid
 from romexp.interfaces import Planner, PlanningContext, PlanResult
-from romexp.planners import OraclePlanner, RTIPlanner, SQPPlanner
+from romexp.planners import CostSettings, RTIPlanner, SQPPlanner
 from romexp.planners.base import MPCBase
 from romexp.planners.qp.ipm import CumsumIPM
 from romexp.rom.basis import ModalBasis
@@ -79,7 +79,7 @@ def numpy_euler(planner, x0, u, C):
     """Independent rollout: NumPy loop over the interpolant, in metres."""
     x = [np.asarray(x0, float)]
     for i in range(u.size):
-        v = planner.wind(x[-1][None], C[i])[0]
+        v = planner.interpolant(x[-1][None], C[i])[0]
         x.append(x[-1] + DT * np.array([v[0], v[1], u[i]]))
     return np.array(x)
 
@@ -88,16 +88,18 @@ def _defaults(cls) -> dict:
     return {k: p.default for k, p in inspect.signature(cls.__init__).parameters.items() if k != "self"}
 
 
-@pytest.mark.parametrize("name, cls", [("sqp", SQPPlanner), ("rti", RTIPlanner), ("oracle", OraclePlanner)])
+@pytest.mark.parametrize("name, cls", [("sqp", SQPPlanner), ("rti", RTIPlanner)])
 def test_constructor_defaults_are_the_shipped_yaml(name, cls):
     """Every key of romexp/conf/planner/<name>.yaml equals the class default, and every
     parameter is in the yaml (so the yaml documents the whole signature)."""
-    cfg = OmegaConf.to_container(OmegaConf.load(CONF / f"{name}.yaml"))
+    cfg = planner_yaml(name)
     assert cfg.pop("_target_").rsplit(".", 1)[-1] == cls.__name__
     qp = cfg.pop("qp")
+    cost = cfg.pop("cost")  # planner/cost/quadratic.yaml: the CostSettings defaults
+    assert cost.pop("_target_") == "romexp.planners.costs.CostSettings" and CostSettings(**cost) == CostSettings()
     defaults = _defaults(cls)
-    assert set(cfg) | {"qp"} == set(defaults)
-    assert cfg == {k: v for k, v in defaults.items() if k != "qp"}
+    assert set(cfg) | {"qp", "cost"} == set(defaults) and defaults["cost"] == "quadratic"
+    assert cfg == {k: v for k, v in defaults.items() if k not in ("qp", "cost")}
     # the nested QP component: the default shorthand "ipm" is CumsumIPM with its defaults
     assert defaults["qp"] == "ipm" and qp.pop("_target_") == "romexp.planners.qp.ipm.CumsumIPM"
     assert qp == _defaults(CumsumIPM)
@@ -127,12 +129,14 @@ def test_subclasses_declare_only_their_own_defaults():
         (SQPPlanner, {"n_starts": 4}, r"n_starts must be an integer in 0\.\.3, got 4"),
         (SQPPlanner, {"n_starts": 1.5}, r"n_starts must be an integer"),
         (SQPPlanner, {"horizon_h": 0.0}, r"horizon_h must be a finite number > 0"),
-        (SQPPlanner, {"w_u": -0.1}, r"w_u must be a finite number >= 0"),
+        (SQPPlanner, {"cost": {"w_u": -0.1}}, r"w_u must be a finite number >= 0"),
         (SQPPlanner, {"tol": 0}, r"tol must be a finite number > 0"),
         (SQPPlanner, {"tol_cost": float("nan")}, r"tol_cost must be a finite number"),
         (SQPPlanner, {"max_iter": 0}, r"max_iter must be an integer >= 1"),
         (SQPPlanner, {"spline_degree": 4}, r"spline_degree must be an integer in 1\.\.3"),
-        (SQPPlanner, {"length_scale_km": -1.0}, r"length_scale_km must be"),
+        (SQPPlanner, {"cost": {"length_scale_km": -1.0}}, r"length_scale_km must be"),
+        (SQPPlanner, {"cost": {"w_q": 1.0}}, r"cost must be a mapping of .*, got w_q"),
+        (SQPPlanner, {"wind": "truths"}, r"wind must be one of forecast, truth"),
         (SQPPlanner, {"hessian": "newton"}, r"hessian must be one of exact, vertical, gauss-newton"),
         (SQPPlanner, {"multistart_every": 0}, r"multistart_every must be an integer >= 1"),
         (SQPPlanner, {"n_screen": -1}, r"n_screen must be an integer >= 0"),
@@ -324,7 +328,7 @@ def _casadi_stage_functions(p):
     """CasADi references of the stage Jacobian d(dv)/dx~ (2x3) and of lambda . d2(dv)/dx~2, mapped over N."""
     L, Hz, N = p.L, p.Hz, p.N
     xs, a, lam = ca.SX.sym("x", 3), ca.SX.sym("a", p.r), ca.SX.sym("lam", 2)
-    dv = (p.dt / L) * p.wind.function(ca.vertcat(L * xs[0], L * xs[1], p.z_min + Hz * xs[2]), a)
+    dv = (p.dt / L) * p.interpolant.function(ca.vertcat(L * xs[0], L * xs[1], p.z_min + Hz * xs[2]), a)
     jac = ca.Function("wind_jac", [xs, a], [ca.jacobian(dv, xs)]).map(N)
     exact = ca.Function("curv_exact", [xs, a, lam], [ca.hessian(ca.dot(lam, dv), xs)[0]]).map(N)
     vert = ca.Function("curv_vertical", [xs, a, lam], [ca.jacobian(ca.jacobian(ca.dot(lam, dv), xs[2]), xs[2])]).map(N)

@@ -1,5 +1,5 @@
 """SQP / RTI with a real balloon's actuation (altitude-dependent rate table, discrete commands),
-the DP start (planner=sqp_dp) and the smoothed TWR cost (romexp.planners.base / condensed / costs)."""
+the DP start (+experiment=sqp_dp) and the smoothed TWR cost (romexp.planners.base / condensed / costs)."""
 
 from __future__ import annotations
 
@@ -11,10 +11,11 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 import romexp
+from helpers.configs import planner_yaml
 from romexp.configcheck import ConfigTypeError, check_node
 from romexp.data.grid import Grid
 from romexp.interfaces import PlanningContext
-from romexp.planners import DPPlanner, RTIPlanner, SQPPlanner
+from romexp.planners import CostSettings, DPPlanner, ForwardDPPlanner, RTIPlanner, SQPPlanner
 from romexp.planners.costs import StationCost
 from romexp.rom.basis import ModalBasis
 from romexp.sim.actuator import RateTable, Symmetric
@@ -256,9 +257,7 @@ def twr_problem(hess_kind="exact", **kw):
     p = planner(
         "sqp",
         ctx(None, basis=two_layer_basis(in_mode=True), n=8, u_max=1.0),
-        cost="twr",
-        smooth_km=15.0,
-        w_shape=0.3,
+        cost=CostSettings(kind="twr", smooth_km=15.0, w_shape=0.3),
         **kw,
     )
     rng = np.random.default_rng(4)
@@ -278,8 +277,8 @@ def test_twr_cost_is_the_station_cost_in_metres():
         target=np.array([3e5, 0.0]),
         radius=5e4,
         u_max=1.0,
-        w_u=p.w_u,
-        w_terminal=p.w_terminal,
+        w_u=p.cost.w_u,
+        w_terminal=p.cost.w_terminal,
         length_scale=p.L,
         w_shape=0.3,
         smooth=15e3,
@@ -335,32 +334,54 @@ def test_twr_sqp_heads_into_the_station():
 
 
 # ---------------------------------------------------------------------- config
-def test_sqp_dp_yaml_builds_an_sqp_with_a_dp_start_on_the_same_settings():
-    cfg = OmegaConf.merge(OmegaConf.load(CONF / "sqp.yaml"), OmegaConf.load(CONF / "sqp_dp.yaml"))
-    cfg.pop("defaults", None)
-    check_node("planner", cfg)
-    p = instantiate(cfg, _convert_="all")
-    assert isinstance(p, SQPPlanner) and isinstance(p.initial, DPPlanner)
-    assert (p.initial.horizon_h, p.initial.cost, p.initial.w_u) == (p.horizon_h, p.cost, p.w_u)
-    bad = cfg.copy()
+def _composed(overrides):
+    from hydra import compose, initialize_config_dir
+
+    from romexp.app import CONF_DIR
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+@pytest.mark.parametrize("preset, cls", [("sqp_dp", DPPlanner), ("sqp_dp_forward", ForwardDPPlanner)])
+def test_sqp_dp_presets_compose_the_dp_option_as_the_start_on_the_same_settings(preset, cls):
+    cfg = _composed([f"+experiment={preset}", "planner.horizon_h=3", "planner/cost=twr", "planner.cost.w_u=0.2"])
+    assert cfg.planner.initial._target_ == f"{cls.__module__}.{cls.__name__}"  # the planner group's own option
+    check_node("planner", cfg.planner)
+    p = instantiate(cfg.planner, _convert_="all")
+    assert isinstance(p, SQPPlanner) and type(p.initial) is cls
+    assert p.initial.horizon_h == p.horizon_h == 3.0
+    assert p.initial.cost == p.cost == CostSettings(kind="twr", w_u=0.2)
+    # the start's own keys are the DP option's (planner/<dp>.yaml), not copies
+    opt = OmegaConf.load(CONF / f"{'dp' if cls is DPPlanner else 'dp_forward'}.yaml")
+    assert p.initial.n_alt == opt.n_alt and p.initial.n_levels == opt.n_levels
+    bad = cfg.planner.copy()
+    OmegaConf.set_struct(bad, False)
     bad.initial.n_altz = 3
-    with pytest.raises(ConfigTypeError, match=r"planner\.initial\.n_altz: not a parameter of DPPlanner"):
+    with pytest.raises(ConfigTypeError, match=rf"planner\.initial\.n_altz: not a parameter of {cls.__name__}"):
         check_node("planner", bad)
+
+
+def test_a_start_planner_from_the_command_line():
+    cfg = _composed(["+planner@planner.initial=dp"])
+    p = instantiate(cfg.planner, _convert_="all")
+    assert isinstance(p, SQPPlanner) and type(p.initial) is DPPlanner
 
 
 @pytest.mark.parametrize(
     "key, value, match",
     [
-        ("cost", 3, r"^planner\.cost=3: expected a string"),
-        ("smooth_km", "abc", r"^planner\.smooth_km='abc': expected a number"),
-        ("w_shape", [1], r"^planner\.w_shape=\[1\]: expected a number"),
+        ("cost", 3, r"^planner\.cost=3: expected CostSettings or a string"),
+        ("cost.smooth_km", "abc", r"^planner\.cost\.smooth_km='abc': expected a number"),
+        ("cost.w_shape", [1], r"^planner\.cost\.w_shape=\[1\]: expected a number"),
+        ("wind", 1, r"^planner\.wind=1: expected a string"),
         ("initial", 3, r"^planner\.initial=3: expected a string or a mapping or null"),
-        ("costt", "twr", r"^planner\.costt: not a parameter of SQPPlanner; valid keys: .*cost, smooth_km, w_shape"),
+        ("costt", "twr", r"^planner\.costt: not a parameter of SQPPlanner; valid keys: .*cost, wind"),
     ],
 )
 def test_new_keys_are_type_checked_naming_the_key(key, value, match):
     for name in ("sqp", "rti"):
-        cfg = OmegaConf.load(CONF / f"{name}.yaml")
+        cfg = OmegaConf.create(planner_yaml(name))
         OmegaConf.update(cfg, key, value, force_add=True)
         with pytest.raises(
             ConfigTypeError, match=match.replace("SQPPlanner", "SQPPlanner" if name == "sqp" else "RTIPlanner")
@@ -372,8 +393,9 @@ def test_new_keys_are_type_checked_naming_the_key(key, value, match):
     "kw, match",
     [
         ({"cost": "time"}, r"cost must be one of quadratic, twr, got 'time'"),
-        ({"smooth_km": 0.0}, r"smooth_km must be a finite number > 0"),
-        ({"w_shape": -1.0}, r"w_shape must be a finite number >= 0"),
+        ({"cost": {"smooth_km": 0.0}}, r"smooth_km must be a finite number > 0"),
+        ({"cost": {"w_shape": -1.0}}, r"w_shape must be a finite number >= 0"),
+        ({"cost": 3}, r"cost must be one of quadratic, twr or a mapping of the cost settings, got 3"),
         ({"initial": "dpp"}, r"initial='dpp': not a start planner; use null, dp or"),
         ({"initial": {"horizon_h": 6.0}}, r"initial: a start planner mapping needs a _target_"),
         ({"initial": 3}, r"initial=3: not a planner"),

@@ -1,20 +1,17 @@
 """The typed config check (romexp.configcheck) on the shipped planner yaml, nested qp included."""
 
-from pathlib import Path
-
 import pytest
 from omegaconf import OmegaConf
 
-import romexp
+from helpers.configs import CONF, planner_yaml
 from romexp.configcheck import ConfigTypeError, check_node
 from romexp.experiment import ConfigError, build
 
-CONF = Path(romexp.__file__).parent / "conf" / "planner"
-MPC = ("sqp", "rti", "oracle")
+MPC = ("sqp", "rti")
 
 
 def load(name):
-    return OmegaConf.load(CONF / f"{name}.yaml")
+    return OmegaConf.create(planner_yaml(name))
 
 
 @pytest.mark.parametrize("name", MPC)
@@ -26,8 +23,9 @@ def test_shipped_planner_yaml_passes(name):
 def test_every_key_of_the_planner_and_its_qp_is_type_checked(name):
     """A value of the wrong type under ANY key (planner or nested qp) fails naming that key."""
     cfg = load(name)
-    keys = [k for k in cfg if k not in ("_target_", "qp")] + [f"qp.{k}" for k in cfg.qp if k != "_target_"]
-    assert len(keys) >= 14
+    keys = [k for k in cfg if k not in ("_target_", "qp", "cost")]
+    keys += [f"{sub}.{k}" for sub in ("qp", "cost") for k in cfg[sub] if k != "_target_"]
+    assert len(keys) >= 20
     for key in keys:
         bad = load(name)
         value = OmegaConf.select(bad, key)
@@ -68,7 +66,7 @@ def test_a_qp_typo_fails_when_the_components_are_built_before_any_data(tmp_path)
     """build() (run before the data are loaded) refuses a misspelt QP shorthand and plugin."""
     from hydra import compose, initialize_config_dir
 
-    with initialize_config_dir(config_dir=str(CONF.parent), version_base=None):
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose(config_name="config", overrides=["planner=sqp", "planner.qp=qpoasis"])
     with pytest.raises(ConfigError, match=r"planner .*qp='qpoasis': not a QP solver; use one of ipm, qpoases"):
         build(cfg)

@@ -107,7 +107,6 @@ def test_forecast_only_model_needs_no_estimator(case):
 
 def test_perfect_forecast_estimate_stays_zero_and_plans_in_the_truth(grid):
     from romexp.planners import SQPPlanner
-    from romexp.planners.oracle import OraclePlanner
 
     train = forecast_dataset(grid, n=24, seed=1, symmetric=True)  # ebar = 0 exactly
     test = perfect(forecast_dataset(grid, n=8, seed=2))
@@ -116,7 +115,7 @@ def test_perfect_forecast_estimate_stays_zero_and_plans_in_the_truth(grid):
     sc = _scenario(duration_h=2.0, noise_mps=0.0)
     data = FlowData(train, test)
     res = run_closed_loop(data, model, EKFEstimator(covariance="diagonal"), SQPPlanner(horizon_h=1.0), sc)
-    ref = run_closed_loop(data, model, EKFEstimator(covariance="diagonal"), OraclePlanner(horizon_h=1.0), sc)
+    ref = run_closed_loop(data, model, EKFEstimator(covariance="diagonal"), SQPPlanner(horizon_h=1.0, wind="truth"), sc)
     assert np.max(np.abs(res.a_hat)) < 1e-9
     assert np.max(res.field_rmse) < 1e-9
     np.testing.assert_allclose(res.u, ref.u, atol=1e-4)

@@ -8,3 +8,4 @@ search: step         # step: reachable within one step (z +- u_max dt) | column:
 calm_inside: true
 tie_mps: 1.0e-3
 spline_degree: 3
+wind: forecast       # forecast | truth (the greedy rule on the true wind of the test span)
