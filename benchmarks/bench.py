@@ -233,7 +233,7 @@ def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, group: s
     """One DP plan (``planner=<group>``: dp or dp_forward, conf defaults + ``over``) at the horizon:
     wall p50/p95 and CPU median (ms) over ``calls`` plans from varied positions and ROM forecasts (the first, which
     loads the compiled kernels, excluded); the grid size and the setup time."""
-    from romexp.sim.loop import planning_context
+    from romexp.sim.step import planning_context
 
     N = scenario.horizon_steps(horizon_h)
     p = _conf("planner", group, horizon_h=float(horizon_h), **over)
@@ -594,7 +594,7 @@ def breakdown(model, scenario, N: int, reps: int = 50) -> None:
     """CPU time (ms) of the pieces of one SQP iteration at horizon N on the default basis."""
     from romexp.planners import SQPPlanner
     from romexp.planners.qp import resolve_qp
-    from romexp.sim.loop import planning_context
+    from romexp.sim.step import planning_context
     from romexp.threads import single_thread_blas
 
     p = SQPPlanner(horizon_h=N * scenario.dt / 3600.0, n_starts=0)

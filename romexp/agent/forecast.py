@@ -28,7 +28,7 @@ import xarray as xr
 from romexp.conventions import DIMS, KM
 from romexp.data.contract import FORECAST_PREFIX, VELOCITY_UNITS, has_forecast
 from romexp.data.era5_geometry import G0, project, standard_atmosphere_altitude
-from romexp.data.era5_read import _PRESSURE_UNITS, DIM_ALIASES, UNITS, VAR_ALIASES
+from romexp.data.era5_read import DIM_ALIASES, PRESSURE_UNITS, UNITS, VAR_ALIASES
 from romexp.data.grid import Grid
 from romexp.errors import ForecastError
 
@@ -72,9 +72,9 @@ def era5_to_contract(
             _fail(f"variable {name!r} has units {units!r}; expected m/s (one of {sorted(UNITS[c])})")
         out[c] = ds[name].transpose("time", "level", "latitude", "longitude") * UNITS[c][units]
     punits = ds["level"].attrs.get("units")
-    if punits not in _PRESSURE_UNITS:
+    if punits not in PRESSURE_UNITS:
         _fail(f"pressure coordinate {names['level']!r} has units {punits!r}; expected hPa or Pa")
-    p_pa = np.asarray(ds["level"].values, float) * _PRESSURE_UNITS[punits]
+    p_pa = np.asarray(ds["level"].values, float) * PRESSURE_UNITS[punits]
     zname = next((a for a in VAR_ALIASES["z"] if a in ds.data_vars), None)
     if zname is not None:  # the ERA5 source's altitude: the mean geopotential height of each level
         factor = UNITS["z"].get(ds[zname].attrs.get("units", "m**2 s**-2"))

@@ -35,22 +35,22 @@ import numpy as np
 import xarray as xr
 
 from romexp.agent.forecast import prepare_forecast
-from romexp.conventions import HOUR, KM
+from romexp.conventions import KM
 from romexp.data.era5_geometry import standard_atmosphere_altitude
-from romexp.errors import NavigatorError
+from romexp.errors import NavigatorError, ScenarioError
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import PlanResult
 from romexp.sim.actuator import Symmetric
-from romexp.sim.loop import (
+from romexp.sim.step import (
     basis_at_point,
     basis_table,
     decide,
     field_at_point,
     grid_axes,
+    horizon_steps,
+    make_context,
     observation,
-    planning_context,
 )
-from romexp.sim.scenario import Scenario
 from romexp.sim.truth import TrueWind
 
 POSITION_UNITS = {"m": 1.0, "km": KM}
@@ -138,13 +138,10 @@ class Navigator:
         self.noise_mps = _number("noise_mps", noise_mps, positive=False)
         self.u_max_mps = _number("u_max_mps", u_max_mps)
         self.position_units, self.altitude = position_units, altitude
-        n = float(planner.horizon_h) * HOUR / self.dt_s
-        if not (n > 0 and abs(n - round(n)) < 1e-6):
-            raise NavigatorError(
-                f"dt_s={self.dt_s:g}: planner.horizon_h={planner.horizon_h!r} must be a positive "
-                f"whole multiple of it ({self.dt_s / HOUR:g} h)"
-            )
-        self.n_steps = int(round(n))
+        try:
+            self.n_steps = horizon_steps(planner.horizon_h, self.dt_s, dt_key="dt_s")
+        except ScenarioError as exc:
+            raise NavigatorError(f"dt_s={self.dt_s:g}: {exc}") from None
         self.source = None  # a data source (from_config): fit() without data loads its train span
         self.origin_: tuple[float, float] | None = None  # (lat0, lon0) of the training data, when they are ERA5's
 
@@ -222,19 +219,7 @@ class Navigator:
             )
         act = actuator if actuator is not None else self.actuator
         act = Symmetric(self.u_max_mps) if act is None else act
-        scenario = Scenario(
-            duration_h=self.dt_s / HOUR,
-            dt_min=self.dt_s / 60.0,
-            radius_km=self.radius_km,
-            u_max_mps=act.u_max_mps if isinstance(act, Symmetric) else self.u_max_mps,
-            target_km=(st[0] / KM, st[1] / KM),
-            alt_min_km=z_lo / KM,
-            alt_max_km=z_hi / KM,
-            n_sensors=0,
-            agent_is_sensor=True,
-            noise_mps=self.noise_mps,
-            actuator=act,
-        )
+        act.check_band(z_lo, z_hi)  # a rate table must cover the band
         comps = tuple(basis.components)
         self.pbasis_, self._fc = None, None
         if getattr(model, "anchored", False):
@@ -246,18 +231,17 @@ class Navigator:
             ds = prepare_forecast(forecast, grid, comps, t0, t_end, self.origin_)
             self.forecast_ = ds
             fc = TrueWind(ds, comps, forecast=True)
-            self._fc = (fc._bracket, fc.fields.reshape(fc.fields.shape[0], len(comps), -1))
+            self._fc = (fc.bracket, fc.fields.reshape(fc.fields.shape[0], len(comps), -1))
             self.pbasis_ = model.planning_basis(ds)
-        self.scenario_, self.station_ = scenario, st
+        self.band_, self.station_ = (z_lo, z_hi), st
         self.actuator_ = act
         self._axes, self._table = grid_axes(grid), basis_table(basis)
         self._slot = [("u", "v", "w").index(c) for c in comps]
         self._iuv = [comps.index("u"), comps.index("v")]
         self._z = (z_lo, z_hi)
+        pb = basis if self.pbasis_ is None else self.pbasis_.basis
         self.planner.setup(
-            planning_context(
-                model, scenario, self.n_steps, None, basis=None if self.pbasis_ is None else self.pbasis_.basis, t0=t0
-            )
+            make_context(pb, self.dt_s, self.n_steps, st, self.band_, act.u_max, self.radius_km * KM, act, t0=t0)
         )
         r = basis.n_modes
         if r:
@@ -277,7 +261,7 @@ class Navigator:
 
     def act(self, t: float, position, measured_wind) -> Command:
         """The command for the next dt from the measurement at ``position`` and time ``t`` (module docstring)."""
-        if not hasattr(self, "scenario_"):
+        if not hasattr(self, "band_"):
             raise NavigatorError("act: call reset(forecast, ...) first")
         if isinstance(t, bool) or not isinstance(t, (int, float, np.floating, np.integer)) or not np.isfinite(t):
             raise NavigatorError(f"t={t!r}: must be a finite time in s")

@@ -1,6 +1,6 @@
-"""Flow data: the dataset contract, the built-in Navier–Stokes source, ERA5 files."""
+"""Flow data: the dataset contract, the built-in Navier–Stokes source, ERA5 files (the role a
+source plays is ``romexp.interfaces.FlowSource``)."""
 
 from romexp.data.contract import FlowData, segments, validate_dataset
-from romexp.interfaces import FlowSource
 
-__all__ = ["FlowData", "FlowSource", "segments", "validate_dataset"]
+__all__ = ["FlowData", "segments", "validate_dataset"]

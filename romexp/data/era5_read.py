@@ -64,7 +64,7 @@ UNITS = {
     "z": {"m**2 s**-2": 1.0, "m2 s-2": 1.0, "m^2 s^-2": 1.0, "m**2/s**2": 1.0, "m2/s2": 1.0, "m": G0, "gpm": G0},
 }
 _HEIGHT_NAMES = ("gh", "geopotential_height")  # without units: a geopotential height in m
-_PRESSURE_UNITS = {
+PRESSURE_UNITS = {
     "hPa": 100.0,
     "hpa": 100.0,
     "millibars": 100.0,
@@ -313,9 +313,9 @@ def read_file(path: Path, sel: Selection) -> xr.Dataset | None:
             names["level"],
             "pressure coordinate has no units attribute; expected 'hPa' (or 'Pa'); set ds[...].attrs['units']",
         )
-    if punits not in _PRESSURE_UNITS:
+    if punits not in PRESSURE_UNITS:
         fail(where, names["level"], f"pressure coordinate has units {punits!r}; expected hPa (millibars) or Pa")
-    p_pa = np.asarray(ds["level"].values, float) * _PRESSURE_UNITS[punits]
+    p_pa = np.asarray(ds["level"].values, float) * PRESSURE_UNITS[punits]
     if np.any(p_pa <= 0) or np.any(p_pa > 1.2e5):
         fail(
             where,

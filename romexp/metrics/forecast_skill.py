@@ -23,7 +23,7 @@ import xarray as xr
 
 from romexp.conventions import HOUR
 from romexp.data.contract import error_dataset, has_forecast, segments
-from romexp.sim.loop import horizontal_rmse
+from romexp.sim.backends import horizontal_rmse
 from romexp.sim.truth import TrueWind
 
 

@@ -46,7 +46,7 @@ def figures_for_run(result, basis, truth, out_dir, skill_df=None, hour=None) -> 
     (wind direction at the agent's horizontal position as background), POD energy, and forecast
     skill when ``skill_df`` is given. ``truth`` is the run's ``TrueWind``.
     """
-    from romexp.sim.loop import horizontal_rmse
+    from romexp.sim.backends import horizontal_rmse
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

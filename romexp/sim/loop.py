@@ -1,8 +1,5 @@
 """The closed loop (paper Sec. III-IV): estimate, forecast, plan, apply the first input.
 
-Length: the loop and its two truth paths (tabulated, and the direct reference the tests compare
-it with) belong together; the shared navigator step is public for ``romexp.agent``; ~570 lines.
-
 At each sampling instant t_k = t0 + k dt, k = 0..K-1 (t0 the test span's first time):
 1. sensors (fixed ones and, optionally, the agent) measure the TRUE horizontal wind plus
    Gaussian noise; y = measurement - ubar(x_s), C = modes at x_s;
@@ -44,7 +41,6 @@ BLAS is held to one thread for the whole loop (small matrices; see ``romexp.thre
 from __future__ import annotations
 
 import time
-from bisect import bisect_right
 from dataclasses import dataclass, field
 from typing import cast
 
@@ -53,11 +49,12 @@ import xarray as xr
 
 from romexp import interrupts
 from romexp.data.contract import FlowData, require_forecast
-from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
-from romexp.interfaces import AnchoredFlowModel, Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
+from romexp.interfaces import AnchoredFlowModel, Estimator, FlowModel, Planner, PlanResult
+from romexp.sim.backends import DirectTruth, TabulatedTruth
 from romexp.sim.domain import log_domain_exit
 from romexp.sim.scenario import Scenario
+from romexp.sim.step import decide, observation, planning_context
 from romexp.sim.truth import TrueWind
 from romexp.threads import single_thread_blas
 
@@ -113,112 +110,6 @@ class ClosedLoopResult:
                 "radius_m": float(self.radius),
             },
         )
-
-
-def horizontal_rmse(basis, a_hat: np.ndarray, truth_field: np.ndarray) -> float:
-    """Volume-weighted RMS (m/s) of the (u, v) difference between ubar + Phi a_hat and the truth."""
-    est = basis.reconstruct(a_hat)
-    iu, iv = basis.component_index("u"), basis.component_index("v")
-    w = basis.grid.cell_volume / basis.grid.volume
-    d2 = (est[iu] - truth_field[iu]) ** 2 + (est[iv] - truth_field[iv]) ** 2
-    return float(np.sqrt(np.sum(w * d2) / 2.0))
-
-
-def _fallback(prev: PlanResult | None, n: int) -> np.ndarray:
-    if prev is not None and prev.u.size > 1 and np.all(np.isfinite(prev.u)):
-        return np.concatenate([prev.u[1:], prev.u[-1:]])[:n]
-    return np.zeros(n)
-
-
-# -- one sampling instant of the navigator (shared with ``romexp.agent``) ------------------------
-def observation(
-    t: float,
-    positions: np.ndarray,
-    y: np.ndarray,
-    ybar: np.ndarray,
-    C: np.ndarray,
-    noise_std: float,
-    truth_coeffs: np.ndarray | None = None,
-) -> Observation:
-    """The estimator's observation y - ybar = C a + noise from measurements ``y`` (2p,) (m/s; the
-    forecast already subtracted for an anchored model) and the basis rows ``ybar`` (2p,), ``C`` (2p, r)."""
-    return Observation(t=t, positions=positions, y=y - ybar, C=C, noise_std=noise_std, truth_coeffs=truth_coeffs)
-
-
-def compose_coeffs(model: FlowModel, pbasis, a_hat: np.ndarray, t: float, dt: float, n: int) -> np.ndarray:
-    """(n + 1, r') planner coefficients at t + i dt: the model's forecast of ``a_hat``, behind the
-    forecast coefficients of the planning basis ``pbasis`` (anchored model) when there is one."""
-    coeffs = model.forecast(a_hat, dt, n)
-    return coeffs if pbasis is None else pbasis.coeffs(t, dt, coeffs)
-
-
-@dataclass
-class Decision:
-    """What the navigator decided at one sampling instant."""
-
-    a_hat: np.ndarray  # (r,) estimated coefficients
-    plan: PlanResult  # the plan kept (the fallback's when the planner failed)
-    ok: bool  # the planner succeeded with finite inputs
-    solve_time: float  # s
-    u: float  # m/s, the applied speed actuator.apply(plan.u[0], z)
-
-
-def decide(
-    model: FlowModel,
-    estimator: Estimator,
-    planner: Planner,
-    actuator,
-    pbasis,
-    obs: Observation,
-    x: np.ndarray,
-    t: float,
-    dt: float,
-    n: int,
-    prev: PlanResult | None,
-) -> Decision:
-    """Steps 2-5 of the loop (module docstring): estimate (``obs``; r = 0: no estimation),
-    compose the coefficients over the horizon, plan, fall back on failure, apply the actuator."""
-    r = model.basis_.n_modes
-    a_hat = estimator.step(obs) if r else np.zeros(0)
-    if not np.all(np.isfinite(a_hat)):
-        a_hat = np.zeros(r)
-    coeffs = compose_coeffs(model, pbasis, a_hat, t, dt, n)
-    tic = time.perf_counter()
-    try:
-        res = planner.plan(x.copy(), t, coeffs)
-    except Exception as exc:  # a planner bug must not end a night-long sweep
-        interrupts.check(exc)  # ... but a signal a compiled solve turned into an error is the interrupt
-        res = PlanResult(
-            u=np.full(n, np.nan), x=np.full((n + 1, 3), np.nan), success=False, message=f"{type(exc).__name__}: {exc}"
-        )
-    interrupts.check()  # a solve that swallowed the signal and failed: not a solver failure
-    solve_time = res.solve_time_s or (time.perf_counter() - tic)
-    ok = bool(res.success) and res.u.size >= 1 and bool(np.all(np.isfinite(res.u)))
-    if not ok:
-        res = PlanResult(u=_fallback(prev, n), x=res.x, success=False, message=res.message)
-    u = float(actuator.apply(res.u[0], x[2]))
-    return Decision(a_hat=a_hat, plan=res, ok=ok, solve_time=solve_time, u=u)
-
-
-def planning_context(
-    model: FlowModel, scenario: Scenario, n_steps: int, truth: xr.Dataset | None = None, basis=None, t0: float = 0.0
-) -> PlanningContext:
-    """What a planner needs from a fitted flow model and a scenario (``basis``: the planning
-    basis when it is not the model's, e.g. an anchored model's; ``t0``: the time of step 0, s)."""
-    z_lo, z_hi = scenario.altitude_bounds(model.basis_.grid)
-    return PlanningContext(
-        basis=model.basis_ if basis is None else basis,
-        dt=scenario.dt,
-        n_steps=n_steps,
-        target=scenario.target(),
-        z_min=z_lo,
-        z_max=z_hi,
-        u_max=scenario.u_max,
-        radius=scenario.radius_km * 1000.0,
-        truth=truth,
-        t0=float(t0),
-        actuator=scenario.actuator,
-    )
 
 
 def anchoring(model: FlowModel, test: xr.Dataset):
@@ -281,11 +172,11 @@ def run_closed_loop(
     uses_truth = bool(getattr(estimator, "uses_truth", False))
     t_start = time.perf_counter()
     with single_thread_blas():
-        sim: _TabulatedTruth | _DirectTruth
+        sim: TabulatedTruth | DirectTruth
         if truth == "tabulated":
-            sim = _TabulatedTruth(wind, basis, sensors, scenario.agent_is_sensor, ref)
+            sim = TabulatedTruth(wind, basis, sensors, scenario.agent_is_sensor, ref)
         elif truth == "direct":
-            sim = _DirectTruth(wind, basis, sensors, scenario.agent_is_sensor, ref)
+            sim = DirectTruth(wind, basis, sensors, scenario.agent_is_sensor, ref)
         else:
             raise ValueError(f"truth={truth!r}: 'tabulated' or 'direct'")
         for k in iterator:
@@ -340,238 +231,3 @@ def run_closed_loop(
         if isinstance(getattr(costs, k, None), (int, float))
     }
     return result
-
-
-class _DirectTruth:
-    """The reference: every quantity from the full true field at t, as written in the paper.
-
-    With a forecast ``ref`` (anchored model) the estimation side sees the error v_true - f."""
-
-    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool, ref: TrueWind | None = None):
-        self.wind, self.basis, self.sensors, self.agent = wind, basis, sensors, agent_is_sensor
-        self.ref = ref
-        self.iu, self.iv = basis.component_index("u"), basis.component_index("v")
-
-    def _field(self, t: float) -> np.ndarray:
-        """The field the basis describes at t: the truth, or its forecast error."""
-        f = self.wind.field(t)
-        return f if self.ref is None else f - self.ref.field(t)
-
-    def observe(self, xk: np.ndarray, t: float):
-        pos = np.vstack([self.sensors, xk[None]]) if self.agent else self.sensors
-        meas = self.wind.at(pos, t)
-        if self.ref is not None:
-            meas = meas - self.ref.at(pos, t)
-        y_true = np.column_stack([meas[:, self.iu], meas[:, self.iv]]).reshape(-1)
-        ybar, C = self.basis.measurement_matrix(pos)
-        return y_true, ybar, C, pos, self.wind.velocity3(xk[None], t)[0]
-
-    def coeffs(self, t: float) -> np.ndarray:
-        return self.basis.project(self._field(t))
-
-    def rmse(self, a_hat: np.ndarray, t: float) -> float:
-        return horizontal_rmse(self.basis, a_hat, self._field(t))
-
-    def predicted_wind(self, xk: np.ndarray, a_hat: np.ndarray, t: float) -> np.ndarray:
-        vp = self._predicted_error(xk, a_hat)
-        return vp if self.ref is None else vp + self.ref.velocity3(xk[None], t)[0]
-
-    def _predicted_error(self, xk: np.ndarray, a_hat: np.ndarray) -> np.ndarray:
-        basis = self.basis
-        mean_p, modes_p = basis.horizontal_at(xk[None])
-        vp = np.zeros(3)
-        vp[:2] = mean_p[0] + modes_p[0] @ a_hat
-        if "w" in basis.components:
-            iw = basis.component_index("w")
-            tw = TrilinearWeights.at(basis.grid, xk[None])
-            vp[2] = tw(basis.mean[iw])[0] + tw(basis.modes[:, iw]).reshape(-1) @ a_hat
-        return vp
-
-    def advance(self, xk, u, t, dt, n_sub, z_lo, z_hi, vertical, v_first=None):
-        return _advance(self.wind, xk, u, t, dt, n_sub, z_lo, z_hi, vertical)
-
-
-def _stencil(axes: tuple, p) -> tuple[np.ndarray, np.ndarray]:
-    """Trilinear corner indices (8,) into the flattened (z, y, x) grid and weights (8,) of one
-    point, in scalar arithmetic: the same numbers and order as ``TrilinearWeights.at``."""
-    out = []
-    for c, q in zip(axes, (float(p[0]), float(p[1]), float(p[2]))):
-        n = len(c)
-        q = min(max(q, c[0]), c[-1])
-        i = min(max(bisect_right(c, q) - 1, 0), n - 2)
-        out.append((i, (q - c[i]) / (c[i + 1] - c[i])))
-    (ix, tx), (iy, ty), (iz, tz) = out
-    idx, wts = corners(ix, iy, iz, tx, ty, tz, len(axes[1]), len(axes[0]))
-    return np.array(idx), np.array(wts)
-
-
-def grid_axes(grid) -> tuple[list, list, list]:
-    """(x, y, z) coordinate lists of a grid, the form ``_stencil`` reads."""
-    return grid.x.tolist(), grid.y.tolist(), grid.z.tolist()
-
-
-def field_at_point(axes: tuple, bracket, F: np.ndarray, p, t: float, slot: list) -> np.ndarray:
-    """(3,) wind (u, v, w; absent components 0) at one point ``p`` and time ``t`` of fields ``F``
-    (T, nc, G) on the flattened grid of ``axes``: trilinear in space, linear in time by
-    ``bracket(t) -> (i, j, s)``; component c goes to slot ``slot[c]``."""
-    idx, w = _stencil(axes, p)
-    i, j, s = bracket(t)
-    vi = F[i][:, idx] @ w
-    v = vi if s == 0.0 else (1 - s) * vi + s * (F[j][:, idx] @ w)
-    out = np.zeros(3)
-    out[slot] = v
-    return out
-
-
-def basis_table(basis) -> np.ndarray:
-    """(G, nc, r + 1) basis values per grid point: [mean, mode 1..r] per component."""
-    r, nc = basis.n_modes, len(basis.components)
-    E = np.concatenate([basis.mean[None], basis.modes], axis=0).reshape(r + 1, nc, -1)
-    return np.ascontiguousarray(E.transpose(2, 1, 0))
-
-
-def basis_at_point(axes: tuple, table: np.ndarray, p) -> np.ndarray:
-    """(nc, r + 1) basis values [mean, modes] at one point (trilinear; ``table`` from ``basis_table``)."""
-    idx, w = _stencil(axes, p)
-    return np.tensordot(w, table[idx], axes=(0, 0))
-
-
-class _TabulatedTruth:
-    """The fast path: per-snapshot tables interpolated in time (exact; module docstring)."""
-
-    def __init__(self, wind: TrueWind, basis, sensors: np.ndarray, agent_is_sensor: bool, ref: TrueWind | None = None):
-        self.wind, self.basis, self.agent = wind, basis, agent_is_sensor
-        self.ref = ref
-        Fv = wind.fields  # (T, nc, z, y, x): the truth, which moves the agent
-        F = Fv if ref is None else Fv - ref.fields  # what the basis describes (truth or error)
-        T = F.shape[0]
-        r = basis.n_modes
-        comps = tuple(basis.components)
-        iu, iv = comps.index("u"), comps.index("v")
-        self.times = wind.times
-        self.A = basis.project(F)  # (T, r)
-        # field RMSE pieces on (u, v), volume weights
-        w = (basis.grid.cell_volume / basis.grid.volume).reshape(-1)
-        d = (basis.mean[[iu, iv]][None] - F[:, [iu, iv]]).reshape(T, 2, -1)
-        dw = d * w
-        Ph = basis.modes[:, [iu, iv]].reshape(r, 2, d.shape[-1])
-        self.Dnn = np.einsum("tcg,tcg->t", dw, d)
-        self.Dn1 = np.einsum("tcg,tcg->t", dw[:-1], d[1:]) if T > 1 else np.zeros(0)
-        self.P = np.einsum("tcg,rcg->tr", dw, Ph)
-        self.G = np.einsum("rcg,scg->rs", Ph * w, Ph)
-        # fixed sensors: truth samples per snapshot, (u, v) rows; measurement rows
-        self.sensors = sensors
-        tw = TrilinearWeights.at(wind.grid, sensors)
-        samp = tw(F)  # (T, nc, p)
-        self.Yf = np.stack([samp[:, iu], samp[:, iv]], axis=-1).reshape(T, -1)  # (T, 2p): u1, v1, ...
-        self.ybar_f, self.C_f = basis.measurement_matrix(sensors)
-        # point sampling of the truth (agent) and of the basis (agent's row, predicted wind)
-        self.axes_t = grid_axes(wind.grid)
-        self.axes_b = grid_axes(basis.grid)
-        self.same_grid = self.axes_t == self.axes_b
-        self.Ft = Fv.reshape(T, len(comps), -1)
-        self.Fr = None if ref is None else ref.fields.reshape(T, len(comps), -1)
-        self.slot = [("u", "v", "w").index(c) for c in comps]
-        self.Bt = basis_table(basis)  # (G, nc, r + 1): [mean, mode 1..r] per component
-        self.iu, self.iv = iu, iv
-        self.iw = comps.index("w") if "w" in comps else None
-        self._last: tuple[np.ndarray, np.ndarray] | None = None  # (x_k, basis values at x_k)
-
-    def _bracket(self, t: float):
-        return self.wind._bracket(t)
-
-    def coeffs(self, t: float) -> np.ndarray:
-        i, j, s = self._bracket(t)
-        return self.A[i].copy() if s == 0.0 else (1 - s) * self.A[i] + s * self.A[j]
-
-    def rmse(self, a_hat: np.ndarray, t: float) -> float:
-        i, j, s = self._bracket(t)
-        if s == 0.0:
-            dd, p = self.Dnn[i], self.P[i]
-        else:  # j = i + 1
-            dd = (1 - s) ** 2 * self.Dnn[i] + 2 * s * (1 - s) * self.Dn1[i] + s**2 * self.Dnn[j]
-            p = (1 - s) * self.P[i] + s * self.P[j]
-        a = np.asarray(a_hat, float)
-        total = dd + 2.0 * float(a @ p) + float(a @ self.G @ a)
-        return float(np.sqrt(max(total, 0.0) / 2.0))
-
-    def truth3(self, p, t: float, fields: np.ndarray | None = None) -> np.ndarray:
-        """velocity3 of the truth (or of ``fields``, e.g. the forecast) at one point (3,)."""
-        return field_at_point(self.axes_t, self._bracket, self.Ft if fields is None else fields, p, t, self.slot)
-
-    def _basis_at(self, xk: np.ndarray) -> np.ndarray:
-        """(nc, r + 1) basis values [mean, modes] at the agent (cached for the step)."""
-        if self._last is not None and np.array_equal(self._last[0], xk):
-            return self._last[1]
-        vals = basis_at_point(self.axes_b, self.Bt, xk)
-        self._last = (xk.copy(), vals)
-        return vals
-
-    def observe(self, xk: np.ndarray, t: float):
-        i, j, s = self._bracket(t)
-        yf = self.Yf[i] if s == 0.0 else (1 - s) * self.Yf[i] + s * self.Yf[j]
-        v_agent = self.truth3(xk, t)
-        if not self.agent:
-            return yf.copy(), self.ybar_f, self.C_f, self.sensors, v_agent
-        b = self._basis_at(xk)
-        y_agent = v_agent[:2] if self.Fr is None else v_agent[:2] - self.truth3(xk, t, self.Fr)[:2]
-        y_true = np.concatenate([yf, y_agent])
-        ybar = np.concatenate([self.ybar_f, b[[self.iu, self.iv], 0]])
-        C = np.vstack([self.C_f, b[[self.iu, self.iv], 1:]])
-        return y_true, ybar, C, np.vstack([self.sensors, xk[None]]), v_agent
-
-    def predicted_wind(self, xk: np.ndarray, a_hat: np.ndarray, t: float) -> np.ndarray:
-        b = self._basis_at(xk)
-        vp = np.zeros(3)
-        vp[0] = b[self.iu, 0] + b[self.iu, 1:] @ a_hat
-        vp[1] = b[self.iv, 0] + b[self.iv, 1:] @ a_hat
-        if self.iw is not None:
-            vp[2] = b[self.iw, 0] + b[self.iw, 1:] @ a_hat
-        return vp if self.Fr is None else vp + self.truth3(xk, t, self.Fr)
-
-    def advance(self, xk, u, t, dt, n_sub, z_lo, z_hi, vertical, v_first=None):
-        """RK4 as ``_advance``, the first stage from ``v_first`` (the truth at (x_k, t))."""
-        return _rk4_agent(self.truth3, xk, u, t, dt, n_sub, z_lo, z_hi, vertical, v_first)
-
-
-def _rk4_agent(
-    wind,
-    x: np.ndarray,
-    u: float,
-    t: float,
-    dt: float,
-    n_sub: int,
-    z_lo: float,
-    z_hi: float,
-    vertical: bool,
-    v_first: np.ndarray | None = None,
-) -> np.ndarray:
-    """RK4 of x' = v_true(x, t) + u e_z over dt in ``n_sub`` substeps, ``wind(p, s) -> (3,)``;
-    w is used only when ``vertical``; the altitude is kept in [z_lo, z_hi]; ``v_first`` (the
-    truth at (x, t), if already sampled) replaces the first stage's wind evaluation."""
-
-    def f(p: np.ndarray, s: float, v: np.ndarray | None = None) -> np.ndarray:
-        v = np.array(wind(p, s) if v is None else v, dtype=float)
-        if not vertical:
-            v[2] = 0.0
-        v[2] += u
-        return v
-
-    h = dt / n_sub
-    p = np.array(x, dtype=float)
-    for i in range(n_sub):
-        s = t + i * h
-        k1 = f(p, s, v_first if i == 0 else None)
-        k2 = f(p + 0.5 * h * k1, s + 0.5 * h)
-        k3 = f(p + 0.5 * h * k2, s + 0.5 * h)
-        k4 = f(p + h * k3, s + h)
-        p = p + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        p[2] = min(max(p[2], z_lo), z_hi)
-    return p
-
-
-def _advance(
-    truth: TrueWind, x: np.ndarray, u: float, t: float, dt: float, n_sub: int, z_lo: float, z_hi: float, vertical: bool
-) -> np.ndarray:
-    """RK4 of x' = v_true(x, t) + u e_z over dt, sampling the truth directly (the reference path)."""
-    return _rk4_agent(lambda p, s: truth.velocity3(p[None], s)[0], x, u, t, dt, n_sub, z_lo, z_hi, vertical)

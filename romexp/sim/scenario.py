@@ -28,10 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from romexp.conventions import HOUR, KM, MINUTE
+from romexp.conventions import KM, MINUTE
 from romexp.data.grid import Grid
 from romexp.errors import ScenarioError
 from romexp.sim.actuator import Symmetric
+from romexp.sim.step import horizon_steps
 
 
 @dataclass
@@ -130,14 +131,8 @@ class Scenario:
         return int(round(self.duration_h * 60.0 / self.dt_min))
 
     def horizon_steps(self, horizon_h: float) -> int:
-        """N for a planner horizon; it must be a positive whole multiple of dt."""
-        n = horizon_h * HOUR / self.dt
-        if not (horizon_h > 0 and abs(n - round(n)) < 1e-6):
-            raise ScenarioError(
-                f"planner.horizon_h={horizon_h!r}: must be a positive whole multiple of "
-                f"scenario.dt_min={self.dt_min} min ({self.dt_min / 60:g} h)"
-            )
-        return int(round(n))
+        """N for a planner horizon (``romexp.sim.step.horizon_steps``: a positive whole multiple of dt)."""
+        return horizon_steps(horizon_h, self.dt)
 
     def altitude_bounds(self, grid: Grid) -> tuple[float, float]:
         """(z_min, z_max) in m, checked against the data's altitude range."""

@@ -23,7 +23,8 @@ class TrueWind:
         self.times = np.asarray(ds["time"].values, float)
         self.fields = forecast_fields(ds, components) if forecast else stack_velocity(ds, components)
 
-    def _bracket(self, t: float) -> tuple[int, int, float]:
+    def bracket(self, t: float) -> tuple[int, int, float]:
+        """(i, j, s): t lies between snapshots i and j = i + 1 at fraction s (clamped to the span)."""
         ts = self.times
         if t <= ts[0]:
             return 0, 0, 0.0
@@ -35,12 +36,12 @@ class TrueWind:
 
     def field(self, t: float) -> np.ndarray:
         """The full field (component, z, y, x) at time t."""
-        i, j, s = self._bracket(t)
+        i, j, s = self.bracket(t)
         return self.fields[i] if s == 0.0 else (1 - s) * self.fields[i] + s * self.fields[j]
 
     def at(self, points: np.ndarray, t: float) -> np.ndarray:
         """Wind (p, n_comp) at positions (p, 3) and time t."""
-        i, j, s = self._bracket(t)
+        i, j, s = self.bracket(t)
         tw = TrilinearWeights.at(self.grid, points)
         vi = tw(self.fields[i])
         v = vi if s == 0.0 else (1 - s) * vi + s * tw(self.fields[j])

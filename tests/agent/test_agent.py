@@ -28,7 +28,7 @@ from romexp.rom.ar1 import DampedPersistence
 from romexp.rom.persistence import Persistence
 from romexp.sim import Scenario, run_closed_loop
 from romexp.sim.actuator import Symmetric
-from romexp.sim.loop import _rk4_agent
+from romexp.sim.backends import rk4_agent
 from romexp.sim.truth import TrueWind
 
 TESTS = Path(__file__).resolve().parents[1]
@@ -91,7 +91,7 @@ def _external(
             assert nav.actuator_.commands(x[2])[cmd.index] == pytest.approx(cmd.u_mps, abs=1e-12)
         us.append(cmd.u_mps)
         xs.append(x)
-        x = _rk4_agent(
+        x = rk4_agent(
             lambda q, s: truth.velocity3(q[None], s)[0],
             x,
             cmd.u_mps,
@@ -213,7 +213,7 @@ def test_km_and_hpa_give_the_same_commands(case):
         )
         band = tuple(_pressure_hpa(z) for z in z_band) if km_hpa else z_band  # (high, low) pressure: any order
         nav.reset(test, station=(20.0, -10.0) if km_hpa else (20e3, -10e3), alt_limits=band)
-        assert nav.scenario_.altitude_bounds(grid) == pytest.approx(z_band, abs=1e-6)
+        assert nav.band_ == pytest.approx(z_band, abs=1e-6)
         runs.append(_external(nav, test, sc, grid, seed=4, km_hpa=km_hpa, station=(20e3, -10e3)))
     np.testing.assert_allclose(runs[1][0], runs[0][0], rtol=1e-8, atol=1e-8)
     assert np.ptp(runs[0][0]) > 0.5

@@ -107,7 +107,7 @@ def test_oracle_planner_on_a_steady_test_field(tmp_path):
     from romexp.planners import SQPPlanner
     from romexp.rom.persistence import Persistence
     from romexp.sim import Scenario
-    from romexp.sim.loop import planning_context
+    from romexp.sim.step import planning_context
 
     f = write_era5(tmp_path / "s.nc")
     data = ERA5Source(str(f), steady=True, check_duration_h=2.0).load()

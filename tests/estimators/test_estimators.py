@@ -99,7 +99,7 @@ def test_oracle_in_the_loop_gets_the_truth_projection_and_attains_the_projection
     from conftest import KnownROM, ScriptedPlanner, dataset_from_basis
     from romexp.data.contract import FlowData
     from romexp.sim import Scenario, run_closed_loop
-    from romexp.sim.loop import horizontal_rmse
+    from romexp.sim.backends import horizontal_rmse
 
     n = basis.n_modes
     rng = np.random.default_rng(7)

@@ -12,7 +12,7 @@ from romexp.data.contract import error_dataset
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
 from romexp.rom.anchored import ForecastAnchored
 from romexp.rom.ar1 import DampedPersistence
-from romexp.sim.loop import horizontal_rmse
+from romexp.sim.backends import horizontal_rmse
 from romexp.sim.truth import TrueWind
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))

@@ -178,11 +178,11 @@ def test_tabulated_truth_equals_the_direct_reference(grid, agent_is_sensor, vert
 
 
 def test_field_rmse_from_coefficients_is_exact(grid):
-    from romexp.sim.loop import _TabulatedTruth, horizontal_rmse
+    from romexp.sim.backends import TabulatedTruth, horizontal_rmse
 
     basis, _model, ds = _three_component_case(grid)
     wind = TrueWind(ds, basis.components)
-    tab = _TabulatedTruth(wind, basis, np.zeros((0, 3)), True)
+    tab = TabulatedTruth(wind, basis, np.zeros((0, 3)), True)
     rng = np.random.default_rng(0)
     for t in (0.0, 1800.0, 3600.0, 4000.0, 5 * 3600.0, 9e9):
         a = 3.0 * rng.standard_normal(basis.n_modes)

@@ -14,7 +14,7 @@ from romexp.rom.anchored import ForecastAnchored
 from romexp.rom.ar1 import DampedPersistence
 from romexp.rom.persistence import Persistence
 from romexp.sim import Scenario, run_closed_loop
-from romexp.sim.loop import horizontal_rmse
+from romexp.sim.backends import horizontal_rmse
 from romexp.sim.truth import TrueWind
 
 
