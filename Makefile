@@ -1,5 +1,5 @@
 # Quick start: `make run` (set up, run the default experiment), `make test` (set up, lint, check the
-# installed wheel, run the tests).
+# installed wheel, run all the tests), `make test-fast` (the tests not marked slow: the inner loop).
 PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV   ?= .venv
 BIN    := $(VENV)/bin
@@ -10,7 +10,7 @@ LOCK   ?= requirements.lock
 LOCK_VENV  ?= $(VENV)/.lock-venv
 LOCK_EXTRA ?=
 
-.PHONY: setup run test lint check-install bench ui clean lock
+.PHONY: setup run test test-fast lint check-install bench ui clean lock
 
 # (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
@@ -42,6 +42,10 @@ run: $(STAMP)
 
 test: $(STAMP) lint check-install
 	$(BIN)/python -m pytest -q $(ARGS)
+
+# the inner loop: no test marked slow (every cli test, which launches romexp in a subprocess, is slow)
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow" $(ARGS)
 
 # ruff (lint rules and formatting) and mypy, configured in pyproject.toml; mypy's cache is .mypy_cache.
 lint: $(STAMP)

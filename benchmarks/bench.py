@@ -153,8 +153,8 @@ def paper_sized_build(repeats: int) -> dict:
     """Build times on an ERA5-format set of the paper's size: 36 days x 24 h (864 snapshots of
     u, v, w) on the paper's 2 x 2 degree box at 0.25 degrees (9 x 9) and 7 pressure levels,
     written by the tests' synthetic ERA5 writer and read by ``ERA5Source``."""
-    sys.path.insert(0, str(ROOT / "tests" / "data"))
-    from era5_files import write_days
+    sys.path.insert(0, str(ROOT / "tests"))
+    from helpers.era5_files import write_days
     from romexp.data.era5 import ERA5Source
 
     days = [str(np.datetime64("2023-01-01") + np.timedelta64(int(d), "D")) for d in np.arange(0, 72, 2)]

@@ -10,24 +10,12 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
+from helpers.cli import TINY
 from romexp.app import CONF_DIR
 from romexp.experiment import GROUPS, ConfigError, build
 
 CONF = Path(CONF_DIR)
 EXTRA = {("data", "era5"): ["data.paths=[/nonexistent/file.nc]"]}
-TINY = [
-    "data.nx=8",
-    "data.ny=8",
-    "data.nz=8",
-    "data.spinup_h=12",
-    "data.train_days=0.5",
-    "data.test_hours=4",
-    "data.gap_h=1",
-    "data.progress=false",
-    "scenario.duration_h=1",
-    "planner.horizon_h=0.5",
-    "flow_model.n_modes=4",
-]
 
 
 def options(group):
@@ -112,12 +100,14 @@ def _run_cli(args, tmp_path, timeout=600, **extra_env):
     )
 
 
+@pytest.mark.cli
 def test_unknown_option_lists_valid_ones(tmp_path):
     r = _run_cli(["planner=nope"], tmp_path, timeout=120)
     assert r.returncode != 0
     assert "nope" in r.stderr and "sqp" in r.stderr
 
 
+@pytest.mark.cli
 def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
     r = _run_cli(TINY + ["seed=3"], tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -179,6 +169,7 @@ def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
         (["data=era5", "data.paths=[/nonexistent/file.nc]"], "romexp: ", "hint: check data.paths"),
     ],
 )
+@pytest.mark.cli
 def test_user_errors_print_one_line_and_a_hint(tmp_path, args, first, hint):
     r = _run_cli(args, tmp_path, timeout=120)
     lines = [ln for ln in r.stderr.strip().splitlines() if "INFO mlflow" not in ln]  # store creation log
@@ -187,6 +178,7 @@ def test_user_errors_print_one_line_and_a_hint(tmp_path, args, first, hint):
     assert "+planer" not in r.stderr and "Traceback" not in r.stderr and "HYDRA_FULL_ERROR=1 for" not in r.stderr
 
 
+@pytest.mark.cli
 def test_full_traceback_only_with_hydra_full_error(tmp_path):
     r = _run_cli(["planner.horizon_h=abc"], tmp_path, timeout=120)
     assert "Traceback" not in r.stderr
@@ -195,6 +187,7 @@ def test_full_traceback_only_with_hydra_full_error(tmp_path):
     assert "ConfigTypeError: planner.horizon_h='abc': expected a number" in r.stderr
 
 
+@pytest.mark.cli
 def test_sweep_failing_before_its_first_job_ends_its_parent_failed(tmp_path):
     # a preset switches the key check off: Hydra finds the typo while composing the first job
     # (runs of a preset go to the experiment named after it)

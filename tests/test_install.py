@@ -19,9 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from romexp_cli import FAST, romexp_env
-from test_app import TINY
-from test_user_components import PLANNER
+from helpers.cli import FAST, TINY, romexp_env
+from helpers.components import PLANNER
 
 REPO = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(

@@ -11,7 +11,7 @@ import json
 import math
 import subprocess
 
-from romexp_cli import FAST, is_timing, romexp_cmd, romexp_env
+from helpers.cli import FAST, is_timing, romexp_cmd, romexp_env
 
 ARGS = [a for a in FAST if a != "skill.enabled=false"] + ["tracking=none", "skill.n_starts=3"]
 

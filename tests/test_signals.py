@@ -23,13 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ScriptedPlanner, dataset_from_basis, rotating_rom
-from romexp import interrupts
-from romexp.data.contract import FlowData
-from romexp.estimators import EKFEstimator
-from romexp.interfaces import PlanResult
-from romexp.sim import Scenario, run_closed_loop
-from romexp_cli import (
+from helpers.cli import (
     FAST,
     all_runs,
     romexp_cmd,
@@ -39,6 +33,12 @@ from romexp_cli import (
     store_template,  # noqa: F401  (a fixture)
     tiny_cache,  # noqa: F401  (a fixture)
 )
+from helpers.models import ScriptedPlanner, dataset_from_basis, rotating_rom
+from romexp import interrupts
+from romexp.data.contract import FlowData
+from romexp.estimators import EKFEstimator
+from romexp.interfaces import PlanResult
+from romexp.sim import Scenario, run_closed_loop
 
 PLANNERS = Path(__file__).parent / "signal_planners"
 CASES = {  # name: (planner mode, signal, sweep)
@@ -100,6 +100,7 @@ def interrupted(tmp_path_factory, tiny_cache, store_template):
     return out
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("name", ["spin_int", "casadi_int"])
 def test_signal_during_a_solve_ends_the_run_killed(interrupted, name):
     o = interrupted[name]
@@ -115,6 +116,7 @@ def test_signal_during_a_solve_ends_the_run_killed(interrupted, name):
     assert "solver_failures" not in run.data.metrics and "d_f_km" not in run.data.metrics
 
 
+@pytest.mark.cli
 def test_sweep_terminated_starts_no_further_job_and_kills_its_parent(interrupted):
     o = interrupted["sweep_term"]  # the solver turned the interrupt into a RuntimeError
     assert o["rc"] == 143, o["stderr"][-3000:]

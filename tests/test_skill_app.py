@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from test_app import TINY
+from helpers.cli import TINY
 
 
 def test_romexp_skill_scores_a_model_without_a_closed_loop(tmp_path):

@@ -21,9 +21,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from romexp.tracking.mlflow_tracker import git_commit
-from romexp.tracking.summary import TABLE_METRICS
-from romexp_cli import (
+from helpers.cli import (
     TINY,
     all_runs,
     client,
@@ -34,6 +32,8 @@ from romexp_cli import (
     store_uri,
     tiny_cache,  # noqa: F401  (a fixture)
 )
+from romexp.tracking.mlflow_tracker import git_commit
+from romexp.tracking.summary import TABLE_METRICS
 
 SCRIPT = """
 import sys
@@ -72,6 +72,7 @@ def _metrics_json(run) -> dict:
     return json.loads((Path(run.data.tags["romexp.run_dir"]) / "metrics.json").read_text())
 
 
+@pytest.mark.cli
 def test_one_parent_four_named_children_with_their_metrics(sweeps):
     parents, children = split_runs(all_runs(sweeps["A"]))
     assert len(parents) == 1 and len(children) == 4
@@ -94,6 +95,7 @@ def test_one_parent_four_named_children_with_their_metrics(sweeps):
         assert run.data.tags["romexp.kind"] == "job" and run.data.tags["mlflow.source.type"] == "LOCAL"
 
 
+@pytest.mark.cli
 def test_parent_holds_summary_table_and_plot(sweeps, tmp_path):
     parents, children = split_runs(all_runs(sweeps["A"]))
     c = client(sweeps["A"])
@@ -119,6 +121,7 @@ def test_parent_holds_summary_table_and_plot(sweeps, tmp_path):
     assert "4 jobs, 0 failed" in sweeps["stdout"]  # printed at the end of the sweep
 
 
+@pytest.mark.cli
 def test_parent_id_crosses_to_loky_workers_also_reused_ones(sweeps):
     pa, ca = split_runs(all_runs(sweeps["A"]))
     pb, cb = split_runs(all_runs(sweeps["B"]))
@@ -133,6 +136,7 @@ def test_parent_id_crosses_to_loky_workers_also_reused_ones(sweeps):
     assert {r.info.run_name for r in cb} == {"seed=3", "seed=4"}
 
 
+@pytest.mark.cli
 def test_everything_users_filter_by_is_a_param_or_tag(sweeps):
     c = client(sweeps["A"])
     exp = c.get_experiment_by_name("romexp").experiment_id
@@ -151,6 +155,7 @@ def test_everything_users_filter_by_is_a_param_or_tag(sweeps):
     assert [r.info.run_name for r in hits] == ["h=0.5,seed=2"]
 
 
+@pytest.mark.cli
 def test_report_reproduces_the_runs_mean_and_std(sweeps, tmp_path, capsys, monkeypatch):
     from romexp.report import main as report
 
@@ -268,6 +273,7 @@ def test_sweep_keys_ignore_lists_and_see_group_sweeps():
 # -- what the MLflow UI shows --------------------------------------------------------------------
 
 
+@pytest.mark.cli
 def test_parent_metrics_per_group_and_description(sweeps):
     parents, children = split_runs(all_runs(sweeps["A"]))
     parent = parents[0]
@@ -290,6 +296,7 @@ def test_parent_metrics_per_group_and_description(sweeps):
     assert "plot not drawn" not in sweeps["stdout"]
 
 
+@pytest.mark.cli
 def test_experiment_kind_and_saved_runs_view(sweeps):
     from romexp.tracking.ui_view import RUNS_FILTER, VIEW_TAG
 
@@ -311,6 +318,7 @@ def test_experiment_kind_and_saved_runs_view(sweeps):
     )
 
 
+@pytest.mark.cli
 def test_runs_record_source_user_versions_kernels_environment(sweeps, tmp_path):
     import getpass
 

@@ -4,9 +4,12 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from romexp.threads import blas_depth, quiet_stdout, single_thread_blas
 
 
+@pytest.mark.cli
 def test_importing_the_simulator_does_not_load_casadi_or_the_planners():
     code = (
         "import sys, romexp.sim.loop; "

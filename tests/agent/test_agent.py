@@ -13,8 +13,8 @@ from scipy.optimize import brentq
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))  # the forecast test case
 
-from conftest import small_grid
-from forecast_case import forecast_dataset
+from helpers.forecast_case import forecast_dataset
+from helpers.models import small_grid
 from romexp.agent import Command, ForecastError, Navigator, NavigatorError
 from romexp.data.contract import FlowData
 from romexp.data.era5_geometry import R_EARTH, standard_atmosphere_altitude
@@ -322,13 +322,14 @@ def test_from_config_builds_the_same_components(case):
     assert not GlobalHydra.instance().is_initialized()  # no Hydra state left behind
 
 
+@pytest.mark.cli
 def test_act_path_imports_neither_hydra_nor_mlflow(tmp_path):
     code = f"""
 import sys
 sys.path[:0] = [{str(TESTS)!r}, {str(TESTS / "sim")!r}]
 import numpy as np
-from conftest import small_grid
-from forecast_case import forecast_dataset
+from helpers.models import small_grid
+from helpers.forecast_case import forecast_dataset
 from romexp.agent import Navigator
 from romexp.estimators import EKFEstimator
 from romexp.planners.baselines import GreedyPlanner

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from era5_files import DATES, HOURS, LAT, LEVELS, LON, Z_OFFSET_M, fields, write_days, write_era5
+from helpers.era5_files import DATES, HOURS, LAT, LEVELS, LON, Z_OFFSET_M, fields, write_days, write_era5
 from romexp.data.contract import DatasetError, segments, validate_dataset
 from romexp.data.era5 import G0, R_D, R_EARTH, ERA5Error, ERA5Source, standard_atmosphere_altitude
 from romexp.data.grid import Grid

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from era5_files import DATES, fields, write_era5
+from helpers.era5_files import DATES, fields, write_era5
 from romexp.data.contract import validate_dataset
 from romexp.data.era5 import ERA5Error, ERA5Source
 

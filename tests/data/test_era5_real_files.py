@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from era5_files import DATES, LEVELS, Z_OFFSET_M, fields, write_era5
+from helpers.era5_files import DATES, LEVELS, Z_OFFSET_M, fields, write_era5
 from romexp.data.era5 import G0, ERA5Error, ERA5Source, standard_atmosphere_altitude
 
 ISA_Z = standard_atmosphere_altitude(np.array(sorted(LEVELS, reverse=True)) * 100.0) + Z_OFFSET_M

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
-from forecast_case import forecast_dataset
+from helpers.forecast_case import forecast_dataset
 from romexp.data.contract import (
     DatasetError,
     error_dataset,

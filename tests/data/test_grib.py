@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from era5_files import DATES, LEVELS, Z_OFFSET_M, fields, write_era5, write_grib
+from helpers.era5_files import DATES, LEVELS, Z_OFFSET_M, fields, write_era5, write_grib
 from romexp.data.era5 import ERA5Source, standard_atmosphere_altitude
 
 H3 = (0, 1, 2)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from era5_files import write_era5
+from helpers.era5_files import write_era5
 from romexp.data.era5 import ERA5Error
 from romexp.data.strato import ENV_DIR, StratoSource, strato_dir
 

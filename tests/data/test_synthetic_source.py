@@ -8,24 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers.ns_case import TINY
 from romexp.data import ns
 from romexp.data.contract import stack_velocity, validate_dataset
 from romexp.data.grid import Grid
 from romexp.data.synthetic import NavierStokesSource, PhysicalScaling
 
 # tiny and short: 8^3 grid, 6 h spin-up, 6 h train, 2 h gap, 3 h test (~100 RK4 steps)
-TINY = dict(
-    nx=8,
-    ny=8,
-    nz=8,
-    spinup_h=6.0,
-    train_days=0.25,
-    test_hours=3.0,
-    gap_h=2.0,
-    snapshot_dt_min=60.0,
-    perturbation=0.3,
-    progress=False,
-)
 CONF = Path(__file__).resolve().parents[2] / "romexp" / "conf" / "data" / "navier_stokes.yaml"
 
 

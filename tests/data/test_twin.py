@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from helpers.ns_case import TINY  # the same tiny, short NS configuration
 from romexp.data.contract import error_dataset, forecast_fields, stack_velocity
 from romexp.data.synthetic import NavierStokesSource
-from test_synthetic_source import TINY  # the same tiny, short NS configuration
 
 # recorded before the twin existed (commit 453c45f): the default data must not change
 TINY_KEY = "41b1d1a50788cb944892"

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from conftest import rotating_rom
+from helpers.models import rotating_rom
 from romexp.estimators import EKFEstimator, OpenLoopEstimator, OracleEstimator
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Observation
@@ -96,7 +96,7 @@ def test_open_loop_follows_model_forecast(basis):
 def test_oracle_in_the_loop_gets_the_truth_projection_and_attains_the_projection_floor(basis):
     """The loop hands the oracle the projection of the true field at t_k (and hands a non-oracle
     nothing); the oracle's field RMSE is then the projection floor, below any other estimate's."""
-    from conftest import KnownROM, ScriptedPlanner, dataset_from_basis
+    from helpers.models import KnownROM, ScriptedPlanner, dataset_from_basis
     from romexp.data.contract import FlowData
     from romexp.sim import Scenario, run_closed_loop
     from romexp.sim.backends import horizontal_rmse

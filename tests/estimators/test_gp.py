@@ -4,7 +4,7 @@ GP formula and with scikit-learn's regressor on a small case."""
 import numpy as np
 import pytest
 
-from conftest import KnownROM, small_grid, smooth_orthonormal_basis
+from helpers.models import KnownROM, small_grid, smooth_orthonormal_basis
 from romexp.estimators.gp import JITTER, GPCorrection, signal_variance
 from romexp.estimators.noise import initial_covariance, representation_std
 from romexp.interfaces import Observation

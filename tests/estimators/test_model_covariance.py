@@ -4,7 +4,7 @@ the analytic Kalman gain; time-varying measurement sizes against a hand-written 
 import numpy as np
 import pytest
 
-from conftest import KnownROM, small_grid, smooth_orthonormal_basis
+from helpers.models import KnownROM, small_grid, smooth_orthonormal_basis
 from romexp.estimators import EKFEstimator, UKFEstimator
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import Observation

@@ -15,8 +15,20 @@ from pathlib import Path
 
 import pytest
 
-from test_app import TINY
-
+# the tiny default experiment of the CLI tests (seconds per run)
+TINY = [
+    "data.nx=8",
+    "data.ny=8",
+    "data.nz=8",
+    "data.spinup_h=12",
+    "data.train_days=0.5",
+    "data.test_hours=4",
+    "data.gap_h=1",
+    "data.progress=false",
+    "scenario.duration_h=1",
+    "planner.horizon_h=0.5",
+    "flow_model.n_modes=4",
+]
 FAST = [*TINY, "figures=false", "skill.enabled=false"]
 BIN = Path(sys.executable).parent
 TIMING_KEYS = ("runtime_s", "data_time_s", "fit_time_s")  # + solve_*_ms

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from conftest import rotating_rom, smooth_orthonormal_basis
+from helpers.models import rotating_rom, smooth_orthonormal_basis
 
 
 def forecast_dataset(

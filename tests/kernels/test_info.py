@@ -9,6 +9,7 @@ import sys
 
 import numba
 import numpy as np
+import pytest
 
 from romexp import kernels
 from romexp.kernels import bspline, rk4
@@ -24,6 +25,7 @@ def test_info_names_the_path_that_actually_runs():
     assert info["kernels"] == ("numba" if compiled else "python")
 
 
+@pytest.mark.cli
 def test_romexp_numba_0_runs_the_python_source_and_says_so():
     code = (
         "import json, numpy as np; from romexp import kernels; from romexp.kernels import rk4;"

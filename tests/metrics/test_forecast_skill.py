@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from conftest import dataset_from_basis, rotating_rom
+from helpers.models import dataset_from_basis, rotating_rom
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
 
 

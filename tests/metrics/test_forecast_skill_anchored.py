@@ -16,7 +16,7 @@ from romexp.sim.backends import horizontal_rmse
 from romexp.sim.truth import TrueWind
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
-from forecast_case import forecast_dataset
+from helpers.forecast_case import forecast_dataset
 
 
 def test_anchored_skill_columns(grid):

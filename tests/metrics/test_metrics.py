@@ -86,7 +86,7 @@ def test_gamma_bar_ignores_the_vertical_wind_unless_it_moves_the_agent():
 def test_closed_loop_records_the_planner_weights(basis):
     import xarray as xr
 
-    from conftest import rotating_rom
+    from helpers.models import rotating_rom
     from romexp.data.contract import FlowData
     from romexp.estimators import EKFEstimator
     from romexp.planners import CostSettings, HoldPlanner

@@ -5,23 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from romexp.data.grid import Grid
+from helpers.two_layer import DT, U_MAX, Z_MAX, Z_MIN, N, basis_two_layer
 from romexp.interfaces import Planner, PlanningContext
 from romexp.planners.baselines import GreedyPlanner, HoldPlanner
-from romexp.rom.basis import ModalBasis
-
-DT, N = 600.0, 8
-Z_MIN, Z_MAX, U_MAX = 16e3, 29e3, 1.0
-
-
-def basis_two_layer() -> ModalBasis:
-    g = Grid(x=np.linspace(-5e5, 5e5, 9), y=np.linspace(-5e5, 5e5, 9), z=np.linspace(15e3, 30e3, 9))
-    Z, _Y, X = np.meshgrid(g.z, g.y, g.x, indexing="ij")
-    layer = 10.0 * np.tanh((Z - 22.5e3) / 2e3)
-    zero = np.zeros_like(Z)
-    mean = np.stack([layer, 0.3 * np.sin(X / 3e5)])
-    modes = np.stack([np.stack([layer, zero])])  # the mode can flip the layers
-    return ModalBasis(g, ("u", "v"), np.ones(2), mean, modes, np.ones(1))
 
 
 def setup(cls, target_x=2e5, **kw):

@@ -9,44 +9,19 @@ import pytest
 from scipy.interpolate import RegularGridInterpolator
 
 from helpers.configs import planner_yaml
+from helpers.two_layer import DT, U_MAX, Z_MAX, Z_MIN, C, N, basis_two_layer, ctx, rate_table
 from romexp.data.grid import Grid
-from romexp.interfaces import Planner, PlanningContext
+from romexp.interfaces import Planner
 from romexp.planners.costs import CostSettings, StationCost, outside
 from romexp.planners.dp import DPPlanner, axis_lut, refined_axis
 from romexp.rom.basis import ModalBasis
 from romexp.sim.actuator import RateTable, Symmetric
-from test_baselines import DT, U_MAX, Z_MAX, Z_MIN, N, basis_two_layer
-
-
-def ctx(basis, target_x=2e5, actuator=None, z_min=Z_MIN, z_max=Z_MAX, n=N, radius=5e4):
-    u_max = actuator.u_max if actuator is not None else U_MAX
-    return PlanningContext(
-        basis=basis,
-        dt=DT,
-        n_steps=n,
-        target=np.array([target_x, 0.0]),
-        z_min=z_min,
-        z_max=z_max,
-        u_max=u_max,
-        radius=radius,
-        actuator=actuator,
-    )
 
 
 def planner(target_x=2e5, actuator=None, **kw):
     p = DPPlanner(horizon_h=N * DT / 3600.0, **kw)
     p.setup(ctx(basis_two_layer(), target_x, actuator))
     return p
-
-
-def C(a=0.0, n=N):
-    return np.full((n + 1, 1), a)
-
-
-def rate_table(tmp_path, discrete=False):
-    p = tmp_path / "rates.csv"
-    p.write_text("altitude_km,climb_mps,sink_mps\n15,0.2,0.6\n30,0.5,0.1\n")
-    return RateTable(str(p), discrete=discrete)
 
 
 def test_protocol_and_config():
@@ -221,11 +196,12 @@ def test_grid_helpers():
 
 
 # ------------------------------------------------------------------ end to end (romexp command)
-from romexp_cli import FAST, run_romexp, tiny_cache  # noqa: E402,F401
+from helpers.cli import FAST, run_romexp, tiny_cache  # noqa: E402,F401
 
 BALLOON = ["scenario.alt_min_km=15", "scenario.alt_max_km=19.5", "scenario.start_alt_km=17"]
 
 
+@pytest.mark.cli
 def test_romexp_planner_dp_end_to_end(tmp_path, tiny_cache):
     import json
 

@@ -10,12 +10,11 @@ import pytest
 from scipy.interpolate import RegularGridInterpolator
 
 from helpers.configs import planner_yaml
+from helpers.two_layer import DT, U_MAX, Z_MAX, Z_MIN, C, N, basis_two_layer, ctx, rate_table
 from romexp.interfaces import Planner
 from romexp.planners.dp import DPPlanner
 from romexp.planners.dp_forward import ForwardDPPlanner, merge
 from romexp.sim.actuator import Symmetric
-from test_baselines import DT, U_MAX, Z_MAX, Z_MIN, N, basis_two_layer
-from test_dp import C, ctx, rate_table
 
 
 def planner(target_x=2e5, actuator=None, basis=None, n=N, **kw):

@@ -12,6 +12,7 @@ from omegaconf import OmegaConf
 
 import romexp
 from helpers.configs import planner_yaml
+from helpers.mpc_case import DT, Z_MAX, Z_MIN, N, coeffs, layer_u, two_layer_basis
 from romexp.configcheck import ConfigTypeError, check_node
 from romexp.data.grid import Grid
 from romexp.interfaces import PlanningContext
@@ -19,7 +20,6 @@ from romexp.planners import CostSettings, DPPlanner, ForwardDPPlanner, RTIPlanne
 from romexp.planners.costs import StationCost
 from romexp.rom.basis import ModalBasis
 from romexp.sim.actuator import RateTable, Symmetric
-from test_mpc import DT, Z_MAX, Z_MIN, N, coeffs, layer_u, two_layer_basis
 
 CONF = Path(romexp.__file__).parent / "conf" / "planner"
 DP_START = {"_target_": "romexp.planners.dp.DPPlanner", "horizon_h": N * DT / 3600.0}

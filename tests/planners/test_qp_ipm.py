@@ -187,7 +187,7 @@ class _CountingQP(CumsumIPM):
 
 
 def test_a_new_qp_component_plugs_into_the_planner_and_gives_the_same_plan():
-    from test_mpc import coeffs, make
+    from helpers.mpc_case import coeffs, make
 
     own = _CountingQP()
     assert isinstance(own, QPSolver)

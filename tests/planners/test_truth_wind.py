@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from conftest import dataset_from_basis, small_grid, smooth_orthonormal_basis
+from helpers.models import dataset_from_basis, small_grid, smooth_orthonormal_basis
 from romexp.interfaces import PlanningContext
 from romexp.planners import DPPlanner, ForwardDPPlanner, GreedyPlanner, HoldPlanner, RTIPlanner, SQPPlanner
 from romexp.planners.truth import TruthWind, interpolate_coeffs, truth_modes

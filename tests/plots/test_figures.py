@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ScriptedPlanner, dataset_from_basis, rotating_rom, small_grid, smooth_orthonormal_basis
+from helpers.models import ScriptedPlanner, dataset_from_basis, rotating_rom, small_grid, smooth_orthonormal_basis
 from romexp.data.contract import FlowData
 from romexp.estimators import EKFEstimator
 from romexp.metrics.forecast_skill import forecast_skill

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import dataset_from_basis, smooth_orthonormal_basis
+from helpers.models import dataset_from_basis, smooth_orthonormal_basis
 from romexp.data.contract import error_dataset, segments, stack_velocity
 from romexp.rom.anchored import ForecastAnchored
 from romexp.rom.ar1 import DampedPersistence, fit_ar1
@@ -18,7 +18,7 @@ from romexp.rom.dmd import DMDModel
 from romexp.rom.opinf import OpInf
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
-from forecast_case import forecast_dataset
+from helpers.forecast_case import forecast_dataset
 
 DT = 3600.0
 

@@ -5,9 +5,9 @@ import itertools
 import numpy as np
 import pytest
 
-from conftest import small_grid, smooth_orthonormal_basis
-from known_quadratic import dataset, integrate, segment_times, to_pod_frame
-from known_quadratic import rhs as true_rhs
+from helpers.known_quadratic import dataset, integrate, segment_times, to_pod_frame
+from helpers.known_quadratic import rhs as true_rhs
+from helpers.models import small_grid, smooth_orthonormal_basis
 from romexp.data.contract import segments
 from romexp.rom.calibrated import CalibratedGalerkin
 from romexp.rom.derivatives import time_derivatives

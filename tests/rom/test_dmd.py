@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from conftest import small_grid, smooth_orthonormal_basis
-from known_quadratic import dataset, segment_times, to_pod_frame
+from helpers.known_quadratic import dataset, segment_times, to_pod_frame
+from helpers.models import small_grid, smooth_orthonormal_basis
 from romexp.rom.dmd import DMDModel, fit_dmd, sampling_step
 
 R = 4

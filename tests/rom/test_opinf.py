@@ -5,9 +5,9 @@ import warnings
 import numpy as np
 import pytest
 
-from conftest import small_grid, smooth_orthonormal_basis
-from known_quadratic import dataset, energy_preserving_system, integrate, scaled, segment_times, to_pod_frame
-from known_quadratic import rhs as true_rhs
+from helpers.known_quadratic import dataset, energy_preserving_system, integrate, scaled, segment_times, to_pod_frame
+from helpers.known_quadratic import rhs as true_rhs
+from helpers.models import small_grid, smooth_orthonormal_basis
 from romexp.rom.derivatives import time_derivatives
 from romexp.rom.layout import pack_quadratic, quadratic_features, unpack_quadratic
 from romexp.rom.opinf import OpInf

@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import small_grid
+from helpers.models import small_grid
 from romexp.data.grid import Grid
 from romexp.rom.anchored import ForecastAnchored
 from romexp.rom.ar1 import DampedPersistence
 from romexp.rom.stationary import StationaryCovariance, correlation_scales, estimate_covariance, kl_basis, shrunk_mean
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
-from forecast_case import forecast_dataset
+from helpers.forecast_case import forecast_dataset
 
 
 def _q(grid, nc=2):

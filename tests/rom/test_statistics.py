@@ -129,7 +129,7 @@ def test_uniform_segments_cut_at_gaps_and_step_changes():
 
 def test_pod_models_expose_their_training_statistics():
     """diag P0 of a POD model equals its energies; Q of persistence is the step-to-step spread."""
-    from conftest import dataset_from_basis, small_grid, smooth_orthonormal_basis
+    from helpers.models import dataset_from_basis, small_grid, smooth_orthonormal_basis
     from romexp.rom.persistence import Persistence
 
     basis = smooth_orthonormal_basis(small_grid(7, 7, 5), r=2)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import KnownROM, ScriptedPlanner, dataset_from_basis
+from helpers.models import KnownROM, ScriptedPlanner, dataset_from_basis
 from romexp.data.contract import FlowData
 from romexp.estimators import OracleEstimator
 from romexp.metrics import compute_metrics

@@ -29,7 +29,7 @@ def test_fractions_past_each_face():
 
 def test_closed_loop_that_leaves_the_box_logs_it_once(tmp_path, caplog):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "data"))
-    from era5_files import write_era5
+    from helpers.era5_files import write_era5
     from romexp.data.era5 import ERA5Source
     from romexp.estimators.open_loop import OpenLoopEstimator
     from romexp.metrics import compute_metrics

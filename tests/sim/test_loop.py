@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from conftest import KnownROM, ScriptedPlanner, dataset_from_basis, rotating_rom
+from helpers.models import KnownROM, ScriptedPlanner, dataset_from_basis, rotating_rom
 from romexp.data.contract import FlowData
 from romexp.estimators import EKFEstimator, OracleEstimator
 from romexp.metrics import compute_metrics
@@ -135,7 +135,7 @@ def test_default_sensor_layout_inside_and_distinct(grid):
 
 
 def _three_component_case(grid):
-    from conftest import smooth_orthonormal_basis
+    from helpers.models import smooth_orthonormal_basis
 
     basis = smooth_orthonormal_basis(grid, r=5, seed=3, components=("u", "v", "w"))
     basis.mean[2] = 0.05 * basis.mean[0]

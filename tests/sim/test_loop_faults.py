@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import KnownROM, ScriptedPlanner, dataset_from_basis, rotating_rom
+from helpers.models import KnownROM, ScriptedPlanner, dataset_from_basis, rotating_rom
 from romexp.data.contract import FlowData
 from romexp.estimators import EKFEstimator, OpenLoopEstimator
 from romexp.interfaces import PlanResult

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import ScriptedPlanner
-from forecast_case import forecast_dataset, perfect
+from helpers.forecast_case import forecast_dataset, perfect
+from helpers.models import ScriptedPlanner
 from romexp.data.contract import DatasetError, FlowData, error_dataset, forecast_fields, stack_velocity
 from romexp.estimators import EKFEstimator
 from romexp.estimators.oracle import OracleEstimator

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import small_grid
+from helpers.models import small_grid
 from romexp.sim.scenario import Scenario, ScenarioError
 
 

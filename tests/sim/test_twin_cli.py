@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from romexp_cli import run_romexp, tiny_cache  # noqa: F401
+from helpers.cli import run_romexp, tiny_cache  # noqa: F401
 
 TWIN_TINY = [
     "+experiment=twin",

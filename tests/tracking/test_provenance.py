@@ -6,12 +6,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from helpers.cli import seed_store, store_template  # noqa: F401  (an initialized store: no migrations)
 from romexp.tracking.mlflow_tracker import MLflowTracker, experiment_name, preset_experiment
 from romexp.tracking.provenance import environment_text, kernel_tag, source_tags, version_tags
 from romexp.tracking.summary import aggregate, group_metrics, plot_axes
 from romexp.tracking.sweep import job_name, short_keys
 from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, runs_url, view_columns
-from romexp_cli import seed_store, store_template  # noqa: F401  (an initialized store: no migrations)
 
 
 def test_environment_lists_installed_versions_and_kernel_path():

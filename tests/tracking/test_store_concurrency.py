@@ -19,8 +19,8 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from helpers.cli import FAST, all_runs, client, run_romexp, split_runs, store_uri, tiny_cache  # noqa: F401
 from romexp.tracking import flatten_config
-from romexp_cli import FAST, all_runs, client, run_romexp, split_runs, store_uri, tiny_cache  # noqa: F401
 
 
 def test_eight_parallel_jobs_on_a_fresh_sqlite_store_lose_nothing(tmp_path, tiny_cache):
