@@ -313,7 +313,7 @@ def run_cli(hydra_main, conf_dir: str | os.PathLike, app: str = "romexp", config
 
 def _fast_exit() -> None:
     """At exit (the first atexit handler registered, so the last to run): skip the interpreter's
-    final garbage collections, which walk the whole heap (MLflow, SQLAlchemy, pandas: 1-4 s on
+    final garbage collections, which walk the whole heap (MLflow, SQLAlchemy, pandas: seconds on
     a loaded machine, after an interrupt as after a finished run). Objects are still released
     by reference counting; only cyclic garbage is left to the OS."""
     import gc

@@ -1,8 +1,8 @@
 """Process-level runtime helpers shared by the planners and the closed loop (no CasADi here).
 
 - ``single_thread_blas``: limit BLAS to one thread. Multi-threaded OpenBLAS on the planners'
-  small matrices (N x N, N <= ~100) was 100x slower than serial on shared cores (``eigh`` of
-  a 72 x 72 matrix: 150 ms instead of 0.5 ms).
+  small matrices (N x N, N <= ~100) was far slower than serial on shared cores
+  (benchmarks/results/timings.md).
 - ``quiet_stdout``: silence stdout at the C and the Python level (qpOASES prints a banner
   when a solver is created).
 """
@@ -23,7 +23,7 @@ _BLAS_DEPTH = 0
 def single_thread_blas() -> Iterator[None]:
     """Context limiting BLAS to one thread (threadpoolctl); a no-op when threadpoolctl is missing.
 
-    Re-entrant and cheap when nested: entering threadpoolctl's limit costs ~0.5 ms, so the
+    Re-entrant and cheap when nested: entering threadpoolctl's limit is not free, so the
     closed loop holds it once for the whole run and each ``plan`` inside it skips it.
     """
     global _BLAS_CONTROLLER, _BLAS_DEPTH

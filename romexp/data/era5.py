@@ -1,8 +1,5 @@
 """ERA5 pressure-level winds from the user's files, as contract datasets (``romexp.data.contract``).
 
-Length: the source (options, validation, spans, segments, forecast pairing calls) on top of
-``era5_read``/``era5_geometry``/``era5_forecast``; ~500 lines.
-
 Input
     NetCDF files as the Copernicus Climate Data Store delivers them (``romexp-era5`` fetches
     them), in the current or the legacy layout, other NWP files on pressure levels, and GRIB

@@ -1,8 +1,5 @@
 """Reading ERA5-like pressure-level files: one normalized, checked dataset per file, then joined.
 
-Length: one reader for both CDS layouts and GRIB (dimension/variable aliases, units, packing,
-checks), each file normalised in one pass; ~500 lines.
-
 Layouts (NetCDF, or GRIB through cfgrib):
 - CDS current: dims ``valid_time``, ``pressure_level`` (hPa), ``latitude``, ``longitude``;
 - CDS legacy: dims ``time``, ``level`` (millibars), packed int16 values, maybe an ``expver`` dim;

@@ -1,8 +1,5 @@
 """The built-in flow source: helically forced 3-D Navier–Stokes in physical units, cached.
 
-Length: the source, its cache (key, checksum, atomic write) and the identical-twin forecast run
-share the solver set-up and the cache key; ~630 lines, split once the twin grows further.
-
 Flow
     ``romexp.data.ns`` integrates ∂û/∂t̂ + (û·∇)û = −∇p̂ + ν̂∇²û + f̂, ∇·û = 0 on [0, 2π)^3 with
     the helical body force f̂ = F̂ (sin kẑ, cos kẑ, 0). Its laminar state

@@ -34,7 +34,7 @@ wind this DP held station less than the local SQP (TWR50 0.41 vs 0.48 on the tes
 state instead, and is the strato preset's planner.
 
 The index lookups are O(1)
-and branch-free (``axis_lut``): a binary search there made the sweep 3x slower.
+and branch-free (``axis_lut``): a binary search there made the sweep several times slower.
 """
 
 from __future__ import annotations
@@ -138,7 +138,7 @@ def _backward(V, xs, lx, ix, ys, ly, iy, W, dt, lpos, q, kz, tz, eff, klo, khi):
 def wind_at_nodes(ext: np.ndarray, tab: np.ndarray) -> np.ndarray:
     """W (N, 2 G) = ext (N, r + 1) @ tab (r + 1, 2 G): the predicted wind at every node per step, one
     BLAS product on a single thread (``romexp.threads.single_thread_blas``: threaded BLAS on shared
-    cores was slower; serial dgemm is 7x faster than the compiled plain loops it replaced)."""
+    cores was slower; serial dgemm is faster than the compiled plain loops it replaced)."""
     with single_thread_blas():
         return np.ascontiguousarray(ext) @ tab
 

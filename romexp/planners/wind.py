@@ -11,9 +11,9 @@ reproducing polynomials of the degree exactly, so it is C2 with continuous gradi
 across grid planes.
 
 Coefficients are fitted here axis by axis (the tensor-product interpolation problem is
-separable) with scipy's not-a-knot knots and one small collocation solve per axis: ~50 ms
-for 32x32x16 with r = 10; ``casadi.interpolant('bspline')`` solves the same problem as one
-big sparse system and needed ~40 s. The value layout CasADi expects (output index fastest,
+separable) with scipy's not-a-knot knots and one small collocation solve per axis;
+``casadi.interpolant('bspline')`` solves the same problem as one big sparse system, far slower
+(benchmarks/results/timings.md). The value layout CasADi expects (output index fastest,
 then x, then y, then z, i.e. Fortran order over (m, nx, ny, nz)) is the C order of an array
 (nz, ny, nx, m); the tests check it on fields that differ along every axis. The spline is a
 CasADi ``Function.bspline`` (an MX node without SX expansion), wrapped with
@@ -38,11 +38,11 @@ Public:
 Derivatives. The planners linearise along a whole predicted path at once (the points are
 known), so value, Jacobian and Hessian of the wind at the N stages come from one call of the
 compiled kernel ``romexp.kernels.bspline.bspline_wind`` (numba: de Boor's basis derivatives
-per axis, The NURBS Book A2.3, on the same knots and coefficients as the CasADi spline): ~0.1 ms
-at N = 72, r = 10, against ~0.7 ms (Jacobian) and ~2 ms (curvature) for the mapped CasADi
-derivative splines. Clamping follows CasADi's fmin/fmax derivative exactly: factor 1 strictly
-inside, 0 outside, 1/2 on a face (CasADi's subgradient there; an altitude bound at the grid's
-top or bottom sits on a face). Why the CasADi spline stays beside the kernel: the planners'
+per axis, The NURBS Book A2.3, on the same knots and coefficients as the CasADi spline), several
+times faster than the mapped CasADi derivative splines (benchmarks/results/timings.md).
+Clamping follows CasADi's fmin/fmax derivative exactly: factor 1 strictly inside, 0 outside,
+1/2 on a face (CasADi's subgradient there; an altitude bound at the grid's top or bottom sits on
+a face). Why the CasADi spline stays beside the kernel: the planners'
 rollouts and the reference solvers are CasADi graphs (``function``, ``rollout_function``),
 which need a symbolic node; the kernel is the numeric evaluation the SQP/RTI iterations use,
 tested against that node to round-off.
@@ -65,7 +65,7 @@ def _fit_axis(coord: np.ndarray, values: np.ndarray, axis: int, degree: int) -> 
 
     The knots are scipy's (``make_interp_spline``, not-a-knot); the coefficients solve the
     small n x n collocation system once for all the other axes' values at the same time
-    (``make_interp_spline`` on the full array is ~20x slower for 10^5 right-hand sides).
+    (``make_interp_spline`` on the full array is much slower for 10^5 right-hand sides).
     """
     k = int(min(degree, coord.size - 1))
     t = np.asarray(make_interp_spline(coord, np.zeros(coord.size), k=k).t, float)

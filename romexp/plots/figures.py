@@ -1,8 +1,5 @@
 """The paper's figures as pure plotting functions (arrays in, PNG out).
 
-Length: one module for the paper's figures (one function each, sharing the style helpers); splitting
-it per figure would scatter the shared axes/colour code. ~730 lines.
-
 Every function takes arrays or romexp objects plus an output ``path``, saves one PNG at
 ``style.DPI`` and returns the Path; with ``return_fig=True`` it returns ``(path, fig)`` so the
 Figure can be inspected (tests) or restyled. No MLflow and no I/O beyond the saved file.

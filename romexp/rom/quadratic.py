@@ -15,7 +15,7 @@ an unstable model then gives bounded forecasts and no NaN reaches the estimator 
 
 Numerics. ``step``, ``step_jacobian``, ``step_with_jacobian`` and ``forecast`` run the
 compiled kernels of ``romexp.kernels.rk4`` (numba; the NumPy reference they are tested
-against lives in tests/kernels/reference.py): ~0.08 ms for a 72-step forecast at r = 10.
+against lives in tests/kernels/reference.py).
 They integrate the fitted operators ``b_``, ``L_``, ``Q_``; ``rhs`` and ``rhs_jacobian`` are
 NumPy evaluations of the same f for callers that need f itself (overriding them does not
 change the integrator).

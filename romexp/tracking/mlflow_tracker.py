@@ -125,8 +125,8 @@ _CLIENTS: dict[str, Any] = {}
 
 
 def _client(uri: str):
-    """One ``MlflowClient`` per store URI and process: creating one costs ~0.3 s (the store's
-    engine and schema check), which a sweep's jobs in one process would otherwise pay each time."""
+    """One ``MlflowClient`` per store URI and process: creating one is costly (the store's engine
+    and schema check), which a sweep's jobs in one process would otherwise pay each time."""
     from mlflow.tracking import MlflowClient
 
     if uri not in _CLIENTS:

@@ -1,7 +1,7 @@
 # Built-in wind: helically forced 3-D incompressible Navier–Stokes (romexp.data.synthetic).
 # The mean wind turns with height (forcing_k turns over the column) and carries eddies whose
 # pattern drifts through the box (periodic, ~11.4 days at the defaults; see the class docstring).
-# Generated once per parameter set and cached under cache_dir (~40 s at the defaults).
+# Generated once per parameter set and cached under cache_dir.
 _target_: romexp.data.synthetic.NavierStokesSource
 # grid (points; even, >= 4) and physical box, periodic in x, y and z. The default grid is
 # coarse on purpose: nz = 12 keeps vertical wavenumbers |kz| <= 3, and it is on this grid that

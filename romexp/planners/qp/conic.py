@@ -3,8 +3,8 @@
 The QP is handed to CasADi with a dense Hessian and the constraint matrix A = c tril(ones)
 (formed here, n x n). Plugins: "qpoases" (active set, hot-started from the same instance's
 previous working set), "daqp" (dual active set), "osqp" (ADMM, tolerances 1e-9), "proxqp".
-Measured on the QPs of a 12 h closed loop (n = 72, CPU per QP): qpOASES 4.2 ms, daqp 1.9 ms,
-against 0.5 ms for ``CumsumIPM``; optimal values agree to 1e-6 (relative).
+On the QPs of a 12 h closed loop their optimal values agree with ``CumsumIPM``'s to 1e-6
+(relative); their cost per QP: benchmarks/results/timings.md.
 """
 
 from __future__ import annotations

@@ -3,9 +3,9 @@
 The constraint matrix of the QP is a cumulative sum, so the Newton system reduces to one
 n x n matrix assembly, one Cholesky and two triangular solves per iteration (the algorithm and
 its stopping rule: ``romexp.planners.qp.ipm_kernel``): ~12 iterations from a cold start
-whatever the active set, ~0.5 ms at n = 72. (qpOASES' active-set hot start took ~80
-working-set changes per QP in the closed loop: the horizon shifts by one step per plan, so the
-previous working set is a poor guess.)
+whatever the active set (its cost per QP: benchmarks/results/timings.md). (qpOASES' active-set
+hot start took ~80 working-set changes per QP in the closed loop: the horizon shifts by one step
+per plan, so the previous working set is a poor guess.)
 """
 
 from __future__ import annotations
