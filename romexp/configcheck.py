@@ -13,6 +13,7 @@ Range checks (``horizon_h > 0``, ...) stay in the constructors, which name key a
 from __future__ import annotations
 
 import collections.abc
+import dataclasses
 import inspect
 import types
 import typing
@@ -21,10 +22,7 @@ from typing import Any
 from hydra.utils import get_class
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-
-class ConfigTypeError(ValueError):
-    """A config value has the wrong type or a key is unknown; the message says what is allowed."""
-
+from romexp.errors import ConfigTypeError
 
 _NAMES = {
     float: "a number",
@@ -71,6 +69,8 @@ def _fits(value: Any, hint: Any) -> bool | None:
         items = [_fits(v, args[0]) for v in value]
         return not any(r is False for r in items)
     if origin is dict or hint is dict:
+        return isinstance(value, (dict, DictConfig))
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):  # a settings object: given as a mapping
         return isinstance(value, (dict, DictConfig))
     return None
 

@@ -1,8 +1,5 @@
 """Reading ERA5-like pressure-level files: one normalized, checked dataset per file, then joined.
 
-Length: one reader for both CDS layouts and GRIB (dimension/variable aliases, units, packing,
-checks), each file normalised in one pass; ~500 lines.
-
 Layouts (NetCDF, or GRIB through cfgrib):
 - CDS current: dims ``valid_time``, ``pressure_level`` (hPa), ``latitude``, ``longitude``;
 - CDS legacy: dims ``time``, ``level`` (millibars), packed int16 values, maybe an ``expver`` dim;
@@ -29,8 +26,8 @@ from typing import Any, NoReturn
 import numpy as np
 import xarray as xr
 
-from romexp.data.contract import DatasetError
 from romexp.data.era5_geometry import G0
+from romexp.errors import ERA5Error
 
 log = logging.getLogger("romexp.data.era5")
 
@@ -64,7 +61,7 @@ UNITS = {
     "z": {"m**2 s**-2": 1.0, "m2 s-2": 1.0, "m^2 s^-2": 1.0, "m**2/s**2": 1.0, "m2/s2": 1.0, "m": G0, "gpm": G0},
 }
 _HEIGHT_NAMES = ("gh", "geopotential_height")  # without units: a geopotential height in m
-_PRESSURE_UNITS = {
+PRESSURE_UNITS = {
     "hPa": 100.0,
     "hpa": 100.0,
     "millibars": 100.0,
@@ -82,10 +79,6 @@ _DEGREE_UNITS = {
     "latitude": {"degrees_north", "degree_north", "degrees_N", "degreeN", "degrees", "degree"},
     "longitude": {"degrees_east", "degree_east", "degrees_E", "degreeE", "degrees", "degree"},
 }
-
-
-class ERA5Error(DatasetError):
-    """An ERA5 input cannot be used; the message names the file, the variable and the problem."""
 
 
 def fail(where: str, var: str | None, what: str) -> NoReturn:
@@ -317,9 +310,9 @@ def read_file(path: Path, sel: Selection) -> xr.Dataset | None:
             names["level"],
             "pressure coordinate has no units attribute; expected 'hPa' (or 'Pa'); set ds[...].attrs['units']",
         )
-    if punits not in _PRESSURE_UNITS:
+    if punits not in PRESSURE_UNITS:
         fail(where, names["level"], f"pressure coordinate has units {punits!r}; expected hPa (millibars) or Pa")
-    p_pa = np.asarray(ds["level"].values, float) * _PRESSURE_UNITS[punits]
+    p_pa = np.asarray(ds["level"].values, float) * PRESSURE_UNITS[punits]
     if np.any(p_pa <= 0) or np.any(p_pa > 1.2e5):
         fail(
             where,

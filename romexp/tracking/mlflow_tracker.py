@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from romexp.errors import TrackingStoreError
 from romexp.tracking.provenance import environment_text, git_commit, kernel_tag, source_tags, version_tags
 from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, view_columns, view_tag
 
@@ -116,10 +117,6 @@ def preset_experiment(choice) -> str:
     return "+".join(items) or "romexp"
 
 
-class TrackingStoreError(ConnectionError):
-    """The tracking store cannot be reached or opened (reported when a run starts)."""
-
-
 END_REASON_TAG = "romexp.end_reason"
 _OPEN: dict[int, MLflowTracker] = {}  # runs this process started and has not ended, oldest first
 
@@ -128,8 +125,8 @@ _CLIENTS: dict[str, Any] = {}
 
 
 def _client(uri: str):
-    """One ``MlflowClient`` per store URI and process: creating one costs ~0.3 s (the store's
-    engine and schema check), which a sweep's jobs in one process would otherwise pay each time."""
+    """One ``MlflowClient`` per store URI and process: creating one is costly (the store's engine
+    and schema check), which a sweep's jobs in one process would otherwise pay each time."""
     from mlflow.tracking import MlflowClient
 
     if uri not in _CLIENTS:

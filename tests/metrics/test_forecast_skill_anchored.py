@@ -12,11 +12,11 @@ from romexp.data.contract import error_dataset
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
 from romexp.rom.anchored import ForecastAnchored
 from romexp.rom.ar1 import DampedPersistence
-from romexp.sim.loop import horizontal_rmse
+from romexp.sim.backends import horizontal_rmse
 from romexp.sim.truth import TrueWind
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sim"))
-from forecast_case import forecast_dataset
+from helpers.forecast_case import forecast_dataset
 
 
 def test_anchored_skill_columns(grid):

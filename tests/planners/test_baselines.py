@@ -5,23 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from romexp.data.grid import Grid
+from helpers.two_layer import DT, U_MAX, Z_MAX, Z_MIN, N, basis_two_layer
 from romexp.interfaces import Planner, PlanningContext
 from romexp.planners.baselines import GreedyPlanner, HoldPlanner
-from romexp.rom.basis import ModalBasis
-
-DT, N = 600.0, 8
-Z_MIN, Z_MAX, U_MAX = 16e3, 29e3, 1.0
-
-
-def basis_two_layer() -> ModalBasis:
-    g = Grid(x=np.linspace(-5e5, 5e5, 9), y=np.linspace(-5e5, 5e5, 9), z=np.linspace(15e3, 30e3, 9))
-    Z, _Y, X = np.meshgrid(g.z, g.y, g.x, indexing="ij")
-    layer = 10.0 * np.tanh((Z - 22.5e3) / 2e3)
-    zero = np.zeros_like(Z)
-    mean = np.stack([layer, 0.3 * np.sin(X / 3e5)])
-    modes = np.stack([np.stack([layer, zero])])  # the mode can flip the layers
-    return ModalBasis(g, ("u", "v"), np.ones(2), mean, modes, np.ones(1))
 
 
 def setup(cls, target_x=2e5, **kw):
@@ -48,7 +34,7 @@ def C(a=0.0):
 def euler(p, x0, u, coeffs):
     x = [np.asarray(x0, float)]
     for i in range(u.size):
-        v = p.wind(x[-1][None], coeffs[i])[0]
+        v = p.interpolant(x[-1][None], coeffs[i])[0]
         x.append(x[-1] + DT * np.array([v[0], v[1], u[i]]))
     return np.array(x)
 
@@ -114,21 +100,23 @@ def test_non_finite_inputs_do_not_raise(cls):
     assert not res.success
 
 
-def test_planner_configs_instantiate_with_all_parameters():
+def test_planner_menu_is_one_option_per_algorithm_with_every_parameter():
     import inspect
-    from pathlib import Path
 
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    conf = Path(__file__).resolve().parents[2] / "romexp" / "conf" / "planner"
-    names = {f.stem for f in conf.glob("*.yaml")}
-    assert {"sqp", "rti", "hold", "greedy"} <= names
-    for name in ("sqp", "rti", "hold", "greedy"):
-        cfg = OmegaConf.load(conf / f"{name}.yaml")
-        assert "horizon_h" in cfg
-        planner = instantiate(cfg)
-        assert isinstance(planner, Planner) and planner.horizon_h == cfg.horizon_h
+    from helpers.configs import PLANNER_CONF, planner_yaml
+
+    names = {f.stem for f in PLANNER_CONF.glob("*.yaml")}
+    assert names == {"hold", "greedy", "sqp", "rti", "dp", "dp_forward"}
+    assert {f.stem for f in (PLANNER_CONF / "cost").glob("*.yaml")} == {"quadratic", "twr"}
+    for name in sorted(names):
+        cfg = planner_yaml(name)
+        assert cfg["wind"] == "forecast", name  # every planner: forecast | truth
+        planner = instantiate(OmegaConf.create(cfg))
+        assert isinstance(planner, Planner) and planner.horizon_h == cfg["horizon_h"]
+        assert planner.wind == "forecast" and not planner.uses_truth
         params = set(inspect.signature(type(planner).__init__).parameters) - {"self"}
         assert params == set(cfg) - {"_target_"}, name  # every parameter is in the yaml
 
