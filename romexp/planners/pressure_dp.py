@@ -17,11 +17,14 @@ semi-Lagrangian step; clamped at the grid's faces). ``terminal_value`` is the te
 an open horizon: the hours it takes to come back inside R at ``return_speed`` m/s.
 
 Numerics are pure functions on arrays; the stage loop is compiled (numba) because each stage
-reads V at 3 x (nodes) scattered points, which NumPy cannot do without (nodes x 8) temporaries.
+reads V at 3 x (nodes) scattered points, which NumPy cannot do without (nodes x 8) temporaries;
+its pressure levels run in parallel threads (``NUMBA_NUM_THREADS``; every node is written by one
+thread only, so the result does not depend on the number of threads).
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from romexp.kernels._jit import njit
@@ -125,7 +128,7 @@ def _outside(d, R, eps):
     return (1.0 if d > R else 0.0) + eps * max(d - R, 0.0) / R
 
 
-@njit
+@njit(parallel=True)
 def stage_step(Vn, W, up, down, pg, yg, xg, p_ceil, dt, R, eps, out, policy):
     """One backward stage: ``out`` = min over actions of stage cost + Vn at the stage's end.
 
@@ -139,7 +142,7 @@ def stage_step(Vn, W, up, down, pg, yg, xg, p_ceil, dt, R, eps, out, policy):
     x0, hx = xg[0], xg[1] - xg[0]
     pmin, pmax = max(pg[0], p_ceil), pg[K - 1]
     dth = dt / 3600.0
-    for k in range(K):
+    for k in numba.prange(K):  # the nodes are independent: the threads give the serial loop's numbers
         for j in range(ny):
             for i in range(nx):
                 x, y, p = xg[i], yg[j], pg[k]
