@@ -41,6 +41,22 @@ def _find(ds: xr.Dataset, canon: str) -> str | None:
     return next((n for n in DIM_ALIASES[canon] if n in ds.dims), None)
 
 
+def seconds_since_first(t) -> np.ndarray:
+    """Times as seconds since the first: datetime64, datetimes with or without a time zone (BLE's
+    forecasts carry one; aware ones are taken in UTC, naive ones as UTC), or numbers (s) as they are."""
+    t = np.asarray(t)
+    if t.dtype.kind == "O" and t.size and hasattr(t.flat[0], "year"):
+        import pandas as pd
+
+        t = np.asarray(pd.to_datetime(list(t.ravel()), utc=True).tz_convert(None).to_numpy()).reshape(t.shape)
+    if t.dtype.kind == "M":
+        return ((t - t[0]) / np.timedelta64(1, "s")).astype(float)
+    try:
+        return t.astype(float)
+    except (TypeError, ValueError):
+        _fail(f"time values of type {type(t.flat[0]).__name__} are neither datetimes nor seconds")
+
+
 def is_era5_layout(ds: xr.Dataset) -> bool:
     return all(_find(ds, c) is not None for c in ("level", "latitude", "longitude"))
 
@@ -89,8 +105,7 @@ def era5_to_contract(
     lon = (lon - lon0 + 180.0) % 360.0 - 180.0 + lon0  # 0..360 or -180..180: around lon0 either way
     x, _ = project(lat0, lon, lat0, lon0)
     _, y = project(lat, lon0, lat0, lon0)
-    t = np.asarray(ds["time"].values)
-    ts = (t - t[0]) / np.timedelta64(1, "s") if t.dtype.kind == "M" else t.astype(float)
+    ts = seconds_since_first(ds["time"].values)
     data = {FORECAST_PREFIX + c: (DIMS, np.asarray(a.values, float), {"units": "m s-1"}) for c, a in out.items()}
     res = xr.Dataset(
         data,

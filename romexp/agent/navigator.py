@@ -10,7 +10,10 @@ What the caller passes (converted once, at the boundary, to romexp's SI frame):
     station           (x, y) of the station in the data's frame (same ``position_units``;
                       (0, 0) = the domain centre for built-in and ERA5 data);
     alt_limits        the altitude band's two ends, in the ``altitude`` unit (any order);
-    measured_wind     (u, v) m/s, east and north, measured at the position (noise included).
+    measured_wind     (u, v) m/s, east and north, measured at the position (noise included), or
+                      None when nothing was measured (the first step); measurements taken between
+                      two ``act`` calls are passed to ``observe(t, position, wind)`` at their own
+                      place and time, and all of them are assimilated at the next ``act``.
 Returned: ``Command(u_mps, index, plan, success, solve_time_s)``: the vertical speed to apply
 for the next dt (m/s, up positive, already within the actuator's limits), the index of that
 command in ``actuator.commands(z)`` = (down, stay, up) for a discrete actuator (else None), and
@@ -247,6 +250,7 @@ class Navigator:
         if r:
             self.estimator.reset(model, np.zeros(r), initial_covariance(basis), self.dt_s)
         self._prev: PlanResult | None = None
+        self._pending: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self.t0_ = t0
         return self
 
@@ -259,20 +263,44 @@ class Navigator:
         out[2] = p[2] if self.altitude == "m" else self._alt_m(p[2])[0]
         return out
 
-    def act(self, t: float, position, measured_wind) -> Command:
+    def observe(self, t: float, position, wind) -> None:
+        """Keep one measurement (u, v) m/s taken at ``position`` and time ``t`` (s) for the next ``act``,
+        which assimilates every kept one (each with the basis and the forecast at its own place and time)."""
+        if not hasattr(self, "band_"):
+            raise NavigatorError("observe: call reset(forecast, ...) first")
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.floating, np.integer)) or not np.isfinite(t):
+            raise NavigatorError(f"t={t!r}: must be a finite time in s")
+        x = self.position_m(position)
+        meas = _vector("wind", wind, (2, 3), "u, v in m/s; None when nothing was measured")[:2]
+        b = basis_at_point(self._axes, self._table, x)
+        y = meas
+        if self._fc is not None:
+            y = meas - field_at_point(self._axes, self._fc[0], self._fc[1], x, float(t), self._slot)[:2]
+        iu, iv = self._iuv
+        self._pending.append((x, y, b[[iu, iv], 0], b[[iu, iv], 1:]))
+
+    def act(self, t: float, position, measured_wind=None) -> Command:
         """The command for the next dt from the measurement at ``position`` and time ``t`` (module docstring)."""
         if not hasattr(self, "band_"):
             raise NavigatorError("act: call reset(forecast, ...) first")
         if isinstance(t, bool) or not isinstance(t, (int, float, np.floating, np.integer)) or not np.isfinite(t):
             raise NavigatorError(f"t={t!r}: must be a finite time in s")
         x = self.position_m(position)
-        meas = _vector("measured_wind", measured_wind, (2, 3), "u, v in m/s")[:2]
-        b = basis_at_point(self._axes, self._table, x)
-        y = meas
-        if self._fc is not None:
-            y = meas - field_at_point(self._axes, self._fc[0], self._fc[1], x, float(t), self._slot)[:2]
-        iu, iv = self._iuv
-        obs = observation(float(t), x[None], y, b[[iu, iv], 0], b[[iu, iv], 1:], self.noise_mps)
+        if measured_wind is not None:
+            self.observe(t, position, measured_wind)
+        pend, self._pending = self._pending, []
+        r = self.flow_model.basis_.n_modes
+        if pend:
+            obs = observation(
+                float(t),
+                np.array([p[0] for p in pend]),
+                np.concatenate([p[1] for p in pend]),
+                np.concatenate([p[2] for p in pend]),
+                np.concatenate([p[3] for p in pend]),
+                self.noise_mps,
+            )
+        else:  # nothing measured since the last act: the estimator predicts only
+            obs = observation(float(t), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros((0, r)), self.noise_mps)
         dec = decide(
             self.flow_model,
             self.estimator,

@@ -346,3 +346,70 @@ print(sorted(m for m in sys.modules if m.split('.')[0] in ('hydra', 'mlflow', 'o
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_era5_forecast_with_time_zone_aware_times(case):
+    """BLE's forecast times carry a time zone: the same instants give the same forecast as naive UTC."""
+    import datetime as dt
+
+    from romexp.agent.forecast import seconds_since_first
+
+    grid, _train, test, model = case
+    fc = _forecast_only(test)
+    p_hpa = np.array([_pressure_hpa(z) for z in grid.z])
+    naive = np.datetime64("2024-01-01T00:00") + fc["time"].values.astype("timedelta64[s]")
+    tz = dt.timezone(dt.timedelta(hours=5))
+    aware = [dt.datetime(2024, 1, 1, 5, tzinfo=tz) + dt.timedelta(seconds=float(s)) for s in fc["time"].values]
+    out = []
+    for times in (naive, np.array(aware, dtype=object)):
+        era5 = xr.Dataset(
+            {
+                c: (("valid_time", "pressure_level", "latitude", "longitude"), fc[c].values[:, ::-1, ::-1, :])
+                for c in "uv"
+            },
+            coords={
+                "valid_time": times,
+                "pressure_level": ("pressure_level", p_hpa[::-1], {"units": "hPa"}),
+                "latitude": 49.0 + np.rad2deg(grid.y[::-1] / R_EARTH),
+                "longitude": -81.0 + np.rad2deg(grid.x / (R_EARTH * np.cos(np.deg2rad(49.0)))),
+            },
+        )
+        nav = Navigator(model, EKFEstimator(), DPPlanner(horizon_h=2.0, n_alt=9), dt_s=1200.0)
+        nav.reset(era5)
+        out.append(nav.forecast_["forecast_u"].values)
+    np.testing.assert_array_equal(out[0], out[1])
+    np.testing.assert_array_equal(seconds_since_first(np.array(aware, dtype=object)), fc["time"].values)
+    with pytest.raises(ForecastError, match="neither datetimes nor seconds"):
+        seconds_since_first(np.array(["a", "b"], dtype=object))
+
+
+@pytest.mark.parametrize("estimator", ["ekf", "ukf", "gp"])
+def test_no_measurement_yet_and_observe_between_acts(case, estimator):
+    """act(..., None) predicts only; observe() keeps measurements for the next act, each at its own place:
+    observing then acting with None is acting with the measurement, and extra measurements move the estimate."""
+    from romexp.estimators import GPCorrection, UKFEstimator
+
+    _grid, _train, truth, model = case
+    make = {"ekf": EKFEstimator, "ukf": UKFEstimator, "gp": GPCorrection}[estimator]
+
+    def nav():
+        n = Navigator(model, make(), GreedyPlanner(horizon_h=1.0), dt_s=1200.0, noise_mps=0.3)
+        return n.reset(_forecast_only(truth), alt_limits=(16e3, 29e3), t_end=4 * 3600.0)
+
+    p, q = np.array([-100e3, 50e3, 21e3]), np.array([-90e3, 40e3, 20e3])
+    w = np.array([12.0, -3.0])
+    a, b, c = nav(), nav(), nav()
+    first = a.act(0.0, p, None)  # the first step: nothing measured
+    assert np.all(np.isfinite(a.a_hat_)) and first.success in (True, False)
+    b.act(0.0, p, None)
+    c.act(0.0, p, None)
+    cmd_a = a.act(1200.0, p, w)
+    b.observe(1200.0, p, w)
+    cmd_b = b.act(1200.0, p, None)
+    np.testing.assert_array_equal(a.a_hat_, b.a_hat_)
+    assert cmd_a.u_mps == cmd_b.u_mps
+    c.observe(600.0, q, w + 1.0)  # taken earlier and elsewhere
+    c.act(1200.0, p, w)
+    assert not np.allclose(c.a_hat_, a.a_hat_)
+    with pytest.raises(NavigatorError, match="None when nothing was measured"):
+        a.observe(1300.0, p, (np.nan, 0.0))
