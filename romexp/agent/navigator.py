@@ -39,8 +39,8 @@ import xarray as xr
 
 from romexp.agent.forecast import prepare_forecast
 from romexp.conventions import KM
-from romexp.data.era5_geometry import standard_atmosphere_altitude
-from romexp.errors import NavigatorError, ScenarioError
+from romexp.data.era5_geometry import standard_atmosphere_altitude, standard_atmosphere_pressure
+from romexp.errors import ActuatorError, NavigatorError, ScenarioError
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import PlanResult
 from romexp.sim.actuator import Symmetric
@@ -222,7 +222,18 @@ class Navigator:
             )
         act = actuator if actuator is not None else self.actuator
         act = Symmetric(self.u_max_mps) if act is None else act
-        act.check_band(z_lo, z_hi)  # a rate table must cover the band
+        try:
+            act.check_band(z_lo, z_hi)  # a rate table must cover the band
+        except ActuatorError:
+            lo, hi = getattr(act, "altitude_range", (grid.z[0], grid.z[-1]))
+            if self.altitude == "hPa":
+                have = f"[{standard_atmosphere_pressure(hi)[0] / 100:.1f}, {standard_atmosphere_pressure(lo)[0] / 100:.1f}] hPa"
+            else:
+                have = f"[{lo:.0f}, {hi:.0f}] m"
+            raise NavigatorError(
+                f"alt_limits={alt_limits!r} ({self.altitude}): the actuator's rate table covers {have} only; "
+                "give alt_limits inside it (or an actuator whose table covers the band)"
+            ) from None
         comps = tuple(basis.components)
         self.pbasis_, self._fc = None, None
         if getattr(model, "anchored", False):

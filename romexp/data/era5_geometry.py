@@ -49,6 +49,22 @@ def standard_atmosphere_altitude(p_pa) -> np.ndarray:
     return out
 
 
+def standard_atmosphere_pressure(z_m) -> np.ndarray:
+    """Pressure (Pa) at geopotential altitudes (m) in the ICAO standard atmosphere: the inverse of
+    ``standard_atmosphere_altitude`` (0 to 71 km)."""
+    z = np.atleast_1d(np.asarray(z_m, dtype=float))
+    if np.any(~np.isfinite(z)) or np.any(z < -1000.0) or np.any(z >= 71000.0):
+        raise ValueError(f"altitudes {z.tolist()} m outside the standard atmosphere's range [-1000, 71000) m")
+    out = np.empty_like(z)
+    for i, zi in enumerate(z):
+        hb, tb, lapse, pb = next(layer for layer in reversed(_ISA_LAYERS) if zi >= layer[0] or layer[0] == 0.0)
+        if lapse == 0.0:
+            out[i] = pb * np.exp(-G0 * (zi - hb) / (_ISA_R * tb))
+        else:
+            out[i] = pb * (1.0 + lapse * (zi - hb) / tb) ** (-G0 / (lapse * _ISA_R))
+    return out
+
+
 def project(lat, lon, lat0: float, lon0: float) -> tuple[np.ndarray, np.ndarray]:
     """(x, y) in m of (lat, lon) in degrees: local equirectangular about (lat0, lon0)."""
     x = R_EARTH * np.cos(np.deg2rad(lat0)) * np.deg2rad(np.asarray(lon, float) - lon0)

@@ -413,3 +413,16 @@ def test_no_measurement_yet_and_observe_between_acts(case, estimator):
     assert not np.allclose(c.a_hat_, a.a_hat_)
     with pytest.raises(NavigatorError, match="None when nothing was measured"):
         a.observe(1300.0, p, (np.nan, 0.0))
+
+
+def test_band_outside_the_rate_table_names_alt_limits_in_the_callers_units(case):
+    from romexp.data.era5_geometry import standard_atmosphere_pressure
+    from romexp.sim.actuator import RateTable
+
+    _grid, _train, truth, model = case
+    z = np.array([0.0, 5000.0, 11000.0, 15000.0, 20000.0, 25000.0, 32000.0, 50000.0])
+    np.testing.assert_allclose(standard_atmosphere_altitude(standard_atmosphere_pressure(z)), z, atol=1e-6)
+    nav = Navigator(model, EKFEstimator(), GreedyPlanner(horizon_h=1.0), dt_s=1200.0, altitude="hPa")
+    table = RateTable()  # 14.9-19.7 km
+    with pytest.raises(NavigatorError, match=r"alt_limits=\(40\.0, 110\.0\) \(hPa\).*covers \[5.*, 1.*\] hPa"):
+        nav.reset(_forecast_only(truth), alt_limits=(40.0, 110.0), actuator=table, t_end=3600.0)
