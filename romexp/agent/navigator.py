@@ -227,7 +227,8 @@ class Navigator:
         except ActuatorError:
             lo, hi = getattr(act, "altitude_range", (grid.z[0], grid.z[-1]))
             if self.altitude == "hPa":
-                have = f"[{standard_atmosphere_pressure(hi)[0] / 100:.1f}, {standard_atmosphere_pressure(lo)[0] / 100:.1f}] hPa"
+                p_top, p_bottom = standard_atmosphere_pressure([hi, lo]) / 100.0
+                have = f"[{p_top:.1f}, {p_bottom:.1f}] hPa"
             else:
                 have = f"[{lo:.0f}, {hi:.0f}] m"
             raise NavigatorError(
