@@ -45,6 +45,7 @@ import time
 
 import numpy as np
 
+from romexp.errors import ConfigError
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.kernels._jit import njit
 from romexp.planners.baselines import horizon_coeffs
@@ -179,8 +180,8 @@ class ForwardDPPlanner:
     ``dp_setup``): ``horizon_h``, ``cost`` (``CostSettings`` or its kind), ``n_alt`` (the wind's node
     levels), ``n_levels`` (fractions of the actuator's limits per stage, odd >= 3), ``refine`` (every
     cell of the basis grid split into ``refine`` for the wind's nodes), ``spline_degree``, ``wind``
-    ("forecast" | "truth"); and its own ``stage_min`` (min; a command is held this long, rounded to
-    whole sampling steps), ``cell_km`` (horizontal merge cell), ``cell_alt_m`` (vertical merge cell;
+    ("forecast" | "truth"); and its own ``stage_min`` (min; a command is held this long, a whole
+    number of sampling steps), ``cell_km`` (horizontal merge cell), ``cell_alt_m`` (vertical merge cell;
     null = half the least altitude gap one stage opens between neighbouring commands anywhere in the
     band, so that two commands of one stage never merge by altitude alone), ``max_states`` (cap
     after each merge). It keeps no value function.
@@ -228,7 +229,13 @@ class ForwardDPPlanner:
         self.actuator, self.target, self.radius, self.cost_ = s.actuator, s.target, s.radius, s.cost
         self.interpolant, self.r, self.q_ = s.interpolant, s.interpolant.n_modes, s.cost.weights
         self.xs_, self.ys_, self.zs_, self.axes_, self.tab_ = s.xs, s.ys, s.zs, s.axes, s.tab
-        k = max(1, int(round(self.stage_min * 60.0 / self.dt)))
+        steps = self.stage_min * 60.0 / self.dt
+        if steps < 1.0 - 1e-9 or abs(steps - round(steps)) > 1e-6:
+            raise ConfigError(
+                f"planner.stage_min={self.stage_min:g}: must be a whole number of sampling steps of "
+                f"{self.dt / 60.0:g} min (e.g. {max(1, round(steps)) * self.dt / 60.0:g})"
+            )
+        k = int(round(steps))
         self.stages_ = [(i, min(k, self.N - i)) for i in range(0, self.N, k)]
         m = 1 if self.actuator.discrete else (self.n_levels - 1) // 2
         self.fractions_ = np.concatenate([-np.arange(m, 0, -1) / m, [0.0], np.arange(1, m + 1) / m])

@@ -166,3 +166,11 @@ def test_no_value_function_and_the_same_setup_as_the_backward_dp():
     for a in ("xs_", "ys_", "zs_", "tab_"):
         np.testing.assert_array_equal(getattr(p, a), getattr(ref, a))
     np.testing.assert_array_equal(p.winds(C(1.0)), ref.setup_.winds(np.ones((N, 1))))
+
+
+def test_stage_min_must_be_whole_steps():
+    from romexp.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"planner\.stage_min=15: must be a whole number of sampling steps of 10 min"):
+        planner(stage_min=15.0)
+    assert planner(stage_min=20.0).stages_[0] == (0, 2)
