@@ -17,6 +17,11 @@ Navigator inputs (``romexp.agent``)
     an external simulator passes t in s, positions east/north of its station in m (or km) and
     the altitude in m (or the pressure in hPa, ICAO standard atmosphere), winds in m/s; they
     are converted to the frame above once, in ``Navigator.act`` (``romexp.agent.navigator``).
+Pressure navigator (``romexp.agent.pressure``, the BLE bridge ``romexp.ble``)
+    a three-action balloon's state is (x, y, p): x east and y north of the station in m, the
+    pressure p in Pa; t in s since the episode's start, its date and time given once to
+    ``reset`` (UTC); rates of pressure in Pa/s (down = pump = p rising, up = vent = p falling).
+    BLE's km and its time-zone-aware datetimes are converted once, in ``romexp.ble.controller``.
 Config
     names that are not SI carry their unit: ``*_km``, ``*_h``, ``*_min``, ``*_mps``
     (m/s) is SI but kept explicit for speeds. They are converted to SI when a component
