@@ -87,10 +87,11 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         validate_dataset(data.test, "data (test span)")
         parts["scenario"].check_domain(Grid.from_dataset(data.test))  # band vs data and actuator, before the fit
         t_data = time.perf_counter() - t0
-        model = parts["flow_model"]
         t1 = time.perf_counter()
-        model.fit(data.train)
+        model, cache = fit_flow_model(cfg, parts["flow_model"], data.train)
         t_fit = time.perf_counter() - t1
+        if cache is not None:
+            tracker.set_tags({"romexp.fit_cache": "hit" if cache.hit else "miss", "romexp.fit_cache_key": cache.key})
         result = run_closed_loop(
             data,
             model,
@@ -109,6 +110,8 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
                 "horizon_steps": int(result.plans[0].size) if result.plans else 0,
             }
         )
+        if cache is not None:
+            metrics["fit_cache_hit"] = int(cache.hit)
         skill = _forecast_skill(cfg, model, data, parts["scenario"].dt)
         if skill is not None:
             metrics.update(skill_metrics(skill))
@@ -157,6 +160,20 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         raise
     finally:
         tracker.end(status, reason)
+
+
+def fit_flow_model(cfg: DictConfig, model, train):
+    """``model`` fitted on ``train``, through the fit cache (``romexp.rom.cache``) unless the
+    config's ``fit_cache.enabled`` is false; (fitted model, CacheInfo or None when off)."""
+    fc = cfg.get("fit_cache", None) or {}
+    if not fc.get("enabled", False):
+        model.fit(train)
+        return model, None
+    from romexp.rom.cache import fit_cached
+
+    model_cfg = OmegaConf.to_container(cfg.flow_model, resolve=True)
+    assert isinstance(model_cfg, dict)
+    return fit_cached(model, train, {str(k): v for k, v in model_cfg.items()}, fc.get("dir", None))
 
 
 def per_run_extra(value) -> bool:

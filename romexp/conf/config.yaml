@@ -11,6 +11,9 @@ defaults:
 seed: 0          # sensor noise (and nothing else): same config + seed -> same numbers
 progress: false  # tqdm bar over the closed loop
 figures: null    # the paper's per-run figures into <run dir>/figures and MLflow (null: single runs only, not sweeps)
+fit_cache:       # fitted flow models cached by content (training data, flow_model config, romexp code): one fit per sweep
+  enabled: true
+  dir: ${oc.env:ROMEXP_CACHE_DIR,outputs/cache}/fits   # beside the data cache; a shared file system on a cluster
 skill:           # forecast RMSE vs lead time on the test span, model beside persistence
   enabled: null  # null: single runs only; true/false for every run
   max_lead_h: 12.0

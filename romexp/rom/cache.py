@@ -1,0 +1,264 @@
+"""Content-addressed cache of fitted flow models: one fit per sweep.
+
+Every job of a sweep over planners, estimators or seeds fits the same flow model on the same
+training data. ``fit_cached(model, train, model_cfg, cache_dir)`` fits once and stores the
+fitted model (a pickle) under a key that is the SHA-256 of
+
+- the training data's content (``dataset_digest``: every variable's and coordinate's values,
+  dtype, dims and the attributes; not the file names, so a copy of the data hits, and an
+  edited file misses),
+- the flow model's resolved config (``flow_model`` group, canonical JSON),
+- romexp's version and a digest of romexp's own Python sources (an edited fit misses), the
+  source file of the model's class when it lives outside romexp (a user's component), and the
+  kernel path (numba or plain Python: results differ by round-off).
+
+Later jobs with the same key load the fitted model instead of refitting. The cache directory
+(config ``fit_cache.dir``: ``$ROMEXP_CACHE_DIR/fits``, else ``outputs/cache/fits``) may be shared
+by the jobs of a sweep on one machine or on a cluster's shared file system:
+
+- a file is written to a temporary name in the same directory and moved into place with
+  ``os.replace`` (atomic on POSIX), so a reader never sees a partial file;
+- a miss takes an exclusive ``flock`` on ``<key>.lock`` while it fits, and checks the cache
+  again once it holds the lock, so jobs that start together fit once and the others wait and
+  load (where ``flock`` is unavailable, e.g. Windows, they may fit twice; the result is the same);
+- a file carries a magic header and the SHA-256 of its payload: a truncated or corrupted file
+  (or one from an incompatible pickle) is reported with a warning and refitted, and the new fit
+  replaces it.
+
+The outcome is ``CacheInfo`` (hit, key, path, load/fit time), which the experiment records on
+the run (tag ``romexp.fit_cache``, metric ``fit_cache_hit``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+import json
+import os
+import pickle
+import tempfile
+import time
+import warnings
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+MAGIC = b"ROMEXP-FIT-CACHE-1\n"
+DIGEST_LEN = 32  # sha256
+DEFAULT_DIR = "outputs/cache/fits"
+
+
+class FitCacheWarning(UserWarning):
+    """A cache file could not be used (corrupted, unreadable): the model is refitted."""
+
+
+@dataclass(frozen=True)
+class CacheInfo:
+    """What ``fit_cached`` did: ``hit`` (loaded) or not (fitted, and stored when ``stored``)."""
+
+    hit: bool
+    key: str
+    path: Path | None
+    seconds: float
+    stored: bool = False
+    note: str = ""
+
+
+def _update_array(h, arr: np.ndarray) -> None:
+    """The raw bytes (C order) of a block; object arrays (strings) by the repr of each element."""
+    a = np.ascontiguousarray(arr)
+    if a.dtype.kind == "O":
+        for item in a.reshape(-1).tolist():
+            h.update(repr(item).encode() + b"\0")
+    else:
+        h.update(a.tobytes())
+
+
+def _canon(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+def dataset_digest(ds: xr.Dataset, chunk_bytes: int = 64 << 20) -> str:
+    """SHA-256 of a dataset's content: names, dims, dtypes, values (coordinates and variables,
+    read block by block along the first dimension, so a lazily opened dataset is never loaded
+    whole) and attributes, all in a sorted order."""
+    h = hashlib.sha256()
+    h.update(_canon(dict(ds.attrs)).encode())
+    for group, names in (("coord", sorted(map(str, ds.coords))), ("var", sorted(map(str, ds.data_vars)))):
+        for name in names:
+            da = ds[name]
+            h.update(f"{group}:{name}:{da.dims}:{da.dtype}:{da.shape}".encode())
+            h.update(_canon(dict(da.attrs)).encode())
+            if da.ndim == 0 or da.nbytes <= chunk_bytes or da.dtype.kind == "O":
+                _update_array(h, np.asarray(da.values))
+                continue
+            step = max(1, int(chunk_bytes // max(1, da.nbytes // da.shape[0])))
+            for i in range(0, da.shape[0], step):
+                _update_array(h, np.asarray(da.isel({da.dims[0]: slice(i, i + step)}).values))
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """romexp's version and the SHA-256 of its Python sources (computed once per process)."""
+    import romexp
+
+    root = Path(romexp.__file__).resolve().parent
+    h = hashlib.sha256(romexp.__version__.encode())
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _kernel_path() -> str:
+    try:
+        from romexp.tracking.provenance import kernel_tag
+
+        return kernel_tag()
+    except Exception:  # provenance is a convenience; the key stays valid without it
+        return "?"
+
+
+def class_source_digest(cls: type) -> str:
+    """SHA-256 of the source file of ``cls``'s module when it is not part of romexp ('' otherwise)."""
+    import inspect
+
+    mod = inspect.getmodule(cls)
+    if mod is None or mod.__name__.split(".")[0] == "romexp":
+        return ""
+    try:
+        src = inspect.getsourcefile(cls)
+        return hashlib.sha256(Path(src).read_bytes()).hexdigest() if src else ""
+    except (TypeError, OSError):
+        return ""
+
+
+def cache_key(
+    train: xr.Dataset, model_cfg: Mapping[str, Any], data_digest: str | None = None, model_cls: type | None = None
+) -> str:
+    """The cache key of fitting the model of ``model_cfg`` on ``train`` (module docstring)."""
+    h = hashlib.sha256()
+    h.update(b"data:" + (data_digest or dataset_digest(train)).encode())
+    h.update(b"model:" + _canon(dict(model_cfg)).encode())
+    h.update(b"code:" + code_digest().encode())
+    if model_cls is not None:
+        h.update(b"class:" + class_source_digest(model_cls).encode())
+    h.update(b"kernels:" + _kernel_path().encode())
+    return h.hexdigest()
+
+
+def default_dir() -> Path:
+    env = os.environ.get("ROMEXP_CACHE_DIR")
+    return Path(env) / "fits" if env else Path(DEFAULT_DIR)
+
+
+def cache_path(cache_dir: str | os.PathLike, key: str) -> Path:
+    return Path(cache_dir) / key[:2] / f"{key}.pkl"
+
+
+def write_atomic(path: Path, payload: bytes) -> None:
+    """Write ``MAGIC + sha256(payload) + payload`` to ``path`` atomically (temp file + os.replace)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(MAGIC)
+            fh.write(hashlib.sha256(payload).digest())
+            fh.write(payload)
+            fh.flush()
+            os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would hide the file from other users' jobs
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def read_checked(path: Path) -> bytes:
+    """The payload of a cache file; ValueError when the header or the digest does not match."""
+    raw = path.read_bytes()
+    head = len(MAGIC) + DIGEST_LEN
+    if len(raw) < head or not raw.startswith(MAGIC):
+        raise ValueError("not a romexp fit-cache file (bad header)")
+    digest, payload = raw[len(MAGIC) : head], raw[head:]
+    if hashlib.sha256(payload).digest() != digest:
+        raise ValueError(f"checksum mismatch ({len(payload)} payload bytes): truncated or corrupted")
+    return payload
+
+
+@contextlib.contextmanager
+def _exclusive(lock_path: Path) -> Iterator[None]:
+    """An exclusive flock on ``lock_path`` (no lock where fcntl is missing)."""
+    lock_path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # Windows: concurrent misses may both fit (same result)
+        yield
+        return
+    with open(lock_path, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _load(path: Path, expect_type: type) -> tuple[Any | None, str]:
+    """(model, '') from a valid cache file, (None, why) when it is missing or unusable."""
+    if not path.is_file():
+        return None, ""
+    try:
+        model = pickle.loads(read_checked(path))
+    except Exception as exc:
+        return None, f"{type(exc).__name__}: {exc}"
+    if type(model) is not expect_type:
+        return None, f"holds a {type(model).__name__}, not a {expect_type.__name__}"
+    return model, ""
+
+
+def fit_cached(
+    model: Any,
+    train: xr.Dataset,
+    model_cfg: Mapping[str, Any],
+    cache_dir: str | os.PathLike | None = None,
+    data_digest: str | None = None,
+) -> tuple[Any, CacheInfo]:
+    """The fitted model (``model`` itself after ``model.fit(train)`` on a miss, the stored one on a
+    hit) and what happened. A model that cannot be pickled is fitted and used, not stored."""
+    cache_dir = Path(cache_dir) if cache_dir is not None else default_dir()
+    key = cache_key(train, model_cfg, data_digest, type(model))
+    path = cache_path(cache_dir, key)
+    t0 = time.perf_counter()
+    cached, why = _load(path, type(model))
+    if cached is not None:
+        return cached, CacheInfo(True, key, path, time.perf_counter() - t0)
+    with _exclusive(path.with_suffix(".lock")):
+        cached, why2 = _load(path, type(model))  # another job may have stored it while we waited
+        if cached is not None:
+            return cached, CacheInfo(True, key, path, time.perf_counter() - t0)
+        why = why or why2
+        if why:
+            warnings.warn(
+                f"fit cache: {path} is unusable ({why}); refitting the flow model and replacing it",
+                FitCacheWarning,
+                stacklevel=2,
+            )
+        t1 = time.perf_counter()
+        model.fit(train)
+        seconds = time.perf_counter() - t1
+        try:
+            payload = pickle.dumps(model, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as exc:  # e.g. a user's model holding a lambda: fitted every time
+            note = f"not stored ({type(exc).__name__}: {exc})"
+            return model, CacheInfo(False, key, None, seconds, stored=False, note=note)
+        write_atomic(path, payload)
+    return model, CacheInfo(False, key, path, seconds, stored=True, note="refitted: " + why if why else "")
