@@ -64,6 +64,48 @@ def n_modes_for_energy(spectrum: np.ndarray, energy: float) -> int:
     return int(min(np.searchsorted(frac, float(energy) - 1e-12, side="left") + 1, lam.size))
 
 
+def eig_truncate(U: np.ndarray, n_modes: int | None, energy: float | None):
+    """Eigenpairs of the correlation matrix U (m, m), sorted by decreasing eigenvalue, and the
+    truncation: (lam, C, spectrum, rank, r) with ``spectrum`` the eigenvalues with the zero-energy
+    ones (below RANK_RTOL) set to 0, ``rank`` their count and ``r`` the modes kept."""
+    m = U.shape[0]
+    lam, C = scipy.linalg.eigh(U)
+    order = np.argsort(lam)[::-1]
+    lam, C = lam[order], C[:, order]
+    lam_max = max(float(lam[0]), 0.0)
+    rank = int(np.count_nonzero(lam > RANK_RTOL * lam_max)) if lam_max > 0 else 0
+    spectrum = np.where(np.arange(m) < rank, lam, 0.0)
+    if rank == 0:
+        raise ValueError(
+            "snapshots carry no fluctuation energy (all snapshots equal the mean); POD needs varying snapshots"
+        )
+
+    if energy is not None:
+        r = n_modes_for_energy(spectrum[:rank], energy)
+        if n_modes is not None:
+            r = min(r, n_modes)
+    elif n_modes is not None:
+        r = int(n_modes)
+        if r > rank:
+            raise ValueError(
+                f"n_modes={n_modes} exceeds the numerical rank of the snapshots: only "
+                f"{rank} mode(s) carry non-zero energy (allowed range 1..{rank})"
+            )
+    else:
+        r = rank
+    return lam, C, spectrum, rank, r
+
+
+def check_weights(component_weights, nc: int, components: tuple[str, ...]) -> np.ndarray:
+    """The per-component weights as an (nc,) array (ones by default), checked finite and > 0."""
+    cw = np.ones(nc) if component_weights is None else np.asarray(component_weights, dtype=float).reshape(-1)
+    if cw.shape != (nc,):
+        raise ValueError(f"component_weights={cw.tolist()} must have one weight per component ({nc}: {components})")
+    if not np.all(np.isfinite(cw)) or np.any(cw <= 0):
+        raise ValueError(f"component_weights={cw.tolist()} must be finite and > 0")
+    return cw
+
+
 def fit_pod(
     snapshots: np.ndarray,
     grid: Grid,
@@ -92,14 +134,7 @@ def fit_pod(
         raise ValueError(f"components={components} names {len(components)} component(s) but snapshots has n_comp={nc}")
     if tuple(X.shape[2:]) != tuple(grid.shape):
         raise ValueError(f"snapshots spatial shape {X.shape[2:]} does not match the grid {grid.shape} (z, y, x)")
-    if component_weights is None:
-        cw = np.ones(nc)
-    else:
-        cw = np.asarray(component_weights, dtype=float).reshape(-1)
-    if cw.shape != (nc,):
-        raise ValueError(f"component_weights={cw.tolist()} must have one weight per component ({nc}: {components})")
-    if not np.all(np.isfinite(cw)) or np.any(cw <= 0):
-        raise ValueError(f"component_weights={cw.tolist()} must be finite and > 0")
+    cw = check_weights(component_weights, nc, components)
     if not np.all(np.isfinite(X)):
         raise ValueError(f"snapshots has {int(np.count_nonzero(~np.isfinite(X)))} NaN or infinite values")
     _check_truncation(n_modes, energy)
@@ -115,30 +150,7 @@ def fit_pod(
     sq = np.sqrt(q)
     Xw = Xf * sq  # <u_i, u_j> = Xw_i . Xw_j
     U = (Xw @ Xw.T) / m  # (eig)
-    lam, C = scipy.linalg.eigh(U)
-    order = np.argsort(lam)[::-1]
-    lam, C = lam[order], C[:, order]
-    lam_max = max(float(lam[0]), 0.0)
-    rank = int(np.count_nonzero(lam > RANK_RTOL * lam_max)) if lam_max > 0 else 0
-    spectrum = np.where(np.arange(m) < rank, lam, 0.0)
-    if rank == 0:
-        raise ValueError(
-            "snapshots carry no fluctuation energy (all snapshots equal the mean); POD needs varying snapshots"
-        )
-
-    if energy is not None:
-        r = n_modes_for_energy(spectrum[:rank], energy)
-        if n_modes is not None:
-            r = min(r, n_modes)
-    elif n_modes is not None:
-        r = int(n_modes)
-        if r > rank:
-            raise ValueError(
-                f"n_modes={n_modes} exceeds the numerical rank of the snapshots: only "
-                f"{rank} mode(s) carry non-zero energy (allowed range 1..{rank})"
-            )
-    else:
-        r = rank
+    lam, C, spectrum, _rank, r = eig_truncate(U, n_modes, energy)
 
     # modes (eq. modes), normalized: <phi_l, phi_l> = c_l^T (m U) c_l = m lambda_l
     Phi = (C[:, :r] / np.sqrt(m * lam[:r])).T @ Xf  # (r, N)
