@@ -196,6 +196,9 @@ class PODGalerkin(QuadraticROM):
     viscosity_m2ps: None takes viscosity_x/y/z from the dataset attributes; a number or
         (nu_x, nu_y, nu_z) sets an (eddy) viscosity, overriding the attributes.
     max_substep_s, bound_factor: RK4 substep and blow-up bound of ``QuadraticROM``.
+    max_memory_mb: None holds the training snapshots in memory (``fit_pod``); a number (MB) fits
+        the POD and projects the training snapshots block by block within that memory
+        (``romexp.rom.pod_stream``), for a lazily opened training dataset larger than memory.
     """
 
     def __init__(
@@ -205,8 +208,12 @@ class PODGalerkin(QuadraticROM):
         viscosity_m2ps=None,
         max_substep_s: float = 600.0,
         bound_factor: float = 3.0,
+        max_memory_mb: float | None = None,
     ):
         check_truncation(n_modes, energy)
+        if max_memory_mb is not None and not (isinstance(max_memory_mb, (int, float)) and max_memory_mb > 0):
+            raise ValueError(f"max_memory_mb={max_memory_mb!r} must be a positive number (MB) or null")
+        self.max_memory_mb = max_memory_mb
         self.n_modes_requested = n_modes
         self.energy = energy
         if viscosity_m2ps is not None:
@@ -216,11 +223,22 @@ class PODGalerkin(QuadraticROM):
 
     def fit(self, train: xr.Dataset) -> PODGalerkin:
         nu = dataset_viscosity(train, self.viscosity_m2ps)
-        self.basis_ = pod_from_dataset(train, n_modes=self.n_modes_requested, energy=self.energy)
+        cap = getattr(self, "max_memory_mb", None)
+        if cap is None:
+            self.basis_ = pod_from_dataset(train, n_modes=self.n_modes_requested, energy=self.energy)
+        else:
+            from romexp.rom.pod_stream import fit_pod_streamed
+
+            self.basis_ = fit_pod_streamed(train, n_modes=self.n_modes_requested, energy=self.energy, max_memory_mb=cap)
         self.viscosity_ = nu
         self.force_ = dataset_force(train, self.basis_.components)
         self.b_, self.L_, self.Q_ = galerkin_operators(self.basis_, nu, self.force_)
-        self.train_coeffs_ = self.basis_.project(stack_velocity(train, self.basis_.components))
+        if cap is None:
+            self.train_coeffs_ = self.basis_.project(stack_velocity(train, self.basis_.components))
+        else:
+            from romexp.rom.pod_stream import project_streamed
+
+            self.train_coeffs_ = project_streamed(self.basis_, train, max_memory_mb=cap)
         self._set_bound(self.train_coeffs_)
         self._fit_statistics(train)
         return self

@@ -60,8 +60,9 @@ def _grid_lazy(ds: xr.Dataset) -> Grid:
 
 def plan_blocks(
     m: int, nc: int, shape: tuple[int, int, int], r_max: int, max_memory_mb: float
-) -> tuple[list[tuple[int, slice]], dict]:
-    """Blocks (level k, rows y0:y1) that fit the cap, and the budget they were planned with (bytes)."""
+) -> tuple[list[tuple[slice, slice]], dict]:
+    """Blocks (levels z0:z1, rows y0:y1) that fit the cap, and the budget they were planned with
+    (bytes): several whole levels when they fit, else rows of one level."""
     nz, ny, nx = shape
     n_points = nz * ny * nx
     cap = float(max_memory_mb) * MB
@@ -78,25 +79,34 @@ def plan_blocks(
             f"give at least {(gram + result + per_row) / MB:.0f} MB, or fewer snapshots"
         )
     rows = max(1, int(avail // per_row))
-    blocks = [(k, slice(y0, min(y0 + rows, ny))) for k in range(nz) for y0 in range(0, ny, rows)]
+    if rows >= ny:  # whole levels, as many as fit: fewer, larger reads
+        kz = rows // ny
+        blocks = [(slice(k, min(k + kz, nz)), slice(0, ny)) for k in range(0, nz, kz)]
+    else:
+        blocks = [(slice(k, k + 1), slice(y0, min(y0 + rows, ny))) for k in range(nz) for y0 in range(0, ny, rows)]
     return blocks, budget
 
 
-def _read_block(ds: xr.Dataset, comps: tuple[str, ...], k: int, ys: slice) -> np.ndarray:
-    """(m, nc, ny_b, nx) float64 of level k, rows ys, every snapshot (one hyperslab per component)."""
-    parts = []
-    for c in comps:
-        da = ds[c].transpose("time", "z", "y", "x").isel(z=k, y=ys)
-        a = np.asarray(da.values, dtype=float)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"{c} has NaN or infinite values at level {k}, rows {ys.start}-{ys.stop - 1}")
-        parts.append(a)
-    return np.stack(parts, axis=1)
+def _read_block(ds: xr.Dataset, comps: tuple[str, ...], zs: slice, ys: slice) -> np.ndarray:
+    """(m, nc, nz_b, ny_b, nx) float64 of levels zs, rows ys, every snapshot (one hyperslab per component)."""
+    out = None
+    for i, c in enumerate(comps):
+        a = ds[c].transpose("time", "z", "y", "x").isel(z=zs, y=ys).values
+        if out is None:
+            out = np.empty((a.shape[0], len(comps)) + a.shape[1:])
+        out[:, i] = a
+        del a
+        if not np.all(np.isfinite(out[:, i])):
+            raise ValueError(
+                f"{c} has NaN or infinite values in levels {zs.start}-{zs.stop - 1}, rows {ys.start}-{ys.stop - 1}"
+            )
+    assert out is not None
+    return out
 
 
-def _blocks(ds, comps, blocks) -> Iterator[tuple[int, slice, np.ndarray]]:
-    for k, ys in blocks:
-        yield k, ys, _read_block(ds, comps, k, ys)
+def _blocks(ds, comps, blocks) -> Iterator[tuple[slice, slice, np.ndarray]]:
+    for zs, ys in blocks:
+        yield zs, ys, _read_block(ds, comps, zs, ys)
 
 
 def fit_pod_streamed(
@@ -130,11 +140,11 @@ def fit_pod_streamed(
     # pass 1: the mean and the Gram matrix, block by block
     mean = np.empty((nc, nz, ny, nx))
     U = np.zeros((m, m))
-    for k, ys, X in _blocks(ds, comps, blocks):
+    for zs, ys, X in _blocks(ds, comps, blocks):
         mb = X.mean(axis=0)
-        mean[:, k, ys] = mb
+        mean[:, zs, ys] = mb
         X -= mb
-        X *= np.sqrt(cw[:, None, None] * w[k, ys][None])[None]
+        X *= np.sqrt(cw[:, None, None, None] * w[zs, ys][None])[None]
         Xw = X.reshape(m, -1)
         U += Xw @ Xw.T
         del X, Xw
@@ -148,9 +158,9 @@ def fit_pod_streamed(
     A = (C[:, :r] / np.sqrt(m * lam[:r])).T  # (r, m)
     del C
     Phi = np.empty((r, nc, nz, ny, nx))
-    for k, ys, X in _blocks(ds, comps, blocks):
-        X -= mean[:, k, ys]
-        Phi[:, :, k, ys] = (A @ X.reshape(m, -1)).reshape((r,) + X.shape[1:])
+    for zs, ys, X in _blocks(ds, comps, blocks):
+        X -= mean[:, zs, ys]
+        Phi[:, :, zs, ys] = (A @ X.reshape(m, -1)).reshape((r,) + X.shape[1:])
         del X
     q = (cw[:, None, None, None] * w[None]).reshape(-1)
     P = Phi.reshape(r, -1)
@@ -177,10 +187,10 @@ def project_streamed(basis: ModalBasis, ds: xr.Dataset, max_memory_mb: float = 1
     w = basis.grid.cell_volume / basis.grid.volume
     cw = np.asarray(basis.component_weights, float)
     out = np.zeros((m, r))
-    for k, ys, X in _blocks(ds, comps, blocks):
-        X -= basis.mean[:, k, ys]
-        X *= (cw[:, None, None] * w[k, ys][None])[None]
-        out += X.reshape(m, -1) @ basis.modes[:, :, k, ys].reshape(r, -1).T
+    for zs, ys, X in _blocks(ds, comps, blocks):
+        X -= basis.mean[:, zs, ys]
+        X *= (cw[:, None, None, None] * w[zs, ys][None])[None]
+        out += X.reshape(m, -1) @ basis.modes[:, :, zs, ys].reshape(r, -1).T
     return out
 
 

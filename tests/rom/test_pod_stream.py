@@ -55,7 +55,7 @@ def test_same_modes_as_in_memory_pod(tmp_path, lazy):
     ref = fit_pod(X, grid, ("u", "v", "w"), WEIGHTS, n_modes=10)
     cap_mb = 0.15
     blocks, _ = plan_blocks(40, 3, grid.shape, 10, cap_mb)
-    assert len(blocks) > grid.shape[0]  # several blocks per level: the blocking is exercised
+    assert len(blocks) > grid.shape[0]  # rows of levels: the blocking is exercised
     with xr.open_dataset(path, chunks={"time": 7} if lazy == "dask" else None) as ds:
         if lazy == "dask":
             assert ds["u"].chunks is not None
@@ -146,3 +146,29 @@ def test_era5_layout_opened_lazily_then_the_same_pod(tmp_path):
     # the first level of the lazy set is the highest pressure (lowest altitude), latitude ascending
     raw = xr.open_dataset(tmp_path / "era5_0.nc")
     np.testing.assert_array_equal(loaded["u"].values[0, 0, 0], raw["u"].sel(pressure_level=100.0, latitude=44.0)[0])
+
+
+def test_pod_galerkin_with_a_memory_cap_predicts_the_same_fields(tmp_path, basis):
+    """flow_model.max_memory_mb: the same model (up to mode signs) from the streamed fit of a lazily
+    opened file: the same forecast fields."""
+    from conftest import dataset_from_basis
+    from romexp.rom.galerkin import PODGalerkin
+
+    rng = np.random.default_rng(2)
+    t = np.arange(60)
+    coeffs = np.stack([np.sin(2 * np.pi * t / (9 + 3 * i) + i) * (6 - i) for i in range(6)], axis=1)
+    train = dataset_from_basis(basis, coeffs + 0.05 * rng.standard_normal(coeffs.shape))
+    train.to_netcdf(tmp_path / "train.nc")
+    ref = PODGalerkin(n_modes=4, viscosity_m2ps=50.0).fit(train)
+    with xr.open_dataset(tmp_path / "train.nc") as lazy:
+        capped = PODGalerkin(n_modes=4, viscosity_m2ps=50.0, max_memory_mb=0.5).fit(lazy)
+    assert_same_basis(capped.basis_, ref.basis_)
+    field0 = stack_velocity(train)[10]
+    fa = ref.basis_.reconstruct(ref.forecast(ref.basis_.project(field0), 600.0, 6))
+    fb = capped.basis_.reconstruct(capped.forecast(capped.basis_.project(field0), 600.0, 6))
+    np.testing.assert_allclose(fb, fa, rtol=0, atol=1e-8 * np.abs(fa).max())
+    np.testing.assert_allclose(
+        np.abs(capped.train_coeffs_), np.abs(ref.train_coeffs_), atol=1e-9 * np.abs(ref.train_coeffs_).max()
+    )
+    with pytest.raises(ValueError, match="max_memory_mb"):
+        PODGalerkin(max_memory_mb=-1)

@@ -13,3 +13,6 @@ energy: null
 viscosity_m2ps: null
 max_substep_s: 600.0  # RK4 substep (s); a step dt is split into ceil(dt / max_substep_s)
 bound_factor: 3.0     # blow-up guard: |a| is kept below bound_factor * max training |a|
+# Memory cap (MB) of the POD fit and the training projections: null holds the snapshots in memory;
+# a number streams them block by block from a lazily opened dataset (romexp.rom.pod_stream, docs/cluster.md).
+max_memory_mb: null
