@@ -30,6 +30,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from romexp.tracking import paired
+
 ROOT = Path(__file__).resolve().parents[1]
 TEST_EPISODES = list(range(10, 20))
 TRAIN_EPISODES = list(range(10))
@@ -147,13 +149,9 @@ PAIRS = [
     ("fdp10q12_truth", "sqp_truth"),
     ("sqp6_ekf_sondes", "sqp6_forecast_sondes"),
 ]
-SUMMARY = [
-    ("twr50", "TWR50", 3),
-    ("mean_dist_km", "mean dist (km)", 1),
-    ("climb_h", "climb (h)", 1),
-    ("sink_h", "sink (h)", 1),
-]
-ESTIMATION = [("field_rmse_mps", "field RMSE (m/s)", 3), ("path_wind_rmse_mps", "path wind RMSE (m/s)", 3)]
+# the tables' columns and statistics are the package's (romexp.tracking.paired), so that
+# `romexp-report --paired` prints the same tables from the tracking store
+SUMMARY, ESTIMATION = paired.SUMMARY, paired.ESTIMATION
 
 
 def reusable(run_dir: Path, overrides: list[str]) -> bool:
@@ -193,39 +191,12 @@ def run_one(
     return run_dir
 
 
-def mean_sem(x) -> tuple[float, float]:
-    x = np.asarray(x, float)
-    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else float("nan")
-
-
-def table(rows: dict[str, list[dict]], cols) -> str:
-    head = "| config | n | " + " | ".join(c[1] for c in cols) + " |"
-    lines = [head, "|" + "---|" * (len(cols) + 2)]
-    for name, ms in rows.items():
-        cells = []
-        for key, _, nd in cols:
-            m, s = mean_sem([r[key] for r in ms])
-            cells.append(f"{m:.{nd}f} ± {s:.{nd}f}")
-        lines.append(f"| {name} | {len(ms)} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+mean_sem, table = paired.mean_sem, paired.table
 
 
 def paired_table(rows: dict[str, list[dict]], episodes: dict[str, list[int]], pairs=None) -> str:
     """Per-episode differences a - b (same episode, same seed), mean +- SEM, for the PAIRS present."""
-    keys = [("twr50", "TWR50", 3), ("field_rmse_mps", "field RMSE", 3), ("path_wind_rmse_mps", "path RMSE", 3)]
-    lines = ["| a - b | n | " + " | ".join(k[1] for k in keys) + " |", "|" + "---|" * (len(keys) + 2)]
-    for a, b in PAIRS if pairs is None else pairs:
-        if a not in rows or b not in rows:
-            continue
-        common = sorted(set(episodes[a]) & set(episodes[b]))
-        ra = dict(zip(episodes[a], rows[a]))
-        rb = dict(zip(episodes[b], rows[b]))
-        cells = []
-        for key, _, nd in keys:
-            m, s = mean_sem([ra[e][key] - rb[e][key] for e in common])
-            cells.append(f"{m:+.{nd}f} ± {s:.{nd}f}")
-        lines.append(f"| {a} - {b} | {len(common)} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return paired.paired_table(rows, episodes, PAIRS if pairs is None else pairs)
 
 
 def rmse_time_table(dirs: dict[str, list[Path]], bin_h: float = 1.0, every: int = 4) -> str:

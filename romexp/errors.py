@@ -179,7 +179,8 @@ def check_overrides(
     groups = _groups(dirs)
     keys, choices = _primary(Path(conf_dir), config_name)
     choices.update({o.key_or_group: _values(o) for o in parsed if o.key_or_group in groups and not o.package})
-    presets = any(o.key_or_group == "experiment" for o in parsed)  # a preset may change the choices
+    # a preset may change the choices (experiment, benchmark, and the strato_config options of a benchmark)
+    presets = any(o.key_or_group in ("experiment", "benchmark", "strato_config") for o in parsed)
     for o, tok in zip(parsed, tokens):
         key = o.key_or_group
         if o.is_delete() or key.split(".")[0].split("/")[0] == "hydra":

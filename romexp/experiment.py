@@ -50,6 +50,22 @@ def component_name(cfg: DictConfig, group: str) -> str:
     return target.rsplit(".", 1)[-1]
 
 
+def preset_choices() -> dict[str, str]:
+    """Tags ``romexp.<group>`` of the chosen options of the other top-level groups (``experiment``,
+    ``benchmark``, ``strato_config``): what a sweep over presets groups its runs by."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        choices = HydraConfig.get().runtime.choices
+    except Exception:  # not inside a Hydra job
+        return {}
+    return {
+        f"romexp.{g}": str(v)
+        for g, v in choices.items()
+        if v is not None and g not in GROUPS and "/" not in g and not g.startswith("hydra")
+    }
+
+
 def build(cfg: DictConfig, groups: tuple[str, ...] = GROUPS) -> dict[str, Any]:
     """Check keys and types of every group of ``groups``, then instantiate it; errors name the key first."""
     parts = {}
@@ -74,13 +90,26 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
     tracker = parts["tracking"]
     container = OmegaConf.to_container(cfg, resolve=True)
     tags = {f"romexp.{g}": component_name(cfg, g) for g in GROUPS if g != "tracking"}
+    tags.update(preset_choices())
     tags["romexp.horizon_h"] = str(parts["planner"].horizon_h)
     tags["romexp.seed"] = str(cfg.get("seed", 0))
     tags["romexp.run_dir"] = str(run_dir.resolve())
+    tags[CONFIG_HASH_TAG] = config_hash(container)
     (run_dir / "metrics.json").unlink(missing_ok=True)  # a re-used directory: no stale result
     tracker.start(params=container, tags=tags)
     status, reason = "FAILED", None
     try:
+        done = finished_before(tracker, tags[CONFIG_HASH_TAG]) if cfg.get("resume", False) else None
+        if done is not None:  # resume: this config already finished in the store; its metrics, not a rerun
+            metrics = {k: v for k, v in done.data.metrics.items() if not k.startswith("series.")}
+            origin = done.data.tags.get(RESUMED_TAG, done.info.run_id)
+            tracker.set_tags({RESUMED_TAG: origin})
+            tracker.log_metrics(metrics)
+            (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+            if not quiet:
+                print(f"[romexp] skipped: this config finished as run {origin} (resume=true); its metrics reused")
+            status = "FINISHED"
+            return metrics
         t0 = time.perf_counter()
         data = parts["data"].load()
         validate_dataset(data.train, "data (train span)")
@@ -160,6 +189,38 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         raise
     finally:
         tracker.end(status, reason)
+
+
+CONFIG_HASH_TAG = "romexp.config_hash"
+RESUMED_TAG = "romexp.resumed_from"
+UNHASHED = ("tracking", "progress", "resume", "hydra", "fit_cache")
+"""Config keys that do not change a run's numbers: left out of its config hash."""
+
+
+def config_hash(container) -> str:
+    """SHA-256 (hex, 16 digits) of the resolved config without the keys of UNHASHED, and romexp's
+    version: two jobs with equal hashes compute the same metrics (timings aside)."""
+    import hashlib
+
+    from romexp import __version__
+
+    kept = {str(k): v for k, v in container.items() if k not in UNHASHED}
+    text = json.dumps({"romexp": __version__, "config": kept}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def finished_before(tracker, chash: str):
+    """A FINISHED run of the tracker's experiment with config hash ``chash`` (not the open run), or None."""
+    if not getattr(tracker, "enabled", False):
+        return None
+    runs = tracker._retry(
+        tracker.client_.search_runs,
+        [tracker.experiment_id_],
+        filter_string=f"tags.`{CONFIG_HASH_TAG}` = '{chash}' and attributes.status = 'FINISHED'",
+        order_by=["attributes.start_time ASC"],
+        max_results=1,
+    )
+    return runs[0] if runs else None
 
 
 def fit_flow_model(cfg: DictConfig, model, train):

@@ -3,6 +3,7 @@
     romexp-report [--experiment NAME] [--uri sqlite:///.../mlflow.db | http://host:5000]
                   [--by planner.horizon_h ...] [--sweep latest|all|RUN_ID] [--filter MLFLOW_FILTER]
                   [--metrics ...] [--stat std|sem] [--out table.csv]
+                  [--paired A,B [--paired C,D ...] [--unit data.test_episode] [--groups A,B,C]]
 
 Reads the finished runs (by default the child runs of the latest sweep, in the experiment
 that holds it unless ``--experiment`` names one; all runs with ``--sweep all``) into pandas,
@@ -12,6 +13,10 @@ TWR50 as markdown; writes CSV.
 ``--uri`` takes any MLflow tracking URI: the embedded store (default ``$MLFLOW_TRACKING_URI``,
 else ``sqlite:///<cwd>/outputs/mlflow.db``) or a server, ``--uri http://host:5000``.
 A config group given to ``--by`` (``--by planner``) groups by its component name.
+``--paired A,B`` (a benchmark matrix, ``romexp -m +benchmark=strato_matrix``): the groups of the one
+``--by`` key (``benchmark.config``) over the units ``--unit`` (default ``data.test_episode``, else
+``seed``; a unit's runs averaged first), mean ± SEM per group and the paired differences A - B per
+unit, the tables of ``benchmarks/navigation.py`` (``romexp.tracking.paired``).
 """
 
 from __future__ import annotations
@@ -100,18 +105,67 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--filter", default=None, help="extra MLflow filter, e.g. \"tags.`romexp.planner` = 'sqp'\"")
     p.add_argument("--metrics", nargs="+", default=list(TABLE_METRICS))
     p.add_argument("--out", default="outputs/report.csv")
+    p.add_argument(
+        "--paired",
+        action="append",
+        default=None,
+        metavar="A,B",
+        help="paired differences A - B per unit between two groups of --by (repeatable); prints the benchmark tables",
+    )
+    p.add_argument("--unit", default=None, help="with --paired: the pairing key (default data.test_episode, else seed)")
+    p.add_argument("--groups", default=None, help="with --paired: the groups and their order, comma-separated")
     a = p.parse_args(argv)
     uri = a.uri or os.environ.get("MLFLOW_TRACKING_URI") or default_uri("outputs")
     df = load_runs(uri, a.experiment, a.sweep, a.filter)
     if df.empty:
         print(f"romexp-report: no finished runs match in experiment {a.experiment!r} at {uri}", file=sys.stderr)
         return 1
+    if a.paired:
+        return paired_report(df, a)
     by = resolve_keys(df, a.by)
     agg = aggregate(df, by, a.metrics)
     print(markdown_table(agg, by, a.metrics, stat=a.stat))
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     agg.to_csv(a.out, index=False)
     print(f"\n({len(df)} runs; table written to {a.out})")
+    return 0
+
+
+def paired_report(df, a) -> int:
+    """The ``--paired`` tables (module docstring); the per-unit rows to ``--out``."""
+    import pandas as pd
+
+    from romexp.tracking.paired import ESTIMATION, SUMMARY, paired_table, rows_from_frame, table
+
+    if len(a.by) != 1:
+        raise SystemExit(f"romexp-report: --paired groups by one key; got --by {' '.join(a.by)}")
+    by = resolve_keys(df, a.by)[0]
+    unit = a.unit or ("data.test_episode" if "data.test_episode" in df.columns else "seed")
+    pairs = []
+    for spec in a.paired:
+        names = [s.strip() for s in spec.split(",")]
+        if len(names) != 2 or not all(names):
+            raise SystemExit(f"romexp-report: --paired {spec!r}: give two groups, A,B")
+        pairs.append((names[0], names[1]))
+    cols = [c for c in SUMMARY + ESTIMATION if c[0] in df.columns]
+    try:
+        rows, units = rows_from_frame(df, by, unit, [c[0] for c in cols], a.groups.split(",") if a.groups else None)
+    except KeyError as exc:
+        raise SystemExit(f"romexp-report: {exc.args[0]}") from exc
+    missing = sorted({n for p in pairs for n in p if n not in rows})
+    if missing:
+        raise SystemExit(f"romexp-report: --paired: no finished runs of {missing} in --by {by}; groups: {list(rows)}")
+    summary = [c for c in SUMMARY if c in cols]
+    estimation = [c for c in ESTIMATION if c in cols]
+    text = [f"## Mean ± SEM over {unit} (by {by})", "", table(rows, summary)]
+    if estimation:
+        text += ["", "## Estimation", "", table(rows, estimation)]
+    text += ["", f"## Paired differences (per {unit}; mean ± SEM)", "", paired_table(rows, units, pairs)]
+    print("\n".join(text))
+    out = pd.DataFrame([{by: g, unit: u, **r} for g in rows for u, r in zip(units[g], rows[g])])
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    out.to_csv(a.out, index=False)
+    print(f"\n({len(df)} runs; per-{unit} rows written to {a.out})")
     return 0
 
 

@@ -11,6 +11,7 @@ defaults:
 seed: 0          # sensor noise (and nothing else): same config + seed -> same numbers
 progress: false  # tqdm bar over the closed loop
 figures: null    # the paper's per-run figures into <run dir>/figures and MLflow (null: single runs only, not sweeps)
+resume: false    # true: a job whose config (hash, tag romexp.config_hash) already FINISHED in the store is not rerun
 fit_cache:       # fitted flow models cached by content (training data, flow_model config, romexp code): one fit per sweep
   enabled: true
   dir: ${oc.env:ROMEXP_CACHE_DIR,outputs/cache}/fits   # beside the data cache; a shared file system on a cluster

@@ -26,6 +26,7 @@ def runs_frame(runs: Iterable) -> pd.DataFrame:
     rows = []
     for r in runs:
         row = {"run_id": r.info.run_id, "run_name": r.info.run_name, "status": r.info.status}
+        row["start_time"] = r.info.start_time
         row.update(r.data.params)
         row.update({k: v for k, v in r.data.metrics.items() if not k.startswith("series.")})
         row.update({k: v for k, v in r.data.tags.items() if k.startswith("romexp.")})

@@ -1,0 +1,8 @@
+# @package _global_
+# strato matrix configuration 'fdp_truth_x3' (benchmarks/navigation.py MATRIX): planner=dp_forward_oracle data.error_scale=3
+defaults:
+  - override /planner: dp_forward_oracle
+data:
+  error_scale: 3
+benchmark:
+  config: fdp_truth_x3

@@ -1,0 +1,11 @@
+# @package _global_
+# strato matrix configuration 'sqp_gp_x3' (benchmarks/navigation.py MATRIX): planner=sqp planner.horizon_h=6 estimator=gp data.error_scale=3
+defaults:
+  - override /planner: sqp
+  - override /estimator: gp
+planner:
+  horizon_h: 6
+data:
+  error_scale: 3
+benchmark:
+  config: sqp_gp_x3

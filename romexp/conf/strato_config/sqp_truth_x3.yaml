@@ -1,0 +1,8 @@
+# @package _global_
+# strato matrix configuration 'sqp_truth_x3' (benchmarks/navigation.py MATRIX): planner=oracle data.error_scale=3
+defaults:
+  - override /planner: oracle
+data:
+  error_scale: 3
+benchmark:
+  config: sqp_truth_x3
