@@ -10,7 +10,7 @@ LOCK   ?= requirements.lock
 LOCK_VENV  ?= $(VENV)/.lock-venv
 LOCK_EXTRA ?=
 
-.PHONY: setup run test lint check-install bench ui clean lock
+.PHONY: setup run test test-cluster lint check-install bench ui clean lock
 
 # (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
@@ -42,6 +42,11 @@ run: $(STAMP)
 
 test: $(STAMP) lint check-install
 	$(BIN)/python -m pytest -q $(ARGS)
+
+# Sweeps on a real cluster engine, started and stopped by the tests: a single-node SLURM cluster
+# (tests/cluster/slurm_local.sh; needs Debian's slurm-wlm and munge) and an MLflow server (docs/cluster.md).
+test-cluster: $(STAMP)
+	ROMEXP_CLUSTER_TESTS=1 $(BIN)/python -m pytest -q tests/cluster $(ARGS)
 
 # ruff (lint rules and formatting) and mypy, configured in pyproject.toml; mypy's cache is .mypy_cache.
 lint: $(STAMP)

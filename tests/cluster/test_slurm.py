@@ -1,0 +1,142 @@
+"""A sweep on a real SLURM cluster (slurmctld + slurmd + munged on 127.0.0.1, started and stopped
+here by tests/cluster/slurm_local.sh) through Hydra's submitit_slurm launcher, logging from the SLURM
+jobs to one MLflow tracking server (``mlflow server``, also started here): one parent, every job a
+FINISHED child in its own SLURM job and process, the sweep's summary on the parent, and the fit
+cache shared by the jobs (one fit).
+
+Heavy and needs the Debian packages slurm-wlm and munge: run by ``make test-cluster``
+(ROMEXP_CLUSTER_TESTS=1), skipped otherwise.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from romexp_cli import FAST, romexp_env, tiny_cache  # noqa: F401  (a fixture)
+
+HERE = Path(__file__).resolve().parent
+pytestmark = pytest.mark.skipif(
+    os.environ.get("ROMEXP_CLUSTER_TESTS") != "1" or shutil.which("slurmctld", path="/usr/sbin:/usr/bin") is None,
+    reason="cluster test: make test-cluster (ROMEXP_CLUSTER_TESTS=1) with slurm-wlm and munge installed",
+)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def slurm(tmp_path_factory):
+    d = Path(os.environ.get("ROMEXP_SLURM_DIR") or tmp_path_factory.mktemp("slurm"))
+    script = str(HERE / "slurm_local.sh")
+    env = dict(os.environ, ROMEXP_SLURMCTLD_PORT=str(free_port()))
+    r = subprocess.run([script, "start", str(d)], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    try:
+        yield d / "slurm.conf"
+    finally:
+        subprocess.run([script, "stop", str(d)], capture_output=True, timeout=60)
+
+
+@pytest.fixture(scope="module")
+def mlflow_server(tmp_path_factory):
+    d = tmp_path_factory.mktemp("mlflow_server")
+    port = free_port()
+    log = open(d / "server.log", "w")  # noqa: SIM115  (the server's output while it runs; closed below)
+    proc = subprocess.Popen(
+        [
+            str(Path(sys.executable).parent / "mlflow"),
+            "server",
+            "--backend-store-uri",
+            f"sqlite:///{d / 'mlflow.db'}",
+            "--artifacts-destination",
+            str(d / "artifacts"),
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--workers",
+            "1",
+        ],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    url = f"http://127.0.0.1:{port}"
+    try:
+        for _ in range(300):
+            try:
+                if urllib.request.urlopen(url + "/health", timeout=2).status == 200:
+                    break
+            except OSError:
+                time.sleep(0.2)
+        else:
+            pytest.fail("mlflow server did not start: " + (d / "server.log").read_text()[-2000:])
+        yield url
+    finally:
+        proc.terminate()
+        proc.wait(30)
+        log.close()
+
+
+def test_sweep_on_slurm_logs_children_under_one_parent_on_a_tracking_server(slurm, mlflow_server, tmp_path, tiny_cache):
+    from mlflow.tracking import MlflowClient
+
+    root = tmp_path / "root"
+    root.mkdir()
+    seeds = [0, 1, 2, 3]
+    cmd = [
+        str(Path(sys.executable).parent / "romexp"),
+        "-m",
+        "hydra/launcher=submitit_slurm",
+        "hydra.launcher.partition=local",
+        "hydra.launcher.cpus_per_task=1",
+        "hydra.launcher.mem_gb=1",
+        "hydra.launcher.timeout_min=20",
+        "hydra.launcher.array_parallelism=2",
+        *FAST,
+        f"seed={','.join(map(str, seeds))}",
+        f"tracking.uri={mlflow_server}",
+        f"fit_cache.dir={tmp_path / 'fits'}",
+        f"hydra.sweep.dir={root}/multi",
+    ]
+    env = romexp_env(tiny_cache, SLURM_CONF=str(slurm))
+    r = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+
+    client = MlflowClient(tracking_uri=mlflow_server)
+    exp = client.get_experiment_by_name("romexp")
+    runs = client.search_runs([exp.experiment_id], max_results=100)
+    parents = [x for x in runs if x.data.tags.get("romexp.kind") == "sweep"]
+    children = [x for x in runs if x.data.tags.get("romexp.kind") == "job"]
+    assert len(parents) == 1 and parents[0].info.status == "FINISHED"
+    parent = parents[0]
+    assert parent.data.params["sweep.launcher"].endswith("SlurmLauncher")
+    assert sorted(int(x.data.params["seed"]) for x in children) == seeds
+    assert all(x.info.status == "FINISHED" for x in children)
+    assert {x.data.tags["mlflow.parentRunId"] for x in children} == {parent.info.run_id}
+    # each job in its own process, launched by SLURM (submitit's per-job folders hold the job ids)
+    assert len({x.data.tags["romexp.pid"] for x in children}) == len(seeds)
+    job_ids = {p.name.split("_")[0] for p in (root / "multi" / ".submitit").iterdir() if p.is_dir()}
+    assert job_ids and all(j.isdigit() for j in job_ids)
+    # the parent's summary from the children, as with any launcher
+    assert parent.data.metrics["jobs"] == len(seeds) and parent.data.metrics["jobs_failed"] == 0
+    names = {a.path for a in client.list_artifacts(parent.info.run_id)}
+    assert {"sweep_summary.md", "sweep_summary.csv", "sweep_runs.csv"} <= names
+    # one fit for the sweep: the other jobs loaded it (concurrent ones waited for the first)
+    hits = sorted(x.data.tags["romexp.fit_cache"] for x in children)
+    assert hits == ["hit"] * (len(seeds) - 1) + ["miss"]
+    for j in range(len(seeds)):
+        assert json.loads((root / "multi" / str(j) / "metrics.json").read_text())["n_steps"] > 0
