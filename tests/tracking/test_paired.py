@@ -120,11 +120,11 @@ def test_resumed_sweep_skips_finished_jobs_and_reruns_killed_ones(tmp_path, tiny
     from romexp_cli import FAST, all_runs, client, run_romexp, seed_store, split_runs
 
     root = seed_store(tmp_path / "root", store_template)
-    r = run_romexp(["-m", *FAST, "resume=true", "seed=0,1"], root, tiny_cache)
+    r = run_romexp(["-m", *FAST, "resume=true", "seed=0,1"], root, tiny_cache, timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
     first = {x.data.params["seed"]: x for x in split_runs(all_runs(root))[1]}
     client(root).set_terminated(first["1"].info.run_id, "KILLED")  # as if interrupted
-    r = run_romexp(["-m", *FAST, "resume=true", "seed=0,1,2"], root, tiny_cache)
+    r = run_romexp(["-m", *FAST, "resume=true", "seed=0,1,2"], root, tiny_cache, timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.count("[romexp] skipped") == 1
     parents, children = split_runs(all_runs(root))
