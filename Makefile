@@ -10,7 +10,7 @@ LOCK   ?= requirements.lock
 LOCK_VENV  ?= $(VENV)/.lock-venv
 LOCK_EXTRA ?=
 
-.PHONY: setup run test test-fast lint check-install bench ui clean lock ble ble-setup test-ble
+.PHONY: setup run test test-fast test-cluster lint check-install bench ui clean lock ble ble-setup test-ble
 
 # (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
@@ -47,6 +47,11 @@ test: $(STAMP) lint check-install
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow" $(ARGS)
 
+# Sweeps on a real cluster engine, started and stopped by the tests: a single-node SLURM cluster
+# (tests/cluster/slurm_local.sh; needs Debian's slurm-wlm and munge) and an MLflow server (docs/cluster.md).
+test-cluster: $(STAMP)
+	ROMEXP_CLUSTER_TESTS=1 $(BIN)/python -m pytest -q tests/cluster $(ARGS)
+
 # ruff (lint rules and formatting) and mypy, configured in pyproject.toml; mypy's cache is .mypy_cache.
 lint: $(STAMP)
 	$(BIN)/ruff check romexp tests benchmarks
@@ -61,6 +66,7 @@ check-install: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py $(ARGS)
 	$(BIN)/python benchmarks/fit_timing.py
+	$(BIN)/python benchmarks/fit_cache.py
 	$(BIN)/python benchmarks/navigator_timing.py
 
 ui: $(STAMP)
