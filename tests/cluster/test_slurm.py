@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from romexp_cli import FAST, romexp_env, tiny_cache  # noqa: F401  (a fixture)
+from helpers.cli import FAST, romexp_env, tiny_cache  # noqa: F401  (a fixture)
 
 HERE = Path(__file__).resolve().parent
 pytestmark = pytest.mark.skipif(

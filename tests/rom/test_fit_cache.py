@@ -13,7 +13,7 @@ import pytest
 import xarray as xr
 
 from romexp.rom import cache as fc
-from romexp_cli import store_template, tiny_cache  # noqa: F401  (fixtures)
+from helpers.cli import store_template, tiny_cache  # noqa: F401  (fixtures)
 
 
 def _ds(seed=0, nt=6):
@@ -142,7 +142,7 @@ def test_concurrent_jobs_fit_once(tmp_path):
 
 
 def test_second_run_hits_with_identical_metrics_and_a_changed_key_misses(tmp_path, tiny_cache, store_template):
-    from romexp_cli import FAST, all_runs, is_timing, run_romexp, seed_store
+    from helpers.cli import FAST, all_runs, is_timing, run_romexp, seed_store
 
     root = seed_store(tmp_path / "root", store_template)
     fits = tmp_path / "fits"
@@ -164,7 +164,7 @@ def test_second_run_hits_with_identical_metrics_and_a_changed_key_misses(tmp_pat
 
 
 def test_fit_cache_off_fits_every_time(tmp_path, tiny_cache):
-    from romexp_cli import FAST, run_romexp
+    from helpers.cli import FAST, run_romexp
 
     root = tmp_path / "root"
     r = run_romexp(

@@ -151,7 +151,7 @@ def test_era5_layout_opened_lazily_then_the_same_pod(tmp_path):
 def test_pod_galerkin_with_a_memory_cap_predicts_the_same_fields(tmp_path, basis):
     """flow_model.max_memory_mb: the same model (up to mode signs) from the streamed fit of a lazily
     opened file: the same forecast fields."""
-    from conftest import dataset_from_basis
+    from helpers.models import dataset_from_basis
     from romexp.rom.galerkin import PODGalerkin
 
     rng = np.random.default_rng(2)

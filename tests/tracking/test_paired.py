@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 
 from romexp.app import CONF_DIR
 from romexp.tracking import paired
-from romexp_cli import store_template, tiny_cache  # noqa: F401  (fixtures)
+from helpers.cli import store_template, tiny_cache  # noqa: F401  (fixtures)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import navigation
@@ -35,7 +35,10 @@ def test_strato_matrix_preset_is_navigations_matrix():
     assert str(params["data.test_episode"]) == "range(10,20)" and navigation.TEST_EPISODES == list(range(10, 20))
     for name, overrides in navigation.MATRIX.items():
         ours = _compose(["+benchmark=strato_matrix", f"strato_config={name}", "data.test_episode=13"])
-        theirs = _compose(["+experiment=strato_48h", "data.test_episode=13", "seed=13", *overrides])
+        # as navigation.py runs it: a configuration's own presets join the strato preset's list
+        presets = ["strato_48h"] + [o.split("=", 1)[1] for o in overrides if o.startswith("+experiment=")]
+        rest = [o for o in overrides if not o.startswith("+experiment=")]
+        theirs = _compose([f"+experiment=[{','.join(presets)}]", "data.test_episode=13", "seed=13", *rest])
         a = OmegaConf.to_container(ours, resolve=True)
         b = OmegaConf.to_container(theirs, resolve=True)
         assert a.pop("benchmark") == {"config": name}
@@ -117,7 +120,7 @@ def test_mean_sem_and_paired_differences_by_hand():
 
 
 def test_resumed_sweep_skips_finished_jobs_and_reruns_killed_ones(tmp_path, tiny_cache, store_template):
-    from romexp_cli import FAST, all_runs, client, run_romexp, seed_store, split_runs
+    from helpers.cli import FAST, all_runs, client, run_romexp, seed_store, split_runs
 
     root = seed_store(tmp_path / "root", store_template)
     r = run_romexp(["-m", *FAST, "resume=true", "seed=0,1"], root, tiny_cache, timeout=900)

@@ -1,7 +1,9 @@
 # @package _global_
-# strato matrix configuration 'fdp_truth_x3' (benchmarks/navigation.py MATRIX): planner=dp_forward_oracle data.error_scale=3
+# strato matrix configuration 'fdp_truth_x3' (benchmarks/navigation.py MATRIX): planner=dp_forward planner.wind=truth data.error_scale=3
 defaults:
-  - override /planner: dp_forward_oracle
+  - override /planner: dp_forward
+planner:
+  wind: truth
 data:
   error_scale: 3
 benchmark:

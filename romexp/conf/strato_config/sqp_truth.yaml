@@ -1,6 +1,8 @@
 # @package _global_
-# strato matrix configuration 'sqp_truth' (benchmarks/navigation.py MATRIX): planner=oracle
+# strato matrix configuration 'sqp_truth' (benchmarks/navigation.py MATRIX): planner=sqp planner.wind=truth
 defaults:
-  - override /planner: oracle
+  - override /planner: sqp
+planner:
+  wind: truth
 benchmark:
   config: sqp_truth

@@ -1,7 +1,9 @@
 # @package _global_
-# strato matrix configuration 'sqp_truth_x3' (benchmarks/navigation.py MATRIX): planner=oracle data.error_scale=3
+# strato matrix configuration 'sqp_truth_x3' (benchmarks/navigation.py MATRIX): planner=sqp planner.wind=truth data.error_scale=3
 defaults:
-  - override /planner: oracle
+  - override /planner: sqp
+planner:
+  wind: truth
 data:
   error_scale: 3
 benchmark:

@@ -1,8 +1,13 @@
 # @package _global_
-# strato matrix configuration 'sqpdpf_ekf' (benchmarks/navigation.py MATRIX): planner=sqp_dp_forward planner.horizon_h=6
+# strato matrix configuration 'sqpdpf_ekf' (benchmarks/navigation.py MATRIX): +experiment=sqp_dp_forward planner.horizon_h=6
 defaults:
-  - override /planner: sqp_dp_forward
+  - /planner@planner.initial: dp_forward
+  - override /planner: sqp
 planner:
   horizon_h: 6
+  initial:
+    horizon_h: ${planner.horizon_h}
+    cost: ${planner.cost}
+    spline_degree: ${planner.spline_degree}
 benchmark:
   config: sqpdpf_ekf
