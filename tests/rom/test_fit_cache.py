@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from romexp.rom import cache as fc
 from helpers.cli import store_template, tiny_cache  # noqa: F401  (fixtures)
+from romexp.rom import cache as fc
 
 
 def _ds(seed=0, nt=6):

@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 import xarray as xr
 
+from helpers.pod_case import WEIGHTS, nonuniform_grid, random_snapshots
 from romexp.data.contract import stack_velocity
 from romexp.data.grid import Grid
 from romexp.rom.pod import fit_pod
@@ -21,7 +22,6 @@ from romexp.rom.pod_stream import (
     project_streamed,
     snapshot_bytes,
 )
-from test_pod import WEIGHTS, nonuniform_grid, random_snapshots
 
 
 def contract_ds(X: np.ndarray, grid: Grid, comps=("u", "v", "w"), weights=WEIGHTS) -> xr.Dataset:

@@ -13,9 +13,9 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from helpers.cli import store_template, tiny_cache  # noqa: F401  (fixtures)
 from romexp.app import CONF_DIR
 from romexp.tracking import paired
-from helpers.cli import store_template, tiny_cache  # noqa: F401  (fixtures)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import navigation
