@@ -14,7 +14,7 @@ navigator:
     path: null
     scale: 1.0
   correction:
-    _target_: romexp.estimators.ErrorGP
+    _target_: romexp.estimators.error_gp.ErrorGP
     length_scale_km: 300.0
     length_scale_pa: 400.0
     time_scale_h: 6.0
