@@ -1,5 +1,5 @@
-# Quick start: `make run` (set up, run the default experiment), `make test` (set up, lint, check the
-# installed wheel, run the tests).
+# Quick start: `make run` (set up, run the default experiment), `make test` (set up, lint, build the
+# docs, check the installed wheel, run the tests).
 PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV   ?= .venv
 BIN    := $(VENV)/bin
@@ -10,7 +10,7 @@ LOCK   ?= requirements.lock
 LOCK_VENV  ?= $(VENV)/.lock-venv
 LOCK_EXTRA ?=
 
-.PHONY: setup run test lint check-install bench ui clean lock ble ble-setup test-ble
+.PHONY: setup run test lint docs check-install bench ui clean lock ble ble-setup test-ble
 
 # (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
@@ -40,7 +40,7 @@ setup: $(STAMP)
 run: $(STAMP)
 	$(BIN)/romexp $(ARGS)
 
-test: $(STAMP) lint check-install
+test: $(STAMP) lint docs check-install
 	$(BIN)/python -m pytest -q $(ARGS)
 
 # ruff (lint rules and formatting) and mypy, configured in pyproject.toml; mypy's cache is .mypy_cache.
@@ -48,6 +48,19 @@ lint: $(STAMP)
 	$(BIN)/ruff check romexp tests benchmarks
 	$(BIN)/ruff format --check romexp tests benchmarks
 	$(BIN)/mypy romexp
+
+# The documentation (docs/, mkdocs.yml; the API reference from the docstrings) built into site/
+# with warnings as errors. Its tools are pinned in requirements-docs.lock (what requirements.lock
+# does not already pin) and installed into .venv once (a stamp, like setup's).
+DOCS_LOCK  ?= requirements-docs.lock
+DOCS_STAMP := $(VENV)/.docs-stamp
+
+$(DOCS_STAMP): $(STAMP) $(DOCS_LOCK)
+	$(BIN)/python -m pip install --quiet -r $(DOCS_LOCK) -c $(LOCK)
+	@touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
 
 # The wheel of this checkout in a fresh venv (deps from the package index and pip's cache),
 # run from an unrelated directory: --help of both commands, a tiny run, a user's component.
@@ -62,7 +75,7 @@ ui: $(STAMP)
 	$(BIN)/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/outputs/mlflow.db --port 5000
 
 clean:
-	rm -rf outputs/runs outputs/multirun .pytest_cache .mypy_cache .ruff_cache
+	rm -rf site outputs/runs outputs/multirun .pytest_cache .mypy_cache .ruff_cache
 
 # The Balloon Learning Environment (BLE 1.0.1) in its own virtualenv (it pins numpy 1.24 and
 # TensorFlow 2.13): the pinned versions of ble-requirements.lock, and a .pth file that loads

@@ -17,7 +17,7 @@ def mean_sem(x) -> tuple[float, float]:
 
 
 def paired(a: dict, b: dict, key: str = "twr50") -> tuple[float, float, int]:
-    """(mean, SEM, n) of a[s][key] - b[s][key] over the seeds s both have."""
+    """(mean, SEM, n) of ``a[s][key] - b[s][key]`` over the seeds s both have."""
     common = sorted(set(a) & set(b), key=int)
     d = [a[s][key] - b[s][key] for s in common]
     m, e = mean_sem(d)
