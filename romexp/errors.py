@@ -32,7 +32,7 @@ USER_ERRORS = (
     ("romexp.experiment", "ConfigError", HINT_CONFIG),
     ("romexp.configcheck", "ConfigTypeError", HINT_CONFIG),
     ("romexp.sim.scenario", "ScenarioError", HINT_CONFIG),
-    ("romexp.data.era5", "ERA5Error", "check data.paths and the variables in the files (README: ERA5 data)"),
+    ("romexp.data.era5", "ERA5Error", "check data.paths and the variables in the files (docs/data.md: ERA5 data)"),
     ("romexp.data.contract", "DatasetError", "check the data.* keys (romexp --cfg job) and the data files"),
     ("romexp.tracking.mlflow_tracker", "TrackingStoreError", "tracking=none runs without a store"),
 )

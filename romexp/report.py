@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         "  gamma_bar  mean cos(agent velocity, estimated wind)  u_rms_mps  RMS vertical speed command\n"
         "  runtime_s  wall time of the closed loop (RT)\n"
         "Any metric of the runs can be given to --metrics (j_cl, solve_p95_ms, field_rmse_mps, ...):\n"
-        "the glossary is in `romexp --help` and the README (Metrics glossary).\n"
+        "the glossary is in `romexp --help` and docs/index.md (Metrics glossary).\n"
         "Example: romexp-report --by planner planner.horizon_h --metrics d_f_km twr50 j_cl",
     )
     p.add_argument(

@@ -9,7 +9,7 @@ the MLflow run KILLED with ``romexp.end_reason``, no metrics.json, no solver fai
 anywhere. The sweep case checks that the remaining jobs never start and the parent is KILLED.
 Without the interrupt handling the long call ends as a failed solve and the run goes on to
 FINISHED with exit 0 (the bug of issue 11). All cases run concurrently (one module fixture);
-the stop latency is measured by hand, not asserted (README: Stopping a run).
+the stop latency is measured by hand, not asserted (docs/index.md: Stopping a run).
 """
 
 from __future__ import annotations

@@ -46,7 +46,7 @@ hydra:
         romexp planner.horizon_h=6 estimator=open_loop seed=3
         romexp -m planner=sqp,rti,greedy,hold seed=0,1,2
         romexp --cfg job          # print the composed config
-      Docs: README.md. Runs are logged to MLflow (make ui).
+      Docs: README.md and docs/. Runs are logged to MLflow (make ui).
     template: |
       ${hydra.help.header}
       == Options (choose one per group with group=option) ==

@@ -20,4 +20,4 @@ hydra:
       Examples:
         romexp-skill flow_model=pod_opinf skill.max_lead_h=12
         romexp-skill -m flow_model=pod_galerkin,pod_galerkin_calibrated,pod_opinf,pod_dmd
-      Docs: README.md. The closed loop: romexp --help.
+      Docs: README.md and docs/. The closed loop: romexp --help.

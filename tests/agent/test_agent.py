@@ -49,7 +49,7 @@ def _forecast_only(ds: xr.Dataset) -> xr.Dataset:
 
 
 def test_ten_line_external_loop(case):
-    """The README's loop: an external simulator advecting a point in a truth Dataset with xarray."""
+    """The loop of docs/agent.md: an external simulator advecting a point in a truth Dataset with xarray."""
     _grid, _train, truth, model = case
     nav = Navigator(model, EKFEstimator(), GreedyPlanner(horizon_h=1.0), dt_s=1200.0, noise_mps=0.3)
     nav.reset(_forecast_only(truth), station=(0.0, 0.0), alt_limits=(16e3, 29e3), t_end=4 * 3600.0)

@@ -49,7 +49,7 @@ def test_real_episodes_shapes_pairing_and_segments(real):
     iy = int(np.argmin(np.abs(te["lat"].values - lat[3])))
     np.testing.assert_allclose(te["forecast_u"].values[13, iz, iy, 5], fu[3, 5], atol=1e-6)
     np.testing.assert_allclose(te["u"].values[13, iz, iy, 5], tu[3, 5], atol=1e-6)
-    # the forecast error is about 1 m/s rms (README), not zero and not the wind itself
+    # the forecast error is about 1 m/s rms (docs/data.md), not zero and not the wind itself
     for ds in (tr, te):
         err = np.sqrt(
             np.mean((ds["forecast_u"].values - ds["u"].values) ** 2 + (ds["forecast_v"].values - ds["v"].values) ** 2)
