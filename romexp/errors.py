@@ -63,7 +63,7 @@ HINTS: dict[type[RomexpError], str] = {
     ScenarioError: HINT_CONFIG,
     ActuatorError: "check scenario.actuator (romexp --cfg job prints it)",
     DatasetError: "check the data.* keys (romexp --cfg job) and the data files",
-    ERA5Error: "check data.paths and the variables in the files (README: ERA5 data)",
+    ERA5Error: "check data.paths and the variables in the files (docs/data.md: ERA5 data)",
     DownloadError: "romexp-era5 --help lists the options",
     TrackingStoreError: "tracking=none runs without a store",
     NavigatorError: "help(romexp.agent.Navigator) states the arguments and units",
