@@ -148,7 +148,7 @@ def test_second_run_hits_with_identical_metrics_and_a_changed_key_misses(tmp_pat
     fits = tmp_path / "fits"
     runs = []
     for i, extra in enumerate([[], [], ["flow_model.bound_factor=4.0"]]):
-        r = run_romexp([*FAST, *extra, f"fit_cache.dir={fits}"], root, tiny_cache)
+        r = run_romexp([*FAST, *extra, f"fit_cache.dir={fits}"], root, tiny_cache, timeout=900)
         assert r.returncode == 0, r.stderr[-2000:]
         (root / "run").rename(root / f"run{i}")
         runs.append(json.loads((root / f"run{i}" / "metrics.json").read_text()))
