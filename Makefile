@@ -1,6 +1,12 @@
 # Quick start: `make run` (set up, run the default experiment), `make test` (set up, lint, check the
 # installed wheel, run the tests).
-PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+# romexp needs Python >= 3.11 (requires-python in pyproject.toml; the lock pins numpy, scipy, pandas
+# releases for >= 3.11): the first of python3.11, 3.12, 3.13, python3 found, or make PYTHON=/path/to/python
+PYTHON ?= $(shell for p in python3.11 python3.12 python3.13 python3; do command -v $$p >/dev/null 2>&1 && { command -v $$p; break; }; done)
+PY_MIN := 3.11
+# one line and exit 1 when an interpreter is older than PY_MIN (run before the venv and pip)
+PY_CHECK = import sys; v = tuple(sys.version_info[:2]); need = tuple(map(int, '$(PY_MIN)'.split('.'))); \
+  sys.exit(0 if v >= need else 'romexp needs Python $(PY_MIN) or newer; %s is Python %d.%d (make PYTHON=/path/to/python$(PY_MIN); remove $(VENV) if an older Python made it)' % (sys.executable, *v))
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
@@ -16,7 +22,9 @@ LOCK_EXTRA ?=
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
 # fails when pyproject.toml needs a package the lock lacks (then: make lock).
 $(STAMP): pyproject.toml $(LOCK)
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	@test -n "$(PYTHON)" || { echo "romexp needs Python $(PY_MIN) or newer: no python3 found (make PYTHON=/path/to/python3.11)" >&2; exit 1; }
+	@test -x $(BIN)/python || { $(PYTHON) -c "$(PY_CHECK)" && $(PYTHON) -m venv $(VENV); }
+	@$(BIN)/python -c "$(PY_CHECK)"
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r $(LOCK)
 	$(BIN)/python -m pip install --quiet --no-deps -e .
@@ -27,6 +35,7 @@ $(STAMP): pyproject.toml $(LOCK)
 # pyproject.toml allows, plus LOCK_EXTRA), and pip freeze pins everything it installed.
 lock:
 	rm -rf $(LOCK_VENV)
+	@$(PYTHON) -c "$(PY_CHECK)"
 	$(PYTHON) -m venv $(LOCK_VENV)
 	$(LOCK_VENV)/bin/python -m pip install --quiet --upgrade pip
 	$(LOCK_VENV)/bin/python -m pip install --quiet '.[test]' $(LOCK_EXTRA)
