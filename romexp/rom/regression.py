@@ -135,4 +135,4 @@ def rhs_residual(b: np.ndarray, L: np.ndarray, Q: np.ndarray, a: np.ndarray, ado
     """Relative RMS residual |adot - (b + L a + Q(a, a))| / |adot| over samples (m, r)."""
     a = np.atleast_2d(a)
     pred = b + a @ L.T + np.einsum("kij,mi,mj->mk", Q, a, a)
-    return float(np.linalg.norm(np.asarray(adot) - pred) / max(np.linalg.norm(adot), 1e-300))
+    return float(np.linalg.norm(np.asarray(adot) - pred) / max(float(np.linalg.norm(adot)), 1e-300))
