@@ -1,4 +1,4 @@
-"""Navigation benchmark on the strato set (+experiment=strato_48h): planner x estimator matrix.
+"""Navigation benchmark on the strato set (experiment=strato_48h): planner x estimator matrix.
 
 Runs each configuration once per episode with the ``romexp`` console script (tracking=none, one
 run directory each, ``--jobs`` at a time), reads the runs' metrics.json / trajectory.nc and prints
@@ -175,7 +175,7 @@ def run_one(
     exe = Path(sys.executable).with_name("romexp")
     cmd = [
         str(exe) if exe.exists() else "romexp",
-        "+experiment=strato_48h",
+        "experiment=strato_48h",
         f"data.test_episode={episode}",
         f"data.train_episodes=[{','.join(map(str, train))}]",
         f"seed={episode + 1000 * start}",

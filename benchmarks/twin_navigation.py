@@ -1,4 +1,4 @@
-"""Navigation on the built-in identical-twin experiment (+experiment=twin): the planner x estimator
+"""Navigation on the built-in identical-twin experiment (experiment=twin): the planner x estimator
 matrix of ``benchmarks/navigation.py`` on the Navier-Stokes twin, one run per seed (the seed draws
 the start inside the station and the sensor noise), tables of mean +- SEM over the seeds.
 
@@ -21,7 +21,7 @@ from pathlib import Path
 from navigation import ESTIMATION, SUMMARY, paired_table, reusable, table
 
 ROOT = Path(__file__).resolve().parents[1]
-BASE = ["+experiment=twin", "scenario.start_random_km=25", "figures=false", "skill.enabled=false", "tracking=none"]
+BASE = ["experiment=twin", "scenario.start_random_km=25", "figures=false", "skill.enabled=false", "tracking=none"]
 FC = ["flow_model=forecast"]
 ORC = ["estimator=oracle"]
 SQP = ["planner=sqp"]

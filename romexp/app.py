@@ -11,6 +11,7 @@ names the failures and the command exits non-zero. Ctrl-C or SIGTERM stops at on
 from __future__ import annotations
 
 import os
+import sys
 import traceback
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from omegaconf import DictConfig
 
 from romexp import interrupts
 from romexp.errors import friendly_errors, run_cli
+from romexp.presets import normalize_argv
 from romexp.tracking.sweep import KEYS_ENV, job_name
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
@@ -58,6 +60,7 @@ def hydra_main(cfg: DictConfig) -> float:
 
 def main() -> None:
     """The ``romexp`` console script (``romexp.errors.run_cli``: signals, one-line errors)."""
+    sys.argv[1:] = normalize_argv(sys.argv[1:])  # +experiment=NAME as experiment=NAME (romexp.presets)
     run_cli(hydra_main, CONF_DIR, "romexp")
 
 

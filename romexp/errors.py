@@ -46,6 +46,7 @@ def user_message(exc: BaseException, app: str = "romexp") -> str | None:
         cls = getattr(sys.modules.get(module), name, None)
         if cls is not None and isinstance(exc, cls):
             line = " ".join(str(exc).split()) or type(exc).__name__
+            hint = getattr(exc, "hint", None) or hint  # an error may carry its own hint
             return f"{app}: {line}\nhint: {hint}; {FULL}"
     return None
 

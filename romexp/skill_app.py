@@ -100,6 +100,11 @@ def hydra_main(cfg: DictConfig) -> None:
 
 def main() -> None:
     """The ``romexp-skill`` console script (signals and one-line errors as ``romexp``)."""
+    import sys
+
+    from romexp.presets import normalize_argv
+
+    sys.argv[1:] = normalize_argv(sys.argv[1:])  # +experiment=NAME as experiment=NAME
     run_cli(hydra_main, CONF_DIR, "romexp-skill", config_name="skill")
 
 

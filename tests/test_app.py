@@ -69,10 +69,10 @@ def test_every_model_estimator_planner_combination_builds():
 
 def test_experiment_presets_compose():
     for preset in options("experiment"):
-        data = compose_cfg([f"+experiment={preset}"]).data
+        data = compose_cfg([f"experiment={preset}"]).data
         # keys(), not `in data`: a DictConfig says a "???" (mandatory, unset) key is not in it
         paths = ["data.paths=[/x.nc]"] if "paths" in data.keys() else []  # noqa: SIM118
-        build(compose_cfg([f"+experiment={preset}", *paths]))  # ERA5 presets need files
+        build(compose_cfg([f"experiment={preset}", *paths]))  # ERA5 presets need files
 
 
 @pytest.mark.parametrize(

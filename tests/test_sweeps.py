@@ -219,7 +219,7 @@ def test_paper_table_preset_is_the_papers_grid():
     from romexp.experiment import build
     from romexp.tracking.sweep import _swept_keys
 
-    cfg = _compose(["+experiment=paper_table"])
+    cfg = _compose(["experiment=paper_table"])
     assert (cfg.scenario.duration_h, cfg.scenario.dt_min) == (24.0, 10.0)
     assert cfg.data._target_ == "romexp.data.synthetic.NavierStokesSource"  # the default data
     jobs = _jobs(cfg)
@@ -231,14 +231,14 @@ def test_paper_table_preset_is_the_papers_grid():
     # the command line wins over the grid: one seed, two horizons
     cli = ["planner.horizon_h=1.5,6", "seed=0"]
     assert len(_jobs(cfg, cli)) == 2
-    assert _swept_keys(_compose(["+experiment=paper_table", *cli])) == ["planner.horizon_h"]
+    assert _swept_keys(_compose(["experiment=paper_table", *cli])) == ["planner.horizon_h"]
 
 
 @pytest.mark.parametrize(
     "overrides",
     [
-        ["+experiment=paper_table", "data=era5", "data.paths=[/data/era5/a.nc,/data/era5/b.nc]"],
-        ["+experiment=[paper_era5,paper_table]", "data.paths=[/data/era5/a.nc]"],
+        ["experiment=paper_table", "data=era5", "data.paths=[/data/era5/a.nc,/data/era5/b.nc]"],
+        ["experiment=[paper_era5,paper_table]", "data.paths=[/data/era5/a.nc]"],
     ],
 )
 def test_paper_table_on_era5_composes(overrides):

@@ -7,6 +7,9 @@ defaults:
   - scenario: station_keeping
   - tracking: mlflow
   - _self_
+  # a preset of romexp/conf/experiment/ by name, after _self_ so that its values win:
+  # romexp experiment=strato_48h (romexp +experiment=... works too)
+  - experiment: null
 
 seed: 0          # sensor noise (and nothing else): same config + seed -> same numbers
 progress: false  # tqdm bar over the closed loop

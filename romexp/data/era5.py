@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import logging
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +90,14 @@ PAPER_LEVELS_HPA = (10, 20, 30, 50, 70, 100, 125)  # the ERA5 levels in [10, 125
 _fail = fail
 
 
+def altitude_checks(check) -> list[tuple[str | None, float | None]]:
+    """(config key, altitude km) of check_altitudes_km: a mapping {start_alt_km: 22, ...} names
+    scenario.start_alt_km (a key with a dot is kept as given); a plain list names no key."""
+    if isinstance(check, Mapping):
+        return [(k if "." in str(k) else f"scenario.{k}", v) for k, v in check.items()]
+    return [(None, v) for v in check]
+
+
 def _parse_date(s, key: str) -> np.datetime64:
     try:
         return np.datetime64(_dt.date.fromisoformat(str(s)), "D")
@@ -118,6 +126,8 @@ class ERA5Source:
     steady: hold the test span's first snapshot over check_duration_h (a steady wind).
     check_radius_km, check_altitudes_km, check_duration_h: what the scenario needs (the config
         passes ${scenario.*}); checked against the data before the model is fitted.
+        check_altitudes_km maps scenario keys to altitudes ({start_alt_km: 22.0, ...}: an error
+        names scenario.start_alt_km) or is a plain list of altitudes.
     """
 
     segment_by_file = False  # sources of separate episodes (one per file) set True
@@ -133,7 +143,7 @@ class ERA5Source:
         eddy_viscosity_m2ps: Sequence[float] = DEFAULT_EDDY_VISCOSITY,
         vertical_wind: bool = True,
         check_radius_km: float | None = None,
-        check_altitudes_km: Sequence[float | None] | None = None,
+        check_altitudes_km: Mapping[str, float | None] | Sequence[float | None] | None = None,
         check_duration_h: float | None = None,
         forecast_paths=None,
         steady: bool = False,
@@ -297,16 +307,19 @@ class ERA5Source:
         alt, alt_src = self.altitudes(ds)
         if self.check_altitudes_km is not None:
             lo, hi = alt[0] / 1e3, alt[-1] / 1e3
-            for a in self.check_altitudes_km:
+            for key, a in altitude_checks(self.check_altitudes_km):
                 if a is not None and not lo - 1e-6 <= float(a) <= hi + 1e-6:
-                    fail(
-                        names,
-                        ds.attrs["level_name"],
-                        f"the levels {np.round(ds['level'].values / 100, 3).tolist()} hPa span "
-                        f"{lo:.2f} to {hi:.2f} km ({alt_src.replace('_', ' ')}); the scenario's "
-                        f"altitude {float(a):g} km is outside it: add levels (data.levels_hpa) "
-                        "or change the scenario's altitudes",
+                    levels = np.round(ds["level"].values / 100, 3).tolist()
+                    err = ERA5Error(
+                        f"{key or 'the scenario altitude'}={float(a):g}: outside the data's altitudes, "
+                        f"{lo:.2f} to {hi:.2f} km (levels {levels} hPa, {alt_src.replace('_', ' ')}; {names}): "
+                        f"set {key or 'the scenario altitudes'} inside them or add levels (data.levels_hpa)"
                     )
+                    err.hint = (  # type: ignore[attr-defined]
+                        "romexp --cfg job shows the scenario.* altitudes; a preset sets them for its data "
+                        "(e.g. experiment=strato_48h)"
+                    )
+                    raise err
         comps = self._components(ds)
         t_all = ds["time"].values
         dt = float(np.median(np.diff(t_all).astype("timedelta64[s]").astype(float)))

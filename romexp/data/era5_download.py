@@ -297,7 +297,7 @@ def main(argv=None) -> int:
         return 2
     print(
         f"romexp-era5: {len(files)} file(s) in {args.out}; run\n"
-        f"    romexp +experiment=paper_era5 data.paths='{Path(args.out) / '*.nc'}'"
+        f"    romexp experiment=paper_era5 data.paths='{Path(args.out) / '*.nc'}'"
     )
     return 0
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +37,14 @@ from romexp.data.contract import FORECAST_PREFIX, FlowData
 from romexp.data.era5 import DEFAULT_EDDY_VISCOSITY, ERA5Error, ERA5Source
 
 ENV_DIR = "ROMEXP_STRATO_DIR"
+
+
+class StratoError(ERA5Error):
+    """The strato data cannot be used (an ERA5Error whose hint points to data.dir, not data.paths)."""
+
+    hint = "check data.dir (the strato data directory, docs/paths.md) and data.train_episodes / data.test_episode"
+
+
 DEFAULT_TRAIN = 10
 _NAME = re.compile(r"^truth_(\d{8})\.nc$")
 
@@ -65,13 +73,13 @@ def episodes(folder: Path) -> list[tuple[str, Path, Path]]:
             d = m.group(1)
             fc = folder / f"forecast_{d}.nc"
             if not fc.is_file():
-                raise ERA5Error(
+                raise StratoError(
                     f"{p}: episode {d} has no forecast file {fc.name} beside it; every truth_YYYYMMDD.nc "
                     "needs its forecast_YYYYMMDD.nc"
                 )
             out.append((f"{d[:4]}-{d[4:6]}-{d[6:]}", p, fc))
     if not out:
-        raise ERA5Error(
+        raise StratoError(
             f"data.dir: {folder} holds no truth_YYYYMMDD.nc file; point data.dir (or ${ENV_DIR}) at the strato data set"
         )
     return out
@@ -92,7 +100,7 @@ def _pick(spec, dates: list[str], key: str) -> int:
     """Index of an episode given as an index or a date ('YYYY-MM-DD' or 'YYYYMMDD')."""
     if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
         if not 0 <= int(spec) < len(dates):
-            raise ERA5Error(
+            raise StratoError(
                 f"data.{key}={spec}: episode index out of range 0..{len(dates) - 1} "
                 f"({len(dates)} episodes, {dates[0]} to {dates[-1]})"
             )
@@ -103,7 +111,7 @@ def _pick(spec, dates: list[str], key: str) -> int:
     elif s.isdigit():
         return _pick(int(s), dates, key)
     if s not in dates:
-        raise ERA5Error(f"data.{key}={spec!r}: no episode of that date; the episodes start on {', '.join(dates)}")
+        raise StratoError(f"data.{key}={spec!r}: no episode of that date; the episodes start on {', '.join(dates)}")
     return dates.index(s)
 
 
@@ -130,14 +138,14 @@ class StratoSource(ERA5Source):
         eddy_viscosity_m2ps: Sequence[float] = DEFAULT_EDDY_VISCOSITY,
         vertical_wind: bool = True,
         check_radius_km: float | None = None,
-        check_altitudes_km: Sequence[float | None] | None = None,
+        check_altitudes_km: Mapping[str, float | None] | Sequence[float | None] | None = None,
         check_duration_h: float | None = None,
         error_scale: float = 1.0,
     ):
         if isinstance(error_scale, bool) or not (
             isinstance(error_scale, (int, float)) and np.isfinite(error_scale) and error_scale >= 0
         ):
-            raise ERA5Error(f"data.error_scale={error_scale!r}: must be a number >= 0 (1 = the archived truth)")
+            raise StratoError(f"data.error_scale={error_scale!r}: must be a number >= 0 (1 = the archived truth)")
         self.error_scale = float(error_scale)
         super().__init__(
             paths=None,
@@ -153,9 +161,9 @@ class StratoSource(ERA5Source):
         if isinstance(train_episodes, (str, int)):
             train_episodes = [train_episodes]
         if train_episodes is not None and not len(train_episodes):
-            raise ERA5Error("data.train_episodes: empty; give at least one episode (a date or an index), or null")
+            raise StratoError("data.train_episodes: empty; give at least one episode (a date or an index), or null")
         if isinstance(test_episode, bool) or not isinstance(test_episode, (str, int, np.integer)):
-            raise ERA5Error(
+            raise StratoError(
                 f"data.test_episode={test_episode!r}: expected one episode, a date 'YYYY-MM-DD' or an index"
             )
         self.dir = dir
@@ -177,7 +185,7 @@ class StratoSource(ERA5Source):
                     else "the default ../shared/data/strato beside the repository"
                 )
             )
-            raise ERA5Error(
+            raise StratoError(
                 f"data.dir: {folder} ({how}) is not a directory; set data.dir=/path/to/strato "
                 f"or the environment variable {ENV_DIR}"
             )
@@ -189,12 +197,12 @@ class StratoSource(ERA5Source):
         else:
             train = sorted({_pick(s, dates, "train_episodes") for s in self.train_episodes})
         if test in train:
-            raise ERA5Error(
+            raise StratoError(
                 f"data.test_episode={self.test_episode!r} ({dates[test]}) is also a training episode "
                 f"(data.train_episodes); choose another test episode or leave it out of training"
             )
         if not train:
-            raise ERA5Error("data.train_episodes: no training episode left; give at least one")
+            raise StratoError("data.train_episodes: no training episode left; give at least one")
         self.dir_ = str(folder)
         self.train_episodes_, self.test_episode_ = [dates[i] for i in train], dates[test]
         self._episode_of = {str(eps[i][1]): dates[i] for i in (*train, test)}
@@ -204,7 +212,14 @@ class StratoSource(ERA5Source):
 
     def load(self):
         self.select()
-        data = super().load()
+        try:
+            data = super().load()
+        except StratoError:
+            raise
+        except ERA5Error as exc:  # the ERA5 reader's error, with the strato hint unless it has its own
+            err = StratoError(str(exc))
+            err.hint = getattr(exc, "hint", None) or StratoError.hint
+            raise err from exc
         if self.error_scale == 1.0:
             return data
         return FlowData(scale_error(data.train, self.error_scale), scale_error(data.test, self.error_scale))

@@ -6,7 +6,7 @@ any MLflow tracking URI (``http://host:5000`` for a shared server). The store is
 the run starts, so an unreachable server is reported before any work is done.
 
 The experiment is ``experiment`` when set (``tracking.experiment=name``), else the name of the
-``+experiment=`` preset the job was composed with (``paper_table``; ``paper_era5+paper_table``
+``experiment=`` preset the job was composed with (``paper_table``; ``paper_era5+paper_table``
 for a list), else ``romexp``. Every run carries MLflow's source/user tags, the versions of the
 key packages (``romexp.version.*``), the kernel path (``romexp.kernels``) and the artifact
 ``environment.txt`` (every installed package, ``romexp.tracking.provenance``).
@@ -96,13 +96,16 @@ def _has_tables(db: Path) -> bool:
 
 
 def experiment_name(configured: str | None = None) -> str:
-    """``configured`` if given, else the job's ``+experiment=`` preset(s) (Hydra's choice), else 'romexp'."""
+    """``configured`` if given, else the job's ``experiment=`` preset(s) (Hydra's choice), else 'romexp'."""
     if configured:
         return str(configured)
     try:
         from hydra.core.hydra_config import HydraConfig
 
-        return preset_experiment(HydraConfig.get().runtime.choices.get("experiment"))
+        from romexp.presets import preset_choice
+
+        hc = HydraConfig.get()
+        return preset_experiment(preset_choice(hc.runtime.choices, hc.overrides.task))
     except Exception:  # not inside a Hydra job
         return "romexp"
 

@@ -27,6 +27,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from romexp.presets import preset_choice
 from romexp.tracking.mlflow_tracker import preset_experiment
 from romexp.tracking.ui_view import runs_url
 
@@ -148,7 +149,10 @@ class SweepCallback(Callback):
         tracker.run_name = f"sweep:{','.join(short_keys(keys).values()) or 'multirun'}"
         if not tracker.experiment:  # the preset's name, as the jobs resolve it from their own config
             tracker.experiment = preset_experiment(
-                OmegaConf.select(config, "hydra.runtime.choices.experiment", default=None)
+                preset_choice(
+                    OmegaConf.select(config, "hydra.runtime.choices", default=None),
+                    OmegaConf.select(config, "hydra.overrides.task", default=None),
+                )
             )
         grid = OmegaConf.select(config, "hydra.sweeper.params", default=None)
         params = {

@@ -261,7 +261,7 @@ def _units(var, units):
         (
             {},
             dict(check_altitudes_km=[None, 34.0]),
-            r"bad\.nc: variable 'pressure_level': .* the scenario's altitude 34 km is outside",
+            r"the scenario altitude=34: outside the data's altitudes, .* km \(levels .* hPa, .*bad\.nc\)",
         ),
         (
             {},
@@ -359,11 +359,12 @@ def test_paper_preset(tmp_path):
         lon=tuple(np.arange(-82.0, -79.99, 0.25)),
         hours=tuple(range(4)),
     )
-    cfg = _compose(["+experiment=paper_era5", f"data.paths={f}", "~planner", "tracking=none"])
+    cfg = _compose(["experiment=paper_era5", f"data.paths={f}", "~planner", "tracking=none"])
     src = instantiate(cfg.data, _convert_="all")
     sc = instantiate(cfg.scenario, _convert_="all")
     assert isinstance(src, ERA5Source) and src.area == PAPER_AREA and src.levels_hpa == PAPER_LEVELS_HPA
-    assert src.check_radius_km == 50.0 and src.check_altitudes_km == [None, None, 22.0]
+    assert src.check_radius_km == 50.0
+    assert src.check_altitudes_km == {"alt_min_km": None, "alt_max_km": None, "start_alt_km": 22.0}
     assert (sc.radius_km, sc.duration_h, sc.dt_min, sc.n_sensors, sc.agent_is_sensor) == (50.0, 24.0, 10.0, 7, True)
     data = src.load()
     assert data.train.sizes == {"time": 8, "z": 7, "y": 9, "x": 9}

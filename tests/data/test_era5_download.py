@@ -125,7 +125,7 @@ def test_downloads_with_credentials(no_credentials, fake_cdsapi, monkeypatch, ca
     name, req, _, url, key = fake_cdsapi.calls[0]
     assert name == "reanalysis-era5-pressure-levels" and req["area"] == [50.0, -82.0, 48.0, -80.0]
     assert (url, key) == ("https://cds.example/api", "secret")
-    assert "+experiment=paper_era5" in capsys.readouterr().out
+    assert "experiment=paper_era5" in capsys.readouterr().out
     # existing files are kept
     assert dl.main(["--days", "2023-01-05", "--out", str(out)]) == 0
     assert len(fake_cdsapi.calls) == 2

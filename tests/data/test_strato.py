@@ -165,3 +165,20 @@ def test_error_scale_multiplies_the_forecast_error_and_nothing_else(tmp_path):
     for bad in (-1.0, float("nan"), True, "2"):
         with pytest.raises(ERA5Error, match=r"data\.error_scale=.*must be a number >= 0"):
             StratoSource(str(d), error_scale=bad)
+
+
+def test_strato_errors_hint_at_data_dir_and_the_altitude_names_its_key(tmp_path):
+    from romexp.data.strato import StratoError
+    from romexp.errors import user_message
+
+    with pytest.raises(StratoError) as info:
+        StratoSource(str(tmp_path / "nowhere")).select()
+    msg = user_message(info.value)
+    assert msg is not None and "hint: check data.dir" in msg and "data.paths" not in msg
+    # an error of the ERA5 reader under data=strato: the scenario key first, the strato class (hint)
+    d = _fake(tmp_path / "s")
+    check = {"alt_min_km": None, "alt_max_km": None, "start_alt_km": 99.0}
+    with pytest.raises(StratoError, match=r"^scenario\.start_alt_km=99: outside the data's altitudes") as info:
+        StratoSource(str(d), train_episodes=[0], test_episode=2, check_altitudes_km=check).load()
+    msg = user_message(info.value)
+    assert msg is not None and "data.paths" not in msg and "experiment=strato_48h" in msg

@@ -49,7 +49,7 @@ def test_strato_preset_composes_with_the_realistic_settings():
     from romexp.experiment import build
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["+experiment=strato_48h", "seed=3", "data.test_episode=12"])
+        cfg = compose("config", overrides=["experiment=strato_48h", "seed=3", "data.test_episode=12"])
     parts = build(cfg)
     sc = parts["scenario"]
     assert sc.n_steps == 47 * 6 and sc.start_seed == 3 and sc.start_random_km == 25.0 and sc.n_sensors == 0

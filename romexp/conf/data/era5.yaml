@@ -2,7 +2,7 @@
 #   romexp-era5 --days random:36:2023-01-01:2023-06-30 --out data/era5
 # (needs `pip install 'romexp[era5]'` and CDS credentials), then
 #   romexp data=era5 data.paths='data/era5/*.nc'      or the paper's preset:
-#   romexp +experiment=paper_era5 data.paths='data/era5/*.nc'
+#   romexp experiment=paper_era5 data.paths='data/era5/*.nc'
 _target_: romexp.data.era5.ERA5Source
 # REQUIRED: NetCDF files (CDS current or legacy layout; GRIB with cfgrib): a glob, a folder,
 # or a list, e.g. data.paths='data/era5/*.nc' or data.paths='[a.nc,b.nc]'.
@@ -22,5 +22,8 @@ vertical_wind: true   # keep w = -omega R_d T / (p g) when w and t are in the fi
 steady: false         # true: hold the test span's first snapshot over scenario.duration_h (one analysis time)
 # What the scenario needs, checked against the data before the model is fitted:
 check_radius_km: ${scenario.radius_km}
-check_altitudes_km: ['${scenario.alt_min_km}', '${scenario.alt_max_km}', '${scenario.start_alt_km}']
+check_altitudes_km:   # by key, so that an error names scenario.start_alt_km
+  alt_min_km: ${scenario.alt_min_km}
+  alt_max_km: ${scenario.alt_max_km}
+  start_alt_km: ${scenario.start_alt_km}
 check_duration_h: ${scenario.duration_h}

@@ -30,7 +30,7 @@ test_hours: 36.0
 gap_h: 24.0
 snapshot_dt_min: 60.0
 seed: 0                     # the initial perturbation
-# identical-twin forecast beside the truth (off: the paper's data; +experiment=twin turns it on):
+# identical-twin forecast beside the truth (off: the paper's data; experiment=twin turns it on):
 # restarted every forecast_every_h from the truth + a seeded divergence-free perturbation
 # (|k| <= forecast_perturbation_kmax, horizontal RMS forecast_init_error_mps) and run with
 # relative model errors in viscosity and forcing amplitude; ~+50 % generation time when on

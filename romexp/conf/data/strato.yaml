@@ -13,6 +13,9 @@ hours: null
 eddy_viscosity_m2ps: [5.0e3, 5.0e3, 1.0]
 vertical_wind: true     # the files carry no w: u and v only
 check_radius_km: ${scenario.radius_km}
-check_altitudes_km: ['${scenario.alt_min_km}', '${scenario.alt_max_km}', '${scenario.start_alt_km}']
+check_altitudes_km:   # by key, so that an error names scenario.start_alt_km
+  alt_min_km: ${scenario.alt_min_km}
+  alt_max_km: ${scenario.alt_max_km}
+  start_alt_km: ${scenario.start_alt_km}
 check_duration_h: ${scenario.duration_h}
 error_scale: 1.0        # sensitivity to forecast quality: truth := forecast + error_scale (truth - forecast)

@@ -5,7 +5,7 @@
 # the last day held out as the test day; 7 fixed sensors + the agent = 8 sensors,
 # a 50 km station, 24 h at 10 min sampling.
 #   romexp-era5 --days random:36:2023-01-01:2023-06-30 --out data/era5
-#   romexp +experiment=paper_era5 data.paths='data/era5/*.nc'
+#   romexp experiment=paper_era5 data.paths='data/era5/*.nc'
 defaults:
   - override /data: era5
 

@@ -1,6 +1,6 @@
 # @package _global_
 # Navigation benchmark on the realistic strato set (issue 10 part 7): one run per test episode,
-#   romexp -m +experiment=strato_48h data.test_episode=10,11,12,13,14,15,16,17,18,19
+#   romexp -m experiment=strato_48h data.test_episode=10,11,12,13,14,15,16,17,18,19
 #   python benchmarks/navigation.py          # the planner x estimator matrix, mean +- SEM tables
 # - an episode's whole span, 47 h (48 hourly snapshots) at 10-min steps; training episodes 0-9;
 # - the station (50 km) at the domain centre, the start INSIDE it: uniform in a 25 km disc around

@@ -8,9 +8,9 @@
 # (+0.048 +- 0.008 m/s over 5 seeds); with the stationary modes the error ROM beats persistence of
 # the error at every lead 1-12 h (benchmarks/results/twin.md). Compare with flow_model=forecast
 # (the forecast alone) or the error models forecast_pod / forecast_pod_opinf / forecast_pod_dmd.
-#   romexp +experiment=twin
-#   romexp +experiment=twin flow_model=forecast
-#   romexp-skill +experiment=twin
+#   romexp experiment=twin
+#   romexp experiment=twin flow_model=forecast
+#   romexp-skill experiment=twin
 defaults:
   - override /flow_model: forecast_pod_stationary
 

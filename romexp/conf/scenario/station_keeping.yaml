@@ -12,7 +12,7 @@ start_km: null              # [x_km, y_km] east/north of the domain centre; null
                             # with hx, hy the data's half-widths: (-150, 100) km on the built-in +-500 km box
 start_alt_km: 22.0
 start_random_km: null       # a radius (km): start drawn uniformly in that disc around the target (start_km null)
-start_seed: 0               # ... from this seed (+experiment=strato_48h: the run's seed)
+start_seed: 0               # ... from this seed (experiment=strato_48h: the run's seed)
 target_km: [0.0, 0.0]
 alt_min_km: null            # null = the data's altitude range
 alt_max_km: null
