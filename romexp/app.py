@@ -22,10 +22,12 @@ from omegaconf import DictConfig
 
 from romexp import interrupts
 from romexp.errors import friendly_errors, run_cli
+from romexp.paths import register_resolvers
 from romexp.presets import normalize_argv
 from romexp.tracking.sweep import KEYS_ENV, job_name
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
+register_resolvers()  # ${romexp.cache_dir:}, ${romexp.data_dir:} of conf/paths (romexp.paths)
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")

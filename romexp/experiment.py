@@ -26,9 +26,11 @@ from romexp.data.contract import validate_dataset
 from romexp.data.grid import Grid
 from romexp.metrics import compute_metrics, format_table
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
+from romexp.paths import register_resolvers
 from romexp.sim import run_closed_loop
 from romexp.sim.truth import TrueWind
 
+register_resolvers()  # a config composed outside the console scripts resolves ${romexp.cache_dir:} too
 GROUPS = ("data", "flow_model", "estimator", "planner", "scenario", "tracking")
 
 

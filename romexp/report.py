@@ -10,7 +10,7 @@ groups them by the given config keys and prints mean ± std (``--stat sem``: ± 
 error of the mean, for results over episodes) of d_f (km), gamma_bar, u_rms (m/s), RT (s) and
 TWR50 as markdown; writes CSV.
 ``--uri`` takes any MLflow tracking URI: the embedded store (default ``$MLFLOW_TRACKING_URI``,
-else ``sqlite:///<cwd>/outputs/mlflow.db``) or a server, ``--uri http://host:5000``.
+else ``sqlite:///<$ROMEXP_OUTPUT_DIR or cwd/outputs>/mlflow.db``) or a server, ``--uri http://host:5000``.
 A config group given to ``--by`` (``--by planner``) groups by its component name.
 """
 
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         "--uri",
         default=None,
         help="tracking URI: sqlite:///path/mlflow.db or a server http://host:5000 "
-        "(default: $MLFLOW_TRACKING_URI, else sqlite store outputs/mlflow.db)",
+        "(default: $MLFLOW_TRACKING_URI, else the sqlite store mlflow.db in $ROMEXP_OUTPUT_DIR or outputs)",
     )
     p.add_argument(
         "--experiment", default=None, help="experiment name (default: the one holding the latest sweep, else 'romexp')"
@@ -99,9 +99,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sweep", default="latest", help="'latest' (default), 'all', or a parent run id")
     p.add_argument("--filter", default=None, help="extra MLflow filter, e.g. \"tags.`romexp.planner` = 'sqp'\"")
     p.add_argument("--metrics", nargs="+", default=list(TABLE_METRICS))
-    p.add_argument("--out", default="outputs/report.csv")
+    p.add_argument("--out", default=None, help="the CSV (default: report.csv in $ROMEXP_OUTPUT_DIR or outputs)")
     a = p.parse_args(argv)
-    uri = a.uri or os.environ.get("MLFLOW_TRACKING_URI") or default_uri("outputs")
+    out_dir = os.environ.get("ROMEXP_OUTPUT_DIR") or "outputs"  # paths.output_dir's default (docs/paths.md)
+    a.out = a.out or str(Path(out_dir) / "report.csv")
+    uri = a.uri or os.environ.get("MLFLOW_TRACKING_URI") or default_uri(out_dir)
     df = load_runs(uri, a.experiment, a.sweep, a.filter)
     if df.empty:
         print(f"romexp-report: no finished runs match in experiment {a.experiment!r} at {uri}", file=sys.stderr)

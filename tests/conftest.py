@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from romexp.data.grid import Grid
 from romexp.rom.basis import ModalBasis
 from romexp.rom.quadratic import QuadraticROM
+
+# The strato set of this machine's checkouts (../shared/data/strato beside the repository) for the
+# tests that read it, unless $ROMEXP_STRATO_DIR names another; romexp itself looks only at data.dir,
+# $ROMEXP_STRATO_DIR and the user data directory (docs/paths.md).
+_SHARED_STRATO = Path(__file__).resolve().parents[2] / "shared" / "data" / "strato"
+if not os.environ.get("ROMEXP_STRATO_DIR") and _SHARED_STRATO.is_dir():
+    os.environ["ROMEXP_STRATO_DIR"] = str(_SHARED_STRATO)
 
 
 def small_grid(nx=9, ny=9, nz=7, half_km=500.0, zlo_km=15.0, zhi_km=30.0) -> Grid:

@@ -1,5 +1,6 @@
 # romexp default experiment: built-in Navier–Stokes wind, POD-Galerkin ROM, EKF, CasADi SQP MPC.
 defaults:
+  - paths: default   # data, cache and output roots (docs/paths.md)
   - data: navier_stokes
   - flow_model: pod_galerkin
   - estimator: ekf
@@ -58,9 +59,9 @@ hydra:
       $CONFIG
       ${hydra.help.footer}
   run:
-    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${paths.output_dir}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${paths.output_dir}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
     chdir: false

@@ -1,4 +1,4 @@
-"""The realistic stratospheric set (``../shared/data/strato``): episodes of forecast/truth pairs.
+"""The realistic stratospheric set (``${paths.data_dir}/strato``, docs/paths.md): episodes of forecast/truth pairs.
 
 Each episode is a pair of files in the ERA5 current layout, ``truth_YYYYMMDD.nc`` (the wind that
 blows) and ``forecast_YYYYMMDD.nc`` (the forecast an operator has at the episode's start), 48
@@ -18,9 +18,10 @@ training episode's start; each time's forecast issue time is the per-time coordi
 replaced by forecast + error_scale (truth - forecast) in every span, so the error keeps its
 correlations in space, altitude and time and scales in amplitude (2: an error of about 2 m/s rms).
 
-Directory: ``dir``, else the environment variable ``ROMEXP_STRATO_DIR``, else
-``../shared/data/strato`` beside the repository root (the folder holding romexp's
-pyproject.toml; the current directory for an installed package).
+Directory: ``dir`` (the config's ``data.dir``: ``$ROMEXP_STRATO_DIR``, else
+``${paths.data_dir}/strato``), else ``$ROMEXP_STRATO_DIR``, else ``strato`` in the user data
+directory (``romexp.paths.data_dir()``: ``$ROMEXP_DATA_DIR``, else ``~/.local/share/romexp``);
+the same wherever romexp is installed or started from.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import xarray as xr
 
 from romexp.data.contract import FORECAST_PREFIX, FlowData
 from romexp.data.era5 import DEFAULT_EDDY_VISCOSITY, ERA5Error, ERA5Source
+from romexp.paths import data_dir
 
 ENV_DIR = "ROMEXP_STRATO_DIR"
 
@@ -49,19 +51,13 @@ DEFAULT_TRAIN = 10
 _NAME = re.compile(r"^truth_(\d{8})\.nc$")
 
 
-def repository_root() -> Path:
-    """The source checkout holding romexp (its pyproject.toml), else the current directory."""
-    root = Path(__file__).resolve().parents[2]
-    return root if (root / "pyproject.toml").is_file() else Path.cwd()
-
-
 def strato_dir(dir: str | os.PathLike | None = None) -> Path:
-    """The data directory: ``dir``, else $ROMEXP_STRATO_DIR, else ../shared/data/strato beside the repository."""
+    """The data directory: ``dir``, else $ROMEXP_STRATO_DIR, else ``strato`` in the user data directory."""
     if dir not in (None, ""):
         return Path(os.path.expanduser(str(dir))).resolve()
     if os.environ.get(ENV_DIR):
         return Path(os.path.expanduser(os.environ[ENV_DIR])).resolve()
-    return (repository_root() / ".." / "shared" / "data" / "strato").resolve()
+    return (Path(data_dir()) / "strato").resolve()
 
 
 def episodes(folder: Path) -> list[tuple[str, Path, Path]]:
@@ -118,7 +114,7 @@ def _pick(spec, dates: list[str], key: str) -> int:
 class StratoSource(ERA5Source):
     """Episodes of the strato set as contract datasets with the paired forecast (module doc).
 
-    dir: the data directory (None: $ROMEXP_STRATO_DIR, else ../shared/data/strato).
+    dir: the data directory (None: $ROMEXP_STRATO_DIR, else strato in the user data directory).
     train_episodes: dates or indices of the training episodes (None: the first 10, less the test one).
     test_episode: date or index of the test episode (default 10, the first after the default training set).
     error_scale: truth := forecast + error_scale (truth - forecast) (module docstring; 1 = as archived).
@@ -179,15 +175,11 @@ class StratoSource(ERA5Source):
             how = (
                 "data.dir"
                 if self.dir not in (None, "")
-                else (
-                    f"${ENV_DIR}"
-                    if os.environ.get(ENV_DIR)
-                    else "the default ../shared/data/strato beside the repository"
-                )
+                else (f"${ENV_DIR}" if os.environ.get(ENV_DIR) else "the user data directory's strato")
             )
             raise StratoError(
                 f"data.dir: {folder} ({how}) is not a directory; set data.dir=/path/to/strato "
-                f"or the environment variable {ENV_DIR}"
+                f"(or the environment variable {ENV_DIR}, or put the set in paths.data_dir/strato)"
             )
         eps = episodes(folder)
         dates = [e[0] for e in eps]

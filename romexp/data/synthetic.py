@@ -68,6 +68,7 @@ from tqdm.auto import tqdm
 from romexp.conventions import HOUR, KM, MINUTE
 from romexp.data import ns
 from romexp.data.contract import FlowData, validate_dataset
+from romexp.paths import cache_dir as default_cache_dir
 
 log = logging.getLogger(__name__)
 
@@ -177,7 +178,8 @@ class NavierStokesSource:
     Time spans: ``spinup_h`` discarded, ``train_days`` sampled, ``gap_h`` skipped,
     ``test_hours`` sampled, every ``snapshot_dt_min``. ``forecast`` and ``forecast_*``: the
     identical-twin forecast (module docstring; ``forecast_seed`` seeds its perturbations).
-    ``cache_dir``: where generated data are kept (``use_cache=False`` neither reads nor writes).
+    ``cache_dir``: where generated data are kept (None: the user cache directory, ``romexp.paths``;
+    ``use_cache=False`` neither reads nor writes).
     ``progress`` shows a tqdm bar.
 
     The defaults (Re = 6.49, laminar wind 2 U = 30 m/s, 24×24×12 grid) give, after 20 days
@@ -230,7 +232,7 @@ class NavierStokesSource:
     forecast_viscosity_error: float = 0.0
     forecast_forcing_error: float = 0.0
     forecast_seed: int = 1
-    cache_dir: str = "outputs/cache"
+    cache_dir: str | None = None  # None: romexp.paths.cache_dir() ($ROMEXP_CACHE_DIR, else ~/.cache/romexp)
     use_cache: bool = True
     progress: bool = True
 
@@ -344,7 +346,8 @@ class NavierStokesSource:
         return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
     def cache_path(self) -> Path:
-        return Path(self.cache_dir) / f"navier_stokes_{self.cache_key()}.nc"
+        root = self.cache_dir if self.cache_dir not in (None, "") else default_cache_dir()
+        return Path(os.path.expanduser(str(root))) / f"navier_stokes_{self.cache_key()}.nc"
 
     def scaling(self) -> PhysicalScaling:
         L = 2 * float(self.half_width_km) * KM

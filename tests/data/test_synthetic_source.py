@@ -359,12 +359,15 @@ def test_hydra_option_lists_every_parameter_with_its_default(monkeypatch, tmp_pa
     fields = {f.name: f.default for f in dataclasses.fields(NavierStokesSource)}
     keys = set(cfg.keys()) - {"_target_"}
     assert keys == set(fields)
-    assert OmegaConf.to_container(cfg)["cache_dir"] == "${oc.env:ROMEXP_CACHE_DIR,outputs/cache}"
-    monkeypatch.delenv("ROMEXP_CACHE_DIR", raising=False)
-    assert cfg.cache_dir == "outputs/cache" == fields["cache_dir"]
+    # the cache lives under paths.cache_dir ($ROMEXP_CACHE_DIR, else the user cache directory)
+    assert OmegaConf.to_container(cfg)["cache_dir"] == "${paths.cache_dir}"
+    assert fields["cache_dir"] is None  # the Python default: romexp.paths.cache_dir()
     for k in keys - {"cache_dir"}:
         assert cfg[k] == fields[k], k
     monkeypatch.setenv("ROMEXP_CACHE_DIR", str(tmp_path))
-    src = instantiate(cfg)
+    from romexp.paths import cache_dir
+
+    src = instantiate(OmegaConf.merge({"paths": {"cache_dir": cache_dir()}}, {"data": cfg}).data)
     assert src == NavierStokesSource(cache_dir=str(tmp_path))
+    assert NavierStokesSource().cache_path().parent == tmp_path == src.cache_path().parent
     assert src.cache_key() == NavierStokesSource().cache_key()

@@ -41,6 +41,6 @@ forecast_perturbation_kmax: 1
 forecast_viscosity_error: 0.0   # nu_forecast = nu (1 + this)
 forecast_forcing_error: 0.0     # F_forecast = F (1 + this)
 forecast_seed: 1                # seeds the forecast perturbations
-cache_dir: ${oc.env:ROMEXP_CACHE_DIR,outputs/cache}
+cache_dir: ${paths.cache_dir}   # $ROMEXP_CACHE_DIR, else ~/.cache/romexp (docs/paths.md)
 use_cache: true
 progress: true

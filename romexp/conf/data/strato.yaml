@@ -4,7 +4,9 @@
 # (the levels span about 14-20.6 km: the default start at 22 km is refused by the altitude check)
 #   romexp -m data=strato scenario.start_alt_km=17 data.test_episode=10,11,12,13,14,15,16,17,18,19
 _target_: romexp.data.strato.StratoSource
-dir: null               # null: $ROMEXP_STRATO_DIR, else ../shared/data/strato beside the repository
+# the data directory: $ROMEXP_STRATO_DIR, else ${paths.data_dir}/strato (~/.local/share/romexp/strato;
+# docs/paths.md); data.dir=/path/to/strato for another one
+dir: ${oc.env:ROMEXP_STRATO_DIR,'${paths.data_dir}/strato'}
 train_episodes: null    # dates 'YYYY-MM-DD' or indices 0..19; null = the first 10
 test_episode: 10        # a date or an index (one whole episode, time 0 at its 00 UTC)
 area: null
