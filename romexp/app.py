@@ -21,6 +21,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from romexp import interrupts
+from romexp.console import capture_warnings
 from romexp.errors import friendly_errors, run_cli
 from romexp.paths import register_resolvers
 from romexp.presets import normalize_argv
@@ -36,6 +37,7 @@ def hydra_main(cfg: DictConfig) -> float:
     from romexp.experiment import run_experiment
 
     interrupts.install()  # also in a launcher's worker process (joblib, submitit)
+    capture_warnings()  # library warnings to the job's log file, not the console (romexp.console)
 
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN
@@ -62,6 +64,14 @@ def hydra_main(cfg: DictConfig) -> float:
 
 def main() -> None:
     """The ``romexp`` console script (``romexp.errors.run_cli``: signals, one-line errors)."""
+    if "--version" in sys.argv[1:] or "-V" in sys.argv[1:]:  # romexp's version, not Hydra's
+        from romexp import __version__
+
+        print(f"romexp {__version__}")
+        return
+    # MLflow's records go through Hydra's job logging (the console filter, the log file) instead of
+    # MLflow's own stderr handler (romexp.console)
+    os.environ.setdefault("MLFLOW_CONFIGURE_LOGGING", "false")
     sys.argv[1:] = normalize_argv(sys.argv[1:])  # +experiment=NAME as experiment=NAME (romexp.presets)
     run_cli(hydra_main, CONF_DIR, "romexp")
 

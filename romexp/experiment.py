@@ -146,6 +146,9 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         if not quiet:
             print(format_table(metrics, title=f"romexp metrics ({run_dir})"))
         status = "FINISHED"
+        if not quiet and per_run_extra(None):  # a single run: where to look at it (a sweep prints its table's link)
+            for line in [*_ui_link(tracker), *_log_file_line()]:
+                print(line)
         return metrics
     except BaseException as exc:
         if interrupts.is_interrupt(exc) or interrupts.pending() is not None:  # Ctrl-C / SIGTERM (also as a
@@ -159,6 +162,22 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         raise
     finally:
         tracker.end(status, reason)
+
+
+def _ui_link(tracker) -> list[str]:
+    link = getattr(tracker, "ui_link", None)
+    return link() if callable(link) else []
+
+
+def _log_file_line() -> list[str]:
+    """'log: <file>' of the Hydra job (every record, also those the console leaves out), else []."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        name = HydraConfig.get().job_logging["handlers"]["file"]["filename"]
+    except Exception:
+        return []
+    return [f"log (warnings and library messages too): {name}"] if name and Path(name).is_file() else []
 
 
 def per_run_extra(value) -> bool:

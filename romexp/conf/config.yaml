@@ -13,7 +13,7 @@ defaults:
   - experiment: null
 
 seed: 0          # sensor noise (and nothing else): same config + seed -> same numbers
-progress: false  # tqdm bar over the closed loop
+progress: true   # the closed loop's progress: a bar in a terminal, a line every 30 s in a log (romexp.console)
 figures: null    # the paper's per-run figures into <run dir>/figures and MLflow (null: single runs only, not sweeps)
 skill:           # forecast RMSE vs lead time on the test span, model beside persistence
   enabled: null  # null: single runs only; true/false for every run
@@ -22,6 +22,23 @@ skill:           # forecast RMSE vs lead time on the test span, model beside per
   n_starts: 8
 
 hydra:
+  # Hydra's job logging (console + <run dir>/<job>.log) with one change: the console shows romexp's
+  # records and other libraries' only from ERROR (their INFO chatter and warnings stay in the log
+  # file; romexp.console.ConsoleFilter)
+  job_logging:
+    filters:
+      console_edge:
+        (): romexp.console.ConsoleFilter
+    handlers:
+      console:
+        filters: [console_edge]
+  hydra_logging:   # the same for the process that launches a sweep's jobs
+    filters:
+      console_edge:
+        (): romexp.console.ConsoleFilter
+    handlers:
+      console:
+        filters: [console_edge]
   callbacks:
     sweep:
       _target_: romexp.tracking.sweep.SweepCallback
@@ -64,6 +81,7 @@ hydra:
     dir: ${paths.output_dir}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
+    name: romexp   # the job's log file: <run dir>/romexp.log
     chdir: false
     config:
       override_dirname:

@@ -63,8 +63,8 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
-from tqdm.auto import tqdm
 
+from romexp.console import Progress
 from romexp.conventions import HOUR, KM, MINUTE
 from romexp.data import ns
 from romexp.data.contract import FlowData, validate_dataset
@@ -180,7 +180,7 @@ class NavierStokesSource:
     identical-twin forecast (module docstring; ``forecast_seed`` seeds its perturbations).
     ``cache_dir``: where generated data are kept (None: the user cache directory, ``romexp.paths``;
     ``use_cache=False`` neither reads nor writes).
-    ``progress`` shows a tqdm bar.
+    ``progress``: a tqdm bar in a terminal, a line every 30 s in a log (``romexp.console``).
 
     The defaults (Re = 6.49, laminar wind 2 U = 30 m/s, 24×24×12 grid) give, after 20 days
     of spin-up, a time-periodic flow: a layered mean wind of ≈ 15.5 m/s at every level whose
@@ -428,7 +428,7 @@ class NavierStokesSource:
         t_s, steps = 0.0, 0
         cfl = float(self.cfl)
         twin = _Twin(self, grid, sc, force, dt_s) if self.forecast else None
-        bar = tqdm(total=len(plan), desc="navier_stokes", unit="chunk", disable=not self.progress, leave=False)
+        bar = Progress(len(plan), "navier_stokes data", "chunk", enabled=self.progress)  # bar or log lines
         try:
             prev = None
             for phase, dur in plan:

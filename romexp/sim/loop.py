@@ -52,6 +52,7 @@ import numpy as np
 import xarray as xr
 
 from romexp import interrupts
+from romexp.console import track
 from romexp.data.contract import FlowData, require_forecast
 from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
@@ -272,11 +273,7 @@ def run_closed_loop(
     rec: dict[str, list] = {k: [] for k in ("u", "vt", "vp", "rmse", "st", "ok", "ah", "at")}
     prev: PlanResult | None = None
     plans = []
-    iterator = range(K)
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(iterator, desc="closed loop", unit="step", leave=False)
+    iterator = track(range(K), K, "closed loop", "step", enabled=progress)  # bar or log lines (romexp.console)
     uses_truth = bool(getattr(estimator, "uses_truth", False))
     t_start = time.perf_counter()
     with single_thread_blas():

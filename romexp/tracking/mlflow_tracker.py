@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from romexp.tracking.provenance import environment_text, git_commit, kernel_tag, source_tags, version_tags
-from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, view_columns, view_tag
+from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, run_url, view_columns, view_tag
 
 MAX_PARAM_LEN = 500  # the smallest limit across MLflow versions and stores
 EXPERIMENT_KIND = {"mlflow.experimentKind": "custom_model_development"}
@@ -261,6 +261,18 @@ class MLflowTracker:
                 self.client_.set_tag, run.info.run_id, "romexp.failure", f"process {pid} ended without closing the run"
             )
             self._retry(self.client_.set_terminated, run.info.run_id, status="FAILED")
+
+    def ui_link(self) -> list[str]:
+        """Lines naming the run's page in the MLflow UI (and how to open the UI on a local store);
+        [] when tracking is off or no run was started."""
+        if not self.enabled or getattr(self, "run_id_", None) is None:
+            return []
+        uri = self.uri_
+        server = uri if uri.startswith("http") else "http://127.0.0.1:5000"  # make ui's address
+        lines = [f"MLflow run: {run_url(server, self.experiment_id_, self.run_id_)}"]
+        if not uri.startswith("http"):
+            lines.append(f"  (open the UI first: mlflow ui --backend-store-uri {uri} --port 5000)")
+        return lines
 
     def end(self, status: str = "FINISHED", reason: str | None = None) -> None:
         """Close the run: FINISHED, FAILED or KILLED (interrupted); ``reason`` -> tag romexp.end_reason."""

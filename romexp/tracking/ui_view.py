@@ -74,3 +74,8 @@ def runs_url(base: str, experiment_id: str) -> str:
         f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs?workflowType=machine_learning"
         f"&viewStateShareKey={VIEW_ID}"
     )
+
+
+def run_url(base: str, experiment_id: str, run_id: str) -> str:
+    """One run's page, the UI on 'Model training' (not the GenAI pages MLflow 3 opens by default)."""
+    return f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs/{run_id}?workflowType=machine_learning"

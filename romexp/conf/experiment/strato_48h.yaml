@@ -38,6 +38,6 @@ scenario:
   n_sensors: 0
   agent_is_sensor: true
 
-figures: false
+figures: null     # the per-run figures and skill: on for a single run, off in a sweep (config.yaml)
 skill:
-  enabled: false
+  enabled: null
