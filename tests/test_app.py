@@ -137,7 +137,11 @@ def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
         assert key in metrics
     assert metrics["n_steps"] == 6
     assert "twr50" in r.stdout  # the table is printed
-    assert (tmp_path / "run" / "trajectory.nc").exists()
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "run" / "trajectory.nc") as tr:  # CF: decoded times (romexp.sim.trajectory)
+        assert tr["time"].size == 7 and str(tr["time"].values[0]) == "2000-01-01T00:00:00.000000000"
+        assert tr.attrs["featureType"] == "trajectory" and tr.attrs["radius_m"] == 50e3
     from mlflow.tracking import MlflowClient
 
     c = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")

@@ -59,6 +59,7 @@ from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import AnchoredFlowModel, Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
 from romexp.sim.domain import log_domain_exit
 from romexp.sim.scenario import Scenario
+from romexp.sim.trajectory import frame_of
 from romexp.sim.truth import TrueWind
 from romexp.threads import single_thread_blas
 
@@ -87,33 +88,13 @@ class ClosedLoopResult:
     vertical_advection: bool = False  # the true w moved the agent (scenario.advect_vertical)
     cost_weights: dict = field(default_factory=dict)  # the planner's w_p, w_u, length_scale_km (J_cl)
     out_of_domain: dict = field(default_factory=dict)  # fractions of time past each face (romexp.sim.domain)
+    frame: dict = field(default_factory=dict)  # t0, lat0, lon0 of the data (romexp.sim.trajectory.frame_of)
 
     def to_dataset(self) -> xr.Dataset:
-        k = np.arange(self.u.size)
-        kk = np.arange(self.t.size)
-        return xr.Dataset(
-            {
-                "x": ("step_state", self.x[:, 0], {"units": "m"}),
-                "y": ("step_state", self.x[:, 1], {"units": "m"}),
-                "z": ("step_state", self.x[:, 2], {"units": "m"}),
-                "t_state": ("step_state", self.t, {"units": "s"}),
-                "in_domain": ("step_state", self.in_domain.astype("i1")),
-                "u_z": ("step", self.u, {"units": "m s-1"}),
-                "wind_true_u": ("step", self.v_true[:, 0], {"units": "m s-1"}),
-                "wind_true_v": ("step", self.v_true[:, 1], {"units": "m s-1"}),
-                "wind_pred_u": ("step", self.v_pred[:, 0], {"units": "m s-1"}),
-                "wind_pred_v": ("step", self.v_pred[:, 1], {"units": "m s-1"}),
-                "field_rmse": ("step", self.field_rmse, {"units": "m s-1"}),
-                "solve_time": ("step", self.solve_time, {"units": "s"}),
-                "success": ("step", self.success.astype("i1")),
-            },
-            coords={"step": k, "step_state": kk},
-            attrs={
-                "target_x": float(self.target[0]),
-                "target_y": float(self.target[1]),
-                "radius_m": float(self.radius),
-            },
-        )
+        """The CF trajectory of ``trajectory.nc`` (``romexp.sim.trajectory``)."""
+        from romexp.sim.trajectory import trajectory_dataset
+
+        return trajectory_dataset(self)
 
 
 def horizontal_rmse(basis, a_hat: np.ndarray, truth_field: np.ndarray) -> float:
@@ -328,6 +309,7 @@ def run_closed_loop(
         plans=plans,
     )
     result.out_of_domain = log_domain_exit(result.x, grid)  # logged once per run
+    result.frame = frame_of(data.test)
     result.vertical_advection = bool(scenario.advect_vertical)
     result.cost_weights = {
         k: float(getattr(planner, k))
