@@ -107,6 +107,7 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
             {
                 "data_time_s": t_data,
                 "fit_time_s": t_fit,
+                "jit_compile_s": float(getattr(result, "jit_compile_s", 0.0)),
                 "n_modes": int(model.basis_.n_modes),
                 "horizon_steps": int(result.plans[0].size) if result.plans else 0,
             }

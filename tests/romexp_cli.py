@@ -19,7 +19,7 @@ from test_app import TINY
 
 FAST = [*TINY, "figures=false", "skill.enabled=false"]
 BIN = Path(sys.executable).parent
-TIMING_KEYS = ("runtime_s", "data_time_s", "fit_time_s")  # + solve_*_ms
+TIMING_KEYS = ("runtime_s", "data_time_s", "fit_time_s", "jit_compile_s")  # + solve_*_ms
 
 
 def is_timing(key: str) -> bool:

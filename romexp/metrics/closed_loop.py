@@ -135,6 +135,7 @@ SUMMARY_KEYS = REQUIRED_KEYS + (
     "persistence_rmse_6h",
     "data_time_s",
     "fit_time_s",
+    "jit_compile_s",
     "climb_h",
     "sink_h",
     "mean_abs_u_mps",

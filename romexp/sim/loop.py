@@ -57,6 +57,7 @@ from romexp.data.contract import FlowData, require_forecast
 from romexp.data.interp import TrilinearWeights, corners
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import AnchoredFlowModel, Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
+from romexp.kernels import jit_clock
 from romexp.sim.domain import log_domain_exit
 from romexp.sim.scenario import Scenario
 from romexp.sim.trajectory import frame_of
@@ -89,6 +90,7 @@ class ClosedLoopResult:
     cost_weights: dict = field(default_factory=dict)  # the planner's w_p, w_u, length_scale_km (J_cl)
     out_of_domain: dict = field(default_factory=dict)  # fractions of time past each face (romexp.sim.domain)
     frame: dict = field(default_factory=dict)  # t0, lat0, lon0 of the data (romexp.sim.trajectory.frame_of)
+    jit_compile_s: float = 0.0  # numba compiling / loading kernels during the loop (romexp.kernels.jit_clock)
 
     def to_dataset(self) -> xr.Dataset:
         """The CF trajectory of ``trajectory.nc`` (``romexp.sim.trajectory``)."""
@@ -165,7 +167,7 @@ def decide(
     if not np.all(np.isfinite(a_hat)):
         a_hat = np.zeros(r)
     coeffs = compose_coeffs(model, pbasis, a_hat, t, dt, n)
-    tic = time.perf_counter()
+    tic, jit0 = time.perf_counter(), jit_clock.seconds()
     try:
         res = planner.plan(x.copy(), t, coeffs)
     except Exception as exc:  # a planner bug must not end a night-long sweep
@@ -175,6 +177,9 @@ def decide(
         )
     interrupts.check()  # a solve that swallowed the signal and failed: not a solver failure
     solve_time = res.solve_time_s or (time.perf_counter() - tic)
+    # a kernel's first call compiles it (or loads numba's cache): a one-off cost, the run's
+    # jit_compile_s, not this step's planning time (romexp.kernels.jit_clock)
+    solve_time = max(solve_time - (jit_clock.seconds() - jit0), 0.0)
     ok = bool(res.success) and res.u.size >= 1 and bool(np.all(np.isfinite(res.u)))
     if not ok:
         res = PlanResult(u=_fallback(prev, n), x=res.x, success=False, message=res.message)
@@ -256,7 +261,7 @@ def run_closed_loop(
     plans = []
     iterator = track(range(K), K, "closed loop", "step", enabled=progress)  # bar or log lines (romexp.console)
     uses_truth = bool(getattr(estimator, "uses_truth", False))
-    t_start = time.perf_counter()
+    t_start, jit_start = time.perf_counter(), jit_clock.seconds()
     with single_thread_blas():
         sim: _TabulatedTruth | _DirectTruth
         if truth == "tabulated":
@@ -310,6 +315,7 @@ def run_closed_loop(
     )
     result.out_of_domain = log_domain_exit(result.x, grid)  # logged once per run
     result.frame = frame_of(data.test)
+    result.jit_compile_s = jit_clock.seconds() - jit_start
     result.vertical_advection = bool(scenario.advect_vertical)
     result.cost_weights = {
         k: float(getattr(planner, k))
