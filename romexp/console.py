@@ -107,30 +107,33 @@ class Progress:
         else:  # no logging configured (a script, a notebook): the stream itself
             print(text, file=self.stream, flush=True)
 
-    def close(self) -> None:
+    def close(self, finished: bool = True) -> None:
+        """End the report; ``finished=False`` (an error, an interrupt) prints no 'done' line."""
         if self._bar is not None:
             self._bar.close()
             self._bar = None
-        elif self.mode == "lines" and self.lines:  # a report that printed progress says when it ended
+        elif self.mode == "lines" and self.lines and finished:  # a report that printed progress says when it ended
             self._line(final=True)
         self.mode = "off"
 
     def __enter__(self) -> Progress:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        self.close(finished=exc_type is None)
 
 
 def track(iterable: Iterable, total: int, desc: str, unit: str = "it", enabled: bool = True, **kw) -> Iterator:
     """``iterable`` with a ``Progress`` report (closed when the loop ends or the generator is closed)."""
     p = Progress(total, desc, unit, enabled, **kw)
+    finished = False
     try:
         for item in iterable:
             yield item
             p.update()
-    finally:
-        p.close()
+        finished = True
+    finally:  # an error or an interrupt in the loop (the generator closed early): no 'done' line
+        p.close(finished)
 
 
 class ConsoleFilter(logging.Filter):

@@ -32,6 +32,16 @@ def test_a_log_gets_periodic_lines_not_a_bar(monkeypatch):
     assert lines[0].startswith("closed loop: 5/20 step (25%), 35s elapsed, ~1m45s left")
     assert lines[-1].startswith("closed loop: 20/20 step (100%), done in")
     assert max(len(ln) for ln in lines) < 120
+    # a loop that stops early (an error, Ctrl-C: the generator is closed) says nothing about 'done'
+    stream.truncate(0)
+    stream.seek(0)
+    gen = track(range(20), 20, "closed loop", "step", every_s=30, stream=stream)
+    for k in gen:
+        if k == 10:
+            break
+    gen.close()
+    lines = stream.getvalue().splitlines()
+    assert lines and not any("done" in ln for ln in lines), lines
 
 
 def test_a_short_loop_in_a_log_prints_nothing_and_a_terminal_gets_a_bar(monkeypatch):
