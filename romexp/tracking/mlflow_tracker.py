@@ -26,7 +26,15 @@ from typing import Any
 import numpy as np
 
 from romexp.tracking.provenance import environment_text, git_commit, kernel_tag, source_tags, version_tags
-from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, run_url, view_columns, view_tag
+from romexp.tracking.ui_view import (
+    SWEEPS_VIEW_TAG,
+    VIEW_TAG,
+    merged_view_tag,
+    run_url,
+    sweeps_view_tag,
+    view_columns,
+    view_tag,
+)
 
 MAX_PARAM_LEN = 500  # the smallest limit across MLflow versions and stores
 EXPERIMENT_KIND = {"mlflow.experimentKind": "custom_model_development"}
@@ -205,7 +213,7 @@ class MLflowTracker:
                     self.client_.create_experiment,
                     self.experiment_,
                     artifact_location=loc,
-                    tags={**EXPERIMENT_KIND, VIEW_TAG: view_tag(view_columns())},
+                    tags={**EXPERIMENT_KIND, VIEW_TAG: view_tag(view_columns()), SWEEPS_VIEW_TAG: sweeps_view_tag()},
                 )
             except Exception:  # created concurrently by another job
                 exp_id = self._retry(self.client_.get_experiment_by_name, self.experiment_).experiment_id
@@ -214,6 +222,8 @@ class MLflowTracker:
             missing = {k: v for k, v in EXPERIMENT_KIND.items() if exp.tags.get(k) != v}
             if VIEW_TAG not in exp.tags:  # an experiment made by an older romexp, or by hand
                 missing[VIEW_TAG] = view_tag(view_columns())
+            if SWEEPS_VIEW_TAG not in exp.tags:
+                missing[SWEEPS_VIEW_TAG] = sweeps_view_tag()
             for k, v in missing.items():
                 self._retry(self.client_.set_experiment_tag, exp_id, k, v)
         self.experiment_id_ = exp_id

@@ -29,7 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from romexp.presets import preset_choice
 from romexp.tracking.mlflow_tracker import preset_experiment
-from romexp.tracking.ui_view import runs_url
+from romexp.tracking.ui_view import runs_url, sweeps_url
 
 PARENT_ENV = "ROMEXP_PARENT_RUN_ID"
 KEYS_ENV = "ROMEXP_SWEEP_KEYS"
@@ -269,7 +269,11 @@ class SweepCallback(Callback):
                 tracker.log_artifact(f)
         tracker.set_description("\n".join(lines))
         server = tracker.uri_ if tracker.uri_.startswith("http") else "http://127.0.0.1:5000"  # make ui's address
-        lines += ["", f"MLflow runs table: {runs_url(server, tracker.experiment_id_)}"]
+        lines += [
+            "",
+            f"MLflow runs table: {runs_url(server, tracker.experiment_id_)}",
+            f"MLflow sweeps (this summary): {sweeps_url(server, tracker.experiment_id_)}",
+        ]
         tracker.log_metrics(metrics)
         print("\n".join(lines))
         tracker.end("FINISHED" if not failed else "FAILED")

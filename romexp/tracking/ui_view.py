@@ -7,7 +7,8 @@ experiment tag ``mlflow.sharedViewState.<id>`` whose value is ``{"name", "create
 sort). It appears in the page's "Views" menu and opens from a link,
 ``#/experiments/<id>/runs?viewStateShareKey=<id>``. romexp stores one view, "romexp: runs":
 every job and single run (parents of sweeps are left out, so their jobs are not folded under
-them), the columns User, the key metrics and the swept config keys, sorted by d_f.
+them), the columns User, the key metrics and the swept config keys, sorted by d_f; and a
+second, "romexp: sweeps", of the sweeps' parent runs, which hold each sweep's summary.
 
 MLflow 3.x opens an experiment on its GenAI pages unless the UI's global switch is on
 "Model training"; ``workflowType=machine_learning`` in the link sets that switch, and the
@@ -27,6 +28,19 @@ VIEW_ID = "romexp-runs"
 VIEW_NAME = "romexp: runs"
 VIEW_TAG = f"mlflow.sharedViewState.{VIEW_ID}"
 RUNS_FILTER = "tags.`romexp.kind` != 'sweep'"
+# the second view, "romexp: sweeps": the sweeps' parent runs (their summary: description, mean/sem
+# metrics per group, sweep_summary.md), which the runs view leaves out, newest first
+SWEEPS_VIEW_ID = "romexp-sweeps"
+SWEEPS_VIEW_NAME = "romexp: sweeps"
+SWEEPS_VIEW_TAG = f"mlflow.sharedViewState.{SWEEPS_VIEW_ID}"
+SWEEPS_FILTER = "tags.`romexp.kind` = 'sweep'"
+SWEEPS_COLUMNS = (
+    "attributes.`User`",
+    "params.`sweep.keys`",
+    "metrics.`jobs`",
+    "metrics.`jobs_failed`",
+    "params.`sweep.overrides`",
+)
 
 
 def column(kind: str, key: str) -> str:
@@ -79,3 +93,23 @@ def runs_url(base: str, experiment_id: str) -> str:
 def run_url(base: str, experiment_id: str, run_id: str) -> str:
     """One run's page, the UI on 'Model training' (not the GenAI pages MLflow 3 opens by default)."""
     return f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs/{run_id}?workflowType=machine_learning"
+
+
+def sweeps_view_tag(now_ms: int | None = None) -> str:
+    """The tag value of the saved view of the sweeps' parents ("romexp: sweeps", newest first)."""
+    state = {
+        "selectedColumns": list(SWEEPS_COLUMNS),
+        "searchFilter": SWEEPS_FILTER,
+        "orderByKey": "attributes.start_time",
+        "orderByAsc": False,
+    }
+    now = int(time.time() * 1000) if now_ms is None else int(now_ms)
+    return json.dumps({"name": SWEEPS_VIEW_NAME, "createdAt": now, "updatedAt": now, "state": json.dumps(state)})
+
+
+def sweeps_url(base: str, experiment_id: str) -> str:
+    """The sweeps' parent runs (their summaries) in the view "romexp: sweeps", on 'Model training'."""
+    return (
+        f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs?workflowType=machine_learning"
+        f"&viewStateShareKey={SWEEPS_VIEW_ID}"
+    )

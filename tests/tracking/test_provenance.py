@@ -136,6 +136,21 @@ def test_tracker_sets_kind_view_and_description(tmp_path, store_template):
     MLflowTracker(uri=uri, experiment="old", root=str(tmp_path)).start({})
     old = c.get_experiment_by_name("old")
     assert old.tags["mlflow.experimentKind"] == "custom_model_development" and VIEW_TAG in old.tags
+    # the second saved view finds the sweeps' parents (their summaries), which the first leaves out
+    from romexp.tracking.ui_view import SWEEPS_FILTER, SWEEPS_VIEW_TAG, sweeps_url
+
+    for e in (exp, old):
+        view = json.loads(e.tags[SWEEPS_VIEW_TAG])
+        assert view["name"] == "romexp: sweeps" and json.loads(view["state"])["searchFilter"] == SWEEPS_FILTER
+    parent = MLflowTracker(uri=uri, experiment="t", run_name="sweep:seed", root=str(tmp_path))
+    pid = parent.start({}, tags={"romexp.kind": "sweep"})
+    parent.end()
+    assert [r.info.run_id for r in c.search_runs([exp.experiment_id], filter_string=SWEEPS_FILTER)] == [pid]
+    assert sweeps_url("http://h:5000", "3").endswith("workflowType=machine_learning&viewStateShareKey=romexp-sweeps")
+    # a single run's link opens its page in model-training mode
+    assert tr.ui_link()[0] == (
+        f"MLflow run: http://127.0.0.1:5000/#/experiments/{exp.experiment_id}/runs/{rid}?workflowType=machine_learning"
+    )
 
 
 def test_figures_and_skill_default_single_run_on_sweep_off(monkeypatch):
