@@ -61,3 +61,11 @@ def test_make_refuses_an_old_python_in_one_line_before_pip(tmp_path):
     assert len(lines) == 1, r.stdout + r.stderr
     assert "Python 3.11 or newer" in lines[0] and "is Python 3.10" in lines[0] and "PYTHON=" in lines[0]
     assert "pip" not in r.stdout and not venv.exists()  # stopped before the venv and pip
+
+
+def test_the_license_is_an_spdx_expression_with_its_file():
+    meta = tomllib.loads((REPO / "pyproject.toml").read_text())
+    assert meta["project"]["license"] == "MIT" and meta["project"]["license-files"] == ["LICENSE"]
+    assert any(r.startswith("setuptools>=77") for r in meta["build-system"]["requires"])  # PEP 639 support
+    text = (REPO / "LICENSE").read_text()
+    assert text.startswith("MIT License") and "WITHOUT WARRANTY OF ANY KIND" in text
