@@ -21,6 +21,8 @@ nav:
   - Balloon Learning Environment: ble.md
   - Sweeps and MLflow: sweeps-mlflow.md
   - Benchmarks and reproducibility: benchmarks.md
+  - Paths: paths.md
+  - Outputs: outputs.md
   - Errors: errors.md
   - API reference:
       - api/index.md

@@ -5,7 +5,7 @@
 Runs one sweep ``romexp -m seed=0,...,N-1`` (basic launcher: the jobs share one process; tracking
 on, into a temporary store) twice: ``fit_cache.enabled=false`` (every job fits) and with the cache
 (an empty cache directory: the first job fits, the others load), and a one-job sweep of each for the
-fixed cost of the process. The scenario is 1 h on the strato set (``+experiment=strato_48h``,
+fixed cost of the process. The scenario is 1 h on the strato set (``experiment=strato_48h``,
 ``planner=hold``: the closed loop is short, so the overhead shows) when its data are present
 ($ROMEXP_STRATO_DIR or ../shared/data/strato), else the default data. Printed: the sweep's wall
 time, the sum of the jobs' ``fit_time_s``, the cache hits, and the marginal wall time of one more
@@ -33,7 +33,7 @@ STRATO = Path(os.environ.get("ROMEXP_STRATO_DIR") or ROOT / ".." / "shared" / "d
 
 def scenario(data: str) -> list[str]:
     if data == "strato":
-        return ["+experiment=strato_48h", "planner=hold", "scenario.duration_h=1"]
+        return ["experiment=strato_48h", "planner=hold", "scenario.duration_h=1"]
     return ["scenario.duration_h=1", "planner=hold", "figures=false", "skill.enabled=false"]
 
 

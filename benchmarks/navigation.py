@@ -1,4 +1,4 @@
-"""Navigation benchmark on the strato set (+experiment=strato_48h): planner x estimator matrix.
+"""Navigation benchmark on the strato set (experiment=strato_48h): planner x estimator matrix.
 
 Runs each configuration once per episode with the ``romexp`` console script (tracking=none, one
 run directory each, ``--jobs`` at a time), reads the runs' metrics.json / trajectory.nc and prints
@@ -43,7 +43,7 @@ ORC = ["estimator=oracle"]
 OLD = ["flow_model=forecast_pod"]  # sample-POD error modes (before the fix)
 SQP = ["planner=sqp", "planner.horizon_h=6"]
 FDP = []  # the preset's planner: dp_forward (12 h, quadratic)
-BDP = ["+experiment=dp12_twr"]  # the backward (semi-Lagrangian) DP with the settings validated for it
+BDP = ["experiment=dp12_twr"]  # the backward (semi-Lagrangian) DP with the settings validated for it
 TRUTH = ["planner.wind=truth"]  # the planner in the true wind of the test span (its ceiling)
 MATRIX = {  # in run order: the baselines and sqp first, then the forward DP, then the backward DP
     "hold": ["planner=hold"],
@@ -53,7 +53,7 @@ MATRIX = {  # in run order: the baselines and sqp first, then the forward DP, th
     "sqp_gp": SQP + GP,
     "sqp_oracle_est": SQP + ORC,
     "sqp_truth": ["planner=sqp"] + TRUTH,  # SQP (6 h) in the true wind
-    "sqpdpf_ekf": ["+experiment=sqp_dp_forward", "planner.horizon_h=6"],  # SQP started from the forward DP
+    "sqpdpf_ekf": ["experiment=sqp_dp_forward", "planner.horizon_h=6"],  # SQP started from the forward DP
     "fdp_forecast": FDP + FC,
     "fdp_ekf": FDP + EKF,
     "fdp_gp": FDP + GP,
@@ -107,7 +107,7 @@ VALIDATION = {
     "sqp6_ekf_sondes": SQP + SONDES,
     "sqp6_forecast_sondes": SQP + FC + SONDES,
     "fdp6_ekf": ["planner=dp_forward", "planner.horizon_h=6"],
-    "sqpfdp_ekf": ["+experiment=sqp_dp_forward", "planner.horizon_h=6"],
+    "sqpfdp_ekf": ["experiment=sqp_dp_forward", "planner.horizon_h=6"],
     "fdpr2_ekf": ["planner=dp_forward", "planner.refine=2"],
     "fdp10q12_truth": ["planner=dp_forward"] + TRUTH,
     "fdp24_truth": ["planner=dp_forward"] + TRUTH + ["planner.horizon_h=24"],
@@ -172,12 +172,12 @@ def run_one(
     """One run; start j > 0 is another start offset of the episode (seed episode + 1000 j)."""
     run_dir = out / name / (f"ep{episode:02d}" + (f"s{start}" if start else ""))
     exe = Path(sys.executable).with_name("romexp")
-    # a configuration's own experiment presets (+experiment=dp12_twr) join the strato preset's list
-    presets = ["strato_48h"] + [o.split("=", 1)[1] for o in overrides if o.startswith("+experiment=")]
-    overrides = [o for o in overrides if not o.startswith("+experiment=")]
+    # a configuration's own experiment presets (experiment=dp12_twr) join the strato preset's list
+    presets = ["strato_48h"] + [o.split("=", 1)[1] for o in overrides if o.startswith("experiment=")]
+    overrides = [o for o in overrides if not o.startswith("experiment=")]
     cmd = [
         str(exe) if exe.exists() else "romexp",
-        f"+experiment=[{','.join(presets)}]" if len(presets) > 1 else "+experiment=strato_48h",
+        f"experiment=[{','.join(presets)}]" if len(presets) > 1 else "experiment=strato_48h",
         f"data.test_episode={episode}",
         f"data.train_episodes=[{','.join(map(str, train))}]",
         f"seed={episode + 1000 * start}",

@@ -57,10 +57,10 @@ def test_every_model_estimator_planner_combination_builds():
 
 def test_experiment_presets_compose():
     for preset in options("experiment"):
-        data = compose_cfg([f"+experiment={preset}"]).data
+        data = compose_cfg([f"experiment={preset}"]).data
         # keys(), not `in data`: a DictConfig says a "???" (mandatory, unset) key is not in it
         paths = ["data.paths=[/x.nc]"] if "paths" in data.keys() else []  # noqa: SIM118
-        build(compose_cfg([f"+experiment={preset}", *paths]))  # ERA5 presets need files
+        build(compose_cfg([f"experiment={preset}", *paths]))  # ERA5 presets need files
 
 
 @pytest.mark.parametrize(
@@ -127,7 +127,11 @@ def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
         assert key in metrics
     assert metrics["n_steps"] == 6
     assert "twr50" in r.stdout  # the table is printed
-    assert (tmp_path / "run" / "trajectory.nc").exists()
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "run" / "trajectory.nc") as tr:  # CF: decoded times (romexp.sim.trajectory)
+        assert tr["time"].size == 7 and str(tr["time"].values[0]) == "2000-01-01T00:00:00.000000000"
+        assert tr.attrs["featureType"] == "trajectory" and tr.attrs["radius_m"] == 50e3
     from mlflow.tracking import MlflowClient
 
     c = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
@@ -191,7 +195,7 @@ def test_full_traceback_only_with_hydra_full_error(tmp_path):
 def test_sweep_failing_before_its_first_job_ends_its_parent_failed(tmp_path):
     # a preset switches the key check off: Hydra finds the typo while composing the first job
     # (runs of a preset go to the experiment named after it)
-    r = _run_cli(["-m", "+experiment=paper_table", "planner.horizn_h=0.5,1", *TINY], tmp_path, timeout=120)
+    r = _run_cli(["-m", "experiment=paper_table", "planner.horizn_h=0.5,1", *TINY], tmp_path, timeout=120)
     assert r.returncode != 0
     from mlflow.tracking import MlflowClient
 
@@ -220,7 +224,7 @@ def test_override_check_reads_the_searchpath_and_stands_aside_when_it_cannot(tmp
             "~figures",
             "hydra/launcher=joblib",
             "planner=sqp,rti",
-            "+experiment=paper_table",
+            "experiment=paper_table",
             "planner.horizon_h=6",
             "-m",
         ],

@@ -11,7 +11,17 @@ from helpers.imports import ROOT, cycles, graph
 
 # lower layers first; a module may import its own layer or lower ones (most specific prefix wins)
 LAYERS = [
-    ("romexp.conventions", "romexp.errors", "romexp.threads", "romexp.interrupts", "romexp.kernels"),
+    # romexp.paths, .console, .presets: leaves (no romexp import) used from the data layer upwards
+    (
+        "romexp.conventions",
+        "romexp.errors",
+        "romexp.threads",
+        "romexp.interrupts",
+        "romexp.kernels",
+        "romexp.paths",
+        "romexp.console",
+        "romexp.presets",
+    ),
     ("romexp.data", "romexp.configcheck", "romexp.sim.actuator"),
     ("romexp.interfaces", "romexp.rom"),
     ("romexp.estimators", "romexp.planners"),

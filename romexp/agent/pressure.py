@@ -181,7 +181,7 @@ class PressureNavigator:
                 f"[0, {self.duration / HOUR:g}] h; give the episode's whole forecast"
             )
         self.lat, self.lon = float(lat_deg), float(lon_deg)
-        self.t_start_unix = float(unix_seconds(start.astimezone(dt.timezone.utc) if start.tzinfo else start))
+        self.t_start_unix = float(unix_seconds(start.astimezone(dt.UTC) if start.tzinfo else start))
         self.F = np.ascontiguousarray(np.stack([forecast["u"].values, forecast["v"].values], axis=-1), dtype=float)
         self.ft = ft
         self.fp = forecast["pressure"].values.astype(float)

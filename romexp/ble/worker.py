@@ -308,7 +308,7 @@ def dump_episode(env, seed: int, folder: str) -> dict:
     lat0, lon0 = bs.center_latlng.lat().degrees, bs.center_latlng.lng().degrees
     lat = lat0 + ys[::-1] / 111.32  # north to south, as ERA5 and the strato set
     lon = lon0 + xs / (111.32 * math.cos(math.radians(lat0)))
-    start = bs.date_time.astimezone(dt.timezone.utc).replace(tzinfo=None)
+    start = bs.date_time.astimezone(dt.UTC).replace(tzinfo=None)
     times = np.array([np.datetime64(start + dt.timedelta(hours=float(h)), "ns") for h in hours])
     os.makedirs(folder, exist_ok=True)
     for kind, arr in (("forecast", fc), ("truth", tr)):

@@ -18,6 +18,7 @@ from romexp.conventions import HOUR
 from romexp.data.interp import corners
 from romexp.errors import ScenarioError
 from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
+from romexp.kernels import jit_clock
 
 
 def horizon_steps(horizon_h: float, dt: float, dt_key: str = "scenario.dt_min") -> int:
@@ -92,7 +93,7 @@ def decide(
     if not np.all(np.isfinite(a_hat)):
         a_hat = np.zeros(r)
     coeffs = compose_coeffs(model, pbasis, a_hat, t, dt, n)
-    tic = time.perf_counter()
+    tic, jit0 = time.perf_counter(), jit_clock.seconds()
     try:
         res = planner.plan(x.copy(), t, coeffs)
     except Exception as exc:  # a planner bug must not end a night-long sweep
@@ -102,6 +103,9 @@ def decide(
         )
     interrupts.check()  # a solve that swallowed the signal and failed: not a solver failure
     solve_time = res.solve_time_s or (time.perf_counter() - tic)
+    # a kernel's first call compiles it (or loads numba's cache): a one-off cost, the run's
+    # jit_compile_s, not this step's planning time (romexp.kernels.jit_clock)
+    solve_time = max(solve_time - (jit_clock.seconds() - jit0), 0.0)
     ok = bool(res.success) and res.u.size >= 1 and bool(np.all(np.isfinite(res.u)))
     if not ok:
         res = PlanResult(u=fallback_inputs(prev, n), x=res.x, success=False, message=res.message)

@@ -14,7 +14,7 @@ from romexp.ble.controller import NavigatorController
 from romexp.estimators.error_gp import ErrorGP
 from romexp.sim import pressure_balloon as pb
 
-START = dt.datetime(2024, 1, 1, 12, tzinfo=dt.timezone.utc)
+START = dt.datetime(2024, 1, 1, 12, tzinfo=dt.UTC)
 P = np.array([6000.0, 7000.0, 8000.0, 9000.0, 10000.0, 11000.0, 12000.0])
 
 

@@ -1,5 +1,5 @@
 """SQP / RTI with a real balloon's actuation (altitude-dependent rate table, discrete commands),
-the DP start (+experiment=sqp_dp) and the smoothed TWR cost (romexp.planners.base / condensed / costs)."""
+the DP start (experiment=sqp_dp) and the smoothed TWR cost (romexp.planners.base / condensed / costs)."""
 
 from __future__ import annotations
 
@@ -345,7 +345,7 @@ def _composed(overrides):
 
 @pytest.mark.parametrize("preset, cls", [("sqp_dp", DPPlanner), ("sqp_dp_forward", ForwardDPPlanner)])
 def test_sqp_dp_presets_compose_the_dp_option_as_the_start_on_the_same_settings(preset, cls):
-    cfg = _composed([f"+experiment={preset}", "planner.horizon_h=3", "planner/cost=twr", "planner.cost.w_u=0.2"])
+    cfg = _composed([f"experiment={preset}", "planner.horizon_h=3", "planner/cost=twr", "planner.cost.w_u=0.2"])
     assert cfg.planner.initial._target_ == f"{cls.__module__}.{cls.__name__}"  # the planner group's own option
     check_node("planner", cfg.planner)
     p = instantiate(cfg.planner, _convert_="all")

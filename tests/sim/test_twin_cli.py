@@ -1,4 +1,4 @@
-"""``romexp +experiment=twin`` end to end on a tiny twin (console scripts)."""
+"""``romexp experiment=twin`` end to end on a tiny twin (console scripts)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 from helpers.cli import run_romexp, tiny_cache  # noqa: F401
 
 TWIN_TINY = [
-    "+experiment=twin",
+    "experiment=twin",
     "data.nx=8",
     "data.ny=8",
     "data.nz=8",

@@ -3,7 +3,7 @@
 # multistart (the first plan, after a failure and every multistart_every-th) the DP plan on the same
 # forecast, actuator, horizon and cost is one more start, always solved; the shifted warm start and
 # the cold profiles stay. The DP picks the layer globally, the SQP refines it locally.
-#   romexp +experiment=sqp_dp
+#   romexp experiment=sqp_dp
 defaults:
   - /planner@planner.initial: dp
   - override /planner: sqp

@@ -1,7 +1,7 @@
 # Dynamic programming over (x, y, altitude) nodes and the horizon's steps on the predicted wind
 # (backward value iteration, semi-Lagrangian transport, trilinear values; romexp.planners.dp):
 # a global search over the layers, with the scenario's actuator (rate limits, discrete commands).
-# The settings validated on the strato training episodes (12 h, cost twr): +experiment=dp12_twr.
+# The settings validated on the strato training episodes (12 h, cost twr): experiment=dp12_twr.
 defaults:
   - cost: quadratic    # planner/cost=twr: the time outside radius_km (exact indicator)
   - _self_

@@ -27,4 +27,4 @@ qp:                  # the QP solver component (romexp.planners.qp): this struct
   max_iter: 50
 spline_degree: 3     # the wind interpolant (B-spline degree per axis)
 initial: null        # a start planner solved from at every multistart: +planner@planner.initial=dp_forward
-                     # (or +experiment=sqp_dp_forward, which also gives it the SQP's horizon and cost)
+                     # (or experiment=sqp_dp_forward, which also gives it the SQP's horizon and cost)
