@@ -32,11 +32,12 @@ _REGISTERED: list = []
 
 
 def user_message(exc: BaseException, app: str = "romexp") -> str | None:
-    """'<app>: <one line>\\nhint: ...' for a ``RomexpError`` (the hint by its type,
-    ``romexp.errors.HINTS``), else None."""
+    """'<app>: <one line>\\nhint: ...' for a ``RomexpError`` (its own ``hint`` attribute when it
+    has one, else the hint by its type, ``romexp.errors.HINTS``), else None."""
     hint = hint_for(exc)
     if hint is None:
         return None
+    hint = getattr(exc, "hint", None) or hint  # an error may carry its own hint (StratoError)
     line = " ".join(str(exc).split()) or type(exc).__name__
     return f"{app}: {line}\nhint: {hint}; {FULL}"
 

@@ -39,6 +39,13 @@ class ERA5Error(DatasetError):
     """An ERA5 input cannot be used; the message names the file, the variable and the problem."""
 
 
+class StratoError(ERA5Error):
+    """The strato data cannot be used (an ERA5Error whose hint points to data.dir, not data.paths).
+    An instance may carry its own ``hint`` (the ERA5 reader's, when it had one)."""
+
+    hint = "check data.dir (the strato data directory, docs/paths.md) and data.train_episodes / data.test_episode"
+
+
 class DownloadError(RomexpError, RuntimeError):
     """An ERA5 download request cannot be built or sent; the message says what to do."""
 
@@ -64,6 +71,7 @@ HINTS: dict[type[RomexpError], str] = {
     ActuatorError: "check scenario.actuator (romexp --cfg job prints it)",
     DatasetError: "check the data.* keys (romexp --cfg job) and the data files",
     ERA5Error: "check data.paths and the variables in the files (docs/data.md: ERA5 data)",
+    StratoError: StratoError.hint,
     DownloadError: "romexp-era5 --help lists the options",
     TrackingStoreError: "tracking=none runs without a store",
     NavigatorError: "help(romexp.agent.Navigator) states the arguments and units",

@@ -27,9 +27,11 @@ from romexp.data.grid import Grid
 from romexp.errors import ConfigError
 from romexp.metrics import compute_metrics, format_table
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
+from romexp.paths import register_resolvers
 from romexp.sim import run_closed_loop
 from romexp.sim.truth import TrueWind
 
+register_resolvers()  # a config composed outside the console scripts resolves ${romexp.cache_dir:} too
 GROUPS = ("data", "flow_model", "estimator", "planner", "scenario", "tracking")
 
 
@@ -132,6 +134,7 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
             {
                 "data_time_s": t_data,
                 "fit_time_s": t_fit,
+                "jit_compile_s": float(getattr(result, "jit_compile_s", 0.0)),
                 "n_modes": int(model.basis_.n_modes),
                 "horizon_steps": int(result.plans[0].size) if result.plans else 0,
             }
@@ -173,6 +176,9 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         if not quiet:
             print(format_table(metrics, title=f"romexp metrics ({run_dir})"))
         status = "FINISHED"
+        if not quiet and per_run_extra(None):  # a single run: where to look at it (a sweep prints its table's link)
+            for line in [*_ui_link(tracker), *_log_file_line()]:
+                print(line)
         return metrics
     except BaseException as exc:
         if interrupts.is_interrupt(exc) or interrupts.pending() is not None:  # Ctrl-C / SIGTERM (also as a
@@ -190,7 +196,7 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
 
 CONFIG_HASH_TAG = "romexp.config_hash"
 RESUMED_TAG = "romexp.resumed_from"
-UNHASHED = ("tracking", "progress", "resume", "hydra", "fit_cache")
+UNHASHED = ("tracking", "progress", "resume", "hydra", "fit_cache", "paths")
 """Config keys that do not change a run's numbers: left out of its config hash."""
 
 
@@ -232,6 +238,22 @@ def fit_flow_model(cfg: DictConfig, model, train):
     model_cfg = OmegaConf.to_container(cfg.flow_model, resolve=True)
     assert isinstance(model_cfg, dict)
     return fit_cached(model, train, {str(k): v for k, v in model_cfg.items()}, fc.get("dir", None))
+
+
+def _ui_link(tracker) -> list[str]:
+    link = getattr(tracker, "ui_link", None)
+    return link() if callable(link) else []
+
+
+def _log_file_line() -> list[str]:
+    """'log: <file>' of the Hydra job (every record, also those the console leaves out), else []."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        name = HydraConfig.get().job_logging["handlers"]["file"]["filename"]
+    except Exception:
+        return []
+    return [f"log (warnings and library messages too): {name}"] if name and Path(name).is_file() else []
 
 
 def per_run_extra(value) -> bool:

@@ -10,11 +10,21 @@ Python) in a subprocess; ``slow`` = it takes long here (every ``cli`` test is al
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import pytest
 
 from helpers.models import small_grid, smooth_orthonormal_basis
 
 pytest_plugins = ("helpers.plugin", "pytester")
+
+# The strato set of this machine's checkouts (../shared/data/strato beside the repository) for the
+# tests that read it, unless $ROMEXP_STRATO_DIR names another; romexp itself looks only at data.dir,
+# $ROMEXP_STRATO_DIR and the user data directory (docs/paths.md).
+_SHARED_STRATO = Path(__file__).resolve().parents[2] / "shared" / "data" / "strato"
+if not os.environ.get("ROMEXP_STRATO_DIR") and _SHARED_STRATO.is_dir():
+    os.environ["ROMEXP_STRATO_DIR"] = str(_SHARED_STRATO)
 
 
 @pytest.fixture

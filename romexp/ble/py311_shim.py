@@ -17,14 +17,16 @@ from __future__ import annotations
 import dataclasses
 import importlib.abc
 import sys
+from typing import Any
 
 _BLE = "balloon_learning_environment"
 
 
 def _patch_dataclasses() -> None:
-    if sys.version_info < (3, 11) or getattr(dataclasses, "_romexp_ble_shim", False):
+    dc: Any = dataclasses  # private names of the module (mypy knows only its public ones)
+    if sys.version_info < (3, 11) or getattr(dc, "_romexp_ble_shim", False):
         return
-    get_field = dataclasses._get_field
+    get_field = dc._get_field
 
     def _get_field(cls, name, type_, *args, **kwargs):
         default = cls.__dict__.get(name, dataclasses.MISSING)
@@ -37,18 +39,18 @@ def _patch_dataclasses() -> None:
         ):
             own = "__hash__" in kind.__dict__
             saved = kind.__dict__.get("__hash__")
-            kind.__hash__ = object.__hash__
+            setattr(kind, "__hash__", object.__hash__)  # noqa: B010  (mypy: __hash__ assigned on a class)
             try:
                 return get_field(cls, name, type_, *args, **kwargs)
             finally:
                 if own:
-                    kind.__hash__ = saved
+                    setattr(kind, "__hash__", saved)  # noqa: B010
                 else:
                     del kind.__hash__
         return get_field(cls, name, type_, *args, **kwargs)
 
-    dataclasses._get_field = _get_field
-    dataclasses._romexp_ble_shim = True
+    dc._get_field = _get_field
+    dc._romexp_ble_shim = True
 
 
 def _patch_wind_gp(module) -> None:

@@ -1,5 +1,6 @@
 # romexp default experiment: built-in Navier–Stokes wind, POD-Galerkin ROM, EKF, CasADi SQP MPC.
 defaults:
+  - paths: default   # data, cache and output roots (docs/paths.md)
   - data: navier_stokes
   - flow_model: pod_galerkin
   - estimator: ekf
@@ -7,14 +8,17 @@ defaults:
   - scenario: station_keeping
   - tracking: mlflow
   - _self_
+  # a preset of romexp/conf/experiment/ by name, after _self_ so that its values win:
+  # romexp experiment=strato_48h (romexp +experiment=... works too)
+  - experiment: null
 
 seed: 0          # sensor noise (and nothing else): same config + seed -> same numbers
-progress: false  # tqdm bar over the closed loop
+progress: true   # the closed loop's progress: a bar in a terminal, a line every 30 s in a log (romexp.console)
 figures: null    # the paper's per-run figures into <run dir>/figures and MLflow (null: single runs only, not sweeps)
 resume: false    # true: a job whose config (hash, tag romexp.config_hash) already FINISHED in the store is not rerun
 fit_cache:       # fitted flow models cached by content (training data, flow_model config, romexp code): one fit per sweep
   enabled: true
-  dir: ${oc.env:ROMEXP_CACHE_DIR,outputs/cache}/fits   # beside the data cache; a shared file system on a cluster
+  dir: ${paths.cache_dir}/fits   # beside the data cache (docs/paths.md); a shared file system on a cluster
 skill:           # forecast RMSE vs lead time on the test span, model beside persistence
   enabled: null  # null: single runs only; true/false for every run
   max_lead_h: 12.0
@@ -22,6 +26,23 @@ skill:           # forecast RMSE vs lead time on the test span, model beside per
   n_starts: 8
 
 hydra:
+  # Hydra's job logging (console + <run dir>/<job>.log) with one change: the console shows romexp's
+  # records and other libraries' only from ERROR (their INFO chatter and warnings stay in the log
+  # file; romexp.console.ConsoleFilter)
+  job_logging:
+    filters:
+      console_edge:
+        (): romexp.console.ConsoleFilter
+    handlers:
+      console:
+        filters: [console_edge]
+  hydra_logging:   # the same for the process that launches a sweep's jobs
+    filters:
+      console_edge:
+        (): romexp.console.ConsoleFilter
+    handlers:
+      console:
+        filters: [console_edge]
   callbacks:
     sweep:
       _target_: romexp.tracking.sweep.SweepCallback
@@ -59,11 +80,12 @@ hydra:
       $CONFIG
       ${hydra.help.footer}
   run:
-    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${paths.output_dir}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${paths.output_dir}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
+    name: romexp   # the job's log file: <run dir>/romexp.log
     chdir: false
     config:
       override_dirname:

@@ -1,4 +1,4 @@
-"""The realistic stratospheric set (``../shared/data/strato``): episodes of forecast/truth pairs.
+"""The realistic stratospheric set (``${paths.data_dir}/strato``, docs/paths.md): episodes of forecast/truth pairs.
 
 Each episode is a pair of files in the ERA5 current layout, ``truth_YYYYMMDD.nc`` (the wind that
 blows) and ``forecast_YYYYMMDD.nc`` (the forecast an operator has at the episode's start), 48
@@ -18,42 +18,41 @@ training episode's start; each time's forecast issue time is the per-time coordi
 replaced by forecast + error_scale (truth - forecast) in every span, so the error keeps its
 correlations in space, altitude and time and scales in amplitude (2: an error of about 2 m/s rms).
 
-Directory: ``dir``, else the environment variable ``ROMEXP_STRATO_DIR``, else
-``../shared/data/strato`` beside the repository root (the folder holding romexp's
-pyproject.toml; the current directory for an installed package).
+Directory: ``dir`` (the config's ``data.dir``: ``$ROMEXP_STRATO_DIR``, else
+``${paths.data_dir}/strato``), else ``$ROMEXP_STRATO_DIR``, else ``strato`` in the user data
+directory (``romexp.paths.data_dir()``: ``$ROMEXP_DATA_DIR``, else ``~/.local/share/romexp``);
+the same wherever romexp is installed or started from.
 """
 
 from __future__ import annotations
 
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from romexp.data.contract import FORECAST_PREFIX, FlowData
-from romexp.data.era5 import DEFAULT_EDDY_VISCOSITY, ERA5Error, ERA5Source
+from romexp.data.era5 import DEFAULT_EDDY_VISCOSITY, ERA5Source
+from romexp.errors import ERA5Error, StratoError
+from romexp.paths import data_dir
 
 ENV_DIR = "ROMEXP_STRATO_DIR"
+
+
 DEFAULT_TRAIN = 10
 _NAME = re.compile(r"^truth_(\d{8})\.nc$")
 
 
-def repository_root() -> Path:
-    """The source checkout holding romexp (its pyproject.toml), else the current directory."""
-    root = Path(__file__).resolve().parents[2]
-    return root if (root / "pyproject.toml").is_file() else Path.cwd()
-
-
 def strato_dir(dir: str | os.PathLike | None = None) -> Path:
-    """The data directory: ``dir``, else $ROMEXP_STRATO_DIR, else ../shared/data/strato beside the repository."""
+    """The data directory: ``dir``, else $ROMEXP_STRATO_DIR, else ``strato`` in the user data directory."""
     if dir not in (None, ""):
         return Path(os.path.expanduser(str(dir))).resolve()
     if os.environ.get(ENV_DIR):
         return Path(os.path.expanduser(os.environ[ENV_DIR])).resolve()
-    return (repository_root() / ".." / "shared" / "data" / "strato").resolve()
+    return (Path(data_dir()) / "strato").resolve()
 
 
 def episodes(folder: Path) -> list[tuple[str, Path, Path]]:
@@ -65,13 +64,13 @@ def episodes(folder: Path) -> list[tuple[str, Path, Path]]:
             d = m.group(1)
             fc = folder / f"forecast_{d}.nc"
             if not fc.is_file():
-                raise ERA5Error(
+                raise StratoError(
                     f"{p}: episode {d} has no forecast file {fc.name} beside it; every truth_YYYYMMDD.nc "
                     "needs its forecast_YYYYMMDD.nc"
                 )
             out.append((f"{d[:4]}-{d[4:6]}-{d[6:]}", p, fc))
     if not out:
-        raise ERA5Error(
+        raise StratoError(
             f"data.dir: {folder} holds no truth_YYYYMMDD.nc file; point data.dir (or ${ENV_DIR}) at the strato data set"
         )
     return out
@@ -92,7 +91,7 @@ def _pick(spec, dates: list[str], key: str) -> int:
     """Index of an episode given as an index or a date ('YYYY-MM-DD' or 'YYYYMMDD')."""
     if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
         if not 0 <= int(spec) < len(dates):
-            raise ERA5Error(
+            raise StratoError(
                 f"data.{key}={spec}: episode index out of range 0..{len(dates) - 1} "
                 f"({len(dates)} episodes, {dates[0]} to {dates[-1]})"
             )
@@ -103,14 +102,14 @@ def _pick(spec, dates: list[str], key: str) -> int:
     elif s.isdigit():
         return _pick(int(s), dates, key)
     if s not in dates:
-        raise ERA5Error(f"data.{key}={spec!r}: no episode of that date; the episodes start on {', '.join(dates)}")
+        raise StratoError(f"data.{key}={spec!r}: no episode of that date; the episodes start on {', '.join(dates)}")
     return dates.index(s)
 
 
 class StratoSource(ERA5Source):
     """Episodes of the strato set as contract datasets with the paired forecast (module doc).
 
-    dir: the data directory (None: $ROMEXP_STRATO_DIR, else ../shared/data/strato).
+    dir: the data directory (None: $ROMEXP_STRATO_DIR, else strato in the user data directory).
     train_episodes: dates or indices of the training episodes (None: the first 10, less the test one).
     test_episode: date or index of the test episode (default 10, the first after the default training set).
     error_scale: truth := forecast + error_scale (truth - forecast) (module docstring; 1 = as archived).
@@ -130,14 +129,14 @@ class StratoSource(ERA5Source):
         eddy_viscosity_m2ps: Sequence[float] = DEFAULT_EDDY_VISCOSITY,
         vertical_wind: bool = True,
         check_radius_km: float | None = None,
-        check_altitudes_km: Sequence[float | None] | None = None,
+        check_altitudes_km: Mapping[str, float | None] | Sequence[float | None] | None = None,
         check_duration_h: float | None = None,
         error_scale: float = 1.0,
     ):
         if isinstance(error_scale, bool) or not (
             isinstance(error_scale, (int, float)) and np.isfinite(error_scale) and error_scale >= 0
         ):
-            raise ERA5Error(f"data.error_scale={error_scale!r}: must be a number >= 0 (1 = the archived truth)")
+            raise StratoError(f"data.error_scale={error_scale!r}: must be a number >= 0 (1 = the archived truth)")
         self.error_scale = float(error_scale)
         super().__init__(
             paths=None,
@@ -153,9 +152,9 @@ class StratoSource(ERA5Source):
         if isinstance(train_episodes, (str, int)):
             train_episodes = [train_episodes]
         if train_episodes is not None and not len(train_episodes):
-            raise ERA5Error("data.train_episodes: empty; give at least one episode (a date or an index), or null")
+            raise StratoError("data.train_episodes: empty; give at least one episode (a date or an index), or null")
         if isinstance(test_episode, bool) or not isinstance(test_episode, (str, int, np.integer)):
-            raise ERA5Error(
+            raise StratoError(
                 f"data.test_episode={test_episode!r}: expected one episode, a date 'YYYY-MM-DD' or an index"
             )
         self.dir = dir
@@ -171,15 +170,11 @@ class StratoSource(ERA5Source):
             how = (
                 "data.dir"
                 if self.dir not in (None, "")
-                else (
-                    f"${ENV_DIR}"
-                    if os.environ.get(ENV_DIR)
-                    else "the default ../shared/data/strato beside the repository"
-                )
+                else (f"${ENV_DIR}" if os.environ.get(ENV_DIR) else "the user data directory's strato")
             )
-            raise ERA5Error(
+            raise StratoError(
                 f"data.dir: {folder} ({how}) is not a directory; set data.dir=/path/to/strato "
-                f"or the environment variable {ENV_DIR}"
+                f"(or the environment variable {ENV_DIR}, or put the set in paths.data_dir/strato)"
             )
         eps = episodes(folder)
         dates = [e[0] for e in eps]
@@ -189,12 +184,12 @@ class StratoSource(ERA5Source):
         else:
             train = sorted({_pick(s, dates, "train_episodes") for s in self.train_episodes})
         if test in train:
-            raise ERA5Error(
+            raise StratoError(
                 f"data.test_episode={self.test_episode!r} ({dates[test]}) is also a training episode "
                 f"(data.train_episodes); choose another test episode or leave it out of training"
             )
         if not train:
-            raise ERA5Error("data.train_episodes: no training episode left; give at least one")
+            raise StratoError("data.train_episodes: no training episode left; give at least one")
         self.dir_ = str(folder)
         self.train_episodes_, self.test_episode_ = [dates[i] for i in train], dates[test]
         self._episode_of = {str(eps[i][1]): dates[i] for i in (*train, test)}
@@ -204,7 +199,14 @@ class StratoSource(ERA5Source):
 
     def load(self):
         self.select()
-        data = super().load()
+        try:
+            data = super().load()
+        except StratoError:
+            raise
+        except ERA5Error as exc:  # the ERA5 reader's error, with the strato hint unless it has its own
+            err = StratoError(str(exc))
+            err.hint = getattr(exc, "hint", None) or StratoError.hint
+            raise err from exc
         if self.error_scale == 1.0:
             return data
         return FlowData(scale_error(data.train, self.error_scale), scale_error(data.test, self.error_scale))

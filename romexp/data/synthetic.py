@@ -60,11 +60,12 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
-from tqdm.auto import tqdm
 
+from romexp.console import Progress
 from romexp.conventions import HOUR, KM, MINUTE
 from romexp.data import ns
 from romexp.data.contract import FlowData, validate_dataset
+from romexp.paths import cache_dir as default_cache_dir
 
 log = logging.getLogger(__name__)
 
@@ -174,8 +175,9 @@ class NavierStokesSource:
     Time spans: ``spinup_h`` discarded, ``train_days`` sampled, ``gap_h`` skipped,
     ``test_hours`` sampled, every ``snapshot_dt_min``. ``forecast`` and ``forecast_*``: the
     identical-twin forecast (module docstring; ``forecast_seed`` seeds its perturbations).
-    ``cache_dir``: where generated data are kept (``use_cache=False`` neither reads nor writes).
-    ``progress`` shows a tqdm bar.
+    ``cache_dir``: where generated data are kept (None: the user cache directory, ``romexp.paths``;
+    ``use_cache=False`` neither reads nor writes).
+    ``progress``: a tqdm bar in a terminal, a line every 30 s in a log (``romexp.console``).
 
     The defaults (Re = 6.49, laminar wind 2 U = 30 m/s, 24×24×12 grid) give, after 20 days
     of spin-up, a time-periodic flow: a layered mean wind of ≈ 15.5 m/s at every level whose
@@ -227,7 +229,7 @@ class NavierStokesSource:
     forecast_viscosity_error: float = 0.0
     forecast_forcing_error: float = 0.0
     forecast_seed: int = 1
-    cache_dir: str = "outputs/cache"
+    cache_dir: str | None = None  # None: romexp.paths.cache_dir() ($ROMEXP_CACHE_DIR, else ~/.cache/romexp)
     use_cache: bool = True
     progress: bool = True
 
@@ -341,7 +343,8 @@ class NavierStokesSource:
         return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
     def cache_path(self) -> Path:
-        return Path(self.cache_dir) / f"navier_stokes_{self.cache_key()}.nc"
+        root = self.cache_dir if self.cache_dir not in (None, "") else default_cache_dir()
+        return Path(os.path.expanduser(str(root))) / f"navier_stokes_{self.cache_key()}.nc"
 
     def scaling(self) -> PhysicalScaling:
         L = 2 * float(self.half_width_km) * KM
@@ -422,7 +425,7 @@ class NavierStokesSource:
         t_s, steps = 0.0, 0
         cfl = float(self.cfl)
         twin = _Twin(self, grid, sc, force, dt_s) if self.forecast else None
-        bar = tqdm(total=len(plan), desc="navier_stokes", unit="chunk", disable=not self.progress, leave=False)
+        bar = Progress(len(plan), "navier_stokes data", "chunk", enabled=self.progress)  # bar or log lines
         try:
             prev = None
             for phase, dur in plan:

@@ -13,7 +13,8 @@ fitted model (a pickle) under a key that is the SHA-256 of
   kernel path (numba or plain Python: results differ by round-off).
 
 Later jobs with the same key load the fitted model instead of refitting. The cache directory
-(config ``fit_cache.dir``: ``$ROMEXP_CACHE_DIR/fits``, else ``outputs/cache/fits``) may be shared
+(config ``fit_cache.dir``: ``${paths.cache_dir}/fits``, i.e. ``$ROMEXP_CACHE_DIR/fits``, else
+``~/.cache/romexp/fits``, beside the data cache; docs/paths.md) may be shared
 by the jobs of a sweep on one machine or on a cluster's shared file system:
 
 - a file is written to a temporary name in the same directory and moved into place with
@@ -50,7 +51,6 @@ import xarray as xr
 
 MAGIC = b"ROMEXP-FIT-CACHE-1\n"
 DIGEST_LEN = 32  # sha256
-DEFAULT_DIR = "outputs/cache/fits"
 
 
 class FitCacheWarning(UserWarning):
@@ -154,8 +154,10 @@ def cache_key(
 
 
 def default_dir() -> Path:
-    env = os.environ.get("ROMEXP_CACHE_DIR")
-    return Path(env) / "fits" if env else Path(DEFAULT_DIR)
+    """``fits`` in romexp's cache directory (``romexp.paths.cache_dir``: $ROMEXP_CACHE_DIR, else the user cache)."""
+    from romexp.paths import cache_dir
+
+    return Path(cache_dir()) / "fits"
 
 
 def cache_path(cache_dir: str | os.PathLike, key: str) -> Path:

@@ -48,13 +48,16 @@ import numpy as np
 import xarray as xr
 
 from romexp import interrupts
+from romexp.console import track
 from romexp.data.contract import FlowData, require_forecast
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import AnchoredFlowModel, Estimator, FlowModel, Planner, PlanResult
+from romexp.kernels import jit_clock
 from romexp.sim.backends import DirectTruth, TabulatedTruth
 from romexp.sim.domain import log_domain_exit
 from romexp.sim.scenario import Scenario
 from romexp.sim.step import decide, observation, planning_context
+from romexp.sim.trajectory import frame_of
 from romexp.sim.truth import TrueWind
 from romexp.threads import single_thread_blas
 
@@ -83,33 +86,14 @@ class ClosedLoopResult:
     vertical_advection: bool = False  # the true w moved the agent (scenario.advect_vertical)
     cost_weights: dict = field(default_factory=dict)  # the planner's w_p, w_u, length_scale_km (J_cl)
     out_of_domain: dict = field(default_factory=dict)  # fractions of time past each face (romexp.sim.domain)
+    frame: dict = field(default_factory=dict)  # t0, lat0, lon0 of the data (romexp.sim.trajectory.frame_of)
+    jit_compile_s: float = 0.0  # numba compiling / loading kernels during the loop (romexp.kernels.jit_clock)
 
     def to_dataset(self) -> xr.Dataset:
-        k = np.arange(self.u.size)
-        kk = np.arange(self.t.size)
-        return xr.Dataset(
-            {
-                "x": ("step_state", self.x[:, 0], {"units": "m"}),
-                "y": ("step_state", self.x[:, 1], {"units": "m"}),
-                "z": ("step_state", self.x[:, 2], {"units": "m"}),
-                "t_state": ("step_state", self.t, {"units": "s"}),
-                "in_domain": ("step_state", self.in_domain.astype("i1")),
-                "u_z": ("step", self.u, {"units": "m s-1"}),
-                "wind_true_u": ("step", self.v_true[:, 0], {"units": "m s-1"}),
-                "wind_true_v": ("step", self.v_true[:, 1], {"units": "m s-1"}),
-                "wind_pred_u": ("step", self.v_pred[:, 0], {"units": "m s-1"}),
-                "wind_pred_v": ("step", self.v_pred[:, 1], {"units": "m s-1"}),
-                "field_rmse": ("step", self.field_rmse, {"units": "m s-1"}),
-                "solve_time": ("step", self.solve_time, {"units": "s"}),
-                "success": ("step", self.success.astype("i1")),
-            },
-            coords={"step": k, "step_state": kk},
-            attrs={
-                "target_x": float(self.target[0]),
-                "target_y": float(self.target[1]),
-                "radius_m": float(self.radius),
-            },
-        )
+        """The CF trajectory of ``trajectory.nc`` (``romexp.sim.trajectory``)."""
+        from romexp.sim.trajectory import trajectory_dataset
+
+        return trajectory_dataset(self)
 
 
 def anchoring(model: FlowModel, test: xr.Dataset):
@@ -164,13 +148,9 @@ def run_closed_loop(
     rec: dict[str, list] = {k: [] for k in ("u", "vt", "vp", "rmse", "st", "ok", "ah", "at")}
     prev: PlanResult | None = None
     plans = []
-    iterator = range(K)
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(iterator, desc="closed loop", unit="step", leave=False)
+    iterator = track(range(K), K, "closed loop", "step", enabled=progress)  # bar or log lines (romexp.console)
     uses_truth = bool(getattr(estimator, "uses_truth", False))
-    t_start = time.perf_counter()
+    t_start, jit_start = time.perf_counter(), jit_clock.seconds()
     with single_thread_blas():
         sim: TabulatedTruth | DirectTruth
         if truth == "tabulated":
@@ -223,6 +203,8 @@ def run_closed_loop(
         plans=plans,
     )
     result.out_of_domain = log_domain_exit(result.x, grid)  # logged once per run
+    result.frame = frame_of(data.test)
+    result.jit_compile_s = jit_clock.seconds() - jit_start
     result.vertical_advection = bool(scenario.advect_vertical)
     costs = getattr(planner, "cost", None)  # a CostSettings (romexp.planners.costs) for the optimising planners
     result.cost_weights = {

@@ -68,7 +68,7 @@ def strato_episode(folder: str | Path, k: int) -> dict:
                 coords["time"] = t
             dims = ("time", "pressure", "y", "x")
             out[kind] = xr.Dataset({"u": (dims, u), "v": (dims, v)}, coords=coords)
-            out["start"] = dt.datetime.fromtimestamp(float(unix_seconds(ds.valid_time.values[:1])[0]), dt.timezone.utc)
+            out["start"] = dt.datetime.fromtimestamp(float(unix_seconds(ds.valid_time.values[:1])[0]), dt.UTC)
             out["lat_deg"], out["lon_deg"] = lat0, lon0
             out["seed"] = int(ds.attrs.get("episode_seed", -1))
     return out

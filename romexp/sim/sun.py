@@ -27,13 +27,13 @@ from romexp.sim.actuator import ActuatorError
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 DEFAULT_RATES = PACKAGE_DIR / "data" / "ble_rate_table.json"
-_EPOCH = dt.datetime(1970, 1, 1, tzinfo=dt.timezone.utc)
+_EPOCH = dt.datetime(1970, 1, 1, tzinfo=dt.UTC)
 
 
 def unix_seconds(when) -> np.ndarray:
     """Seconds since 1970-01-01 UTC of a datetime (naive = UTC), an array of them, or numbers."""
     if isinstance(when, dt.datetime):
-        w = when if when.tzinfo is not None else when.replace(tzinfo=dt.timezone.utc)
+        w = when if when.tzinfo is not None else when.replace(tzinfo=dt.UTC)
         return np.asarray((w - _EPOCH).total_seconds(), float)
     a = np.asarray(when)
     if a.dtype.kind == "M":

@@ -6,7 +6,7 @@ any MLflow tracking URI (``http://host:5000`` for a shared server). The store is
 the run starts, so an unreachable server is reported before any work is done.
 
 The experiment is ``experiment`` when set (``tracking.experiment=name``), else the name of the
-``+experiment=`` preset the job was composed with (``paper_table``; ``paper_era5+paper_table``
+``experiment=`` preset the job was composed with (``paper_table``; ``paper_era5+paper_table``
 for a list), else ``romexp``. Every run carries MLflow's source/user tags, the versions of the
 key packages (``romexp.version.*``), the kernel path (``romexp.kernels``) and the artifact
 ``environment.txt`` (every installed package, ``romexp.tracking.provenance``).
@@ -27,7 +27,15 @@ import numpy as np
 
 from romexp.errors import TrackingStoreError
 from romexp.tracking.provenance import environment_text, git_commit, kernel_tag, source_tags, version_tags
-from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, view_columns, view_tag
+from romexp.tracking.ui_view import (
+    SWEEPS_VIEW_TAG,
+    VIEW_TAG,
+    merged_view_tag,
+    run_url,
+    sweeps_view_tag,
+    view_columns,
+    view_tag,
+)
 
 MAX_PARAM_LEN = 500  # the smallest limit across MLflow versions and stores
 EXPERIMENT_KIND = {"mlflow.experimentKind": "custom_model_development"}
@@ -97,13 +105,16 @@ def _has_tables(db: Path) -> bool:
 
 
 def experiment_name(configured: str | None = None) -> str:
-    """``configured`` if given, else the job's ``+experiment=`` preset(s) (Hydra's choice), else 'romexp'."""
+    """``configured`` if given, else the job's ``experiment=`` preset(s) (Hydra's choice), else 'romexp'."""
     if configured:
         return str(configured)
     try:
         from hydra.core.hydra_config import HydraConfig
 
-        return preset_experiment(HydraConfig.get().runtime.choices.get("experiment"))
+        from romexp.presets import preset_choice
+
+        hc = HydraConfig.get()
+        return preset_experiment(preset_choice(hc.runtime.choices, hc.overrides.task))
     except Exception:  # not inside a Hydra job
         return "romexp"
 
@@ -199,7 +210,7 @@ class MLflowTracker:
                     self.client_.create_experiment,
                     self.experiment_,
                     artifact_location=loc,
-                    tags={**EXPERIMENT_KIND, VIEW_TAG: view_tag(view_columns())},
+                    tags={**EXPERIMENT_KIND, VIEW_TAG: view_tag(view_columns()), SWEEPS_VIEW_TAG: sweeps_view_tag()},
                 )
             except Exception:  # created concurrently by another job
                 exp_id = self._retry(self.client_.get_experiment_by_name, self.experiment_).experiment_id
@@ -208,6 +219,8 @@ class MLflowTracker:
             missing = {k: v for k, v in EXPERIMENT_KIND.items() if exp.tags.get(k) != v}
             if VIEW_TAG not in exp.tags:  # an experiment made by an older romexp, or by hand
                 missing[VIEW_TAG] = view_tag(view_columns())
+            if SWEEPS_VIEW_TAG not in exp.tags:
+                missing[SWEEPS_VIEW_TAG] = sweeps_view_tag()
             for k, v in missing.items():
                 self._retry(self.client_.set_experiment_tag, exp_id, k, v)
         self.experiment_id_ = exp_id
@@ -255,6 +268,18 @@ class MLflowTracker:
                 self.client_.set_tag, run.info.run_id, "romexp.failure", f"process {pid} ended without closing the run"
             )
             self._retry(self.client_.set_terminated, run.info.run_id, status="FAILED")
+
+    def ui_link(self) -> list[str]:
+        """Lines naming the run's page in the MLflow UI (and how to open the UI on a local store);
+        [] when tracking is off or no run was started."""
+        if not self.enabled or getattr(self, "run_id_", None) is None:
+            return []
+        uri = self.uri_
+        server = uri if uri.startswith("http") else "http://127.0.0.1:5000"  # make ui's address
+        lines = [f"MLflow run: {run_url(server, self.experiment_id_, self.run_id_)}"]
+        if not uri.startswith("http"):
+            lines.append(f"  (open the UI first: mlflow ui --backend-store-uri {uri} --port 5000)")
+        return lines
 
     def end(self, status: str = "FINISHED", reason: str | None = None) -> None:
         """Close the run: FINISHED, FAILED or KILLED (interrupted); ``reason`` -> tag romexp.end_reason."""

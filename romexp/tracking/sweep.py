@@ -27,8 +27,9 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from romexp.presets import preset_choice
 from romexp.tracking.mlflow_tracker import preset_experiment
-from romexp.tracking.ui_view import runs_url
+from romexp.tracking.ui_view import runs_url, sweeps_url
 
 PARENT_ENV = "ROMEXP_PARENT_RUN_ID"
 KEYS_ENV = "ROMEXP_SWEEP_KEYS"
@@ -148,7 +149,10 @@ class SweepCallback(Callback):
         tracker.run_name = f"sweep:{','.join(short_keys(keys).values()) or 'multirun'}"
         if not tracker.experiment:  # the preset's name, as the jobs resolve it from their own config
             tracker.experiment = preset_experiment(
-                OmegaConf.select(config, "hydra.runtime.choices.experiment", default=None)
+                preset_choice(
+                    OmegaConf.select(config, "hydra.runtime.choices", default=None),
+                    OmegaConf.select(config, "hydra.overrides.task", default=None),
+                )
             )
         grid = OmegaConf.select(config, "hydra.sweeper.params", default=None)
         params = {
@@ -265,7 +269,11 @@ class SweepCallback(Callback):
                 tracker.log_artifact(f)
         tracker.set_description("\n".join(lines))
         server = tracker.uri_ if tracker.uri_.startswith("http") else "http://127.0.0.1:5000"  # make ui's address
-        lines += ["", f"MLflow runs table: {runs_url(server, tracker.experiment_id_)}"]
+        lines += [
+            "",
+            f"MLflow runs table: {runs_url(server, tracker.experiment_id_)}",
+            f"MLflow sweeps (this summary): {sweeps_url(server, tracker.experiment_id_)}",
+        ]
         tracker.log_metrics(metrics)
         print("\n".join(lines))
         tracker.end("FINISHED" if not failed else "FAILED")

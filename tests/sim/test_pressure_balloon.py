@@ -14,7 +14,7 @@ from romexp.sim import pressure_balloon as pb
 from romexp.sim.sun import PressureRates, solar_elevation_deg, unix_seconds
 
 STRATO = Path(__file__).resolve().parents[3] / "shared" / "data" / "strato"
-START = dt.datetime(2024, 1, 1, 12, tzinfo=dt.timezone.utc)
+START = dt.datetime(2024, 1, 1, 12, tzinfo=dt.UTC)
 
 
 def uniform(u=4.0, v=-3.0):

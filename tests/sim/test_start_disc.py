@@ -49,11 +49,11 @@ def test_strato_preset_composes_with_the_realistic_settings():
     from romexp.experiment import build
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["+experiment=strato_48h", "seed=3", "data.test_episode=12"])
+        cfg = compose("config", overrides=["experiment=strato_48h", "seed=3", "data.test_episode=12"])
     parts = build(cfg)
     sc = parts["scenario"]
     assert sc.n_steps == 47 * 6 and sc.start_seed == 3 and sc.start_random_km == 25.0 and sc.n_sensors == 0
     assert type(sc.actuator).__name__ == "RateTable" and not sc.actuator.discrete
     assert parts["data"].test_episode == 12 and type(parts["flow_model"]).__name__ == "ForecastAnchored"
     assert parts["flow_model"].error_model.modes == "stationary"
-    assert cfg.skill.enabled is False and cfg.figures is False
+    assert cfg.skill.enabled is None and cfg.figures is None  # single run: on, sweep: off (config.yaml)

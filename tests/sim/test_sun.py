@@ -11,7 +11,7 @@ import pytest
 from romexp.sim.actuator import ActuatorError
 from romexp.sim.sun import DEFAULT_RATES, PressureRates, solar_elevation_deg, unix_seconds
 
-UTC = dt.timezone.utc
+UTC = dt.UTC
 
 
 def test_unix_seconds_of_datetimes_and_time_zones():

@@ -36,9 +36,9 @@ def test_strato_matrix_preset_is_navigations_matrix():
     for name, overrides in navigation.MATRIX.items():
         ours = _compose(["+benchmark=strato_matrix", f"strato_config={name}", "data.test_episode=13"])
         # as navigation.py runs it: a configuration's own presets join the strato preset's list
-        presets = ["strato_48h"] + [o.split("=", 1)[1] for o in overrides if o.startswith("+experiment=")]
-        rest = [o for o in overrides if not o.startswith("+experiment=")]
-        theirs = _compose([f"+experiment=[{','.join(presets)}]", "data.test_episode=13", "seed=13", *rest])
+        presets = ["strato_48h"] + [o.split("=", 1)[1] for o in overrides if o.startswith("experiment=")]
+        rest = [o for o in overrides if not o.startswith("experiment=")]
+        theirs = _compose([f"experiment=[{','.join(presets)}]", "data.test_episode=13", "seed=13", *rest])
         a = OmegaConf.to_container(ours, resolve=True)
         b = OmegaConf.to_container(theirs, resolve=True)
         assert a.pop("benchmark") == {"config": name}

@@ -1,5 +1,5 @@
 # @package _global_
-# strato matrix configuration 'sqpdpf_ekf' (benchmarks/navigation.py MATRIX): +experiment=sqp_dp_forward planner.horizon_h=6
+# strato matrix configuration 'sqpdpf_ekf' (benchmarks/navigation.py MATRIX): experiment=sqp_dp_forward planner.horizon_h=6
 defaults:
   - /planner@planner.initial: dp_forward
   - override /planner: sqp
