@@ -25,10 +25,13 @@ def paired(a: dict, b: dict, key: str = "twr50") -> tuple[float, float, int]:
 
 
 def merge(files: list[dict]) -> dict:
-    """Agents of several result files in one (a later file's agent of the same label wins)."""
+    """Agents of several result files in one: an agent's seeds are the union over the files (a later
+    file's result of the same agent and seed wins)."""
     out: dict = {"agents": {}}
     for f in files:
-        out["agents"].update(f.get("agents", {}))
+        for label, ag in f.get("agents", {}).items():
+            have = out["agents"].setdefault(label, {**ag, "results": {}})
+            have["results"].update(ag.get("results", {}))
     return out
 
 

@@ -86,3 +86,11 @@ def test_station_seeker_equals_the_harness_anchors(tmp_path):
     res = json.loads(out.read_text())["agents"]["station_seeker"]["results"]
     for s in ("1000", "1001", "1002"):
         assert round(res[s]["twr50"], 4) == anchors[s]
+
+
+def test_merge_unions_the_seeds_of_an_agent():
+    a = {"agents": {"ss": {"results": {"1": {"twr50": 0.1}, "2": {"twr50": 0.2}}}}}
+    b = {"agents": {"ss": {"results": {"2": {"twr50": 0.3}, "3": {"twr50": 0.4}}}, "x": {"results": {}}}}
+    m = stats.merge([a, b])["agents"]
+    assert {k: v["twr50"] for k, v in m["ss"]["results"].items()} == {"1": 0.1, "2": 0.3, "3": 0.4}
+    assert "x" in m
