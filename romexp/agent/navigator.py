@@ -299,7 +299,8 @@ class Navigator:
             raise NavigatorError(f"t={t!r}: must be a finite time in s")
         x = self.position_m(position)
         if measured_wind is not None:
-            self.observe(t, position, measured_wind)
+            meas = _vector("measured_wind", measured_wind, (2, 3), "u, v in m/s; None when nothing was measured")
+            self.observe(t, position, meas)
         pend, self._pending = self._pending, []
         r = self.flow_model.basis_.n_modes
         if pend:
