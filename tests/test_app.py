@@ -148,7 +148,8 @@ def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
         (
             ["planer=rti"],
             "romexp: planer=rti: 'planer' is neither a config group nor a key; did you mean planner=rti?",
-            "hint: groups: data, estimator, experiment, flow_model, planner, scenario, tracking",
+            "hint: groups: benchmark, data, estimator, experiment, flow_model, paths, planner, scenario, "
+            "strato_config, tracking",
         ),
         (
             ["planner=sqpp"],

@@ -123,7 +123,7 @@ def test_failing_jobs_in_a_sweep(tmp_path, tiny_cache, store_template):
     assert "4 jobs, 2 failed" in md
     assert "- seed=2 (FAILED): RuntimeError: injected failure in setup (seed 2)" in md
     assert (
-        "- seed=3 (no run): romexp.experiment.ConfigError: planner (romexp_fault_planners.FailingPlanner): "
+        "- seed=3 (no run): romexp.errors.ConfigError: planner (romexp_fault_planners.FailingPlanner): "
         "injected build failure (seed 3)"
     ) in md
     assert "| 2 |" in md  # the table covers the 2 finished runs
