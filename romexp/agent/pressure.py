@@ -14,7 +14,11 @@ Algorithm (``romexp.planners.pressure_dp``):
 2. every ``replan_min`` (and when the balloon nears the window's edge): a DP over the next
    ``horizon_h``, on the nodes within +-``window_km`` of the balloon, on the forecast corrected
    by the GP of the measured forecast error (``correction``: ``romexp.estimators.error_gp.ErrorGP``; None =
-   the raw forecast), with step 1's value at its end as the terminal cost;
+   the raw forecast), with step 1's value at its end as the terminal cost. With ``spread`` = n > 1
+   a scheduled replan's stages are computed over the n acts up to it, the latest (farthest) stages
+   first, each with the correction of its act, so that no act pays for a whole DP (the correction
+   is evaluated every ``coarse`` nodes and ``coarse_time_min``, multilinear between); the stages
+   nearest in time are computed last, at the replan, with the newest measurements;
 3. every ``act``: the action of least value one stage ahead from the EXACT state (x, y, p, t)
    (corrected wind at the point, the rates now, the step-2 value interpolated in time and
    space), ties to ``stay``.
@@ -60,8 +64,22 @@ class PressureCommand:
 
     action: int  # 0 down (pump), 1 stay, 2 up (vent)
     q: np.ndarray  # (3,) values of the actions (hours outside the radius to the episode's end)
-    replanned: bool  # a horizon DP ran at this call
+    replanned: bool  # a new horizon plan was installed at this call
     solve_time_s: float
+    n_stages: int = 0  # horizon-DP stages computed at this call (``spread`` spreads them over acts)
+
+
+@dataclass
+class _Plan:
+    """A horizon DP in progress: stages [done, M) of times tm on the window are computed (V)."""
+
+    T: float  # its first stage's time (s)
+    tm: np.ndarray  # (M + 1,) stage times (s)
+    win: tuple[slice, slice]  # (y, x) slices of the global node grid
+    yg: np.ndarray
+    xg: np.ndarray
+    done: int  # the first computed stage (M: none yet)
+    V: list  # values of stages done..M, (K, ny, nx) float64 each
 
 
 def forecast_from_grid(u, v, x_km, y_km, pressure_pa, time_h) -> xr.Dataset:
@@ -112,6 +130,8 @@ class PressureNavigator:
         return_speed_mps: float = 5.0,
         ceiling_init_pa: float | None = None,
         coarse: int = 3,
+        coarse_time_min: float = 60.0,
+        spread: int = 1,
     ):
         self.rates = rates if rates is not None else PressureRates()
         if correction is not None and not all(callable(getattr(correction, m, None)) for m in ("add", "mean_grid")):
@@ -127,8 +147,11 @@ class PressureNavigator:
             raise PressureNavigatorError(f"navigator.n_levels={n_levels!r}: must be an integer >= 3")
         if isinstance(coarse, bool) or not isinstance(coarse, int) or coarse < 1:
             raise PressureNavigatorError(f"navigator.coarse={coarse!r}: must be an integer >= 1")
-        self.n_levels, self.coarse = n_levels, coarse
+        if isinstance(spread, bool) or not isinstance(spread, int) or spread < 1:
+            raise PressureNavigatorError(f"navigator.spread={spread!r}: must be an integer >= 1")
+        self.n_levels, self.coarse, self.spread = n_levels, coarse, spread
         self.p_top = _positive("p_top_pa", p_top_pa)
+        self.coarse_time = _positive("coarse_time_min", coarse_time_min) * MINUTE
         self.stage = _positive("stage_min", stage_min) * MINUTE
         self.horizon = _positive("horizon_h", horizon_h) * HOUR
         self.replan = _positive("replan_min", replan_min) * MINUTE
@@ -218,6 +241,8 @@ class PressureNavigator:
         if self.correction is not None:
             self.correction.reset()
         self.local_ = None
+        self._pending: _Plan | None = None
+        self._n_stages = 0
         self.t_plan_ = -np.inf
         self._prev: tuple[float, float, int] | None = None
         self.reset_time_s_ = time.perf_counter() - tic
@@ -268,32 +293,45 @@ class PressureNavigator:
 
         return span(y), span(x)
 
-    def _plan(self, t: float, x: float, y: float) -> None:
-        M = max(1, min(self.n_horizon, int(np.ceil((self.duration - t) / self.stage - 1e-9))))
-        tm = t + np.arange(M + 1) * self.stage
+    def _start_plan(self, T: float, x: float, y: float) -> _Plan:
+        """A horizon DP starting at time T on the window around (x, y), no stage computed yet."""
+        M = max(1, min(self.n_horizon, int(np.ceil((self.duration - T) / self.stage - 1e-9))))
+        tm = T + np.arange(M + 1) * self.stage
         win = self._window(x, y)
-        yg, xg = self.yg[win[0]], self.xg[win[1]]
+        V_end = np.array(self._global_value(tm[-1])[:, win[0], win[1]], dtype=float)
+        return _Plan(T=T, tm=tm, win=win, yg=self.yg[win[0]], xg=self.xg[win[1]], done=M, V=[V_end])
+
+    def _advance_plan(self, plan: _Plan, n: int) -> None:
+        """Compute the plan's next ``n`` stages backward (from its end), on the forecast corrected
+        by what the GP knows now."""
+        b = plan.done
+        a = max(0, b - int(n))
+        if a == b:
+            return
+        tm, yg, xg = plan.tm, plan.yg, plan.xg
         corr = None
         if self.correction is not None and getattr(self.correction, "n_points", 1) > 0:
             yc, xc = yg[:: self.coarse], xg[:: self.coarse]
             if xc[-1] != xg[-1]:
                 yc, xc = np.append(yc, yg[-1]), np.append(xc, xg[-1])
-            c = self.correction.mean_grid(tm[:M], self.pg, yc, xc)  # (M, K, nyc, nxc, 2)
+            ts = tm[a:b]  # the correction at times <= coarse_time apart, linear between them
+            te = np.linspace(ts[0], ts[-1], max(1, int(np.ceil((ts[-1] - ts[0]) / self.coarse_time - 1e-9)) + 1))
+            c = self.correction.mean_grid(te, self.pg, yc, xc)  # (n_e, K, nyc, nxc, 2)
+            c = np.tensordot(interp_matrix(te, ts), c, axes=(1, 0)) if te.size > 1 else np.repeat(c, ts.size, 0)
             Cy, Cx = interp_matrix(yc, yg), interp_matrix(xc, xg)
-            c = np.tensordot(c, Cx, axes=(3, 1))  # (M, K, nyc, 2, nx)
-            c = np.tensordot(c, Cy, axes=(2, 1))  # (M, K, 2, nx, ny)
-            corr = np.ascontiguousarray(np.transpose(c, (0, 1, 4, 3, 2)))  # (M, K, ny, nx, 2)
-        V_end = self._global_value(tm[-1])[:, win[0], win[1]]
+            c = np.tensordot(c, Cx, axes=(3, 1))  # (b - a, K, nyc, 2, nx)
+            c = np.tensordot(c, Cy, axes=(2, 1))  # (b - a, K, 2, nx, ny)
+            corr = np.ascontiguousarray(np.transpose(c, (0, 1, 4, 3, 2)))  # (b - a, K, ny, nx, 2)
 
         def wind_at(s: int) -> np.ndarray:
-            w = self._forecast_nodes(float(tm[s]), win)
+            w = self._forecast_nodes(float(tm[a + s]), plan.win)
             return w if corr is None else w + corr[s]
 
-        self.local_, _ = backward_values(
+        V, _ = backward_values(
             wind_at,
-            lambda s: self._rates(float(tm[s]) + 0.5 * self.stage),
-            M,
-            V_end,
+            lambda s: self._rates(float(tm[a + s]) + 0.5 * self.stage),
+            b - a,
+            plan.V[0],
             self.pg,
             yg,
             xg,
@@ -301,10 +339,23 @@ class PressureNavigator:
             self.radius,
             self.eps,
             p_ceil=self.ceiling,
+            dtype=np.float64,
         )
-        self.local_axes_, self.window_ = (yg, xg), win
-        self.t_plan_ = t
+        plan.V = [*V[:-1], *plan.V]
+        plan.done = a
+        self._n_stages += b - a
+
+    def _install(self, plan: _Plan) -> None:
+        self._advance_plan(plan, plan.done)
+        self.local_ = np.stack(plan.V)
+        self.local_axes_, self.window_ = (plan.yg, plan.xg), plan.win
+        self.t_plan_ = plan.T
         self.n_replans_ += 1
+        self._pending = None
+
+    def _plan(self, t: float, x: float, y: float) -> None:
+        """A whole horizon DP from now, at once."""
+        self._install(self._start_plan(t, x, y))
 
     def _learn_ceiling(self, p: float) -> None:
         if self._prev is None:
@@ -320,24 +371,38 @@ class PressureNavigator:
         if not hasattr(self, "V_"):
             raise PressureNavigatorError("act: call reset(forecast, ...) first")
         tic = time.perf_counter()
+        self._n_stages = 0
         t = float(t)
         x, y, p = _point(position, 3, "position")
         if measured_wind is not None:
             self.observe(t, (x, y, p), measured_wind)
         self._learn_ceiling(p)
-        replanned = self.local_ is None or t - self.t_plan_ >= self.replan - 1e-6
-        if not replanned:  # the balloon nears the window's edge: replan around it, if the window can move
+        due = self.local_ is None or t - self.t_plan_ >= self.replan - 1e-6
+        edge = False
+        if not due:  # the balloon nears the window's edge: replan around it, if the window can move
             yg, xg = self.local_axes_
             margin = 2 * self.h
             inside = xg[0] + margin <= x <= xg[-1] - margin and yg[0] + margin <= y <= yg[-1] - margin
-            replanned = not inside and self._window(x, y) != self.window_
-        if replanned:
-            self._plan(t, x, y)
+            edge = not inside and self._window(x, y) != self.window_
+        replanned = due or edge
+        pending = self._pending
+        if edge or (due and (pending is None or pending.T > t + 1e-6)):
+            self._plan(t, x, y)  # at once (the first act, an edge, or acts too sparse to spread over)
+        elif due:
+            self._install(pending)  # the stages left: the plan's start, with the newest measurements
+        elif self.spread > 1 and self._prev is not None:
+            # a scheduled replan's DP is spread over the acts before it: tail stages first
+            T = self.t_plan_ + self.replan
+            dt_act = t - self._prev[1]
+            if pending is None and dt_act > 0 and t + (self.spread - 1) * dt_act >= T - 1e-6:
+                pending = self._pending = self._start_plan(T, x, y)
+            if pending is not None:
+                self._advance_plan(pending, int(np.ceil((len(pending.tm) - 1) / self.spread)))
         local = self.local_
         assert local is not None
         f = np.clip((t + self.stage - self.t_plan_) / self.stage, 0.0, local.shape[0] - 1.0)
         i = min(int(f), local.shape[0] - 2)
-        Vn = (1.0 - (f - i)) * local[i].astype(float) + (f - i) * local[i + 1].astype(float)
+        Vn = (1.0 - (f - i)) * local[i] + (f - i) * local[i + 1]
         corr = self.correction
 
         def wind(pm: float) -> np.ndarray:
@@ -361,4 +426,6 @@ class PressureNavigator:
         order = (STAY, DOWN, UP)  # ties go to stay
         action = min(order, key=lambda a: (q[a], order.index(a)))
         self._prev = (p, t, action)
-        return PressureCommand(action=action, q=q, replanned=replanned, solve_time_s=time.perf_counter() - tic)
+        return PressureCommand(
+            action=action, q=q, replanned=replanned, solve_time_s=time.perf_counter() - tic, n_stages=self._n_stages
+        )

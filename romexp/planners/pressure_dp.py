@@ -50,9 +50,10 @@ def grid_wind(field: np.ndarray, Wt: np.ndarray, Wp: np.ndarray, Wy: np.ndarray,
     and x (nx) on the field's axes. Returns (S, K, ny, nx, 2). Multilinear interpolation is
     separable, so this equals reading the field point by point at every node."""
     a = np.tensordot(Wt, field, axes=(1, 0))  # (S, P, Y, X, 2)
-    a = np.einsum("kp,spyxc->skyxc", Wp, a)
-    a = np.einsum("jy,skyxc->skjxc", Wy, a)
-    return np.einsum("ix,skjxc->skjic", Wx, a)
+    a = np.tensordot(a, Wp, axes=(1, 1))  # (S, Y, X, 2, K): BLAS products, not einsum's loops
+    a = np.tensordot(a, Wy, axes=(1, 1))  # (S, X, 2, K, ny)
+    a = np.tensordot(a, Wx, axes=(1, 1))  # (S, 2, K, ny, nx)
+    return np.ascontiguousarray(np.moveaxis(a, 1, -1))
 
 
 def terminal_value(xg: np.ndarray, yg: np.ndarray, n_p: int, radius_m: float, return_speed_mps: float) -> np.ndarray:
@@ -170,21 +171,21 @@ def stage_step(Vn, W, up, down, pg, yg, xg, p_ceil, dt, R, eps, out, policy):
 
 
 def backward_values(
-    wind_at, rates_at, n_stages: int, V_T, pg, yg, xg, dt, radius_m, eps=0.02, p_ceil=-np.inf, keep=True
+    wind_at, rates_at, n_stages: int, V_T, pg, yg, xg, dt, radius_m, eps=0.02, p_ceil=-np.inf, dtype=np.float32
 ):
     """Values of every stage by backward induction (module docstring).
 
     wind_at(s) -> (K, ny, nx, 2) wind (m/s) at the start of stage s; rates_at(s) -> ((K,), (K,))
     up and down rates (Pa/s) during it; V_T: (K, ny, nx) terminal value (hours); p_ceil: the
-    ceiling (Pa, ``stage_step``). Returns V
-    (n_stages + 1, K, ny, nx) float32 (only V[0] as (1, ...) when not ``keep``) and the stage-0
-    policy (K, ny, nx) int8 (0 down, 1 stay, 2 up)."""
+    ceiling (Pa, ``stage_step``). Returns V (n_stages + 1, K, ny, nx) in ``dtype`` (the stages
+    are computed in float64; float32 halves a long horizon's memory) and the stage-0 policy
+    (K, ny, nx) int8 (0 down, 1 stay, 2 up). Stages [a, b) of a longer horizon are the call
+    with n_stages = b - a, wind_at/rates_at shifted by a and V_T = V[b] (float64: the same numbers)."""
     S = int(n_stages)
     K, ny, nx = V_T.shape
-    V = np.empty((S + 1, K, ny, nx), np.float32) if keep else None
+    V = np.empty((S + 1, K, ny, nx), dtype)
     nxt = np.array(V_T, dtype=np.float64, order="C")  # a copy: the stages write into it
-    if V is not None:
-        V[S] = nxt
+    V[S] = nxt
     cur = np.empty_like(nxt)
     policy = np.empty((K, ny, nx), np.int8)
     for s in range(S - 1, -1, -1):
@@ -205,10 +206,9 @@ def backward_values(
             cur,
             policy,
         )
-        if V is not None:
-            V[s] = cur
+        V[s] = cur
         nxt, cur = cur, nxt
-    return (V if V is not None else nxt[None].astype(np.float32)), policy
+    return V, policy
 
 
 def q_values(x, y, p, u, v, up, down, Vn, pg, yg, xg, dt, radius_m, eps=0.02, p_ceil=-np.inf) -> np.ndarray:

@@ -94,3 +94,35 @@ def test_ceiling_is_learned_from_a_vent_that_does_not_rise():
     nav._prev = (6400.0, 0.0, 2)  # vented at 6.4 kPa ...
     nav.act(180.0, (0.0, 0.0, 6400.0))  # ... and is still there: the ceiling is here
     assert nav.ceiling == pytest.approx(6400.0) and c0 < 6400.0
+
+
+def test_a_spread_replan_gives_the_plan_made_at_once():
+    """``spread`` computes a scheduled replan's stages over the acts before it; on the raw forecast
+    (nothing new to learn in between) the plan installed equals the one made at once, and the
+    acts decide the same; no act of the spread run pays for a whole horizon."""
+    rng = np.random.default_rng(5)
+    x = np.linspace(-600.0, 600.0, 13)
+    t = np.arange(13, dtype=float)
+    u = rng.normal(0.0, 8.0, size=(13, 13, P.size, t.size))
+    fc = forecast_from_grid(u, rng.normal(0.0, 8.0, size=u.shape), x, x, P, t)
+    navs = [
+        PressureNavigator(half_width_km=300.0, window_km=150.0, n_levels=13, p_top_pa=6000.0, horizon_h=3.0, spread=n)
+        for n in (1, 4)
+    ]
+    for nav in navs:
+        nav.reset(fc, 0.0, 0.0, START, 12 * 3600.0, 11900.0)
+    pos = (20e3, -10e3, 9000.0)
+    stages = []
+    for k in range(31):  # acts every 3 min: replans at 0, 30, 60, 90 min
+        cmds = [nav.act(180.0 * k, pos) for nav in navs]
+        stages.append([c.n_stages for c in cmds])
+        assert cmds[0].action == cmds[1].action
+        np.testing.assert_allclose(cmds[0].q, cmds[1].q, rtol=0, atol=1e-12)
+        assert navs[0].t_plan_ == navs[1].t_plan_
+        np.testing.assert_array_equal(navs[0].local_, navs[1].local_)
+    assert navs[0].n_replans_ == navs[1].n_replans_ == 4
+    at_once, spread = np.array(stages).T
+    assert list(np.flatnonzero(at_once)) == [0, 10, 20, 30] and set(at_once[at_once > 0]) == {12}
+    assert spread[0] == 12 and spread[1:].max() == 3 and spread.sum() == at_once.sum()  # 12 stages in 4 acts
+    with pytest.raises(PressureNavigatorError, match="navigator.spread=0"):
+        PressureNavigator(spread=0)

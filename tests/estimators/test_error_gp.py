@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern
 
 from romexp.estimators.error_gp import ErrorGP
 
@@ -40,8 +40,26 @@ def test_posterior_mean_equals_scikit_learn():
     np.testing.assert_allclose(gp.mean_points(*Q.T), sk.predict(Q), atol=1e-9)
 
 
-def test_grid_mean_equals_point_mean():
-    gp, _, _ = _filled()
+def test_exponential_kernel_is_ble_windgp_matern_half():
+    """kernel="exponential" is BLE's WindGP model: scikit-learn's Matern(nu=1/2) with BLE's scales."""
+    gp, X, E = _filled(
+        length_scale_km=357.0, length_scale_pa=326.0, time_scale_h=9.6, signal_std_mps=3.6,
+        noise_std_mps=0.05**0.5, kernel="exponential",
+    )  # fmt: skip
+    kernel = 3.6**2 * Matern([357e3, 357e3, 326.0, 34560.0], "fixed", nu=0.5)
+    sk = GaussianProcessRegressor(kernel=kernel, alpha=0.05, optimizer=None).fit(X, E)
+    rng = np.random.default_rng(6)
+    Q = np.column_stack(
+        [rng.uniform(-4e5, 4e5, 30), rng.uniform(-4e5, 4e5, 30), rng.uniform(5500, 9500, 30), rng.uniform(0, 5e4, 30)]
+    )
+    np.testing.assert_allclose(gp.mean_points(*Q.T), sk.predict(Q), atol=1e-9)
+    with pytest.raises(ValueError, match=r"correction\.kernel='matern'"):
+        ErrorGP(kernel="matern")
+
+
+@pytest.mark.parametrize("kernel", ["squared_exponential", "exponential"])
+def test_grid_mean_equals_point_mean(kernel):
+    gp, _, _ = _filled(kernel=kernel)
     t, p, y, x = np.array([1e4, 3e4]), np.linspace(6000, 9000, 4), np.linspace(-2e5, 2e5, 5), np.linspace(-3e5, 3e5, 6)
     G = gp.mean_grid(t, p, y, x)
     T, P, Y, X = np.meshgrid(t, p, y, x, indexing="ij")

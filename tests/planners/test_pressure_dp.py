@@ -160,3 +160,19 @@ def test_field_point_is_grid_wind_at_one_node():
         ref = grid_wind(F, *(interp_matrix(ax, np.array([v])) for ax, v in zip((ft, fp, fy, fx), q, strict=True)))
         got = field_point(F, ft, fp, fy, fx, *q)
         np.testing.assert_allclose(got, ref[0, 0, 0, 0], atol=1e-12)
+
+
+def test_stages_in_chunks_give_the_whole_horizon_numbers():
+    """A horizon computed as its tail then its head (V_T of the head = the tail's first stage,
+    float64) equals the horizon computed at once, bit for bit: what the navigator's spread relies on."""
+    pg, yg, xg = _axes(K=5, n=15, h=10e3)
+    rng = np.random.default_rng(3)
+    Ws = rng.normal(0.0, 8.0, size=(10, pg.size, yg.size, xg.size, 2))
+    rates = (np.full(pg.size, 0.6), np.full(pg.size, 0.2))
+    V_T = terminal_value(xg, yg, pg.size, 50e3, 5.0)
+    args = (pg, yg, xg, 900.0, 50e3, 0.02)
+    whole, _ = backward_values(lambda s: Ws[s], lambda s: rates, 10, V_T, *args, dtype=np.float64)
+    tail, _ = backward_values(lambda s: Ws[6 + s], lambda s: rates, 4, V_T, *args, dtype=np.float64)
+    head, _ = backward_values(lambda s: Ws[s], lambda s: rates, 6, tail[0], *args, dtype=np.float64)
+    np.testing.assert_array_equal(np.concatenate([head[:-1], tail]), whole)
+    assert np.ptp(whole[0]) > 0.5  # the winds matter: a constant V would make the test empty
