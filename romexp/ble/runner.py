@@ -4,7 +4,8 @@
     romexp-ble --seeds 1000-1049 --out raw.json --agents romexp --label raw navigator.correction=null
     romexp-ble --table outputs/ble/ble.json raw.json                                # the paired table only
 
-Positional arguments are Hydra overrides that select the navigator (default: the ``ble`` preset);
+Positional arguments are Hydra overrides of the navigator, on the ``ble`` preset unless they name
+another ``experiment=``;
 the composed config must have a ``navigator`` node (``romexp/conf/experiment/ble.yaml``).
 ``--agents``: any of ``romexp`` (the navigator, shown as ``--label``), ``station_seeker``,
 ``perciatelli44`` and ``random`` (BLE's agents). Every episode runs in a BLE worker process
@@ -90,6 +91,14 @@ def find_ble_python(given: str | None) -> str:
         "BLE is not set up (no .ble-venv/bin/python with balloon-learning-environment 1.0.1): run 'make ble-setup' "
         "in the romexp checkout, or pass --ble-python PATH / set ROMEXP_BLE_PYTHON"
     )
+
+
+def with_preset(overrides) -> list[str]:
+    """The overrides on the ``ble`` preset unless they name an ``experiment=`` of their own."""
+    overrides = list(overrides)
+    if any(o.lstrip("+~").startswith("experiment=") for o in overrides):
+        return overrides
+    return [*DEFAULT_OVERRIDES, *overrides]
 
 
 def navigator_config(overrides: list[str]) -> dict:
@@ -287,7 +296,7 @@ def run(args) -> dict:
         raise BLERunError(f"--agents={args.agents!r}: with --sim {args.sim} choose from romexp, {', '.join(known)}")
     if args.workers < 1:
         raise BLERunError(f"--workers={args.workers}: must be >= 1")
-    overrides = args.overrides or DEFAULT_OVERRIDES
+    overrides = with_preset(args.overrides)
     nav_cfg = navigator_config(overrides) if ("romexp" in agents or "truth" in agents) else None
     if nav_cfg is not None:
         build_navigator(nav_cfg)  # a bad navigator config fails here, before any episode

@@ -94,3 +94,13 @@ def test_merge_unions_the_seeds_of_an_agent():
     m = stats.merge([a, b])["agents"]
     assert {k: v["twr50"] for k, v in m["ss"]["results"].items()} == {"1": 0.1, "2": 0.3, "3": 0.4}
     assert "x" in m
+
+
+def test_overrides_tweak_the_ble_preset_unless_they_name_one():
+    from romexp.ble.runner import navigator_config, with_preset
+
+    assert with_preset([]) == ["experiment=ble"]
+    assert with_preset(["navigator.correction=null"]) == ["experiment=ble", "navigator.correction=null"]
+    assert with_preset(["+experiment=ble", "navigator.spread=1"]) == ["+experiment=ble", "navigator.spread=1"]
+    raw = navigator_config(with_preset(["navigator.correction=null"]))
+    assert raw["correction"] is None and raw["_target_"] == "romexp.agent.PressureNavigator"
