@@ -25,8 +25,10 @@ import datetime as dt
 import json
 import multiprocessing as mp
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -90,6 +92,10 @@ def find_ble_python(given: str | None) -> str:
         "BLE is not set up (no .ble-venv/bin/python with balloon-learning-environment 1.0.1): run 'make ble-setup' "
         "in the romexp checkout, or pass --ble-python PATH / set ROMEXP_BLE_PYTHON"
     )
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def navigator_config(overrides: list[str]) -> dict:
@@ -358,7 +364,9 @@ def run(args) -> dict:
     _save(out, data)
     t0 = time.perf_counter()
     failed = []
-    with cf.ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn")) as pool:
+    pool = cf.ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn"))
+    term = signal.signal(signal.SIGTERM, _interrupt) if threading.current_thread() is threading.main_thread() else None
+    try:
         futs = {pool.submit(_task, j): j for j in jobs}
         for fut in cf.as_completed(futs):
             j = futs[fut]
@@ -376,6 +384,20 @@ def run(args) -> dict:
                     flush=True,
                 )
             _save(out, data)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop the workers (and their BLE processes), keep what finished
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.join(10)
+        _save(out, data)
+        n = sum(len(v.get("results", {})) for v in data["agents"].values())
+        raise BLERunError(f"interrupted: {out} keeps the {n} finished episodes; the same command goes on") from None
+    finally:
+        if term is not None:
+            signal.signal(signal.SIGTERM, term)
+    pool.shutdown()
     data["wall_s_last_run"] = time.perf_counter() - t0
     _save(out, data)
     if failed:

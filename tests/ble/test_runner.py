@@ -94,3 +94,46 @@ def test_merge_unions_the_seeds_of_an_agent():
     m = stats.merge([a, b])["agents"]
     assert {k: v["twr50"] for k, v in m["ss"]["results"].items()} == {"1": 0.1, "2": 0.3, "3": 0.4}
     assert "x" in m
+
+
+STRATO = Path(__file__).resolve().parents[3] / "shared" / "data" / "strato"
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        kids = [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+    return kids + [g for k in kids for g in _children(k)]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not STRATO.is_dir() or not Path("/proc/self/task").is_dir(), reason="strato set, Linux /proc")
+def test_sigterm_stops_the_workers_and_keeps_what_finished(tmp_path):
+    """SIGTERM to romexp-ble ends its worker processes too (none is left running an episode), says
+    so in one line, and leaves --out a results file that records no unfinished episode."""
+    import signal
+    import time
+
+    out = tmp_path / "r.json"
+    cmd = [sys.executable, "-m", "romexp.ble.runner", "--sim", "romexp", "--data", str(STRATO), "--seeds", "1000-1001"]
+    proc = subprocess.Popen(
+        [*cmd, "--out", str(out), "--agents", "romexp", "--workers", "2"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    logs = tmp_path / "r.logs"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (logs.is_dir() and len(list(logs.glob("*.log"))) == 2):
+        time.sleep(0.5)
+    time.sleep(3.0)  # both episodes are flying (one takes tens of seconds)
+    kids = _children(proc.pid)
+    assert len(kids) >= 2 and proc.poll() is None
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert err.strip().splitlines()[-1].startswith("romexp-ble: interrupted:"), err
+    time.sleep(0.5)
+    alive = [k for k in kids if Path(f"/proc/{k}").exists() and "zombie" not in Path(f"/proc/{k}/status").read_text()]
+    assert alive == []
+    data = json.loads(out.read_text())
+    assert all(not v.get("results") for v in data["agents"].values())  # nothing finished, nothing recorded
