@@ -6,11 +6,19 @@ composes ``romexp/conf/config.yaml`` (or ``config_dir``'s) with the overrides, c
 instantiates the groups a navigator needs (flow_model, estimator, planner, scenario, data) as
 ``romexp`` does (``romexp.experiment``): the scenario gives the actuator, dt, radius and sensor
 noise; the data group is kept as ``navigator.source`` so that ``fit()`` without data fits on its
-train span. The tracking group is not built (a navigator logs nothing).
+train span (``fit_on="train"``, default) or on every episode (``fit_on="all"``, ``data=strato``:
+nothing held out, as a navigator flown in another simulator needs). The tracking group is not
+built (a navigator logs nothing).
+
+Only what a navigator needs of the scenario is checked: the planner's horizon (and
+``planner.stage_min``) must be whole steps of ``scenario.dt_min``; ``scenario.duration_h`` is the
+closed loop's episode length (``reset``'s ``t_end`` sets the navigator's), so it need not be a
+multiple of ``dt_min``.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 NEEDED = ("data", "flow_model", "estimator", "planner", "scenario")
@@ -20,7 +28,9 @@ CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import open_dict
 
+    from romexp.agent.navigator import FIT_ON, NavigatorError, check_steps
     from romexp.experiment import ConfigError, build
 
     conf = Path(config_dir).resolve() if config_dir is not None else CONF_DIR
@@ -40,8 +50,22 @@ def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
     finally:
         if saved is not None:
             GlobalHydra.instance().initialize(saved)
-    parts = build(cfg, NEEDED)  # the same checks and error messages as a romexp run
+    fit_on = kwargs.get("fit_on", "train")
+    if fit_on not in FIT_ON:
+        raise NavigatorError(
+            f"fit_on={fit_on!r}: must be 'train' (the data group's training episodes) or 'all' "
+            "(every episode of the set, nothing held out)"
+        )
+    # the same checks and error messages as a romexp run, but for the closed loop's duration
+    parts = build(cfg, tuple(g for g in NEEDED if g != "scenario"))
+    parts["scenario"] = build(_one_step_episode(cfg, open_dict), ("scenario",))["scenario"]
     sc = parts["scenario"]
+    check_steps(parts["planner"], sc.dt, dt_key="scenario.dt_min")
+    if fit_on == "all" and not callable(getattr(parts["data"], "load_all", None)):
+        raise NavigatorError(
+            f"fit_on='all': data ({cfg.data.get('_target_', '?')}) is no set of episodes to fit on all of; "
+            "use data=strato, or fit_on='train'"
+        )
     nav = cls(
         parts["flow_model"],
         parts["estimator"],
@@ -56,3 +80,17 @@ def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
     nav.source = parts["data"]
     nav.config_ = cfg
     return nav
+
+
+def _one_step_episode(cfg, open_dict):
+    """A copy of ``cfg`` whose scenario lasts one ``dt_min`` (so any dt is a whole number of steps
+    of it): the closed loop's ``duration_h`` is no navigator setting. Left as it is when ``dt_min``
+    is not a positive number (the scenario's own check names it)."""
+    from omegaconf import OmegaConf
+
+    out = cfg.copy()
+    dt = OmegaConf.select(out, "scenario.dt_min", throw_on_missing=False)
+    if isinstance(dt, (int, float)) and not isinstance(dt, bool) and math.isfinite(dt) and dt > 0:
+        with open_dict(out):
+            out.scenario.duration_h = float(dt) / 60.0
+    return out

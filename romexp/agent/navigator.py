@@ -9,6 +9,11 @@ What the caller passes (converted once, at the boundary, to romexp's SI frame):
                       ``romexp.data.era5_geometry.standard_atmosphere_altitude``);
     station           (x, y) of the station in the data's frame (same ``position_units``;
                       (0, 0) = the domain centre for built-in and ERA5 data);
+    km_per_degree     None (default): x, y in the data's own frame (ERA5 data: romexp's projection,
+                      R = 6371 km); a number: x, y (station and positions) in a frame of that many km
+                      per degree about the same centre, e.g. the strato set's and BLE's own km
+                      (``romexp.conventions.STRATO_KM_PER_DEGREE`` = 111.32), scaled to the data's
+                      frame once (``romexp.conventions``: horizontal frames);
     alt_limits        the altitude band's two ends, in the ``altitude`` unit (any order);
     measured_wind     (u, v) m/s, east and north, measured at the position (noise included), or
                       None when nothing was measured (the first step); measurements taken between
@@ -17,7 +22,9 @@ What the caller passes (converted once, at the boundary, to romexp's SI frame):
 Returned: ``Command(u_mps, index, plan, success, solve_time_s)``: the vertical speed to apply
 for the next dt (m/s, up positive, already within the actuator's limits), the index of that
 command in ``actuator.commands(z)`` = (down, stay, up) for a discrete actuator (else None), and
-the plan over the horizon.
+the plan over the horizon. ``actuator_limits(alt, units)`` gives the actuator's down and up rates
+at an altitude in the caller's units (m/s, Pa/s, hPa/min); ``duty(u_mps, alt)`` maps a command
+to a three-action simulator's (action, fraction of the step in it, the rest in stay).
 
 One ``act`` is the closed loop's step (``romexp.sim.loop``), the same functions: with the
 model's basis at the position (mean ubar, modes C; for an anchored model the error mean ebar
@@ -38,8 +45,13 @@ import numpy as np
 import xarray as xr
 
 from romexp.agent.forecast import prepare_forecast
-from romexp.conventions import KM
-from romexp.data.era5_geometry import standard_atmosphere_altitude, standard_atmosphere_pressure
+from romexp.conventions import KM, MINUTE
+from romexp.data.era5_geometry import (
+    R_EARTH,
+    standard_atmosphere_altitude,
+    standard_atmosphere_dpdz,
+    standard_atmosphere_pressure,
+)
 from romexp.errors import ActuatorError, NavigatorError, ScenarioError
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import PlanResult
@@ -58,6 +70,9 @@ from romexp.sim.truth import TrueWind
 
 POSITION_UNITS = {"m": 1.0, "km": KM}
 ALTITUDE_UNITS = ("m", "hPa")
+RATE_UNITS = {"m/s": None, "Pa/s": 1.0, "hPa/min": MINUTE / 100.0}  # pressure rates: dp/dt per Pa/s
+FIT_ON = ("train", "all")
+DOWN, STAY, UP = 0, 1, 2  # a three-action simulator's actions, as Command.index
 
 
 @dataclass(frozen=True)
@@ -69,6 +84,51 @@ class Command:
     plan: np.ndarray  # (N,) planned vertical speeds over the horizon (m/s, as requested)
     success: bool  # the planner succeeded (else the fallback plan was used)
     solve_time_s: float
+
+
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """The actuator's rates at one altitude, in ``units``: ``down`` the sink command's, ``up`` the
+    climb command's, each the rate of the caller's vertical coordinate (m/s: down <= 0 <= up;
+    Pa/s or hPa/min: the pressure's rate, down >= 0 >= up, ICAO standard atmosphere)."""
+
+    down: float
+    up: float
+    units: str
+
+
+@dataclass(frozen=True)
+class Duty:
+    """A command for a three-action simulator: spend ``fraction`` of the step in ``action`` (0 down,
+    1 stay, 2 up, as ``Command.index``) and the rest in stay (stay: fraction 1, the whole step)."""
+
+    action: int
+    fraction: float
+
+
+def check_steps(planner, dt_s: float, dt_key: str = "dt_s") -> int:
+    """N = the planner's horizon in steps of dt_s; also that its ``stage_min`` (planner=dp_forward's
+    stage) is a whole number of steps. What a navigator needs of dt (a closed loop's duration is not)."""
+    shown = f"{dt_key}={dt_s / MINUTE if dt_key.endswith('_min') else dt_s:g}"
+    try:
+        n = horizon_steps(planner.horizon_h, dt_s, dt_key=dt_key)
+    except ScenarioError as exc:
+        raise NavigatorError(f"{shown}: {exc}") from None
+    stage = getattr(planner, "stage_min", None)
+    if stage is not None:
+        k = float(stage) * MINUTE / dt_s
+        if k < 1.0 - 1e-9 or abs(k - round(k)) > 1e-6:
+            raise NavigatorError(
+                f"planner.stage_min={float(stage):g}: must be a whole number of steps of {shown} "
+                f"({dt_s / MINUTE:g} min); set it to a multiple of {dt_s / MINUTE:g} min or choose a dt that divides it"
+            )
+    return n
+
+
+def _finite(name: str, v, unit: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not np.isfinite(v):
+        raise NavigatorError(f"{name}={v!r}: must be a finite number ({unit})")
+    return float(v)
 
 
 def _number(name: str, v, positive: bool = True) -> float:
@@ -102,7 +162,9 @@ class Navigator:
     dt_s: the sampling step (s): ``act`` is meant to be called every dt_s; the planner's
         horizon must be a whole number of steps.
     radius_km: the station's radius (planners' TWR cost); noise_mps: the wind sensor's noise std.
-    position_units, altitude: what the caller passes (module docstring).
+    position_units, altitude, km_per_degree: what the caller passes (module docstring).
+    fit_on: what ``fit()`` without data fits on (``from_config``'s data group): "train" its training
+        episodes, "all" every episode of the set (``StratoSource.load_all``; nothing held out).
     """
 
     def __init__(
@@ -117,6 +179,8 @@ class Navigator:
         u_max_mps: float = 1.0,
         position_units: str = "m",
         altitude: str = "m",
+        km_per_degree: float | None = None,
+        fit_on: str = "train",
     ):
         for name, obj, meth in (
             ("flow_model", flow_model, "forecast"),
@@ -134,6 +198,17 @@ class Navigator:
             raise NavigatorError(f"position_units={position_units!r}: must be one of {sorted(POSITION_UNITS)}")
         if altitude not in ALTITUDE_UNITS:
             raise NavigatorError(f"altitude={altitude!r}: must be one of {list(ALTITUDE_UNITS)} (m or pressure in hPa)")
+        if fit_on not in FIT_ON:
+            raise NavigatorError(
+                f"fit_on={fit_on!r}: must be 'train' (the data group's training episodes) or 'all' "
+                "(every episode of the set, nothing held out)"
+            )
+        self.fit_on = fit_on
+        self.km_per_degree = None
+        self._frame = 1.0  # the caller's horizontal unit of position_units -> the data's frame
+        if km_per_degree is not None:
+            self.km_per_degree = _number("km_per_degree", km_per_degree)
+            self._frame = R_EARTH * np.pi / 180.0 / (self.km_per_degree * KM)
         self.flow_model, self.estimator, self.planner = flow_model, estimator, planner
         self.actuator = actuator
         self.dt_s = _number("dt_s", dt_s)
@@ -141,10 +216,7 @@ class Navigator:
         self.noise_mps = _number("noise_mps", noise_mps, positive=False)
         self.u_max_mps = _number("u_max_mps", u_max_mps)
         self.position_units, self.altitude = position_units, altitude
-        try:
-            self.n_steps = horizon_steps(planner.horizon_h, self.dt_s, dt_key="dt_s")
-        except ScenarioError as exc:
-            raise NavigatorError(f"dt_s={self.dt_s:g}: {exc}") from None
+        self.n_steps = check_steps(planner, self.dt_s)
         self.source = None  # a data source (from_config): fit() without data loads its train span
         self.origin_: tuple[float, float] | None = None  # (lat0, lon0) of the training data, when they are ERA5's
 
@@ -157,21 +229,31 @@ class Navigator:
         return navigator_from_config(cls, overrides, config_dir, **kwargs)
 
     def fit(self, train: xr.Dataset | None = None) -> Navigator:
-        """Fit the flow model on ``train`` (contract layout), or on the config's data source's train span."""
+        """Fit the flow model on ``train`` (contract layout), or on the config's data source: its
+        train span (``fit_on="train"``) or every episode (``fit_on="all"``). ``train_`` keeps what it saw."""
         if train is None:
             if self.source is None:
                 raise NavigatorError(
                     "fit(train=None): no training data; pass train (a contract Dataset) "
                     "or build the navigator with from_config (it knows the data group)"
                 )
-            train = self.source.load().train
+            if self.fit_on == "all":
+                if not callable(getattr(self.source, "load_all", None)):
+                    raise NavigatorError(
+                        f"fit_on='all': the data group ({type(self.source).__name__}) has no episodes to fit "
+                        "on all of; use data=strato, fit_on='train', or pass train to fit()"
+                    )
+                train = self.source.load_all()
+            else:
+                train = self.source.load().train
         self.flow_model.fit(train)
+        self.train_ = train
         if "lat0" in train.attrs and "lon0" in train.attrs:
             self.origin_ = (float(train.attrs["lat0"]), float(train.attrs["lon0"]))
         return self
 
     def _to_m(self, xy) -> np.ndarray:
-        return np.asarray(xy, float) * POSITION_UNITS[self.position_units]
+        return np.asarray(xy, float) * (POSITION_UNITS[self.position_units] * self._frame)
 
     def _alt_m(self, z) -> np.ndarray:
         z = np.atleast_1d(np.asarray(z, float))
@@ -274,6 +356,41 @@ class Navigator:
         out[:2] = self.station_ + self._to_m(p[:2])
         out[2] = p[2] if self.altitude == "m" else self._alt_m(p[2])[0]
         return out
+
+    def _actuator(self):
+        act = getattr(self, "actuator_", None) or self.actuator
+        return Symmetric(self.u_max_mps) if act is None else act
+
+    def actuator_limits(self, alt, units: str = "m/s") -> ActuatorLimits:
+        """The actuator's down (sink) and up (climb) rates at ``alt`` (the navigator's ``altitude``
+        unit: m, or a pressure in hPa), in ``units``: "m/s" (the vertical speed, up positive),
+        "Pa/s" or "hPa/min" (the pressure's rate: the speed times dp/dz of the ICAO standard
+        atmosphere at the altitude, so down > 0 > up). The actuator is reset's (else the one given
+        to the navigator, else Symmetric(u_max_mps)); a rate table is read at the altitude."""
+        if units not in RATE_UNITS:
+            raise NavigatorError(f"units={units!r}: must be one of {list(RATE_UNITS)}")
+        z = self._alt_m(_finite("alt", alt, "the altitude in m" if self.altitude == "m" else "a pressure in hPa"))
+        lo, hi = (float(np.asarray(b, float).reshape(-1)[0]) for b in self._actuator().bounds(z))
+        factor = RATE_UNITS[units]
+        if factor is None:
+            return ActuatorLimits(down=lo, up=hi, units=units)
+        dpdz = float(standard_atmosphere_dpdz(z)[0]) * factor  # Pa/m -> units per (m/s)
+        return ActuatorLimits(down=lo * dpdz, up=hi * dpdz, units=units)
+
+    def duty(self, u_mps, alt) -> Duty:
+        """A vertical speed ``u_mps`` (m/s, e.g. ``Command.u_mps``) at ``alt`` (the ``altitude`` unit)
+        as a three-action simulator's command: (UP, u / climb) for u > 0, (DOWN, u / -sink) for u < 0,
+        (STAY, 1.0) for u = 0: spend the fraction of the step in the action, the rest in stay, so
+        that the mean speed over the step is u. A speed past the limit (or a limit of 0) saturates
+        (fraction 1, or stay). Rates at ``alt`` by ``actuator_limits``; the same fraction holds for
+        the pressure's rate, the two being proportional at one altitude."""
+        u = _finite("u_mps", u_mps, "m/s, up positive")
+        lim = self.actuator_limits(alt, "m/s")
+        if u > 0 and lim.up > 0:
+            return Duty(UP, float(min(1.0, u / lim.up)))
+        if u < 0 and lim.down < 0:
+            return Duty(DOWN, float(min(1.0, u / lim.down)))
+        return Duty(STAY, 1.0)
 
     def observe(self, t: float, position, wind) -> None:
         """Keep one measurement (u, v) m/s taken at ``position`` and time ``t`` (s) for the next ``act``,

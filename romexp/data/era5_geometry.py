@@ -65,6 +65,18 @@ def standard_atmosphere_pressure(z_m) -> np.ndarray:
     return out
 
 
+def standard_atmosphere_dpdz(z_m) -> np.ndarray:
+    """dp/dz (Pa/m, negative) at geopotential altitudes (m) in the ICAO standard atmosphere:
+    hydrostatic, -p(z) g / (R T(z)), T linear in each layer (0 to 71 km)."""
+    z = np.atleast_1d(np.asarray(z_m, dtype=float))
+    p = standard_atmosphere_pressure(z)
+    t = np.empty_like(z)
+    for i, zi in enumerate(z):
+        hb, tb, lapse, _pb = next(layer for layer in reversed(_ISA_LAYERS) if zi >= layer[0] or layer[0] == 0.0)
+        t[i] = tb + lapse * (zi - hb)
+    return -p * G0 / (_ISA_R * t)
+
+
 def project(lat, lon, lat0: float, lon0: float) -> tuple[np.ndarray, np.ndarray]:
     """(x, y) in m of (lat, lon) in degrees: local equirectangular about (lat0, lon0)."""
     x = R_EARTH * np.cos(np.deg2rad(lat0)) * np.deg2rad(np.asarray(lon, float) - lon0)

@@ -13,6 +13,9 @@ even if two touched); ``test_episode`` (a date or an index, default 10) is the t
 whole episode, time 0 at its 00 UTC (``attrs['t0']``). Training time is seconds since the first
 training episode's start; each time's forecast issue time is the per-time coordinate
 ``forecast_issue`` (s, same origin), the test span's the attribute ``forecast_issue_time`` (0).
+The held-out test episode is the closed loop's truth; ``load_all()`` returns every episode of the
+directory as one training span instead (no split: a navigator flown in another simulator,
+``Navigator.from_config(..., fit_on="all")``).
 
 ``error_scale`` (default 1, the archived set): a sensitivity knob on forecast quality, the truth
 replaced by forecast + error_scale (truth - forecast) in every span, so the error keeps its
@@ -160,6 +163,7 @@ class StratoSource(ERA5Source):
         self.dir = dir
         self.train_episodes = None if train_episodes is None else list(train_episodes)
         self.test_episode = test_episode
+        self._all = False  # load_all(): every episode trains, no held-out episode
 
     def select(self) -> tuple[list[str], str]:
         """Find the episodes in the directory and pick the split: (training dates, test date).
@@ -178,6 +182,10 @@ class StratoSource(ERA5Source):
             )
         eps = episodes(folder)
         dates = [e[0] for e in eps]
+        if self._all:  # every episode trains; the reader's test span is the last one (not held out)
+            train, test = list(range(len(dates))), len(dates) - 1
+            self._set(folder, eps, dates, train, test)
+            return self.train_episodes_, self.test_episode_
         test = _pick(self.test_episode, dates, "test_episode")
         if self.train_episodes is None:
             train = [i for i in range(min(DEFAULT_TRAIN, len(dates))) if i != test]
@@ -190,12 +198,26 @@ class StratoSource(ERA5Source):
             )
         if not train:
             raise StratoError("data.train_episodes: no training episode left; give at least one")
+        self._set(folder, eps, dates, train, test)
+        return self.train_episodes_, self.test_episode_
+
+    def _set(self, folder: Path, eps: list[tuple[str, Path, Path]], dates: list[str], train: list[int], test: int):
         self.dir_ = str(folder)
         self.train_episodes_, self.test_episode_ = [dates[i] for i in train], dates[test]
-        self._episode_of = {str(eps[i][1]): dates[i] for i in (*train, test)}
-        self.paths = [str(eps[i][1]) for i in (*train, test)]
-        self.forecast_paths = [str(eps[i][2]) for i in (*train, test)]
-        return self.train_episodes_, self.test_episode_
+        files = list(dict.fromkeys((*train, test)))  # each file once (load_all: the test one is a training one)
+        self._episode_of = {str(eps[i][1]): dates[i] for i in files}
+        self.paths = [str(eps[i][1]) for i in files]
+        self.forecast_paths = [str(eps[i][2]) for i in files]
+
+    def load_all(self) -> xr.Dataset:
+        """Every episode of the directory as one training span (one segment each; the split keys
+        ``train_episodes`` and ``test_episode`` are not used): the training data of a navigator that
+        another simulator flies, where no episode needs to be held out as the closed loop's truth."""
+        self._all = True
+        try:
+            return self.load().train
+        finally:
+            self._all = False
 
     def load(self):
         self.select()

@@ -26,11 +26,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from romexp.conventions import HOUR, KM
+from romexp.conventions import HOUR, KM, STRATO_KM_PER_DEGREE
 from romexp.planners.pressure_dp import field_point
 from romexp.sim.sun import PressureRates, solar_elevation_deg, unix_seconds
 
-KM_PER_DEG = 111.32  # the strato set's degree (its grid is 50 km in these units)
+KM_PER_DEG = STRATO_KM_PER_DEGREE  # the strato set's degree (its grid is 50 km in these units)
 STEP_S = 180.0
 MAX_STEPS = 960
 P_FLOOR_PA = 11_500.0  # about 50,000 ft in the standard atmosphere
