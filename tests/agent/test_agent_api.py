@@ -16,7 +16,7 @@ from helpers.forecast_case import forecast_dataset
 from helpers.models import small_grid
 from romexp.agent import ActuatorLimits, Duty, Navigator, NavigatorError
 from romexp.conventions import STRATO_KM_PER_DEGREE
-from romexp.data.era5_geometry import project
+from romexp.data.era5_geometry import R_EARTH, project
 from romexp.errors import ConfigError, RomexpError
 from romexp.estimators import EKFEstimator
 from romexp.planners.baselines import GreedyPlanner
@@ -213,12 +213,8 @@ def test_positions_in_the_files_own_km_map_to_the_grid_points(tmp_path):
     over = ["data=strato", f"data.dir={d}", "flow_model=forecast", "planner=greedy", "planner.horizon_h=1"]
     over += ["scenario.dt_min=20", "scenario.radius_km=20"]
     forecast = xr.open_dataset(d / "forecast_20240101.nc")
-    navs = {}
-    for kpd in (STRATO_KM_PER_DEGREE, None):
-        nav = Navigator.from_config(over, fit_on="all", position_units="km", km_per_degree=kpd).fit()
-        nav.reset(forecast, station=(50.0, -100.0), t_end=3 * 3600.0)
-        navs[kpd] = nav
-    nav = navs[STRATO_KM_PER_DEGREE]
+    nav = Navigator.from_config(over, fit_on="all", position_units="km", km_per_degree=STRATO_KM_PER_DEGREE).fit()
+    nav.reset(forecast, station=(50.0, -100.0), t_end=3 * 3600.0)
     grid = nav.flow_model.basis_.grid
     gx, gy = project(np.array(lat), np.array(lon), lat0, lon0)
     np.testing.assert_allclose(grid.x, gx, atol=1e-6)  # the model's grid: the lat/lon projected (R = 6371 km)
@@ -235,7 +231,12 @@ def test_positions_in_the_files_own_km_map_to_the_grid_points(tmp_path):
         file_u = float(forecast["u"].sel(sel, method="nearest").sel(pressure_level=30.0))  # grid.z[2]: 30 hPa
         assert u == pytest.approx(file_u, abs=1e-4)
     # the data's own frame (the default) is off by the 0.11 % between 111.32 and 111.195 km per degree
-    off = navs[None].position_m((km[6] - 50.0, km[0] + 100.0, alt))[:2] - [grid.x[6], grid.y[0]]
-    assert np.hypot(*off) == pytest.approx(np.hypot(150e3, 150e3) * (STRATO_KM_PER_DEGREE / 111.19492664 - 1), rel=1e-3)
+    own = Navigator(nav.flow_model, EKFEstimator(), GreedyPlanner(horizon_h=1.0), dt_s=1200.0, position_units="km")
+    own.reset(forecast, station=(50.0, -100.0), t_end=3 * 3600.0)
+    off = own.position_m((km[6] - 50.0, km[0] + 100.0, alt))[:2] - [grid.x[6], grid.y[0]]
+    projection_km_per_degree = R_EARTH * math.pi / 180.0 / 1e3  # 111.195
+    assert projection_km_per_degree == pytest.approx(111.195, abs=1e-3)
+    expected = np.hypot(150e3, 150e3) * (1.0 - projection_km_per_degree / STRATO_KM_PER_DEGREE)  # 238 m
+    assert np.hypot(*off) == pytest.approx(expected, rel=1e-9)
     with pytest.raises(NavigatorError, match=r"^km_per_degree=0: must be a positive number"):
         Navigator.from_config(over, km_per_degree=0)
