@@ -30,7 +30,7 @@ def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import open_dict
 
-    from romexp.agent.navigator import FIT_ON, NavigatorError, check_steps
+    from romexp.agent.navigator import NavigatorError, check_fit_on, check_steps
     from romexp.experiment import ConfigError, build
 
     conf = Path(config_dir).resolve() if config_dir is not None else CONF_DIR
@@ -50,12 +50,7 @@ def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
     finally:
         if saved is not None:
             GlobalHydra.instance().initialize(saved)
-    fit_on = kwargs.get("fit_on", "train")
-    if fit_on not in FIT_ON:
-        raise NavigatorError(
-            f"fit_on={fit_on!r}: must be 'train' (the data group's training episodes) or 'all' "
-            "(every episode of the set, nothing held out)"
-        )
+    fit_on = check_fit_on(kwargs.get("fit_on", "train"))  # before the data are built
     # the same checks and error messages as a romexp run, but for the closed loop's duration
     parts = build(cfg, tuple(g for g in NEEDED if g != "scenario"))
     parts["scenario"] = build(_one_step_episode(cfg, open_dict), ("scenario",))["scenario"]

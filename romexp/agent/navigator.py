@@ -125,6 +125,16 @@ def check_steps(planner, dt_s: float, dt_key: str = "dt_s") -> int:
     return n
 
 
+def check_fit_on(fit_on) -> str:
+    """``fit_on`` is "train" or "all" (``Navigator``'s docstring)."""
+    if fit_on not in FIT_ON:
+        raise NavigatorError(
+            f"fit_on={fit_on!r}: must be 'train' (the data group's training episodes) or 'all' "
+            "(every episode of the set, nothing held out)"
+        )
+    return fit_on
+
+
 def _finite(name: str, v, unit: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not np.isfinite(v):
         raise NavigatorError(f"{name}={v!r}: must be a finite number ({unit})")
@@ -198,12 +208,7 @@ class Navigator:
             raise NavigatorError(f"position_units={position_units!r}: must be one of {sorted(POSITION_UNITS)}")
         if altitude not in ALTITUDE_UNITS:
             raise NavigatorError(f"altitude={altitude!r}: must be one of {list(ALTITUDE_UNITS)} (m or pressure in hPa)")
-        if fit_on not in FIT_ON:
-            raise NavigatorError(
-                f"fit_on={fit_on!r}: must be 'train' (the data group's training episodes) or 'all' "
-                "(every episode of the set, nothing held out)"
-            )
-        self.fit_on = fit_on
+        self.fit_on = check_fit_on(fit_on)
         self.km_per_degree = None
         self._frame = 1.0  # the caller's horizontal unit of position_units -> the data's frame
         if km_per_degree is not None:

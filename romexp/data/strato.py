@@ -182,7 +182,7 @@ class StratoSource(ERA5Source):
             )
         eps = episodes(folder)
         dates = [e[0] for e in eps]
-        if self._all:  # every episode trains; the reader's test span is the last one (not held out)
+        if getattr(self, "_all", False):  # every episode trains; the reader's test span is the last one (not held out)
             train, test = list(range(len(dates))), len(dates) - 1
             self._set(folder, eps, dates, train, test)
             return self.train_episodes_, self.test_episode_
