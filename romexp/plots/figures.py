@@ -670,13 +670,20 @@ def plot_sweep(
     hue=None,
     path=None,
     *,
+    categorical: bool | None = None,
     return_fig: bool = False,
 ):
-    """Small multiples of sweep metrics against ``x`` (mean +- std over repeated rows, e.g. seeds).
+    """Small multiples of sweep metrics against ``x``: mean ± SEM over repeated rows (seeds).
 
-    ``df`` one row per run with column ``x``, the ``metrics`` and optionally ``hue`` (one line
-    per value). Rows sharing (hue, x) are averaged; error bars are their standard deviation
-    (ddof = 1), shown only where there are at least two rows.
+    ``df`` one row per run with column ``x``, the ``metrics`` and optionally ``hue`` (one
+    colour per value). Rows sharing (hue, x) are averaged; error bars are the standard error
+    of the mean, SEM = std (ddof = 1) / sqrt(n), shown where there are at least two rows.
+
+    A numeric ``x`` (a horizon, a mode count) is a trend: the means of each hue are joined by
+    a line. A categorical ``x`` (``planner=sqp,rti``; ``categorical=None`` decides: any value
+    that is not a number, or ``x == "seed"``, whose values are replicates, not a trend) is not:
+    each category gets a marker at its mean with its SEM bar and no line, the runs themselves
+    as small hollow dots beside it, and hues side by side within the category.
     """
     if path is None:
         raise TypeError("plot_sweep: path is required")
@@ -685,13 +692,22 @@ def plot_sweep(
     missing = [c for c in [x, *metrics] + ([hue] if hue else []) if c not in df.columns]
     if missing:
         raise KeyError(f"plot_sweep: columns {missing} not in the sweep table (have {list(df.columns)})")
+    numeric_x = pd.to_numeric(df[x], errors="coerce")
+    if categorical is None:
+        categorical = bool(numeric_x.isna().any()) or x == "seed"
     cats = None
-    if pd.to_numeric(df[x], errors="coerce").isna().any():  # categories (planner=sqp,rti): positions 0..k-1
-        cats = sorted(df[x].astype(str).unique())
-        df = df.assign(**{x: df[x].astype(str).map({c: i for i, c in enumerate(cats)})})
+    if categorical:  # positions 0..k-1, in numeric order when the values are numbers (seeds)
+        labels = df[x].astype(str)
+        uniq = labels.unique()
+        num = pd.to_numeric(pd.Series(uniq), errors="coerce")
+        cats = [str(c) for c in (uniq[np.argsort(num.to_numpy())] if num.notna().all() else sorted(uniq))]
+        df = df.assign(**{x: labels.map({c: i for i, c in enumerate(cats)})})
+    else:
+        df = df.assign(**{x: numeric_x})
     groups = list(df.groupby(hue, sort=True)) if hue else [(None, df)]
     ncol = 1 if len(metrics) == 1 else 2
     nrow = int(np.ceil(len(metrics) / ncol))
+    width = 0.5  # of a category's slot, shared by the hues
     with S.style():
         fig = S.new_figure(S.COLUMN_WIDTH_IN, 0.35 + 1.3 * nrow)
         axes = np.atleast_1d(fig.subplots(nrow, ncol, sharex=True, squeeze=False)).reshape(-1)
@@ -699,28 +715,36 @@ def plot_sweep(
             ax = axes[j]
             for i, (hv, g) in enumerate(groups):
                 st = g.groupby(x, sort=True)[m].agg(["mean", "std", "count"]).reset_index()
-                err = np.where(np.asarray(st["count"]) >= 2, np.asarray(st["std"].fillna(0.0), float), np.nan)
+                n = np.asarray(st["count"], float)
+                sem = np.asarray(st["std"].fillna(0.0), float) / np.sqrt(np.maximum(n, 1.0))
+                err = np.where(n >= 2, sem, np.nan)
                 c = S.PALETTE[i % len(S.PALETTE)]
                 lab = None if hv is None else f"{S.label_for(hue).split(' (')[0]} = {hv}"
                 xv = np.asarray(st[x], float)
                 yv = np.asarray(st["mean"], float)
+                if cats is not None:
+                    shift = (i - (len(groups) - 1) / 2) * width / max(len(groups), 1)
+                    xv = xv + shift
+                    runs_x = np.asarray(g[x], float) + shift + 0.12 * width / max(len(groups), 1)
+                    ax.plot(runs_x, np.asarray(g[m], float), "o", ms=2.0, mfc="none", mec=c, mew=0.5, alpha=0.6)
                 ax.errorbar(
                     xv,
                     yv,
                     yerr=None if np.all(np.isnan(err)) else err,
-                    fmt="-o",
-                    ms=2.8,
+                    fmt="o" if cats is not None else "-o",
+                    ms=3.2 if cats is not None else 2.8,
                     color=c,
-                    capsize=1.5,
-                    elinewidth=0.6,
-                    capthick=0.6,
+                    capsize=2.0 if cats is not None else 1.5,
+                    elinewidth=0.8 if cats is not None else 0.6,
+                    capthick=0.8 if cats is not None else 0.6,
                     label=lab,
                 )
             ax.set_ylabel(S.label_for(m))
-            ax.grid(True)
-            xs = np.unique(pd.to_numeric(df[x], errors="coerce").dropna())
+            ax.grid(True, axis="y" if cats is not None else "both")
+            xs = np.unique(numeric_x.dropna())
             if cats is not None:
                 ax.set_xticks(np.arange(len(cats)), cats)
+                ax.set_xlim(-0.6, len(cats) - 0.4)
             elif 1 <= xs.size <= 8:
                 ax.set_xticks(xs, [f"{v:g}" for v in xs])
             if j >= len(metrics) - ncol:
@@ -728,7 +752,14 @@ def plot_sweep(
                 ax.xaxis.set_tick_params(labelbottom=True)
         for ax in axes[len(metrics) :]:
             ax.set_visible(False)
+        sizes = df.groupby([k for k in (hue, x) if k]).size()
+        lo, hi = (int(sizes.min()), int(sizes.max())) if len(sizes) else (0, 0)
+        note = "one run per point" if hi <= 1 else f"mean ± SEM over {lo if lo == hi else f'{lo}-{hi}'} runs"
+        if cats is not None and hi > 1:
+            note += " (dots: the runs)"
         if hue:
             h, lab = axes[0].get_legend_handles_labels()
-            fig.legend(h, lab, loc="outside upper center", ncols=min(len(groups), 4))
+            fig.legend(h, lab, loc="outside upper center", ncols=min(len(groups), 4), title=note)
+        else:
+            fig.suptitle(note)
     return S.save(fig, path, return_fig)

@@ -6,7 +6,7 @@
 standard error sem = std / sqrt(n) per metric (``resolve_keys`` maps a config group such as
 ``planner`` to its tag ``romexp.planner``). ``group_metrics`` turns an aggregate into flat
 metric names for a sweep's parent run (``twr50_mean/h_6``, ``twr50_sem/h_6``), and
-``plot_axes`` picks the x axis and line colour of the sweep plot from the swept keys.
+``plot_axes`` picks the x axis and colour of the sweep plot from the swept keys.
 """
 
 from __future__ import annotations
@@ -100,19 +100,23 @@ def group_metrics(
 
 
 def plot_axes(df: pd.DataFrame, keys: Sequence[str], swept: Sequence[str]) -> tuple[str, str | None]:
-    """(x, hue) of the sweep plot: the first numeric group key on x, a categorical one (or the
-    second numeric one) as the line colour; a sweep over seeds only plots against the seed; a
-    sweep over categories only puts the first category on x."""
-    keys = [k for k in keys if k in df.columns]
+    """(x, hue) of the sweep plot: the first numeric group key on x (a trend), a categorical one
+    (or the second numeric one) as the colour; else the first category on x (points, not a
+    line) and the second as the colour. The seed is never x while anything else varies (the
+    seeds are the replicates each point averages); a sweep over seeds only plots against the
+    seed, as categories."""
+    keys = [k for k in keys if k in df.columns and k != "seed"]
     varying = [k for k in keys if df[k].nunique() > 1]
     numeric = [k for k in varying if _is_numeric(df[k])]
     cats = [k for k in varying if k not in numeric]
     if numeric:
         rest = cats + numeric[1:]
         return numeric[0], (rest[0] if rest else None)
+    if cats:
+        return cats[0], (cats[1] if len(cats) > 1 else None)
     if "seed" in swept and "seed" in df.columns:
-        return "seed", (cats[0] if cats else None)
-    return (cats[0] if cats else keys[0]), (cats[1] if len(cats) > 1 else None)
+        return "seed", None
+    return (keys[0] if keys else "run_name"), None
 
 
 def markdown_table(

@@ -211,7 +211,7 @@ def test_forecast_skill_lines_and_dashed_persistence(run, tmp_path):
     np.testing.assert_allclose(lines["Galerkin"].get_xdata(), df.lead_h)
 
 
-def test_sweep_mean_and_std_over_seeds(tmp_path):
+def test_sweep_mean_and_sem_over_seeds(tmp_path):
     rows = [
         dict(horizon_h=h, seed=s, d_f_km=h + s, twr50=0.1 * s, u_rms_mps=0.5, runtime_s=10 * h)
         for h in (1.5, 3.0, 6.0)
@@ -231,9 +231,11 @@ def test_sweep_mean_and_std_over_seeds(tmp_path):
     assert panels[-1].get_xlabel() == "Prediction horizon (h)"
     line = panels[0].get_lines()[0]
     np.testing.assert_allclose(line.get_ydata(), [2.5, 4.0, 7.0])  # mean over seeds 0, 1, 2
-    # error bars span +- std (ddof 1) = 1
+    assert line.get_linestyle() == "-"  # a numeric x is a trend: the means are joined
+    # error bars span +- SEM = std (ddof 1) / sqrt(3) = 1 / sqrt(3)
     seg = panels[0].collections[0].get_segments()
-    np.testing.assert_allclose([s[1, 1] - s[0, 1] for s in seg], 2.0)
+    np.testing.assert_allclose([s[1, 1] - s[0, 1] for s in seg], 2.0 / np.sqrt(3))
+    assert fig._suptitle.get_text() == "mean ± SEM over 3 runs"
     _, fig2 = plot_sweep(
         df.assign(est=np.where(df.seed == 0, "A", "B")),
         hue="est",
