@@ -16,7 +16,7 @@ LOCK   ?= requirements.lock
 LOCK_VENV  ?= $(VENV)/.lock-venv
 LOCK_EXTRA ?=
 
-.PHONY: setup run test test-fast test-cluster lint docs check-install bench ui clean lock ble ble-setup test-ble
+.PHONY: setup run test test-fast test-cluster lint docs check-install bench ui ui-check clean lock ble ble-setup test-ble
 
 # (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
@@ -63,8 +63,8 @@ test-cluster: $(STAMP)
 
 # ruff (lint rules and formatting) and mypy, configured in pyproject.toml; mypy's cache is .mypy_cache.
 lint: $(STAMP)
-	$(BIN)/ruff check romexp tests benchmarks
-	$(BIN)/ruff format --check romexp tests benchmarks
+	$(BIN)/ruff check romexp tests benchmarks scripts
+	$(BIN)/ruff format --check romexp tests benchmarks scripts
 	$(BIN)/mypy romexp
 
 # The documentation (docs/, mkdocs.yml; the API reference from the docstrings) built into site/
@@ -93,6 +93,25 @@ bench: $(STAMP)
 
 ui: $(STAMP)
 	$(BIN)/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/outputs/mlflow.db --port 5000
+
+# The MLflow UI as a user sees it, in headless Chromium (scripts/ui_check.py; not part of make test
+# or CI): a tiny sweep's store (outputs/ui-check/store, kept for the next check), mlflow server on
+# UI_PORT, the runs view, the sweeps view and a run's charts at 1600 and 1440 px; screenshots and
+# findings.json in outputs/ui-check, exit 1 when a check fails. Playwright lives in its own venv;
+# the browser is the system's Chromium when there is one (apt-get install chromium), else Playwright's.
+UI_VENV   ?= .ui-venv
+UI_STAMP  := $(UI_VENV)/.installed-stamp
+UI_PORT   ?= 5719
+PLAYWRIGHT ?= playwright==1.66.1
+
+$(UI_STAMP):
+	@test -x $(UI_VENV)/bin/python || $(PYTHON) -m venv $(UI_VENV)
+	$(UI_VENV)/bin/python -m pip install --quiet $(PLAYWRIGHT)
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-headless-shell >/dev/null 2>&1 || $(UI_VENV)/bin/playwright install chromium
+	@touch $(UI_STAMP)
+
+ui-check: $(STAMP) $(UI_STAMP)
+	$(UI_VENV)/bin/python scripts/ui_check.py --bin $(BIN) --port $(UI_PORT) $(ARGS)
 
 clean:
 	rm -rf site outputs/runs outputs/multirun .pytest_cache .mypy_cache .ruff_cache

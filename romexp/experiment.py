@@ -30,6 +30,7 @@ from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
 from romexp.paths import register_resolvers
 from romexp.sim import run_closed_loop
 from romexp.sim.truth import TrueWind
+from romexp.tracking.summary import is_series
 
 register_resolvers()  # a config composed outside the console scripts resolves ${romexp.cache_dir:} too
 GROUPS = ("data", "flow_model", "estimator", "planner", "scenario", "tracking")
@@ -100,7 +101,7 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
     try:
         done = finished_before(tracker, tags[CONFIG_HASH_TAG]) if cfg.get("resume", False) else None
         if done is not None:  # resume: this config already finished in the store; its metrics, not a rerun
-            metrics = {k: v for k, v in done.data.metrics.items() if not k.startswith("series.")}
+            metrics = {k: v for k, v in done.data.metrics.items() if not is_series(k)}
             origin = done.data.tags.get(RESUMED_TAG, done.info.run_id)
             tracker.set_tags({RESUMED_TAG: origin})
             tracker.log_metrics(metrics)

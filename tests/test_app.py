@@ -139,7 +139,7 @@ def test_tiny_end_to_end_run_writes_metrics_and_mlflow(tmp_path):
     assert len(runs) == 1 and runs[0].info.status == "FINISHED"
     assert runs[0].data.metrics["d_f_km"] == pytest.approx(metrics["d_f_km"])
     assert runs[0].data.params["seed"] == "3"
-    assert len(c.get_metric_history(runs[0].info.run_id, "series.distance_km")) == 6
+    assert len(c.get_metric_history(runs[0].info.run_id, "series/distance_km")) == 6
 
 
 @pytest.mark.parametrize(

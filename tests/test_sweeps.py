@@ -90,7 +90,7 @@ def test_one_parent_four_named_children_with_their_metrics(sweeps):
         local = _metrics_json(run)
         finite = {k: v for k, v in local.items() if math.isfinite(v)}
         assert {k: run.data.metrics[k] for k in finite} == pytest.approx(finite, rel=1e-12)
-        assert len(c.get_metric_history(run.info.run_id, "series.distance_km")) == local["n_steps"] == 6
+        assert len(c.get_metric_history(run.info.run_id, "series/distance_km")) == local["n_steps"] == 6
         assert {a.path for a in c.list_artifacts(run.info.run_id)} == JOB_ARTIFACTS
         assert run.data.tags["romexp.kind"] == "job" and run.data.tags["mlflow.source.type"] == "LOCAL"
 
@@ -306,12 +306,20 @@ def test_experiment_kind_and_saved_runs_view(sweeps):
     view = json.loads(exp.tags[VIEW_TAG])
     state = json.loads(view["state"])
     assert view["name"] == "romexp: runs" and state["searchFilter"] == RUNS_FILTER
-    assert {"metrics.`d_f_km`", "metrics.`twr50`", "params.`planner.horizon_h`", "params.`seed`"} <= set(
-        state["selectedColumns"]
-    )
-    # the view's filter is a valid MLflow search that finds the jobs and not their parent
-    hits = c.search_runs([exp.experiment_id], filter_string=RUNS_FILTER)
-    assert {r.info.run_name for r in hits} == NAMES_A
+    # the swept values, then the key metrics, right after the run name and Created (MLflow 3.18)
+    assert state["columnOrder"][:6] == [
+        "attributes.`Run Name`",
+        "runDateAndNestInfo",
+        "params.`planner.horizon_h`",
+        "params.`seed`",
+        "metrics.`d_f_km`",
+        "metrics.`twr50`",
+    ]
+    # the view lists the jobs and the sweep's parent (its summary); sorted by d_f, the parent
+    # (no d_f) comes after the jobs
+    hits = c.search_runs([exp.experiment_id], filter_string=RUNS_FILTER, order_by=["metrics.d_f_km ASC"])
+    assert {r.info.run_name for r in hits} == NAMES_A | {"sweep:h,seed"}
+    assert hits[-1].info.run_name == "sweep:h,seed"
     assert (
         f"#/experiments/{exp.experiment_id}/runs?workflowType=machine_learning&viewStateShareKey=romexp-runs"
         in sweeps["stdout"]

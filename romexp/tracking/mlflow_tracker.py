@@ -27,6 +27,7 @@ import numpy as np
 
 from romexp.errors import TrackingStoreError
 from romexp.tracking.provenance import environment_text, git_commit, kernel_tag, source_tags, version_tags
+from romexp.tracking.summary import SERIES_PREFIX
 from romexp.tracking.ui_view import (
     SWEEPS_VIEW_TAG,
     VIEW_TAG,
@@ -324,14 +325,14 @@ class MLflowTracker:
             self._retry(self.client_.log_batch, self.run_id_, metrics=items[i : i + self.series_batch])
 
     def log_series(self, series: Mapping[str, np.ndarray]) -> None:
-        """Per-step series, logged in batches (step = sampling index)."""
+        """Per-step series as metrics ``series/<name>`` (step = sampling index), logged in batches."""
         if not self.enabled:
             return
         from mlflow.entities import Metric
 
         ts = int(time.time() * 1000)
         items = [
-            Metric(f"series.{k}", float(v), ts, int(i))
+            Metric(f"{SERIES_PREFIX}{k}", float(v), ts, int(i))
             for k, vals in series.items()
             for i, v in enumerate(np.asarray(vals, float))
             if np.isfinite(v)

@@ -20,6 +20,15 @@ import pandas as pd
 TABLE_METRICS = ("d_f_km", "gamma_bar", "u_rms_mps", "runtime_s", "twr50")
 KEY_METRICS = ("d_f_km", "twr50", "gamma_bar", "u_rms_mps", "j_cl", "runtime_s")
 """The runs table's metric columns (the shared view the tracker stores on the experiment)."""
+SERIES_PREFIX = "series/"
+"""The closed loop's per-step series are metrics ``series/<name>`` (``series/distance_km``, step =
+sampling index). MLflow's run page makes one chart section per key prefix before '/', and puts
+named sections before its "Model metrics" (the single values), so the series come first."""
+
+
+def is_series(key: str) -> bool:
+    """A per-step series metric: ``series/<name>``, or ``series.<name>`` as romexp <= 0.2 logged it."""
+    return key.startswith((SERIES_PREFIX, "series."))
 
 
 def runs_frame(runs: Iterable) -> pd.DataFrame:
@@ -28,7 +37,7 @@ def runs_frame(runs: Iterable) -> pd.DataFrame:
         row = {"run_id": r.info.run_id, "run_name": r.info.run_name, "status": r.info.status}
         row["start_time"] = r.info.start_time
         row.update(r.data.params)
-        row.update({k: v for k, v in r.data.metrics.items() if not k.startswith("series.")})
+        row.update({k: v for k, v in r.data.metrics.items() if not is_series(k)})
         row.update({k: v for k, v in r.data.tags.items() if k.startswith("romexp.")})
         rows.append(row)
     return pd.DataFrame(rows)

@@ -5,6 +5,7 @@ import pytest
 
 from romexp.tracking import MLflowTracker, flatten_config
 from romexp.tracking.mlflow_tracker import MAX_PARAM_LEN
+from romexp.tracking.summary import is_series
 
 
 def test_flatten_shortens_long_values_visibly():
@@ -31,8 +32,12 @@ def test_run_logged_to_sqlite_and_failed_status(tmp_path):
     assert run.data.params["planner.horizon_h"] == "6"
     assert run.data.metrics["d_f_km"] == 12.5
     assert run.data.tags["romexp.planner"] == "sqp"
-    hist = c.get_metric_history(rid, "series.distance_km")
+    hist = c.get_metric_history(rid, "series/distance_km")
     assert len(hist) == 1500 and sorted(h.step for h in hist)[-1] == 1499
+    # MLflow's run page makes a chart section of each key prefix before '/' and shows the named
+    # sections before "Model metrics": the series first, then the single values (none has a '/')
+    assert set(run.data.metrics) == {"d_f_km", "series/distance_km"}
+    assert is_series("series/distance_km") and is_series("series.distance_km") and not is_series("d_f_km")
     assert [a.path for a in c.list_artifacts(rid)] == ["environment.txt", "metrics.json"]
 
     tr2 = MLflowTracker(uri=uri, experiment="t", run_name="bad", root=str(tmp_path))

@@ -16,6 +16,7 @@ from omegaconf import OmegaConf
 from helpers.cli import store_template, tiny_cache  # noqa: F401  (fixtures)
 from romexp.app import CONF_DIR
 from romexp.tracking import paired
+from romexp.tracking.summary import is_series
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import navigation
@@ -138,6 +139,6 @@ def test_resumed_sweep_skips_finished_jobs_and_reruns_killed_ones(tmp_path, tiny
     assert "romexp.resumed_from" not in second["1"].data.tags  # the KILLED one ran again
     assert "romexp.resumed_from" not in second["2"].data.tags
     m0, m0_again = first["0"].data.metrics, second["0"].data.metrics
-    assert {k: v for k, v in m0.items() if not k.startswith("series.")} == m0_again
+    assert {k: v for k, v in m0.items() if not is_series(k)} == m0_again
     assert second["0"].data.tags["romexp.config_hash"] == first["0"].data.tags["romexp.config_hash"]
     assert second["1"].data.tags["romexp.config_hash"] != second["0"].data.tags["romexp.config_hash"]

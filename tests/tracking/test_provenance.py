@@ -11,7 +11,7 @@ from romexp.tracking.mlflow_tracker import MLflowTracker, experiment_name, prese
 from romexp.tracking.provenance import environment_text, kernel_tag, source_tags, version_tags
 from romexp.tracking.summary import aggregate, group_metrics, plot_axes
 from romexp.tracking.sweep import job_name, short_keys
-from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, runs_url, view_columns
+from romexp.tracking.ui_view import VIEW_TAG, merged_view_tag, runs_url, sweeps_view_tag, view_columns, view_tag
 
 
 def test_environment_lists_installed_versions_and_kernel_path():
@@ -88,32 +88,105 @@ def test_plot_axes_numeric_categorical_and_seed_only():
     )
     assert plot_axes(df[df["romexp.planner"] == "sqp"], ["romexp.planner"], ["seed"]) == ("seed", None)
     assert plot_axes(df, ["romexp.planner"], ["planner"]) == ("romexp.planner", None)
+    # planner=sqp,rti seed=0,1,2: the planner on x, never the seed (the replicates of each point)
+    assert plot_axes(df, ["romexp.planner", "seed"], ["planner", "seed"]) == ("romexp.planner", None)
 
 
-def test_sweep_plot_draws_categories(tmp_path):
+def test_sweep_plot_of_categories_is_points_with_mean_and_sem(tmp_path):
     from romexp.plots import plot_sweep
 
-    df = pd.DataFrame({"romexp.planner": ["sqp", "rti", "sqp", "rti"], "d_f_km": [1.0, 2.0, 3.0, 4.0]})
+    df = pd.DataFrame(
+        {
+            "romexp.planner": ["sqp", "rti", "sqp", "rti", "sqp", "rti"],
+            "seed": [0, 0, 1, 1, 2, 2],
+            "d_f_km": [1.0, 2.0, 3.0, 4.0, 5.0, 9.0],
+        }
+    )
     path, fig = plot_sweep(df, x="romexp.planner", metrics=("d_f_km",), path=tmp_path / "s.png", return_fig=True)
     assert path.is_file()
     ax = fig.axes[0]
     assert [t.get_text() for t in ax.get_xticklabels()] == ["rti", "sqp"]
-    line = ax.lines[0]
-    assert list(line.get_xdata()) == [0.0, 1.0] and list(line.get_ydata()) == [3.0, 2.0]  # rti mean 3, sqp mean 2
+    (bars,) = ax.containers  # one errorbar: the means and their SEM
+    mean_line = bars.lines[0]
+    assert mean_line.get_linestyle() == "None"  # markers only: categories are not joined by a line
+    assert list(mean_line.get_xdata()) == [0.0, 1.0] and list(mean_line.get_ydata()) == [5.0, 3.0]
+    rti, sqp = np.array([2.0, 4.0, 9.0]), np.array([1.0, 3.0, 5.0])
+    seg = bars.lines[2][0].get_segments()
+    sem = [s[1, 1] - s[0, 1] for s in seg]
+    np.testing.assert_allclose(sem, 2 * np.array([rti.std(ddof=1), sqp.std(ddof=1)]) / np.sqrt(3))
+    # the runs themselves as dots beside each mean (hollow markers, no line)
+    dots = [ln for ln in ax.lines if ln is not mean_line and len(ln.get_xdata()) == 6]
+    assert len(dots) == 1 and dots[0].get_linestyle() == "None"
+    np.testing.assert_allclose(np.sort(dots[0].get_ydata()), np.sort(df.d_f_km))
+    assert "mean ± SEM over 3 runs" in fig._suptitle.get_text()
 
 
-def test_view_columns_merge_and_url():
-    cols = view_columns(["planner.horizon_h", "planner", "seed"])
-    assert cols[:2] == ["attributes.`User`", "metrics.`d_f_km`"]
-    assert {"params.`planner.horizon_h`", "tags.`romexp.planner`", "params.`seed`"} <= set(cols)
+def test_sweep_plot_over_seeds_only_is_categorical_in_seed_order(tmp_path):
+    from romexp.plots import plot_sweep
+
+    df = pd.DataFrame({"seed": [10, 2, 1], "d_f_km": [3.0, 2.0, 1.0]})
+    _, fig = plot_sweep(df, x="seed", metrics=("d_f_km",), path=tmp_path / "s.png", return_fig=True)
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["1", "2", "10"]  # numeric order, evenly spaced
+    (bars,) = ax.containers
+    assert bars.lines[0].get_linestyle() == "None" and list(bars.lines[0].get_ydata()) == [1.0, 2.0, 3.0]
+    assert "one run per point" in fig._suptitle.get_text()
+
+
+def test_view_columns_swept_values_then_key_metrics_in_order_and_width():
+    cols = view_columns(["seed", "planner.horizon_h", "planner"])
+    metrics = ["d_f_km", "twr50", "gamma_bar", "u_rms_mps", "j_cl", "runtime_s"]
+    # the swept values first (seed last: the replicate), then the key metrics; no User column
+    assert cols == ["params.`planner.horizon_h`", "tags.`romexp.planner`", "params.`seed`"] + [
+        f"metrics.`{m}`" for m in metrics
+    ]
+    state = json.loads(json.loads(view_tag(cols))["state"])
+    assert state["selectedColumns"] == cols
+    # MLflow 3.18 applies columnOrder across its column groups (checked in Chromium, make ui-check):
+    # the run name and Created stay pinned left, Duration moves after romexp's columns
+    assert state["columnOrder"] == ["attributes.`Run Name`", "runDateAndNestInfo", *cols, "duration"]
+    widths = state["columnWidths"]
+    assert set(widths) == set(state["columnOrder"]) and all(widths[f"metrics.`{m}`"] == 80 for m in metrics)
+    # at 1440 px, beside MLflow's 222-px sidebar and its 73-px checkbox column, the three swept keys
+    # and the six metrics fit (measured in Chromium: the table spans x = 222..1416 at 1440 px)
+    assert 73 + sum(widths.values()) - widths["duration"] <= 1416 - 222
+    assert state["orderByKey"] == "metrics.`d_f_km`" and state["orderByAsc"] is True and state["searchFilter"] == ""
+
+
+def test_view_merge_keeps_earlier_sweeps_columns_and_relayouts_old_views():
     first = json.loads(merged_view_tag(None, ["seed"]))
     merged = json.loads(merged_view_tag(json.dumps(first), ["flow_model.n_modes"]))
     got = json.loads(merged["state"])["selectedColumns"]
-    assert "params.`seed`" in got and "params.`flow_model.n_modes`" in got and merged["createdAt"] == first["createdAt"]
+    assert got[:2] == ["params.`flow_model.n_modes`", "params.`seed`"] and got[2] == "metrics.`d_f_km`"
+    assert merged["createdAt"] == first["createdAt"]
+    # a view stored by romexp <= 0.2 (User and the metrics first, a filter hiding the parents)
+    old_state = {
+        "selectedColumns": ["attributes.`User`", "metrics.`d_f_km`", "params.`seed`", "tags.`romexp.planner`"],
+        "searchFilter": "tags.`romexp.kind` != 'sweep'",
+    }
+    old = json.dumps({"name": "romexp: runs", "createdAt": 5, "updatedAt": 5, "state": json.dumps(old_state)})
+    state = json.loads(json.loads(merged_view_tag(old, ["planner.horizon_h"]))["state"])
+    assert state["selectedColumns"][:3] == ["tags.`romexp.planner`", "params.`planner.horizon_h`", "params.`seed`"]
+    assert "attributes.`User`" not in state["selectedColumns"] and state["searchFilter"] == ""
+    assert json.loads(merged_view_tag("not json", ["seed"]))["name"] == "romexp: runs"
     assert (
         runs_url("http://h:5000/", "3")
         == "http://h:5000/#/experiments/3/runs?workflowType=machine_learning&viewStateShareKey=romexp-runs"
     )
+
+
+def test_sweeps_view_columns_in_order():
+    state = json.loads(json.loads(sweeps_view_tag())["state"])
+    assert state["columnOrder"] == [
+        "attributes.`Run Name`",
+        "runDateAndNestInfo",
+        "params.`sweep.keys`",
+        "metrics.`jobs`",
+        "metrics.`jobs_failed`",
+        "params.`sweep.overrides`",
+        "duration",
+    ]
+    assert state["columnWidths"]["params.`sweep.overrides`"] > 300 and state["orderByAsc"] is False
 
 
 def test_tracker_sets_kind_view_and_description(tmp_path, store_template):
@@ -136,7 +209,7 @@ def test_tracker_sets_kind_view_and_description(tmp_path, store_template):
     MLflowTracker(uri=uri, experiment="old", root=str(tmp_path)).start({})
     old = c.get_experiment_by_name("old")
     assert old.tags["mlflow.experimentKind"] == "custom_model_development" and VIEW_TAG in old.tags
-    # the second saved view finds the sweeps' parents (their summaries), which the first leaves out
+    # the second saved view finds the sweeps' parents (their summaries), which the first shows after the jobs
     from romexp.tracking.ui_view import SWEEPS_FILTER, SWEEPS_VIEW_TAG, sweeps_url
 
     for e in (exp, old):

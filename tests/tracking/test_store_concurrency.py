@@ -21,6 +21,7 @@ from omegaconf import OmegaConf
 
 from helpers.cli import FAST, all_runs, client, run_romexp, split_runs, store_uri, tiny_cache  # noqa: F401
 from romexp.tracking import flatten_config
+from romexp.tracking.summary import is_series
 
 
 def test_eight_parallel_jobs_on_a_fresh_sqlite_store_lose_nothing(tmp_path, tiny_cache):
@@ -45,12 +46,12 @@ def test_eight_parallel_jobs_on_a_fresh_sqlite_store_lose_nothing(tmp_path, tiny
         run_dir = Path(run.data.tags["romexp.run_dir"])
         local = json.loads((run_dir / "metrics.json").read_text())
         finite = {k: v for k, v in local.items() if math.isfinite(v)}
-        assert {k for k in run.data.metrics if not k.startswith("series.")} == set(finite)
+        assert {k for k in run.data.metrics if not is_series(k)} == set(finite)
         assert all(run.data.metrics[k] == finite[k] for k in finite)
         params = flatten_config(OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml")))
         assert run.data.params == params
         for series in ("distance_km", "altitude_km", "u_z_mps", "field_rmse_mps", "solve_time_ms"):
-            assert len(c.get_metric_history(run.info.run_id, f"series.{series}")) == local["n_steps"]
+            assert len(c.get_metric_history(run.info.run_id, f"series/{series}")) == local["n_steps"]
         assert {a.path for a in c.list_artifacts(run.info.run_id)} == {
             "metrics.json",
             "config.yaml",
