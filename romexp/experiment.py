@@ -83,6 +83,7 @@ def build(cfg: DictConfig, groups: tuple[str, ...] = GROUPS) -> dict[str, Any]:
 
 
 def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) -> dict[str, float]:
+    t_job = time.perf_counter()  # job_time_s: from here to the run's end (JOB_TIME_DOC)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     parts = build(cfg)
@@ -110,16 +111,21 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
             status = "FINISHED"
             return metrics
         t0 = time.perf_counter()
-        data = parts["data"].load()
+        data, dcache = load_data(cfg, parts["data"])
         validate_dataset(data.train, "data (train span)")
         validate_dataset(data.test, "data (test span)")
         parts["scenario"].check_domain(Grid.from_dataset(data.test))  # band vs data and actuator, before the fit
         t_data = time.perf_counter() - t0
         t1 = time.perf_counter()
-        model, cache = fit_flow_model(cfg, parts["flow_model"], data.train)
+        model, cache = fit_flow_model(
+            cfg, parts["flow_model"], data.train, None if dcache is None else dcache.train_digest
+        )
         t_fit = time.perf_counter() - t1
+        tags = {}  # logged with the metrics, in one call
         if cache is not None:
-            tracker.set_tags({"romexp.fit_cache": "hit" if cache.hit else "miss", "romexp.fit_cache_key": cache.key})
+            tags.update({"romexp.fit_cache": "hit" if cache.hit else "miss", "romexp.fit_cache_key": cache.key})
+        if dcache is not None:
+            tags.update({"romexp.data_cache": "hit" if dcache.hit else "miss", "romexp.data_cache_key": dcache.key})
         result = run_closed_loop(
             data,
             model,
@@ -141,25 +147,15 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         )
         if cache is not None:
             metrics["fit_cache_hit"] = int(cache.hit)
+        if dcache is not None:
+            metrics["data_cache_hit"] = int(dcache.hit)
         skill = _forecast_skill(cfg, model, data, parts["scenario"].dt)
         if skill is not None:
             metrics.update(skill_metrics(skill))
             skill.to_csv(run_dir / "forecast_skill.csv", index=False)
-        (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
-        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        (run_dir / "config.yaml").write_text(config_yaml(container))
         result.to_dataset().to_netcdf(run_dir / "trajectory.nc")
-        tracker.log_metrics(metrics)
-        d = np.linalg.norm(result.x[:, :2] - result.target[None], axis=1) / 1e3
-        tracker.log_series(
-            {
-                "distance_km": d[1:],
-                "altitude_km": result.x[1:, 2] / 1e3,
-                "u_z_mps": result.u,
-                "field_rmse_mps": result.field_rmse,
-                "solve_time_ms": result.solve_time * 1e3,
-            }
-        )
-        for name in ("metrics.json", "config.yaml", "trajectory.nc", "forecast_skill.csv"):
+        for name in ("config.yaml", "trajectory.nc", "forecast_skill.csv"):
             if (run_dir / name).exists():
                 tracker.log_artifact(run_dir / name)
         if per_run_extra(cfg.get("figures", None)):
@@ -173,6 +169,22 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
                 result, model.basis_, TrueWind(shown, model.basis_.components), run_dir / "figures", skill_df=skill
             ):
                 tracker.log_artifact(fig, "figures")
+        metrics["job_time_s"] = time.perf_counter() - t_job
+        metrics["overhead_s"] = metrics["job_time_s"] - metrics["runtime_s"]
+        (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        d = np.linalg.norm(result.x[:, :2] - result.target[None], axis=1) / 1e3
+        tracker.log_results(  # tags, metrics and series in as few calls as the store allows
+            metrics,
+            {
+                "distance_km": d[1:],
+                "altitude_km": result.x[1:, 2] / 1e3,
+                "u_z_mps": result.u,
+                "field_rmse_mps": result.field_rmse,
+                "solve_time_ms": result.solve_time * 1e3,
+            },
+            tags,
+        )
+        tracker.log_artifact(run_dir / "metrics.json")
         if not quiet:
             print(format_table(metrics, title=f"romexp metrics ({run_dir})"))
         status = "FINISHED"
@@ -194,9 +206,17 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         tracker.end(status, reason)
 
 
+JOB_TIME_DOC = """``job_time_s``: the job's wall time from the start of ``run_experiment`` (components built,
+the run opened, data loaded, the model fitted or loaded, the closed loop, the files written, the
+artifacts and figures logged) to just before its metrics are logged; ``overhead_s`` = ``job_time_s``
+- ``runtime_s`` (the closed loop's own time): the per-job overhead beyond the closed loop. Not in
+it: the launcher's work before the job (Hydra composing the job's config, a new process's imports)
+and the last store calls (the metrics, metrics.json, the run's end); ``benchmarks/fit_cache.py``
+also prints a sweep's marginal wall time per job, which includes them."""
+
 CONFIG_HASH_TAG = "romexp.config_hash"
 RESUMED_TAG = "romexp.resumed_from"
-UNHASHED = ("tracking", "progress", "resume", "hydra", "fit_cache", "paths")
+UNHASHED = ("tracking", "progress", "resume", "hydra", "fit_cache", "data_cache", "paths")
 """Config keys that do not change a run's numbers: left out of its config hash."""
 
 
@@ -226,9 +246,31 @@ def finished_before(tracker, chash: str):
     return runs[0] if runs else None
 
 
-def fit_flow_model(cfg: DictConfig, model, train):
+def config_yaml(container) -> str:
+    """The resolved config as ``OmegaConf.to_yaml(cfg, resolve=True)`` writes it, from its container."""
+    import yaml
+    from omegaconf._utils import get_omega_conf_dumper
+
+    return yaml.dump(container, default_flow_style=False, allow_unicode=True, sort_keys=False, Dumper=get_omega_conf_dumper())
+
+
+def load_data(cfg: DictConfig, source):
+    """``source.load()``, through the data cache (``romexp.data.cache``) unless the config's
+    ``data_cache.enabled`` is false; (data, DataCacheInfo or None when off or not cacheable)."""
+    dc = cfg.get("data_cache", None) or {}
+    if not dc.get("enabled", False):
+        return source.load(), None
+    from romexp.data.cache import load_cached
+
+    data_cfg = OmegaConf.to_container(cfg.data, resolve=True)
+    assert isinstance(data_cfg, dict)
+    return load_cached(source, {str(k): v for k, v in data_cfg.items()}, dc.get("dir", None))
+
+
+def fit_flow_model(cfg: DictConfig, model, train, data_digest: str | None = None):
     """``model`` fitted on ``train``, through the fit cache (``romexp.rom.cache``) unless the
-    config's ``fit_cache.enabled`` is false; (fitted model, CacheInfo or None when off)."""
+    config's ``fit_cache.enabled`` is false; (fitted model, CacheInfo or None when off).
+    ``data_digest``: ``train``'s content digest when known (the data cache's), not hashed again."""
     fc = cfg.get("fit_cache", None) or {}
     if not fc.get("enabled", False):
         model.fit(train)
@@ -237,7 +279,7 @@ def fit_flow_model(cfg: DictConfig, model, train):
 
     model_cfg = OmegaConf.to_container(cfg.flow_model, resolve=True)
     assert isinstance(model_cfg, dict)
-    return fit_cached(model, train, {str(k): v for k, v in model_cfg.items()}, fc.get("dir", None))
+    return fit_cached(model, train, {str(k): v for k, v in model_cfg.items()}, fc.get("dir", None), data_digest)
 
 
 def _ui_link(tracker) -> list[str]:

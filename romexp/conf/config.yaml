@@ -19,6 +19,9 @@ resume: false    # true: a job whose config (hash, tag romexp.config_hash) alrea
 fit_cache:       # fitted flow models cached by content (training data, flow_model config, romexp code): one fit per sweep
   enabled: true
   dir: ${paths.cache_dir}/fits   # beside the data cache (docs/paths.md); a shared file system on a cluster
+data_cache:      # loaded data sets cached by content (the source's files, data config, romexp code): read once per sweep
+  enabled: true
+  dir: ${paths.cache_dir}/data   # beside fits; the built-in Navier-Stokes source keeps its own cache
 skill:           # forecast RMSE vs lead time on the test span, model beside persistence
   enabled: null  # null: single runs only; true/false for every run
   max_lead_h: 12.0

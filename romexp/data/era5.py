@@ -193,6 +193,14 @@ class ERA5Source:
             )
 
     # -- pipeline ---------------------------------------------------------------------------------
+    def cache_inputs(self) -> list[Path]:
+        """The files ``load`` reads (truth, then forecast), the input of the data cache's key
+        (``romexp.data.cache``)."""
+        files = expand_paths(self.paths)
+        if self.forecast_paths is not None:
+            files += expand_paths(self.forecast_paths, key="data.forecast_paths")
+        return files
+
     def _selection(self, forecast: bool = False) -> Selection:
         dates = None
         if self.train_dates is not None and self.test_dates is not None:

@@ -197,6 +197,11 @@ class StratoSource(ERA5Source):
         self.forecast_paths = [str(eps[i][2]) for i in (*train, test)]
         return self.train_episodes_, self.test_episode_
 
+    def cache_inputs(self) -> list[Path]:
+        """The truth and forecast files of the chosen episodes (``select``), for the data cache."""
+        self.select()
+        return [Path(p) for p in (*self.paths, *self.forecast_paths)]
+
     def load(self):
         self.select()
         try:

@@ -50,6 +50,8 @@ tested against that node to round-off.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import casadi as ca
@@ -95,6 +97,21 @@ def fit_bspline(
     return knots, c, degs
 
 
+_BUILT: OrderedDict[str, WindInterpolant] = OrderedDict()
+_BUILT_MAX = 4
+
+
+def _basis_key(basis: ModalBasis, degree: int, name: str) -> str:
+    """SHA-256 of what ``WindInterpolant.build`` reads of a basis, with its arguments."""
+    g = basis.grid  # the spline reads the coordinates only, not the quadrature weights
+    h = hashlib.sha256(repr((int(degree), str(name), tuple(basis.components))).encode())
+    for a in (basis.mean, basis.modes, g.x, g.y, g.z):
+        arr = np.ascontiguousarray(a, dtype=np.float64)
+        h.update(repr(arr.shape).encode())
+        h.update(arr.tobytes())
+    return h.hexdigest()
+
+
 @dataclass(eq=False)
 class WindInterpolant:
     """Horizontal wind of a modal basis as smooth CasADi Functions (see module docstring)."""
@@ -110,6 +127,21 @@ class WindInterpolant:
 
     @classmethod
     def build(cls, basis: ModalBasis, degree: int = 3, name: str = "wind") -> WindInterpolant:
+        """The interpolant of ``basis`` (module docstring). A process keeps the last few it built,
+        by the content of the basis (mean, modes, grid, components) and ``degree``, ``name``: a
+        sweep's jobs that load the same fitted model (the fit cache) share one, built once."""
+        key = _basis_key(basis, degree, name)
+        if key in _BUILT:
+            _BUILT.move_to_end(key)
+            return _BUILT[key]
+        out = cls._build(basis, degree, name)
+        _BUILT[key] = out
+        while len(_BUILT) > _BUILT_MAX:
+            _BUILT.popitem(last=False)
+        return out
+
+    @classmethod
+    def _build(cls, basis: ModalBasis, degree: int, name: str) -> WindInterpolant:
         g = basis.grid
         iu, iv = basis.component_index("u"), basis.component_index("v")
         r = basis.n_modes

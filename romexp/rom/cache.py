@@ -185,13 +185,13 @@ def write_atomic(path: Path, payload: bytes) -> None:
         raise
 
 
-def read_checked(path: Path) -> bytes:
+def read_checked(path: Path) -> bytes | memoryview:
     """The payload of a cache file; ValueError when the header or the digest does not match."""
     raw = path.read_bytes()
     head = len(MAGIC) + DIGEST_LEN
     if len(raw) < head or not raw.startswith(MAGIC):
         raise ValueError("not a romexp fit-cache file (bad header)")
-    digest, payload = raw[len(MAGIC) : head], raw[head:]
+    digest, payload = raw[len(MAGIC) : head], memoryview(raw)[head:]  # a view: no copy of a large payload
     if hashlib.sha256(payload).digest() != digest:
         raise ValueError(f"checksum mismatch ({len(payload)} payload bytes): truncated or corrupted")
     return payload

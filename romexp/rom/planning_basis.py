@@ -16,6 +16,9 @@ upper bound (then exact to round-off).
 
 from __future__ import annotations
 
+import copy
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,6 +68,34 @@ def build_planning_basis(test: xr.Dataset, error_basis: ModalBasis, tol_mps: flo
             f"{error_basis.grid.shape} (z, y, x); fit and test on the same grid"
         )
     times = np.asarray(test["time"].values, float)
+    key = _key(F, times, error_basis, tol_mps)
+    if key in _BUILT:  # the same test span and model as an earlier job of this process
+        _BUILT.move_to_end(key)
+        return copy.deepcopy(_BUILT[key])
+    out = _build(F, times, error_basis, comps, tol_mps)
+    _BUILT[key] = copy.deepcopy(out)
+    while len(_BUILT) > _BUILT_MAX:
+        _BUILT.popitem(last=False)
+    return out
+
+
+_BUILT: OrderedDict[str, PlanningBasis] = OrderedDict()
+_BUILT_MAX = 4
+"""The last planning bases this process built, by the content of their inputs (``_key``): the jobs
+of a sweep on one test span with one fitted model (the fit cache) build it once."""
+
+
+def _key(F: np.ndarray, times: np.ndarray, b: ModalBasis, tol_mps: float) -> str:
+    g = b.grid
+    h = hashlib.sha256(repr((float(tol_mps), tuple(b.components), sorted(g.periodic))).encode())
+    for a in (F, times, b.mean, b.modes, b.energies, b.component_weights, g.x, g.y, g.z, g.cell_volume):
+        arr = np.ascontiguousarray(np.asarray(a, dtype=np.float64))
+        h.update(repr(arr.shape).encode())
+        h.update(arr.tobytes())
+    return h.hexdigest()
+
+
+def _build(F: np.ndarray, times: np.ndarray, error_basis: ModalBasis, comps: tuple, tol_mps: float) -> PlanningBasis:
     T = F.shape[0]
     fbar = F.mean(axis=0)
     D = (F - fbar).reshape(T, -1)

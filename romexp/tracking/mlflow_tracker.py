@@ -133,6 +133,8 @@ _OPEN: dict[int, MLflowTracker] = {}  # runs this process started and has not en
 
 
 _CLIENTS: dict[str, Any] = {}
+_EXPERIMENTS: dict[tuple[str, str], str] = {}
+"""(store URI, experiment name) -> id of the experiments this process has checked (tags, dead runs)."""
 
 
 def _client(uri: str):
@@ -195,13 +197,16 @@ class MLflowTracker:
                 # for a SQLite store this creates the tables (MLflow's migrations) on first use:
                 # serialized, or concurrent first jobs break each other's migrations
                 self.client_ = _client(uri)
-            exp = self._retry(self.client_.get_experiment_by_name, self.experiment_)
+            known = _EXPERIMENTS.get((uri, self.experiment_))
+            exp = None if known else self._retry(self.client_.get_experiment_by_name, self.experiment_)
         except Exception as exc:
             raise TrackingStoreError(
                 f"tracking.uri={uri!r}: cannot reach the MLflow store ({type(exc).__name__}: "
                 f"{exc}); start the server, fix the URI, or set tracking.enabled=false"
             ) from exc
-        if exp is None:
+        if known:  # checked by an earlier job of this process (a sweep's jobs in one process)
+            exp_id = known
+        elif exp is None:
             loc = None
             if uri.startswith("sqlite:"):
                 loc = (Path(self.root).resolve() / "mlartifacts" / self.experiment_).as_uri()
@@ -224,7 +229,9 @@ class MLflowTracker:
             for k, v in missing.items():
                 self._retry(self.client_.set_experiment_tag, exp_id, k, v)
         self.experiment_id_ = exp_id
-        self._mark_dead_runs(exp_id)
+        if not known:  # once per process and experiment: a sweep's later jobs skip the search
+            self._mark_dead_runs(exp_id)
+            _EXPERIMENTS[(uri, self.experiment_)] = exp_id
         all_tags = {
             **source_tags(),
             **version_tags(),
@@ -339,6 +346,38 @@ class MLflowTracker:
         for i in range(0, len(items), self.series_batch):
             self._retry(self.client_.log_batch, self.run_id_, metrics=items[i : i + self.series_batch])
 
+    def log_results(
+        self, metrics: Mapping[str, float], series: Mapping[str, np.ndarray], tags: Mapping[str, str] | None = None
+    ) -> None:
+        """A job's results in as few store calls as MLflow's batch limits allow: the tags, the
+        final metrics and the per-step series (``series.<name>``, step = sampling index) in
+        ``log_batch`` calls of at most ``series_batch`` metrics (one call for a short job)."""
+        if not self.enabled:
+            return
+        from mlflow.entities import Metric, RunTag
+
+        ts = int(time.time() * 1000)
+        items = [Metric(k, float(v), ts, 0) for k, v in metrics.items() if np.isfinite(float(v))]
+        items += [
+            Metric(f"series.{k}", float(v), ts, int(i))
+            for k, vals in series.items()
+            for i, v in enumerate(np.asarray(vals, float))
+            if np.isfinite(v)
+        ]
+        tag_items = [RunTag(k, str(v)) for k, v in (tags or {}).items()]
+        step = max(1, min(self.series_batch, 1000 - len(tag_items[:100])))
+        first = True
+        for i in range(0, max(len(items), 1), step):
+            self._retry(
+                self.client_.log_batch,
+                self.run_id_,
+                metrics=items[i : i + step],
+                tags=tag_items[:100] if first else [],
+            )
+            first = False
+        for i in range(100, len(tag_items), 100):
+            self._retry(self.client_.log_batch, self.run_id_, tags=tag_items[i : i + 100])
+
     def log_artifact(self, path: str | os.PathLike, subdir: str | None = None) -> None:
         if self.enabled:
             self._retry(self.client_.log_artifact, self.run_id_, str(path), subdir)
@@ -359,6 +398,10 @@ class MLflowTracker:
         self.set_tags({"mlflow.note.content": markdown})
 
     def set_tags(self, tags: Mapping[str, str]) -> None:
+        """Tags in ``log_batch`` calls of 100 (MLflow's limit), not one call each."""
         if self.enabled:
-            for k, v in tags.items():
-                self._retry(self.client_.set_tag, self.run_id_, k, str(v))
+            from mlflow.entities import RunTag
+
+            items = [RunTag(k, str(v)) for k, v in tags.items()]
+            for i in range(0, len(items), 100):
+                self._retry(self.client_.log_batch, self.run_id_, tags=items[i : i + 100])

@@ -68,8 +68,13 @@ def environment_text() -> str:
 
 
 def version_tags() -> dict[str, str]:
+    return dict(_version_tags())
+
+
+@functools.lru_cache(maxsize=1)
+def _version_tags() -> tuple[tuple[str, str], ...]:  # once per process, like _distributions
     versions = package_versions()
-    return {f"romexp.version.{p}": versions[p] for p in KEY_PACKAGES if p in versions}
+    return tuple((f"romexp.version.{p}", versions[p]) for p in KEY_PACKAGES if p in versions)
 
 
 def kernel_tag() -> str:

@@ -31,7 +31,7 @@ TINY = [
 ]
 FAST = [*TINY, "figures=false", "skill.enabled=false"]
 BIN = Path(sys.executable).parent
-TIMING_KEYS = ("runtime_s", "data_time_s", "fit_time_s", "jit_compile_s")  # + solve_*_ms
+TIMING_KEYS = ("runtime_s", "data_time_s", "fit_time_s", "jit_compile_s", "job_time_s", "overhead_s")  # + solve_*_ms
 
 
 def is_timing(key: str) -> bool:
