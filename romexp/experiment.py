@@ -83,7 +83,7 @@ def build(cfg: DictConfig, groups: tuple[str, ...] = GROUPS) -> dict[str, Any]:
 
 
 def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) -> dict[str, float]:
-    t_job = time.perf_counter()  # job_time_s: from here to the run's end (JOB_TIME_DOC)
+    t_job = time.perf_counter()  # job_time_s: from here to just before the metrics are logged (JOB_TIME_DOC)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     parts = build(cfg)
@@ -121,11 +121,11 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
             cfg, parts["flow_model"], data.train, None if dcache is None else dcache.train_digest
         )
         t_fit = time.perf_counter() - t1
-        tags = {}  # logged with the metrics, in one call
+        cache_tags = {}  # logged with the metrics, in one call
         if cache is not None:
-            tags.update({"romexp.fit_cache": "hit" if cache.hit else "miss", "romexp.fit_cache_key": cache.key})
+            cache_tags.update({"romexp.fit_cache": "hit" if cache.hit else "miss", "romexp.fit_cache_key": cache.key})
         if dcache is not None:
-            tags.update({"romexp.data_cache": "hit" if dcache.hit else "miss", "romexp.data_cache_key": dcache.key})
+            cache_tags.update({"romexp.data_cache": "hit" if dcache.hit else "miss", "romexp.data_cache_key": dcache.key})
         result = run_closed_loop(
             data,
             model,
@@ -182,7 +182,7 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
                 "field_rmse_mps": result.field_rmse,
                 "solve_time_ms": result.solve_time * 1e3,
             },
-            tags,
+            cache_tags,
         )
         tracker.log_artifact(run_dir / "metrics.json")
         if not quiet:
@@ -251,7 +251,9 @@ def config_yaml(container) -> str:
     import yaml
     from omegaconf._utils import get_omega_conf_dumper
 
-    return yaml.dump(container, default_flow_style=False, allow_unicode=True, sort_keys=False, Dumper=get_omega_conf_dumper())
+    return yaml.dump(
+        container, default_flow_style=False, allow_unicode=True, sort_keys=False, Dumper=get_omega_conf_dumper()
+    )
 
 
 def load_data(cfg: DictConfig, source):

@@ -213,5 +213,7 @@ def test_second_run_hits_the_data_cache_with_identical_metrics(tmp_path, tiny_ca
     for m in runs:  # the overhead beyond the closed loop, measured in the job
         assert m["job_time_s"] >= m["runtime_s"] + m["data_time_s"] + m["fit_time_s"]
         assert m["overhead_s"] == pytest.approx(m["job_time_s"] - m["runtime_s"])
-    tags = sorted((r.info.start_time, r.data.tags["romexp.data_cache"], r.data.metrics["overhead_s"]) for r in all_runs(root))
+    tags = sorted(
+        (r.info.start_time, r.data.tags["romexp.data_cache"], r.data.metrics["overhead_s"]) for r in all_runs(root)
+    )
     assert [t[1] for t in tags] == ["miss", "hit"] and all(t[2] > 0 for t in tags)

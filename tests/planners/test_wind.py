@@ -165,3 +165,24 @@ def test_derivatives_match_casadi():
             W.derivatives(P, E, order=3)
         with pytest.raises(ValueError, match=r"ext \(n, 4\)"):
             W.derivatives(P, E[:, :3])
+
+
+def test_build_is_remembered_by_the_basis_content():
+    from romexp.planners import wind as wm
+
+    g = _grid()
+    rng = np.random.default_rng(3)
+    mean = rng.standard_normal((2,) + g.shape)
+    modes = rng.standard_normal((2, 2) + g.shape)
+    wm._BUILT.clear()
+    W1 = WindInterpolant.build(_basis(g, mean, modes))
+    assert WindInterpolant.build(_basis(g, mean.copy(), modes.copy())) is W1  # same content: one build
+    assert WindInterpolant.build(_basis(g, mean, modes), degree=1) is not W1  # another degree
+    modes2 = modes.copy()
+    modes2[1, 0, 2, 3, 4] += 1e-9
+    W2 = WindInterpolant.build(_basis(g, mean, modes2))
+    assert W2 is not W1 and not np.array_equal(W2.coef, W1.coef)
+    fresh = WindInterpolant._build(_basis(g, mean, modes), 3, "wind")  # the remembered one is a build's result
+    np.testing.assert_array_equal(fresh.coef, W1.coef)
+    pts = np.array([[1e4, -2e4, 2e4], [3e5, 1e5, 2.5e4]])
+    np.testing.assert_array_equal(fresh(pts, np.array([0.3, -0.2])), W1(pts, np.array([0.3, -0.2])))

@@ -171,3 +171,25 @@ def test_planning_basis_reproduces_the_forecast(case):
     assert coarse.n_forecast_modes < pb.n_forecast_modes
     assert np.max(np.abs(coarse.basis.reconstruct(coarse.c) - F)) <= 0.5
     assert stack_velocity(test).shape == F.shape
+
+
+def test_planning_basis_is_built_once_per_content_and_handed_out_as_a_copy(case):
+    from romexp.rom import planning_basis as pbm
+
+    _train, test, model = case
+    pbm._BUILT.clear()
+    first = model.planning_basis(test)
+    again = model.planning_basis(test.copy(deep=True))  # equal content, other objects: remembered
+    assert len(pbm._BUILT) == 1 and again is not first
+    assert not np.shares_memory(again.basis.modes, first.basis.modes)
+    for a, b in ((first.basis.modes, again.basis.modes), (first.basis.mean, again.basis.mean), (first.c, again.c)):
+        np.testing.assert_array_equal(a, b)
+    again.basis.modes[...] = 0.0  # a job that changes its copy leaves the next job's alone
+    third = model.planning_basis(test)
+    np.testing.assert_array_equal(third.basis.modes, first.basis.modes)
+    pbm._BUILT.clear()
+    direct = model.planning_basis(test)  # built anew: the same numbers as the remembered one
+    np.testing.assert_array_equal(direct.basis.modes, first.basis.modes)
+    moved = test.assign(forecast_u=test["forecast_u"] + 0.1)  # another forecast: built anew
+    other = model.planning_basis(moved)
+    assert len(pbm._BUILT) == 2 and not np.array_equal(other.basis.mean, first.basis.mean)
