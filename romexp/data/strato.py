@@ -219,6 +219,11 @@ class StratoSource(ERA5Source):
         finally:
             self._all = False
 
+    def cache_inputs(self) -> list[Path]:
+        """The truth and forecast files of the chosen episodes (``select``), for the data cache."""
+        self.select()
+        return [Path(p) for p in (*self.paths, *self.forecast_paths)]
+
     def load(self):
         self.select()
         try:
