@@ -102,7 +102,7 @@ def trajectory(ep: dict, rng: np.random.Generator, step_s=180.0, hours=48.0):
 def episode_scores(ep, rng, models):
     X, E, truth, fc = trajectory(ep, rng)
     sse = {name: np.zeros(len(LEADS_H)) for name in ["raw", *models]}
-    for name, m in models.items():
+    for m in models.values():
         m.reset()
     n_step = {h: int(round(h * 3600 / 180.0)) for h in LEADS_H}
     for j in range(X.shape[0]):

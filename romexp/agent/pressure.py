@@ -240,7 +240,7 @@ class PressureNavigator:
         )
         if self.correction is not None:
             self.correction.reset()
-        self.local_ = None
+        self.local_: np.ndarray | None = None
         self._pending: _Plan | None = None
         self._n_stages = 0
         self.t_plan_ = -np.inf
@@ -388,7 +388,7 @@ class PressureNavigator:
         pending = self._pending
         if edge or (due and (pending is None or pending.T > t + 1e-6)):
             self._plan(t, x, y)  # at once (the first act, an edge, or acts too sparse to spread over)
-        elif due:
+        elif due and pending is not None:
             self._install(pending)  # the stages left: the plan's start, with the newest measurements
         elif self.spread > 1 and self._prev is not None:
             # a scheduled replan's DP is spread over the acts before it: tail stages first

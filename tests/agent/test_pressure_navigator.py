@@ -124,5 +124,5 @@ def test_a_spread_replan_gives_the_plan_made_at_once():
     at_once, spread = np.array(stages).T
     assert list(np.flatnonzero(at_once)) == [0, 10, 20, 30] and set(at_once[at_once > 0]) == {12}
     assert spread[0] == 12 and spread[1:].max() == 3 and spread.sum() == at_once.sum()  # 12 stages in 4 acts
-    with pytest.raises(PressureNavigatorError, match="navigator.spread=0"):
+    with pytest.raises(PressureNavigatorError, match=r"navigator\.spread=0"):
         PressureNavigator(spread=0)
