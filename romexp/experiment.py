@@ -125,7 +125,9 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
         if cache is not None:
             cache_tags.update({"romexp.fit_cache": "hit" if cache.hit else "miss", "romexp.fit_cache_key": cache.key})
         if dcache is not None:
-            cache_tags.update({"romexp.data_cache": "hit" if dcache.hit else "miss", "romexp.data_cache_key": dcache.key})
+            cache_tags.update(
+                {"romexp.data_cache": "hit" if dcache.hit else "miss", "romexp.data_cache_key": dcache.key}
+            )
         result = run_closed_loop(
             data,
             model,

@@ -200,7 +200,7 @@ class StratoSource(ERA5Source):
     def cache_inputs(self) -> list[Path]:
         """The truth and forecast files of the chosen episodes (``select``), for the data cache."""
         self.select()
-        return [Path(p) for p in (*self.paths, *self.forecast_paths)]
+        return [Path(p) for p in (*self.paths, *(self.forecast_paths or []))]
 
     def load(self):
         self.select()
