@@ -139,7 +139,7 @@ def mode(page) -> str:
 
 
 def check(base: str, out: Path, chromium: str | None) -> dict:
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import sync_playwright  # type: ignore[import-not-found]  # not in .venv
 
     exp = api(base, "/api/2.0/mlflow/experiments/get-by-name?experiment_name=romexp")["experiment"]
     eid = exp["experiment_id"]
@@ -267,7 +267,7 @@ def main(argv=None) -> int:
     ap.add_argument("--chromium", default=default_chromium(), help="a Chromium executable (default: on PATH)")
     a = ap.parse_args(argv)
     try:
-        import playwright  # noqa: F401
+        import playwright  # type: ignore[import-not-found]  # noqa: F401
     except ImportError:
         print("ui-check: needs Playwright (pip install playwright) in the Python that runs it", file=sys.stderr)
         return 2
