@@ -63,9 +63,9 @@ test-cluster: $(STAMP)
 
 # ruff (lint rules and formatting) and mypy, configured in pyproject.toml; mypy's cache is .mypy_cache.
 lint: $(STAMP)
-	$(BIN)/ruff check romexp tests benchmarks
-	$(BIN)/ruff format --check romexp tests benchmarks
-	$(BIN)/mypy romexp
+	$(BIN)/ruff check romexp hydra_plugins tests benchmarks
+	$(BIN)/ruff format --check romexp hydra_plugins tests benchmarks
+	$(BIN)/mypy romexp hydra_plugins
 
 # The documentation (docs/, mkdocs.yml; the API reference from the docstrings) built into site/
 # with warnings as errors. Its tools are pinned in requirements-docs.lock (what requirements.lock

@@ -7,8 +7,9 @@
 - ``check_overrides(argv, conf_dir)``: before Hydra composes anything, a group or option
   that does not exist (``planer=rti``, ``planner=sqpp``) is reported with the nearest valid
   name (difflib) instead of Hydra's ``+planer=rti`` hint. Options are looked up in the
-  package's configs and in every ``hydra.searchpath`` / ``--config-dir`` directory given on
-  the command line; when a source cannot be read here the check stands aside for Hydra's.
+  package's configs, in the user's config directories (``$ROMEXP_CONF_DIR``, ``./conf``:
+  ``romexp.paths.user_conf_dirs``) and in every ``hydra.searchpath`` / ``--config-dir`` directory
+  given on the command line; when a source cannot be read here the check stands aside for Hydra's.
 - ``run_cli(hydra_main, conf_dir, app)``: the console-script entry: installs the signal
   handlers (``romexp.interrupts``), runs the checks and the Hydra app, ends any MLflow run the
   process left open (a sweep's parent: KILLED after an interrupt, FAILED after an error that
@@ -25,7 +26,8 @@ import sys
 from pathlib import Path
 
 from romexp import interrupts
-from romexp.errors import hint_for
+from romexp.errors import ConfigError, hint_for
+from romexp.paths import user_conf_dirs
 
 FULL = "HYDRA_FULL_ERROR=1 shows the traceback"
 _REGISTERED: list = []
@@ -83,7 +85,7 @@ def _sources(tokens: list[str], conf_dir: Path) -> list[Path] | None:
     """Config directories Hydra will read (package first); None when one cannot be resolved here."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    dirs = [Path(conf_dir)]
+    dirs = [Path(conf_dir), *user_conf_dirs()]
     for i, tok in enumerate(tokens):
         if tok in ("-cd", "--config-dir") and i + 1 < len(tokens):
             dirs.append(Path(tokens[i + 1]))
@@ -296,6 +298,10 @@ def run_cli(hydra_main, conf_dir: str | os.PathLike, app: str = "romexp", config
         atexit.register(_fast_exit)
         _REGISTERED.append(_fast_exit)
     try:
+        try:
+            user_conf_dirs()  # $ROMEXP_CONF_DIR not a directory, a user file shadowed: one line
+        except ConfigError as exc:
+            raise SystemExit(user_message(exc, app)) from exc
         check_overrides(sys.argv[1:], conf_dir, config_name, app)
         hydra_main()
     except KeyboardInterrupt as exc:

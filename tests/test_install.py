@@ -116,3 +116,16 @@ def test_a_users_component_through_the_searchpath(installed, tmp_path):
     )
     assert r.returncode == 0, r.stderr[-2000:]
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["u_rms_mps"] == pytest.approx(0.5, abs=1e-12)
+
+
+def test_a_preset_in_the_working_directorys_conf(installed, tmp_path):
+    conf = installed["cwd"] / "conf" / "experiment"  # the unrelated directory's own conf/
+    conf.mkdir(parents=True)
+    (conf / "mine.yaml").write_text("# @package _global_\ndefaults:\n  - override /planner: hold\nseed: 5\n")
+    try:
+        r = _run(installed, "romexp", "experiment=mine", *FAST, "tracking=none", f"hydra.run.dir={tmp_path}/run")
+    finally:
+        (conf / "mine.yaml").unlink()  # the other tests run from the same directory
+    assert r.returncode == 0, r.stderr[-2000:]
+    saved = (tmp_path / "run" / "config.yaml").read_text()
+    assert "HoldPlanner" in saved and "seed: 5" in saved

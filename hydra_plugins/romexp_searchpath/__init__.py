@@ -1,0 +1,1 @@
+"""romexp's Hydra search path plugin (romexp_searchpath.py)."""
