@@ -235,8 +235,8 @@ def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, group: s
     loads the compiled kernels, excluded); the grid size and the setup time."""
     from romexp.sim.step import planning_context
 
-    N = scenario.horizon_steps(horizon_h)
     p = _conf("planner", group, horizon_h=float(horizon_h), **over)
+    N = p.horizon_steps(scenario.dt)
     t0 = time.perf_counter()
     p.setup(planning_context(model, scenario, N))
     setup_s = time.perf_counter() - t0

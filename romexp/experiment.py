@@ -28,6 +28,7 @@ from romexp.errors import ConfigError
 from romexp.metrics import compute_metrics, format_table
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
 from romexp.paths import register_resolvers
+from romexp.planners.horizon import planner_steps
 from romexp.sim import run_closed_loop
 from romexp.sim.truth import TrueWind
 
@@ -78,7 +79,7 @@ def build(cfg: DictConfig, groups: tuple[str, ...] = GROUPS) -> dict[str, Any]:
             cause = exc.__cause__ or exc
             raise ConfigError(f"{g} ({cfg[g].get('_target_', '?')}): {cause}") from exc
     if "scenario" in parts and "planner" in parts:
-        parts["scenario"].horizon_steps(parts["planner"].horizon_h)
+        planner_steps(parts["planner"], parts["scenario"].dt)  # horizon_h vs dt_min, before any data
     return parts
 
 

@@ -151,7 +151,10 @@ class PlanResult:
 
 @runtime_checkable
 class Planner(Protocol):
-    """Receding-horizon planner of the vertical speed."""
+    """Receding-horizon planner of the vertical speed. Its horizon in steps N is the planner's:
+    romexp asks ``romexp.planners.horizon.planner_steps`` (the planner's ``horizon_steps(dt)``
+    when it has one, as romexp's planners do; else N = horizon_h / dt) and passes it as
+    ``context.n_steps``."""
 
     horizon_h: float
 

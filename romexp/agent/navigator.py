@@ -43,6 +43,7 @@ from romexp.data.era5_geometry import standard_atmosphere_altitude, standard_atm
 from romexp.errors import ActuatorError, NavigatorError, ScenarioError
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import PlanResult
+from romexp.planners.horizon import planner_steps
 from romexp.sim.actuator import Symmetric
 from romexp.sim.step import (
     basis_at_point,
@@ -50,7 +51,6 @@ from romexp.sim.step import (
     decide,
     field_at_point,
     grid_axes,
-    horizon_steps,
     make_context,
     observation,
 )
@@ -142,7 +142,7 @@ class Navigator:
         self.u_max_mps = _number("u_max_mps", u_max_mps)
         self.position_units, self.altitude = position_units, altitude
         try:
-            self.n_steps = horizon_steps(planner.horizon_h, self.dt_s, dt_key="dt_s")
+            self.n_steps = planner_steps(planner, self.dt_s, dt_key="dt_s")
         except ScenarioError as exc:
             raise NavigatorError(f"dt_s={self.dt_s:g}: {exc}") from None
         self.source = None  # a data source (from_config): fit() without data loads its train span

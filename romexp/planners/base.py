@@ -52,6 +52,7 @@ from romexp.interfaces import PlanningContext, PlanResult
 from romexp.planners.checks import check_choice, check_float, check_int
 from romexp.planners.condensed import HESSIANS, PROFILES, CondensedProblem
 from romexp.planners.costs import CostSettings, resolve_cost
+from romexp.planners.horizon import Horizon, check_horizon_h
 from romexp.planners.qp import QPSolver, resolve_qp
 from romexp.planners.truth import TruthWind, check_wind
 from romexp.planners.wind import WindInterpolant
@@ -107,7 +108,7 @@ class Solution:
 
 
 @dataclass(eq=False, kw_only=True)
-class MPCBase:
+class MPCBase(Horizon):
     """Shared parameters (defaults = romexp/conf/planner/sqp.yaml) and machinery; see the module.
 
     ``horizon_h`` (h, > 0; N comes from the context), ``cost`` the station-keeping cost's settings
@@ -135,7 +136,7 @@ class MPCBase:
     initial: str | dict | None = None
 
     def __post_init__(self) -> None:
-        self.horizon_h = check_float("horizon_h", self.horizon_h, 0.0, strict=True)
+        self.horizon_h = check_horizon_h(self.horizon_h)
         self.cost = resolve_cost(self.cost)
         self.wind = check_wind(self.wind)
         self.tol_cost = check_float("tol_cost", self.tol_cost, 0.0, strict=False)

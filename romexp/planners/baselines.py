@@ -37,6 +37,7 @@ import numpy as np
 
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.planners.checks import check_choice, check_float, check_int
+from romexp.planners.horizon import Horizon, check_horizon_h
 from romexp.planners.truth import TruthWind, check_wind
 from romexp.planners.wind import WindInterpolant
 from romexp.sim.actuator import Symmetric
@@ -52,11 +53,11 @@ def horizon_coeffs(coeffs, r: int, n: int) -> np.ndarray:
     return C[:n]
 
 
-class _BaselineBase:
+class _BaselineBase(Horizon):
     horizon_h: float
 
     def __init__(self, horizon_h: float = 6.0, spline_degree: int = 3, wind: str = "forecast") -> None:
-        self.horizon_h = check_float("horizon_h", horizon_h, 0.0, strict=True)
+        self.horizon_h = check_horizon_h(horizon_h)
         self.spline_degree = check_int("spline_degree", spline_degree, 1, 3)
         self.wind = check_wind(wind)
 

@@ -49,8 +49,9 @@ import numpy as np
 from romexp.interfaces import PlanningContext, PlanResult
 from romexp.kernels._jit import njit
 from romexp.planners.baselines import horizon_coeffs
-from romexp.planners.checks import check_float, check_int, check_optional_float
+from romexp.planners.checks import check_int, check_optional_float
 from romexp.planners.costs import CostSettings, StationCost, resolve_cost
+from romexp.planners.horizon import Horizon, check_horizon_h
 from romexp.planners.truth import TruthWind, check_wind
 from romexp.planners.wind import WindInterpolant
 from romexp.sim.actuator import Symmetric
@@ -282,7 +283,7 @@ def plan_inputs(setup: DPSetup, x0, t: float, coeffs, t_start: float) -> tuple[n
 def check_dp_parameters(horizon_h, n_alt, n_levels, refine, spline_degree, wind) -> tuple:
     """The parameters both dynamic programs take, checked (``romexp.planners.checks``)."""
     return (
-        check_float("horizon_h", horizon_h, 0.0, strict=True),
+        check_horizon_h(horizon_h),
         check_int("n_alt", n_alt, 2),
         check_int("n_levels", n_levels, 3, odd=True),
         check_int("refine", refine, 1),
@@ -291,7 +292,7 @@ def check_dp_parameters(horizon_h, n_alt, n_levels, refine, spline_degree, wind)
     )
 
 
-class DPPlanner:
+class DPPlanner(Horizon):
     """Dynamic programming over (x, y, z) nodes and the horizon's steps (module docstring).
 
     Parameters: ``horizon_h`` (h; N comes from the context), ``cost`` (``CostSettings`` or its kind

@@ -52,6 +52,7 @@ from romexp.planners.baselines import horizon_coeffs
 from romexp.planners.checks import check_float, check_int, check_optional_float
 from romexp.planners.costs import CostSettings, resolve_cost
 from romexp.planners.dp import _locate, _tri, check_dp_parameters, dp_setup, plan_inputs
+from romexp.planners.horizon import Horizon
 from romexp.planners.wind import WindInterpolant
 
 _KINDS = {"quadratic": 0, "twr": 1}
@@ -173,7 +174,7 @@ def merge(X: np.ndarray, g: np.ndarray, cell: np.ndarray, origin: np.ndarray, ma
     return keep
 
 
-class ForwardDPPlanner:
+class ForwardDPPlanner(Horizon):
     """Forward dynamic programming over the reachable states, merged by cell (module docstring).
 
     Parameters shared with ``planner=dp`` (``romexp.planners.dp.DPPlanner``, set up by the same

@@ -53,6 +53,7 @@ from romexp.data.contract import FlowData, require_forecast
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import AnchoredFlowModel, Estimator, FlowModel, Planner, PlanResult
 from romexp.kernels import jit_clock
+from romexp.planners.horizon import planner_steps
 from romexp.sim.backends import DirectTruth, TabulatedTruth
 from romexp.sim.domain import log_domain_exit
 from romexp.sim.scenario import Scenario
@@ -130,7 +131,7 @@ def run_closed_loop(
     ref, pbasis = anchoring(model, data.test)
     t0 = float(wind.times[0])
     dt, K = scenario.dt, scenario.n_steps
-    N = scenario.horizon_steps(planner.horizon_h)
+    N = planner_steps(planner, dt)  # the planner's own step count (romexp.planners.horizon)
     z_lo, z_hi = scenario.altitude_bounds(grid)
     sensors = scenario.sensor_positions(grid)
     truth_span = data.test if getattr(planner, "uses_truth", False) else None  # planner.wind=truth

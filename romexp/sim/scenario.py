@@ -32,7 +32,6 @@ from romexp.conventions import KM, MINUTE
 from romexp.data.grid import Grid
 from romexp.errors import ScenarioError
 from romexp.sim.actuator import Symmetric
-from romexp.sim.step import horizon_steps
 
 
 @dataclass
@@ -129,10 +128,6 @@ class Scenario:
     @property
     def n_steps(self) -> int:
         return int(round(self.duration_h * 60.0 / self.dt_min))
-
-    def horizon_steps(self, horizon_h: float) -> int:
-        """N for a planner horizon (``romexp.sim.step.horizon_steps``: a positive whole multiple of dt)."""
-        return horizon_steps(horizon_h, self.dt)
 
     def altitude_bounds(self, grid: Grid) -> tuple[float, float]:
         """(z_min, z_max) in m, checked against the data's altitude range."""

@@ -1,8 +1,9 @@
 """One sampling instant of the navigator, shared by the closed loop (``romexp.sim.loop``) and the
 agent API (``romexp.agent``): the estimator's observation, ``decide`` (estimate, compose the
-horizon's coefficients, plan, fall back, apply the actuator), the planning context, the horizon's
-step count, and the point look-ups of fields and of the basis at one position (scalar trilinear
-stencils, the same numbers as ``romexp.data.interp.TrilinearWeights``).
+horizon's coefficients, plan, fall back, apply the actuator), the planning context and the point
+look-ups of fields and of the basis at one position (scalar trilinear stencils, the same numbers as
+``romexp.data.interp.TrilinearWeights``). The horizon's step count is the planner's
+(``romexp.planners.horizon.planner_steps``).
 """
 
 from __future__ import annotations
@@ -14,23 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from romexp import interrupts
-from romexp.conventions import HOUR
 from romexp.data.interp import corners
-from romexp.errors import ScenarioError
 from romexp.interfaces import Estimator, FlowModel, Observation, Planner, PlanningContext, PlanResult
 from romexp.kernels import jit_clock
-
-
-def horizon_steps(horizon_h: float, dt: float, dt_key: str = "scenario.dt_min") -> int:
-    """N = horizon_h / dt for a planner's horizon (h) at the sampling step ``dt`` (s): the one check
-    that it is a positive whole multiple of dt (``ScenarioError`` naming ``planner.horizon_h``)."""
-    n = float(horizon_h) * HOUR / float(dt)
-    if not (float(horizon_h) > 0 and abs(n - round(n)) < 1e-6):
-        raise ScenarioError(
-            f"planner.horizon_h={horizon_h!r} must be a positive whole multiple of "
-            f"{dt_key}={float(dt) / 60.0:g} min ({float(dt) / HOUR:g} h)"
-        )
-    return int(round(n))
 
 
 def fallback_inputs(prev: PlanResult | None, n: int) -> np.ndarray:

@@ -114,7 +114,7 @@ def test_oracle_planner_on_a_steady_test_field(tmp_path):
     model = Persistence(n_modes=2).fit(data.train)
     sc = Scenario(duration_h=2.0, dt_min=30.0, radius_km=30.0, start_alt_km=22.0)
     planner = SQPPlanner(horizon_h=1.0, n_starts=1, max_iter=10, wind="truth")
-    planner.setup(planning_context(model, sc, sc.horizon_steps(1.0), data.test))  # raised before
+    planner.setup(planning_context(model, sc, planner.horizon_steps(sc.dt), data.test))  # raised before
     truth = np.stack([data.test["u"].values[0], data.test["v"].values[0]])
     tw = planner.truth_
     np.testing.assert_array_equal(tw.basis.reconstruct(tw.at(900.0, planner.dt, planner.N)[0]), truth)
@@ -126,7 +126,7 @@ def test_oracle_planner_on_a_steady_test_field(tmp_path):
     te2 = data.test.copy(deep=True)
     te2["u"].values[-1] += 1e-6 * np.random.default_rng(0).standard_normal(te2["u"].shape[1:])
     other = SQPPlanner(horizon_h=1.0, n_starts=1, max_iter=10, wind="truth")
-    other.setup(planning_context(model, sc, sc.horizon_steps(1.0), te2))
+    other.setup(planning_context(model, sc, other.horizon_steps(sc.dt), te2))
     assert other.truth_.basis.n_modes >= 1 and np.abs(other.truth_.basis.modes).max() > 0
     res2 = other.plan(x0, 0.0, np.zeros((other.N + 1, model.basis_.n_modes)))
     np.testing.assert_allclose(res.x, res2.x, atol=1.0)

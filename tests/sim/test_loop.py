@@ -113,10 +113,6 @@ def test_scenario_rejects_bad_values(grid):
         Scenario(u_max_mps=-1)
     with pytest.raises(ScenarioError, match="duration_h"):
         Scenario(duration_h=1.05, dt_min=10)
-    with pytest.raises(ScenarioError, match="horizon_h"):
-        Scenario().horizon_steps(0.25)
-    with pytest.raises(ScenarioError, match="horizon_h"):
-        Scenario().horizon_steps(-1)
     with pytest.raises(ScenarioError, match="start_km"):
         Scenario(start_km=(900.0, 0.0)).check_domain(grid)
     with pytest.raises(ScenarioError, match="alt_max_km"):
