@@ -61,7 +61,7 @@ PAPER_RT_S = {1.5: 67.0, 3.0: 217.0, 6.0: 697.0, 12.0: 1983.0}
 REFERENCE = {
     "multistart_every": 1,
     "n_starts": 3,
-    "n_levels": 5,
+    "n_level_starts": 5,
     "n_screen": 0,
     "max_iter": 100,
     "tol": 1e-6,

@@ -271,6 +271,15 @@ def _check_group_key(tok: str, group: str, key: str, options: list[str], dirs: l
         known |= keys
     if not known or key in known or (key.startswith("_") and key.endswith("_")):  # _target_, _convert_
         return
+    from romexp.configcheck import renamed_key
+
+    new = renamed_key(key, known)
+    if new is not None:
+        value = tok.split("=", 1)[1]
+        raise SystemExit(
+            f"{app}: {tok}: {group} ({', '.join(options)}) renamed '{key}' to '{new}'; write {group}.{new}={value}"
+            + f"\nhint: the keys of {group}: {', '.join(sorted(known))}"
+        )
     near = _nearest(key, known)
     raise SystemExit(
         f"{app}: {tok}: {group} ({', '.join(options)}) has no key '{key}'"

@@ -8,6 +8,7 @@ also null, ``tuple``/``list``/``Sequence[X]`` sequences whose items must fit ``X
 mapping with its own ``_target_`` is checked against its class in turn). A user's component
 gets the same checks for free.
 Range checks (``horizon_h > 0``, ...) stay in the constructors, which name key and value.
+A key that was renamed (``RENAMED_KEYS``) is rejected with its new name for that class.
 """
 
 from __future__ import annotations
@@ -23,6 +24,17 @@ from hydra.utils import get_class
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from romexp.errors import ConfigTypeError
+
+# keys that were renamed: old -> the new names (the one the class takes is the rename). n_levels
+# meant four things: the SQP/RTI's level start profiles, the DPs' commands of a continuous
+# actuator per step/stage, the greedy planner's candidate altitudes (0.2.0 -> next release)
+RENAMED_KEYS: dict[str, tuple[str, ...]] = {"n_levels": ("n_level_starts", "n_commands", "n_candidates")}
+
+
+def renamed_key(key: str, valid) -> str | None:
+    """The new name of ``key`` among the keys ``valid`` of one component, when it was renamed."""
+    return next((new for new in RENAMED_KEYS.get(key, ()) if new in valid), None)
+
 
 _NAMES = {
     float: "a number",
@@ -111,6 +123,11 @@ def check_node(group: str, node: DictConfig) -> None:
         if key not in params:
             if takes_kwargs:
                 continue
+            new = renamed_key(key, valid)
+            if new is not None:
+                raise ConfigTypeError(
+                    f"{group}.{key}: renamed {group}.{new} in {cls.__name__}; write {new}: {value!r} instead"
+                )
             raise ConfigTypeError(f"{group}.{key}: not a parameter of {cls.__name__}; valid keys: {', '.join(valid)}")
         if isinstance(value, dict) and "_target_" in value:  # a nested component (a QP solver ...)
             check_node(f"{group}.{key}", node[key])

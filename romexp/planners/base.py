@@ -33,7 +33,7 @@ plan (or u = 0), rolled out with non-finite coefficients replaced by 0. BLAS is 
 thread inside ``plan`` (``romexp.threads``).
 
 Parameters are dataclass fields: a subclass changes a default by redeclaring only that field
-(``n_levels: int = 0``) and adds its own fields; the generated ``__init__`` carries the full
+(``n_level_starts: int = 0``) and adds its own fields; the generated ``__init__`` carries the full
 signature, which ``romexp.configcheck`` reads. This module and its subclasses' modules do not
 use postponed annotations, so those hints are real objects wherever the subclass lives.
 """
@@ -113,7 +113,7 @@ class MPCBase(Horizon):
 
     ``horizon_h`` (h, > 0; N comes from the context), ``cost`` the station-keeping cost's settings
     (``romexp.planners.costs.CostSettings``, or its kind "quadratic" | "twr"), ``wind`` "forecast" |
-    "truth", ``n_starts`` cold altitude profiles (0..3 of hold, climb, descend), ``n_levels``
+    "truth", ``n_starts`` cold altitude profiles (0..3 of hold, climb, descend), ``n_level_starts``
     level profiles (>= 0), ``max_iter`` SQP iterations per start (>= 1), ``tol`` (> 0, QP step
     in u / u_max), ``tol_cost`` (>= 0, relative cost decrease), ``hessian`` "exact" |
     "vertical" | "gauss-newton", ``qp`` the QP component (``romexp.planners.qp``, or a
@@ -126,7 +126,7 @@ class MPCBase(Horizon):
     cost: CostSettings | str = "quadratic"
     wind: str = "forecast"
     n_starts: int = 3
-    n_levels: int = 5
+    n_level_starts: int = 5
     max_iter: int = 30
     tol: float = 1e-3
     tol_cost: float = 1e-4
@@ -142,7 +142,7 @@ class MPCBase(Horizon):
         self.tol_cost = check_float("tol_cost", self.tol_cost, 0.0, strict=False)
         self.tol = check_float("tol", self.tol, 0.0, strict=True)
         self.n_starts = check_int("n_starts", self.n_starts, 0, len(PROFILES))
-        self.n_levels = check_int("n_levels", self.n_levels, 0)
+        self.n_level_starts = check_int("n_level_starts", self.n_level_starts, 0)
         self.max_iter = check_int("max_iter", self.max_iter, 1)
         self.spline_degree = check_int("spline_degree", self.spline_degree, 1, 3)
         self.hessian = self._check_hessian("hessian", self.hessian)
@@ -248,11 +248,11 @@ class MPCBase(Horizon):
         return qp
 
     def _cold_names(self) -> list[str]:
-        """The first ``n_starts`` of hold, climb, descend, then ``n_levels`` level profiles."""
-        return list(PROFILES[: self.n_starts]) + [f"level{k}" for k in range(1, self.n_levels + 1)]
+        """The first ``n_starts`` of hold, climb, descend, then ``n_level_starts`` level profiles."""
+        return list(PROFILES[: self.n_starts]) + [f"level{k}" for k in range(1, self.n_level_starts + 1)]
 
     def _profile(self, name: str, z0: float) -> np.ndarray:
-        return self.problem_.profile(name, z0, self.n_levels)
+        return self.problem_.profile(name, z0, self.n_level_starts)
 
     def _initial_start(self, x0n, A) -> dict[str, np.ndarray]:
         """{"initial": the start planner's plan in u / u_max, projected} (empty without one or

@@ -3,7 +3,7 @@
 ``HoldPlanner``: u = 0 over the horizon, predicted positions by Euler with the forecast wind.
 
 ``GreedyPlanner`` (the Balloon Learning Environment's StationSeeker idea, one-step greedy):
-at each step of the horizon, among ``n_levels`` altitudes evenly spread over the band
+at each step of the horizon, among ``n_candidates`` altitudes evenly spread over the band
 reachable within one step, [z - u_max dt, z + u_max dt] clipped to [z_min, z_max], it goes to
 the one whose forecast wind (coefficients of that step; row 0 = the current time) has the
 largest velocity made good toward the target,
@@ -147,7 +147,7 @@ class GreedyPlanner(_BaselineBase):
     def __init__(
         self,
         horizon_h: float = 6.0,
-        n_levels: int = 11,
+        n_candidates: int = 11,
         calm_inside: bool = True,
         tie_mps: float = 1e-3,
         search: str = "step",
@@ -155,14 +155,14 @@ class GreedyPlanner(_BaselineBase):
         wind: str = "forecast",
     ) -> None:
         super().__init__(horizon_h=horizon_h, spline_degree=spline_degree, wind=wind)
-        self.n_levels = check_int("n_levels", n_levels, 2)
+        self.n_candidates = check_int("n_candidates", n_candidates, 2)
         self.search = check_choice("search", search, ("step", "column"))
         self.calm_inside = bool(calm_inside)
         self.tie_mps = check_float("tie_mps", tie_mps, 0.0, strict=False)
 
     def setup(self, context: PlanningContext, wind: WindInterpolant | None = None) -> None:
         super().setup(context, wind)
-        self._levels = self.interpolant.function.map(self.n_levels)
+        self._levels = self.interpolant.function.map(self.n_candidates)
 
     def choose(self, x: np.ndarray, a: np.ndarray) -> float:
         """The greedy input u (m/s) at position x (3,) for coefficients a (r,)."""
@@ -176,12 +176,12 @@ class GreedyPlanner(_BaselineBase):
         if self.actuator.discrete and self.search == "step":  # the altitudes its commands reach
             zs = np.unique(np.clip(x[2] + self.dt * self.actuator.commands(x[2]), lo, hi))
         else:
-            zs = np.linspace(lo, hi, self.n_levels)
+            zs = np.linspace(lo, hi, self.n_candidates)
         if lo <= x[2] <= hi:
             zs = np.unique(np.append(zs, x[2]))
         n = zs.size
         P = np.vstack([np.full(n, x[0]), np.full(n, x[1]), zs])
-        if n == self.n_levels:
+        if n == self.n_candidates:
             W = np.asarray(self._levels(P, np.repeat(a[:, None], n, axis=1)))
         else:
             W = np.asarray(self.interpolant.function.map(n)(P, np.repeat(a[:, None], n, axis=1)))

@@ -352,15 +352,15 @@ class CondensedProblem:
         lo, hi = self.input_bounds(np.concatenate([[z0], zc[:-1]]))
         return (np.minimum(lo - u, 0.0), np.maximum(hi - u, 0.0), np.minimum(lb - zc, 0.0), np.maximum(ub - zc, 0.0))
 
-    def profile(self, name: str, z0: float, n_levels: int = 0) -> np.ndarray:
+    def profile(self, name: str, z0: float, n_level_starts: int = 0) -> np.ndarray:
         """Cold start ``name``: hold; climb / descend at full rate (to the band's edge, then hold);
-        ``levelk``: full rate to the altitude k / (n_levels + 1) of the band, then hold. Full rate
+        ``levelk``: full rate to the altitude k / (n_level_starts + 1) of the band, then hold. Full rate
         is the actuator's at each altitude."""
         if name == "hold":
             return self.feasible(np.zeros(self.N), z0)
         zl = {"climb": 1.0, "descend": 0.0}.get(name)
         if zl is None:
-            zl = int(name[5:]) / (n_levels + 1)
+            zl = int(name[5:]) / (n_level_starts + 1)
         if self.actuator is not None:
             return self._sweep(z0, level=zl)[0]
         # closed form of the sequentially clipped full-rate profile (from outside the band it

@@ -5,7 +5,7 @@ Agent model (the MPC's, explicit Euler at the sampling step dt):
 with v_i = mean + modes @ coeffs[i] the predicted horizontal wind of step i (the planners'
 cubic B-spline of the basis, ``romexp.planners.wind``) and u_i one of the actuator's
 commands at z_i (``romexp.sim.actuator``: a discrete actuator's {down, stay, up}; a continuous
-one's ``n_levels`` speeds between its altitude-dependent bounds, 0 included).
+one's ``n_commands`` speeds between its altitude-dependent bounds, 0 included).
 Cost: ``romexp.planners.costs.StationCost`` (``cost="quadratic"``, the SQP's normalised cost,
 or ``"twr"``, the time outside the station radius with the exact indicator),
     J = sum_i q_i l(x_h,i) + sum_i e(u_i),   e(u) = (w_u / N) (u / u_max)^2.
@@ -280,12 +280,12 @@ def plan_inputs(setup: DPSetup, x0, t: float, coeffs, t_start: float) -> tuple[n
     return x0, C
 
 
-def check_dp_parameters(horizon_h, n_alt, n_levels, refine, spline_degree, wind) -> tuple:
+def check_dp_parameters(horizon_h, n_alt, n_commands, refine, spline_degree, wind) -> tuple:
     """The parameters both dynamic programs take, checked (``romexp.planners.checks``)."""
     return (
         check_horizon_h(horizon_h),
         check_int("n_alt", n_alt, 2),
-        check_int("n_levels", n_levels, 3, odd=True),
+        check_int("n_commands", n_commands, 3, odd=True),
         check_int("refine", refine, 1),
         check_int("spline_degree", spline_degree, 1, 3),
         check_wind(wind),
@@ -297,7 +297,7 @@ class DPPlanner(Horizon):
 
     Parameters: ``horizon_h`` (h; N comes from the context), ``cost`` (``CostSettings`` or its kind
     "quadratic" | "twr"; w_p counts for quadratic only, w_shape for twr only, the indicator is exact),
-    ``n_alt`` vertical levels, ``n_levels`` speeds of a continuous actuator (odd, >= 3; a discrete
+    ``n_alt`` vertical levels, ``n_commands`` speeds of a continuous actuator (odd, >= 3; a discrete
     one has its 3 commands), ``refine`` and ``refine_radius_km`` (null = 2 R) of the horizontal grid
     around the target, ``spline_degree`` of the wind interpolant; ``wind``: "forecast" (the
     coefficients passed to ``plan``) or "truth" (the true wind of the test span,
@@ -309,14 +309,14 @@ class DPPlanner(Horizon):
         horizon_h: float = 6.0,
         cost: CostSettings | str = "quadratic",
         n_alt: int = 25,
-        n_levels: int = 5,
+        n_commands: int = 5,
         refine: int = 1,
         refine_radius_km: float | None = None,
         spline_degree: int = 3,
         wind: str = "forecast",
     ) -> None:
-        self.horizon_h, self.n_alt, self.n_levels, self.refine, self.spline_degree, self.wind = check_dp_parameters(
-            horizon_h, n_alt, n_levels, refine, spline_degree, wind
+        self.horizon_h, self.n_alt, self.n_commands, self.refine, self.spline_degree, self.wind = check_dp_parameters(
+            horizon_h, n_alt, n_commands, refine, spline_degree, wind
         )
         self.cost = resolve_cost(cost)
         self.refine_radius_km = check_optional_float("refine_radius_km", refine_radius_km, 0.0, strict=True)
@@ -339,7 +339,7 @@ class DPPlanner(Horizon):
         N, dt = self.N, self.dt
         nz, ny, nx = s.grid_shape
         # commands per level, ordered by |u| (ties -> smaller |u|), arrival levels and effort
-        cmds = self.actuator.commands(self.zs_, self.n_levels)
+        cmds = self.actuator.commands(self.zs_, self.n_commands)
         order = np.argsort(np.abs(cmds), axis=1, kind="stable")
         self.cmds_ = np.take_along_axis(cmds, order, axis=1)
         zn = np.clip(self.zs_[:, None] + dt * self.cmds_, self.z_min, self.z_max)
@@ -415,7 +415,7 @@ class DPPlanner(Horizon):
         x[0] = x0
         for i in range(self.N):
             v = self.interpolant.derivatives(x[i][None], ext[i][None], order=0)[0][0]
-            cmds = self.actuator.commands(x[i, 2], self.n_levels)
+            cmds = self.actuator.commands(x[i, 2], self.n_commands)
             cmds = cmds[np.argsort(np.abs(cmds), kind="stable")]
             zn = self._next_z(x[i, 2], cmds)
             pts = np.empty((cmds.size, 3))

@@ -18,7 +18,7 @@ Commands: the horizon is cut into stages of ``stage_min`` minutes; in a stage th
 fraction f of the actuator's limit at the current altitude, u_i = f u_hi(z_i) (f > 0) or
 -f u_lo(z_i) (f < 0), re-evaluated at every step (so a rate table is respected all along); the
 fractions are ``romexp.sim.actuator``'s: a discrete actuator's {down, stay, up} = {-1, 0, 1}, a
-continuous one's ``n_levels`` fractions evenly spaced in [-1, 1], 0 included. Cost:
+continuous one's ``n_commands`` fractions evenly spaced in [-1, 1], 0 included. Cost:
 ``romexp.planners.costs.StationCost`` (quadratic, or ``twr`` with the exact indicator),
     J = sum_{i=0}^{N} q_i l(x_h,i) + sum_i e(u_i),   e(u) = (w_u / N) (u / u_max)^2,
 with u the applied speed (z_{i+1} - z_i) / dt of a continuous actuator, the command itself of a
@@ -179,7 +179,7 @@ class ForwardDPPlanner(Horizon):
 
     Parameters shared with ``planner=dp`` (``romexp.planners.dp.DPPlanner``, set up by the same
     ``dp_setup``): ``horizon_h``, ``cost`` (``CostSettings`` or its kind), ``n_alt`` (the wind's node
-    levels), ``n_levels`` (fractions of the actuator's limits per stage, odd >= 3), ``refine`` (every
+    levels), ``n_commands`` (fractions of the actuator's limits per stage, odd >= 3), ``refine`` (every
     cell of the basis grid split into ``refine`` for the wind's nodes), ``spline_degree``, ``wind``
     ("forecast" | "truth"); and its own ``stage_min`` (min; a command is held this long, a whole
     number of sampling steps), ``cell_km`` (horizontal merge cell), ``cell_alt_m`` (vertical merge cell;
@@ -193,7 +193,7 @@ class ForwardDPPlanner(Horizon):
         horizon_h: float = 12.0,
         cost: CostSettings | str = "quadratic",
         n_alt: int = 25,
-        n_levels: int = 5,
+        n_commands: int = 5,
         refine: int = 1,
         spline_degree: int = 3,
         wind: str = "forecast",
@@ -202,8 +202,8 @@ class ForwardDPPlanner(Horizon):
         cell_alt_m: float | None = None,
         max_states: int = 50_000,
     ) -> None:
-        self.horizon_h, self.n_alt, self.n_levels, self.refine, self.spline_degree, self.wind = check_dp_parameters(
-            horizon_h, n_alt, n_levels, refine, spline_degree, wind
+        self.horizon_h, self.n_alt, self.n_commands, self.refine, self.spline_degree, self.wind = check_dp_parameters(
+            horizon_h, n_alt, n_commands, refine, spline_degree, wind
         )
         self.cost = resolve_cost(cost)
         self.stage_min = check_float("stage_min", stage_min, 0.0, strict=True)
@@ -238,7 +238,7 @@ class ForwardDPPlanner(Horizon):
             )
         k = int(round(steps))
         self.stages_ = [(i, min(k, self.N - i)) for i in range(0, self.N, k)]
-        m = 1 if self.actuator.discrete else (self.n_levels - 1) // 2
+        m = 1 if self.actuator.discrete else (self.n_commands - 1) // 2
         self.fractions_ = np.concatenate([-np.arange(m, 0, -1) / m, [0.0], np.arange(1, m + 1) / m])
         self.zb_ = np.linspace(self.z_min, self.z_max, 401)
         lo, hi = self.actuator.bounds(self.zb_)

@@ -23,11 +23,11 @@ from romexp.planners.wind import WindInterpolant
 @dataclass(eq=False, kw_only=True)
 class RTIPlanner(MPCBase):
     """Real-time iteration. Own parameters: ``rti_iter`` (>= 1) QP steps per call,
-    ``first_hessian`` of the converged first call; ``n_levels`` defaults to 0 (the level
+    ``first_hessian`` of the converged first call; ``n_level_starts`` defaults to 0 (the level
     profiles are compared at every call, so fewer of them). Defaults = romexp/conf/planner/rti.yaml.
     """
 
-    n_levels: int = 0
+    n_level_starts: int = 0
     rti_iter: int = 1
     first_hessian: str = "exact"
 

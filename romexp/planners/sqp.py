@@ -2,7 +2,7 @@
 plan, with periodic multistart.
 
 At the first plan, after a failure and every ``multistart_every``-th plan the SQP also runs
-from the cold profiles (``n_starts`` of hold, climb, descend and ``n_levels`` level profiles),
+from the cold profiles (``n_starts`` of hold, climb, descend and ``n_level_starts`` level profiles),
 each to convergence, and keeps the cheapest (``stats['multistart_changed']`` of
 ``stats['multistart_runs']`` counts how often a cold start won). With ``n_screen`` > 0 the
 periodic re-checks solve only the n_screen cold starts of lowest rollout cost. In between, the

@@ -122,7 +122,7 @@ def test_planner_menu_is_one_option_per_algorithm_with_every_parameter():
 
 
 def test_greedy_column_search_heads_for_the_best_layer_beyond_one_step():
-    p = setup(GreedyPlanner, target_x=2e5, search="column", n_levels=27)
+    p = setup(GreedyPlanner, target_x=2e5, search="column", n_candidates=27)
     res = p.plan(np.array([0.0, 0.0, 17.0e3]), 0.0, C())  # deep in the westward layer
     assert res.u[0] == pytest.approx(U_MAX)
     assert np.all(res.u >= -1e-12) and res.x[-1, 2] > 17.0e3 + 0.9 * N * DT * U_MAX
@@ -158,7 +158,7 @@ def setup_actuated(cls, actuator, target_x=2e5, **kw):
 @pytest.mark.parametrize("target_x", [2e5, -2e5])
 def test_greedy_respects_altitude_dependent_rates(tmp_path, search, target_x):
     act = _rate_table(tmp_path)
-    p = setup_actuated(GreedyPlanner, act, target_x=target_x, search=search, n_levels=21)
+    p = setup_actuated(GreedyPlanner, act, target_x=target_x, search=search, n_candidates=21)
     x0 = np.array([0.0, 0.0, 21.5e3 if target_x > 0 else 23.5e3])
     res = p.plan(x0, 0.0, C())
     lo, hi = act.bounds(res.x[:-1, 2])

@@ -34,7 +34,7 @@ def test_protocol_and_config():
     assert set(inspect.signature(DPPlanner.__init__).parameters) - {"self"} == set(cfg) - {"_target_"}
     for bad, match in (
         (dict(cost="l1"), r"cost must be one of quadratic, twr, got 'l1'"),
-        (dict(n_levels=4), r"n_levels must be an odd integer >= 3, got 4"),
+        (dict(n_commands=4), r"n_commands must be an odd integer >= 3, got 4"),
         (dict(n_alt=1), r"n_alt must be an integer >= 2, got 1"),
         (dict(cost={"w_u": -1.0}), r"w_u must be a finite number >= 0, got -1.0"),
         (dict(refine=0), r"refine must be an integer >= 1, got 0"),
@@ -128,7 +128,7 @@ def test_backward_pass_matches_a_scipy_reference():
     lo, hi = nodes.min(axis=0), nodes.max(axis=0)
     ref = np.empty_like(V)
     ref[n] = p.q_[n] * p.cost_.position(nodes).reshape(V.shape[1:])
-    cmds = p.actuator.commands(Z.reshape(-1), p.n_levels)
+    cmds = p.actuator.commands(Z.reshape(-1), p.n_commands)
     for i in range(n - 1, -1, -1):
         f = RegularGridInterpolator((p.zs_, p.ys_, p.xs_), ref[i + 1])
         w = p.interpolant(nodes, coeffs[i])

@@ -33,7 +33,7 @@ def test_protocol_and_config():
     assert isinstance(p, Planner)
     assert (p.horizon_h, p.cost.kind, p.stage_min, p.cell_km) == (12.0, "quadratic", 60.0, 10.0)
     assert set(inspect.signature(ForwardDPPlanner.__init__).parameters) - {"self"} == set(cfg) - {"_target_"}
-    for bad in (dict(stage_min=0.0), dict(cell_km=-1.0), dict(max_states=0), dict(n_levels=4), dict(cost="l1")):
+    for bad in (dict(stage_min=0.0), dict(cell_km=-1.0), dict(max_states=0), dict(n_commands=4), dict(cost="l1")):
         with pytest.raises(ValueError, match=next(iter(bad))):
             ForwardDPPlanner(**bad)
     assert not isinstance(p, DPPlanner)  # a sibling sharing dp_setup, not a subclass breaking its base
@@ -67,7 +67,7 @@ def _euler(p, x0, fractions_per_stage, wind):
 @pytest.mark.parametrize("cost", ["quadratic", "twr"])
 def test_no_merge_is_the_exhaustive_search(cost):
     """With cells far below the spread of the paths nothing merges: the plan is the best of all
-    n_levels^stages command sequences (enumerated and rolled out by hand), and its J is exact."""
+    n_commands^stages command sequences (enumerated and rolled out by hand), and its J is exact."""
     rng = np.random.default_rng(0)
     basis = basis_two_layer()
     basis.modes = rng.normal(size=(2,) + basis.mean.shape) * 3.0

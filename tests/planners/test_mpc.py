@@ -72,15 +72,15 @@ def test_constructor_defaults_are_the_shipped_yaml(name, cls):
 
 def test_subclasses_declare_only_their_own_defaults():
     """The shared parameters live once in MPCBase (whose defaults are SQP's); RTI redeclares
-    only n_levels and adds its own two."""
+    only n_level_starts and adds its own two."""
     base = _defaults(MPCBase)
     sqp, rti = _defaults(SQPPlanner), _defaults(RTIPlanner)
     assert {k: sqp[k] for k in base} == base
-    assert {k for k in base if rti[k] != base[k]} == {"n_levels"}
+    assert {k for k in base if rti[k] != base[k]} == {"n_level_starts"}
     assert set(rti) - set(base) == {"rti_iter", "first_hessian"}
     assert set(sqp) - set(base) == {"multistart_every", "n_screen", "warm_max_iter"}
     own = inspect.get_annotations(RTIPlanner)  # what rti.py declares itself
-    assert set(own) == {"n_levels", "rti_iter", "first_hessian"}
+    assert set(own) == {"n_level_starts", "rti_iter", "first_hessian"}
     with pytest.raises(NotImplementedError):  # the base is not a planner by itself
         MPCBase()._solve(None, None)
 
@@ -103,7 +103,7 @@ def test_subclasses_declare_only_their_own_defaults():
         (SQPPlanner, {"multistart_every": 0}, r"multistart_every must be an integer >= 1"),
         (SQPPlanner, {"n_screen": -1}, r"n_screen must be an integer >= 0"),
         (SQPPlanner, {"warm_max_iter": 0}, r"warm_max_iter must be an integer >= 1"),
-        (SQPPlanner, {"n_levels": -1}, r"n_levels must be an integer >= 0"),
+        (SQPPlanner, {"n_level_starts": -1}, r"n_level_starts must be an integer >= 0"),
         (SQPPlanner, {"qp": "ipn"}, r"qp='ipn': not a QP solver; use one of ipm, qpoases, daqp, osqp, proxqp"),
         (SQPPlanner, {"qp": 3}, r"qp=3: not a QP solver"),
         (RTIPlanner, {"rti_iter": 0}, r"rti_iter must be an integer >= 1"),
@@ -217,7 +217,7 @@ def _roll(P, x0n, u, A):
 
 
 def test_warm_start_needs_fewer_iterations_than_cold():
-    tight = dict(n_starts=0, n_levels=0, tol=1e-7, tol_cost=1e-12, warm_max_iter=None, hessian="exact")
+    tight = dict(n_starts=0, n_level_starts=0, tol=1e-7, tol_cost=1e-12, warm_max_iter=None, hessian="exact")
     basis = two_layer_basis(in_mode=True)
     t = np.arange(N + 2) * DT
     C = np.column_stack([0.8 * np.cos(t / 2e4), 0.5 + 0.5 * np.sin(t / 1e4)])  # a drifting forecast
@@ -235,7 +235,7 @@ def test_warm_start_needs_fewer_iterations_than_cold():
 
 
 def test_multistart_keeps_the_best_start_and_counts():
-    p = make(n_starts=3, n_levels=0, multistart_every=1)
+    p = make(n_starts=3, n_level_starts=0, multistart_every=1)
     res = p.plan(np.array([0.0, 0.0, 18e3]), 0.0, coeffs())
     costs = res.info["cost_per_start"]
     assert set(costs) == {"hold", "climb", "descend"}
@@ -349,7 +349,7 @@ def test_qp_data_matches_the_casadi_loop_reference(hess):
 
 
 def test_level_starts_and_screening():
-    p = make(n_starts=3, n_levels=3, n_screen=2, multistart_every=1)
+    p = make(n_starts=3, n_level_starts=3, n_screen=2, multistart_every=1)
     first = p.plan(np.array([0.0, 0.0, 18e3]), 0.0, coeffs())  # no warm start: every cold start
     assert len(first.info["cost_per_start"]) == 6 and "screened_cost" not in first.info
     assert p._cold_names() == ["hold", "climb", "descend", "level1", "level2", "level3"]
@@ -364,4 +364,4 @@ def test_level_starts_and_screening():
     kept = sorted(res.info["screened_cost"], key=res.info["screened_cost"].get)[:2]
     assert set(res.info["cost_per_start"]) == {"warm", *kept}
     with pytest.raises(ValueError):
-        SQPPlanner(n_levels=-1)
+        SQPPlanner(n_level_starts=-1)

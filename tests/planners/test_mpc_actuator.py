@@ -217,7 +217,7 @@ def far_layer_context(n=24) -> PlanningContext:
 def test_sqp_from_dp_finds_the_far_layer_that_plain_sqp_misses():
     c = far_layer_context()
     x0, C = np.array([0.0, 0.0, 23e3]), np.zeros((c.n_steps + 1, 1))
-    kw = dict(horizon_h=4.0, n_starts=3, n_levels=0)
+    kw = dict(horizon_h=4.0, n_starts=3, n_level_starts=0)
     sqp = SQPPlanner(**kw)
     sqp.setup(c)
     plain = sqp.plan(x0, 0.0, C)
@@ -238,7 +238,7 @@ def test_sqp_from_dp_finds_the_far_layer_that_plain_sqp_misses():
 
 def test_the_dp_start_is_replanned_at_every_multistart_and_survives_screening():
     c = far_layer_context(n=12)
-    p = SQPPlanner(horizon_h=2.0, n_starts=3, n_levels=3, n_screen=1, multistart_every=2, initial="dp")
+    p = SQPPlanner(horizon_h=2.0, n_starts=3, n_level_starts=3, n_screen=1, multistart_every=2, initial="dp")
     p.setup(c)
     calls = []
     orig = p.initial.plan
@@ -354,7 +354,7 @@ def test_sqp_dp_presets_compose_the_dp_option_as_the_start_on_the_same_settings(
     assert p.initial.cost == p.cost == CostSettings(kind="twr", w_u=0.2)
     # the start's own keys are the DP option's (planner/<dp>.yaml), not copies
     opt = OmegaConf.load(CONF / f"{'dp' if cls is DPPlanner else 'dp_forward'}.yaml")
-    assert p.initial.n_alt == opt.n_alt and p.initial.n_levels == opt.n_levels
+    assert p.initial.n_alt == opt.n_alt and p.initial.n_commands == opt.n_commands
     bad = cfg.planner.copy()
     OmegaConf.set_struct(bad, False)
     bad.initial.n_altz = 3

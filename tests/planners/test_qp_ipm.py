@@ -192,8 +192,8 @@ def test_a_new_qp_component_plugs_into_the_planner_and_gives_the_same_plan():
     own = _CountingQP()
     assert isinstance(own, QPSolver)
     x0 = np.array([0.0, 0.0, 21.5e3])
-    p_own = make(SQPPlanner, qp=own, n_starts=1, n_levels=0)
-    p_daqp = make(SQPPlanner, qp=ConicQP("daqp"), n_starts=1, n_levels=0)
+    p_own = make(SQPPlanner, qp=own, n_starts=1, n_level_starts=0)
+    p_daqp = make(SQPPlanner, qp=ConicQP("daqp"), n_starts=1, n_level_starts=0)
     r_own, r_daqp = p_own.plan(x0, 0.0, coeffs()), p_daqp.plan(x0, 0.0, coeffs())
     assert r_own.success and r_daqp.success
     assert p_own._qps["warm"].calls_ + p_own._qps["hold"].calls_ >= r_own.info["total_iterations"] > 0

@@ -12,7 +12,7 @@ stage_min: 60.0        # a command is held this long (whole sampling steps)
 cell_km: 10.0          # merge cell, horizontally
 cell_alt_m: null       # merge cell, vertically (null: half the least altitude gap a stage opens between commands)
 n_alt: 25              # the wind's node levels over the band
-n_levels: 5            # fractions of the actuator's limits per stage (odd: down .. stay .. up); discrete: its 3
+n_commands: 5          # fractions of the actuator's limits per stage (odd: down .. stay .. up); discrete: its 3
 refine: 1              # the wind's horizontal nodes: the basis grid, each cell split into refine
 max_states: 50000      # cap on the states kept after each merge (least cost-to-come first)
 spline_degree: 3       # the wind interpolant evaluated at the nodes

@@ -19,6 +19,6 @@ qp:                  # the structure-exploiting IPM (the same QP solutions as qp
   tol: 1.0e-8
   max_iter: 50
 spline_degree: 3
-n_levels: 0          # extra level profiles compared each call (and cold starts of the first call)
+n_level_starts: 0    # extra level profiles compared each call (and cold starts of the first call)
 first_hessian: exact # Hessian of the converged first call
 initial: null        # a start planner (as planner/sqp.yaml's)

@@ -11,7 +11,7 @@ _target_: romexp.planners.sqp.SQPPlanner
 horizon_h: 6.0
 wind: forecast       # forecast: the predicted wind | truth: the true wind of the test span (the ceiling)
 n_starts: 3          # cold altitude profiles besides the warm start: hold, climb, descend
-n_levels: 5          # + level starts: full rate to the altitude k/6 of the band (k = 1..5), then hold
+n_level_starts: 5    # + level starts: full rate to the altitude k/6 of the band (k = 1..5), then hold
 multistart_every: 6  # cold starts at the first plan and every 6th (hourly at 10 min); 1 = every plan
 n_screen: 2          # hourly re-checks solve only the 2 cold starts of lowest rollout cost (0 = all;
                      # the first plan always solves all 8)
