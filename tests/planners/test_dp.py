@@ -2,20 +2,14 @@
 
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 import pytest
 from scipy.interpolate import RegularGridInterpolator
 
-from helpers.configs import planner_yaml
-from helpers.two_layer import DT, U_MAX, Z_MAX, Z_MIN, C, N, basis_two_layer, ctx, rate_table
-from romexp.data.grid import Grid
-from romexp.interfaces import Planner
-from romexp.planners.costs import CostSettings, StationCost, outside
+from helpers.two_layer import DT, Z_MAX, Z_MIN, C, N, basis_two_layer, ctx, rate_table
+from romexp.planners.costs import StationCost, outside
 from romexp.planners.dp import DPPlanner, axis_lut, refined_axis
-from romexp.rom.basis import ModalBasis
-from romexp.sim.actuator import RateTable, Symmetric
+from romexp.sim.actuator import RateTable
 
 
 def planner(target_x=2e5, actuator=None, **kw):
@@ -24,54 +18,18 @@ def planner(target_x=2e5, actuator=None, **kw):
     return p
 
 
-def test_protocol_and_config():
-    from hydra.utils import instantiate
-    from omegaconf import OmegaConf
-
-    cfg = planner_yaml("dp")
-    p = instantiate(OmegaConf.create(cfg))
-    assert isinstance(p, Planner) and p.horizon_h == 6.0 and p.cost == CostSettings(kind="quadratic")
-    assert set(inspect.signature(DPPlanner.__init__).parameters) - {"self"} == set(cfg) - {"_target_"}
-    for bad, match in (
-        (dict(cost="l1"), r"cost must be one of quadratic, twr, got 'l1'"),
-        (dict(n_commands=4), r"n_commands must be an odd integer >= 3, got 4"),
-        (dict(n_alt=1), r"n_alt must be an integer >= 2, got 1"),
-        (dict(cost={"w_u": -1.0}), r"w_u must be a finite number >= 0, got -1.0"),
-        (dict(refine=0), r"refine must be an integer >= 1, got 0"),
-        (dict(refine_radius_km=0.0), r"refine_radius_km must be a finite number > 0, got 0.0"),
-    ):
-        with pytest.raises(ValueError, match=match):
-            DPPlanner(**bad)
+def test_own_parameter_checks():
+    assert DPPlanner().horizon_h == 6.0  # planner/dp.yaml; the shared checks: test_dp_common.py
+    with pytest.raises(ValueError, match=r"refine_radius_km must be a finite number > 0, got 0.0"):
+        DPPlanner(refine_radius_km=0.0)
 
 
-@pytest.mark.parametrize("cost", ["quadratic", "twr"])
-@pytest.mark.parametrize("target_x, sign", [(2e5, +1), (-2e5, -1)])
-def test_dp_picks_the_layer_toward_the_target(cost, target_x, sign):
-    p = planner(target_x, cost=cost)
-    x0 = np.array([0.0, 0.0, 21.5e3])  # just below the split: the eastward layer is above
-    res = p.plan(x0, 0.0, C())
-    assert res.success and res.u.shape == (N,) and res.x.shape == (N + 1, 3)
-    assert sign * res.u[0] > 0 and sign * (res.x[-1, 2] - 22.5e3) > 1e3 and sign * res.x[-1, 0] > 1e4
-    # the path is the Euler model under the returned inputs (the planners' spline wind)
-    np.testing.assert_allclose(res.x, p.interpolant.rollout(x0, res.u, C(), DT), atol=1e-6)
-    # the forecast coefficient flips the layers: the other way
-    assert -sign * p.plan(x0, 0.0, C(-2.0)).u[0] > 0
-
-
-def test_dp_plan_costs_less_than_hold_and_greedy():
-    """Deep in the wrong layer: the DP plan's J (same cost, same model) is below both baselines'."""
-    from romexp.planners.baselines import GreedyPlanner
-
-    x0 = np.array([0.0, 0.0, 17.0e3])
+def test_the_path_is_the_euler_model_of_the_planners_spline_wind():
+    """(The layer it picks and the other shared cases: test_dp_common.py.)"""
     p = planner(2e5)
+    x0 = np.array([0.0, 0.0, 21.5e3])
     res = p.plan(x0, 0.0, C())
-    g = GreedyPlanner(horizon_h=N * DT / 3600.0)
-    g.setup(ctx(basis_two_layer(), 2e5))
-    ug = g.plan(x0, 0.0, C()).u
-    J = p.cost_.total
-    assert res.cost < J(p.interpolant.rollout(x0, ug, C(), DT), ug) and res.cost < J(
-        p.interpolant.rollout(x0, 0 * ug, C(), DT), 0 * ug
-    )
+    np.testing.assert_allclose(res.x, p.interpolant.rollout(x0, res.u, C(), DT), atol=1e-6)
 
 
 @pytest.mark.parametrize("cost", ["quadratic", "twr"])
@@ -84,33 +42,6 @@ def test_value_at_x0_is_the_plan_cost_within_interpolation_error(cost):
         assert res.cost == pytest.approx(p.cost_.total(res.x, res.u), rel=1e-12)  # J of the returned path
         errs.append(abs(res.info["value"] - res.cost) / res.cost)
     assert errs[1] < 0.02 and errs[1] < 0.5 * errs[0]  # and it shrinks with the grid spacing
-
-
-def _uniform_basis(u=10.0, v=0.0) -> ModalBasis:
-    # dt u = 6 km = the grid spacing: every arrival point is a node
-    g = Grid(x=np.linspace(-48e3, 48e3, 17), y=np.linspace(-48e3, 48e3, 17), z=np.linspace(16e3, 30e3, 8))
-    mean = np.stack([np.full(g.shape, u), np.full(g.shape, v)])
-    modes = np.zeros((1, 2) + g.shape)
-    return ModalBasis(g, ("u", "v"), np.ones(2), mean, modes, np.ones(1))
-
-
-@pytest.mark.parametrize("cost", ["quadratic", "twr"])
-def test_uniform_wind_path_is_the_analytic_drift(cost):
-    p = DPPlanner(horizon_h=N * DT / 3600.0, cost=cost, n_alt=41)  # levels 300 m = dt u_max / 2 apart
-    p.setup(ctx(_uniform_basis(), target_x=30e3, z_min=17e3, z_max=29e3))
-    x0 = np.array([-30e3, 6e3, 20e3])
-    res = p.plan(x0, 0.0, C())
-    i = np.arange(N + 1)
-    np.testing.assert_allclose(res.x[:, 0], x0[0] + i * DT * 10.0, atol=1e-6)
-    np.testing.assert_allclose(res.x[:, 1], x0[1], atol=1e-6)
-    np.testing.assert_array_equal(res.u, 0.0)  # altitude changes buy nothing in a uniform wind
-    np.testing.assert_allclose(res.x[:, 2], x0[2])
-    # every point on a node: no interpolation error, the value is the cost exactly
-    assert res.info["value"] == pytest.approx(res.cost, rel=1e-9, abs=1e-12)
-    q = p.cost_.weights
-    d = np.hypot(res.x[:, 0] - 30e3, res.x[:, 1])
-    ell = (d / 1e5) ** 2 if cost == "quadratic" else outside(d, 5e4) + 0.1 * np.maximum(d - 5e4, 0) / 1e5
-    assert res.cost == pytest.approx(q @ ell, rel=1e-12)
 
 
 def test_backward_pass_matches_a_scipy_reference():
@@ -142,31 +73,10 @@ def test_backward_pass_matches_a_scipy_reference():
     np.testing.assert_allclose(V, ref, rtol=1e-9, atol=1e-12)
 
 
-@pytest.mark.parametrize("discrete", [False, True])
-def test_rate_table_bounds_respected_and_discrete_returns_commands(tmp_path, discrete):
-    act = rate_table(tmp_path, discrete)
-    for target_x, z0 in ((2e5, 21.5e3), (-2e5, 23.5e3), (2e5, Z_MAX - 100.0), (-2e5, Z_MIN + 50.0)):
-        p = planner(target_x, actuator=act)
-        res = p.plan(np.array([0.0, 0.0, z0]), 0.0, C())
-        z = res.x[:, 2]
-        lo, hi = act.bounds(z[:-1])
-        assert np.all(res.u >= lo - 1e-12) and np.all(res.u <= hi + 1e-12)
-        assert np.all((z >= Z_MIN - 1e-9) & (z <= Z_MAX + 1e-9))
-        np.testing.assert_allclose(z[1:], np.clip(z[:-1] + DT * res.u, Z_MIN, Z_MAX), atol=1e-9)
-        if discrete:
-            assert np.isclose(res.u[:, None], act.commands(z[:-1])).any(axis=1).all()
-    p = planner(2e5, actuator=act)
-    res = p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, C())
-    assert res.u[0] == pytest.approx(act.bounds(21.5e3)[1])  # climbs toward the eastward layer at the table's rate
-    assert res.u[0] < U_MAX
-
-
-def test_discrete_symmetric_commands_and_fallback():
-    p = planner(2e5, actuator=Symmetric(U_MAX, discrete=True))
-    res = p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, C())
-    assert set(np.unique(res.u)) <= {-U_MAX, 0.0, U_MAX} and res.u[0] == U_MAX
-    bad = p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, np.full((N + 1, 1), np.nan))
-    assert not bad.success and np.all(bad.u == 0.0)
+def test_climbs_at_the_rate_tables_full_rate(tmp_path):
+    act = rate_table(tmp_path, False)
+    res = planner(2e5, actuator=act).plan(np.array([0.0, 0.0, 21.5e3]), 0.0, C())
+    assert res.u[0] == pytest.approx(act.bounds(21.5e3)[1])  # toward the eastward layer at the table's rate
 
 
 def test_costs_by_hand():

@@ -2,19 +2,15 @@
 
 from __future__ import annotations
 
-import inspect
 import itertools
 
 import numpy as np
 import pytest
 from scipy.interpolate import RegularGridInterpolator
 
-from helpers.configs import planner_yaml
 from helpers.two_layer import DT, U_MAX, Z_MAX, Z_MIN, C, N, basis_two_layer, ctx, rate_table
-from romexp.interfaces import Planner
 from romexp.planners.dp import DPPlanner
 from romexp.planners.dp_forward import ForwardDPPlanner, merge
-from romexp.sim.actuator import Symmetric
 
 
 def planner(target_x=2e5, actuator=None, basis=None, n=N, **kw):
@@ -24,16 +20,10 @@ def planner(target_x=2e5, actuator=None, basis=None, n=N, **kw):
     return p
 
 
-def test_protocol_and_config():
-    from hydra.utils import instantiate
-    from omegaconf import OmegaConf
-
-    cfg = planner_yaml("dp_forward")
-    p = instantiate(OmegaConf.create(cfg))
-    assert isinstance(p, Planner)
+def test_own_parameters_and_no_subclass_of_the_backward_dp():
+    p = ForwardDPPlanner()  # planner/dp_forward.yaml; the shared checks: test_dp_common.py
     assert (p.horizon_h, p.cost.kind, p.stage_min, p.cell_km) == (12.0, "quadratic", 60.0, 10.0)
-    assert set(inspect.signature(ForwardDPPlanner.__init__).parameters) - {"self"} == set(cfg) - {"_target_"}
-    for bad in (dict(stage_min=0.0), dict(cell_km=-1.0), dict(max_states=0), dict(n_commands=4), dict(cost="l1")):
+    for bad in (dict(stage_min=0.0), dict(cell_km=-1.0), dict(max_states=0), dict(cell_alt_m=0.0)):
         with pytest.raises(ValueError, match=next(iter(bad))):
             ForwardDPPlanner(**bad)
     assert not isinstance(p, DPPlanner)  # a sibling sharing dp_setup, not a subclass breaking its base
@@ -106,46 +96,13 @@ def test_path_is_the_euler_model_and_merging_only_costs_a_little():
     np.testing.assert_allclose(res.u, u, atol=1e-12)
 
 
-@pytest.mark.parametrize("cost", ["quadratic", "twr"])
-@pytest.mark.parametrize("target_x, sign", [(2e5, +1), (-2e5, -1)])
-def test_picks_the_layer_toward_the_target(cost, target_x, sign):
-    p = planner(target_x, cost=cost)
-    x0 = np.array([0.0, 0.0, 21.5e3])  # just below the split: the eastward layer is above
-    res = p.plan(x0, 0.0, C())
-    assert res.success and res.u.shape == (N,) and res.x.shape == (N + 1, 3)
-    assert sign * res.u[0] > 0 and sign * res.x[-1, 0] > 1e4
-    assert -sign * p.plan(x0, 0.0, C(-2.0)).u[0] > 0  # the coefficient flips the layers
-
-
-@pytest.mark.parametrize("discrete", [False, True])
-def test_rate_table_respected_and_discrete_returns_commands(tmp_path, discrete):
-    act = rate_table(tmp_path, discrete)
-    for target_x, z0 in ((2e5, 21.5e3), (-2e5, 23.5e3), (2e5, Z_MAX - 100.0), (-2e5, Z_MIN + 50.0)):
-        p = planner(target_x, actuator=act)
-        res = p.plan(np.array([0.0, 0.0, z0]), 0.0, C())
-        z = res.x[:, 2]
-        lo, hi = act.bounds(z[:-1])
-        assert np.all(res.u >= lo - 1e-12) and np.all(res.u <= hi + 1e-12)
-        assert np.all((z >= Z_MIN - 1e-9) & (z <= Z_MAX + 1e-9))
-        if discrete:
-            assert np.isclose(res.u[:, None], act.commands(z[:-1])).any(axis=1).all()
-            np.testing.assert_allclose(z[1:], np.clip(z[:-1] + DT * res.u, Z_MIN, Z_MAX), atol=1e-6)
-        else:
-            np.testing.assert_allclose(z[1:], z[:-1] + DT * res.u, atol=1e-6)
-    p = planner(2e5, actuator=act)
+def test_a_rate_table_plan_beats_holding_any_one_command(tmp_path):
+    """(The layer it picks, the table's bounds and the other shared cases: test_dp_common.py.)"""
+    p = planner(2e5, actuator=rate_table(tmp_path, False))
     res = p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, C())
-    assert res.u[0] > 0  # climbs toward the eastward layer, no faster than the table allows
     W = p.winds(C())
-    for c in range(p.fractions_.size):  # and beats holding any one command throughout
+    for c in range(p.fractions_.size):
         assert res.cost <= p.rollout(res.x[0], np.full(len(p.stages_), c), W)[2] + 1e-12
-
-
-def test_discrete_symmetric_and_fallback():
-    p = planner(2e5, actuator=Symmetric(U_MAX, discrete=True))
-    res = p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, C())
-    assert set(np.unique(res.u)) <= {-U_MAX, 0.0, U_MAX} and res.u[0] == U_MAX
-    bad = p.plan(np.array([0.0, 0.0, 21.5e3]), 0.0, np.full((N + 1, 1), np.nan))
-    assert not bad.success and np.all(bad.u == 0.0)
 
 
 def test_merge_keeps_the_cheapest_per_cell_then_caps():
