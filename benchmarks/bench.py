@@ -61,7 +61,7 @@ PAPER_RT_S = {1.5: 67.0, 3.0: 217.0, 6.0: 697.0, 12.0: 1983.0}
 REFERENCE = {
     "multistart_every": 1,
     "n_starts": 3,
-    "n_levels": 5,
+    "n_level_starts": 5,
     "n_screen": 0,
     "max_iter": 100,
     "tol": 1e-6,
@@ -235,8 +235,8 @@ def dp_timing(model, scenario, horizon_h: float = 6.0, calls: int = 60, group: s
     loads the compiled kernels, excluded); the grid size and the setup time."""
     from romexp.sim.step import planning_context
 
-    N = scenario.horizon_steps(horizon_h)
     p = _conf("planner", group, horizon_h=float(horizon_h), **over)
+    N = p.horizon_steps(scenario.dt)
     t0 = time.perf_counter()
     p.setup(planning_context(model, scenario, N))
     setup_s = time.perf_counter() - t0

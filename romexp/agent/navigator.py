@@ -55,6 +55,7 @@ from romexp.data.era5_geometry import (
 from romexp.errors import ActuatorError, NavigatorError, ScenarioError
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import PlanResult
+from romexp.planners.horizon import planner_steps
 from romexp.sim.actuator import Symmetric
 from romexp.sim.step import (
     basis_at_point,
@@ -62,7 +63,6 @@ from romexp.sim.step import (
     decide,
     field_at_point,
     grid_axes,
-    horizon_steps,
     make_context,
     observation,
 )
@@ -111,7 +111,7 @@ def check_steps(planner, dt_s: float, dt_key: str = "dt_s") -> int:
     stage) is a whole number of steps. What a navigator needs of dt (a closed loop's duration is not)."""
     shown = f"{dt_key}={dt_s / MINUTE if dt_key.endswith('_min') else dt_s:g}"
     try:
-        n = horizon_steps(planner.horizon_h, dt_s, dt_key=dt_key)
+        n = planner_steps(planner, dt_s, dt_key=dt_key)  # the planner owns its step count
     except ScenarioError as exc:
         raise NavigatorError(f"{shown}: {exc}") from None
     stage = getattr(planner, "stage_min", None)
