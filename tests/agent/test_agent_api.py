@@ -129,7 +129,7 @@ def test_stage_min_must_be_whole_steps(model):
     planner = ForwardDPPlanner(horizon_h=2.0, stage_min=30.0, n_alt=5)
     sc = Scenario(duration_h=2.0, dt_min=20.0, u_max_mps=5.0, start_alt_km=21.0, n_sensors=0)
     with pytest.raises(ConfigError, match=r"planner\.stage_min=30: must be a whole number of sampling steps of 20 min"):
-        planner.setup(planning_context(m, sc, sc.horizon_steps(planner.horizon_h)))
+        planner.setup(planning_context(m, sc, planner.horizon_steps(sc.dt)))
     # 40 min = 2 steps of 20 min: stages of two steps over the 6-step horizon
     nav = Navigator(m, EKFEstimator(), ForwardDPPlanner(horizon_h=2.0, stage_min=40.0, n_alt=5), dt_s=1200.0)
     nav.reset(fc, alt_limits=(16e3, 29e3))
