@@ -25,11 +25,12 @@ from romexp.configcheck import check_node
 from romexp.data.contract import validate_dataset
 from romexp.data.grid import Grid
 from romexp.errors import ConfigError
+from romexp.interfaces import planner_steps
 from romexp.metrics import compute_metrics, format_table
 from romexp.metrics.forecast_skill import forecast_skill, skill_metrics
 from romexp.paths import register_resolvers
-from romexp.planners.horizon import planner_steps
 from romexp.sim import run_closed_loop
+from romexp.sim.trajectory import trajectory_dataset
 from romexp.sim.truth import TrueWind
 from romexp.tracking.summary import is_series
 
@@ -158,7 +159,7 @@ def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) ->
             metrics.update(skill_metrics(skill))
             skill.to_csv(run_dir / "forecast_skill.csv", index=False)
         (run_dir / "config.yaml").write_text(config_yaml(container))
-        result.to_dataset().to_netcdf(run_dir / "trajectory.nc")
+        trajectory_dataset(result).to_netcdf(run_dir / "trajectory.nc")
         for name in ("config.yaml", "trajectory.nc", "forecast_skill.csv"):
             if (run_dir / name).exists():
                 tracker.log_artifact(run_dir / name)

@@ -24,6 +24,9 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from romexp.conventions import HOUR
+from romexp.errors import ScenarioError
+
 if TYPE_CHECKING:
     import xarray as xr
 
@@ -152,7 +155,7 @@ class PlanResult:
 @runtime_checkable
 class Planner(Protocol):
     """Receding-horizon planner of the vertical speed. Its horizon in steps N is the planner's:
-    romexp asks ``romexp.planners.horizon.planner_steps`` (the planner's ``horizon_steps(dt)``
+    romexp asks ``planner_steps`` (below) (the planner's ``horizon_steps(dt)``
     when it has one, as romexp's planners do; else N = horizon_h / dt) and passes it as
     ``context.n_steps``."""
 
@@ -163,3 +166,22 @@ class Planner(Protocol):
     def plan(self, x0: np.ndarray, t: float, coeffs: np.ndarray) -> PlanResult:
         """Plan from position ``x0`` at time ``t`` (s) given forecast ``coeffs`` (N + 1, r) on
         ``context.basis`` (row i at t + i dt)."""
+
+
+def horizon_steps(horizon_h: float, dt: float, dt_key: str = "scenario.dt_min") -> int:
+    """N = horizon_h / dt for a horizon (h) at the sampling step ``dt`` (s): a positive whole
+    multiple of dt, else a ``ScenarioError`` naming ``planner.horizon_h`` and ``dt_key``."""
+    n = float(horizon_h) * HOUR / float(dt)
+    if not (float(horizon_h) > 0 and abs(n - round(n)) < 1e-6):
+        raise ScenarioError(
+            f"planner.horizon_h={horizon_h!r} must be a positive whole multiple of "
+            f"{dt_key}={float(dt) / 60.0:g} min ({float(dt) / HOUR:g} h)"
+        )
+    return int(round(n))
+
+
+def planner_steps(planner, dt: float, dt_key: str = "scenario.dt_min") -> int:
+    """N of ``planner`` at the sampling step ``dt`` (s): its own ``horizon_steps`` when it has one,
+    else the same rule on its ``horizon_h``. ``dt_key`` names dt in the error (``dt_s`` for the agent)."""
+    own = getattr(planner, "horizon_steps", None)
+    return int(own(dt, dt_key)) if callable(own) else horizon_steps(planner.horizon_h, dt, dt_key)

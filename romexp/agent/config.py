@@ -30,7 +30,8 @@ def navigator_from_config(cls, overrides=(), config_dir=None, **kwargs):
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import open_dict
 
-    from romexp.agent.navigator import NavigatorError, check_fit_on, check_steps
+    from romexp.agent.checks import check_fit_on, check_steps
+    from romexp.errors import NavigatorError
     from romexp.experiment import ConfigError, build
 
     conf = Path(config_dir).resolve() if config_dir is not None else CONF_DIR

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from romexp.agent.checks import check_fit_on, check_steps
 from romexp.agent.forecast import prepare_forecast
 from romexp.conventions import KM, MINUTE
 from romexp.data.era5_geometry import (
@@ -52,10 +53,9 @@ from romexp.data.era5_geometry import (
     standard_atmosphere_dpdz,
     standard_atmosphere_pressure,
 )
-from romexp.errors import ActuatorError, NavigatorError, ScenarioError
+from romexp.errors import ActuatorError, NavigatorError
 from romexp.estimators.noise import initial_covariance
 from romexp.interfaces import PlanResult
-from romexp.planners.horizon import planner_steps
 from romexp.sim.actuator import Symmetric
 from romexp.sim.step import (
     basis_at_point,
@@ -71,7 +71,6 @@ from romexp.sim.truth import TrueWind
 POSITION_UNITS = {"m": 1.0, "km": KM}
 ALTITUDE_UNITS = ("m", "hPa")
 RATE_UNITS = {"m/s": None, "Pa/s": 1.0, "hPa/min": MINUTE / 100.0}  # pressure rates: dp/dt per Pa/s
-FIT_ON = ("train", "all")
 DOWN, STAY, UP = 0, 1, 2  # a three-action simulator's actions, as Command.index
 
 
@@ -104,35 +103,6 @@ class Duty:
 
     action: int
     fraction: float
-
-
-def check_steps(planner, dt_s: float, dt_key: str = "dt_s") -> int:
-    """N = the planner's horizon in steps of dt_s; also that its ``stage_min`` (planner=dp_forward's
-    stage) is a whole number of steps. What a navigator needs of dt (a closed loop's duration is not)."""
-    shown = f"{dt_key}={dt_s / MINUTE if dt_key.endswith('_min') else dt_s:g}"
-    try:
-        n = planner_steps(planner, dt_s, dt_key=dt_key)  # the planner owns its step count
-    except ScenarioError as exc:
-        raise NavigatorError(f"{shown}: {exc}") from None
-    stage = getattr(planner, "stage_min", None)
-    if stage is not None:
-        k = float(stage) * MINUTE / dt_s
-        if k < 1.0 - 1e-9 or abs(k - round(k)) > 1e-6:
-            raise NavigatorError(
-                f"planner.stage_min={float(stage):g}: must be a whole number of steps of {shown} "
-                f"({dt_s / MINUTE:g} min); set it to a multiple of {dt_s / MINUTE:g} min or choose a dt that divides it"
-            )
-    return n
-
-
-def check_fit_on(fit_on) -> str:
-    """``fit_on`` is "train" or "all" (``Navigator``'s docstring)."""
-    if fit_on not in FIT_ON:
-        raise NavigatorError(
-            f"fit_on={fit_on!r}: must be 'train' (the data group's training episodes) or 'all' "
-            "(every episode of the set, nothing held out)"
-        )
-    return fit_on
 
 
 def _finite(name: str, v, unit: str) -> float:

@@ -9,6 +9,7 @@ here; the tests compare every kernel with an independent NumPy reference (tests/
 
 - ``rk4``: ``quad_forecast``, ``quad_step_jacobian``, ``guard`` (``romexp.rom.quadratic``);
 - ``bspline``: ``bspline_wind`` (``romexp.planners.wind``);
+- ``field``: ``field_point`` (``romexp.planners.pressure_dp``, ``romexp.sim.pressure_balloon``);
 - beside the code they serve, with the same decorator (``romexp.kernels._jit.njit``): the
   interior-point QP (``romexp.planners.qp.ipm_kernel``) and the DP value iteration
   (``romexp.planners.dp``).
@@ -20,6 +21,8 @@ which path runs, for run records.
 """
 
 from __future__ import annotations
+
+import json
 
 import numba
 
@@ -36,4 +39,10 @@ def info() -> dict[str, str]:
     return out
 
 
-__all__ = ["info"]
+def kernel_tag() -> str:
+    """The kernel path as one string: ``info()`` as JSON, e.g. ``{"kernels": "numba", "numba": "0.68.1"}``
+    (or ``"python"`` with the reason): a run's tag and part of a fit-cache key."""
+    return json.dumps(info(), sort_keys=True, default=str)
+
+
+__all__ = ["info", "kernel_tag"]

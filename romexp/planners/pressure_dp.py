@@ -28,6 +28,9 @@ import numba
 import numpy as np
 
 from romexp.kernels._jit import njit
+from romexp.kernels.field import field_point
+
+__all__ = ["backward_values", "field_point", "grid_wind", "interp_matrix", "q_values", "stage_step", "terminal_value"]
 
 HOURS = 1.0 / 3600.0
 
@@ -61,41 +64,6 @@ def terminal_value(xg: np.ndarray, yg: np.ndarray, n_p: int, radius_m: float, re
     d = np.hypot(xg[None, :], yg[:, None])
     v = np.maximum(d - radius_m, 0.0) / return_speed_mps * HOURS
     return np.broadcast_to(v, (n_p, *v.shape)).copy()
-
-
-@njit
-def _bracket(ax, q):
-    """(i, w): q between ax[i] and ax[i + 1] (ascending ax), clamped at its ends (w in [0, 1])."""
-    n = ax.size
-    if q <= ax[0]:
-        return 0, 0.0
-    if q >= ax[n - 1]:
-        return n - 2, 1.0
-    i = np.searchsorted(ax, q, side="right") - 1
-    return i, (q - ax[i]) / (ax[i + 1] - ax[i])
-
-
-@njit
-def field_point(F, ft, fp, fy, fx, t, p, y, x):
-    """(2,) multilinear value of ``F`` (time, p, y, x, 2) at one point, clamped at the axes' ends:
-    ``grid_wind`` at a single node, without building interpolation matrices."""
-    it, wt = _bracket(ft, t)
-    ip, wp = _bracket(fp, p)
-    iy, wy = _bracket(fy, y)
-    ix, wx = _bracket(fx, x)
-    out = np.zeros(2)
-    for a in range(2):
-        ca = wt if a else 1.0 - wt
-        for b in range(2):
-            cb = ca * (wp if b else 1.0 - wp)
-            for c in range(2):
-                cc = cb * (wy if c else 1.0 - wy)
-                for d in range(2):
-                    cd = cc * (wx if d else 1.0 - wx)
-                    if cd != 0.0:
-                        out[0] += cd * F[it + a, ip + b, iy + c, ix + d, 0]
-                        out[1] += cd * F[it + a, ip + b, iy + c, ix + d, 1]
-    return out
 
 
 @njit

@@ -118,7 +118,7 @@ def code_digest() -> str:
 
 def _kernel_path() -> str:
     try:
-        from romexp.tracking.provenance import kernel_tag
+        from romexp.kernels import kernel_tag
 
         return kernel_tag()
     except Exception:  # provenance is a convenience; the key stays valid without it

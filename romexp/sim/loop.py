@@ -41,7 +41,6 @@ BLAS is held to one thread for the whole loop (small matrices; see ``romexp.thre
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
@@ -51,50 +50,16 @@ from romexp import interrupts
 from romexp.console import track
 from romexp.data.contract import FlowData, require_forecast
 from romexp.estimators.noise import initial_covariance
-from romexp.interfaces import AnchoredFlowModel, Estimator, FlowModel, Planner, PlanResult
+from romexp.interfaces import AnchoredFlowModel, Estimator, FlowModel, Planner, PlanResult, planner_steps
 from romexp.kernels import jit_clock
-from romexp.planners.horizon import planner_steps
 from romexp.sim.backends import DirectTruth, TabulatedTruth
 from romexp.sim.domain import log_domain_exit
+from romexp.sim.result import ClosedLoopResult
 from romexp.sim.scenario import Scenario
 from romexp.sim.step import decide, observation, planning_context
 from romexp.sim.trajectory import frame_of
 from romexp.sim.truth import TrueWind
 from romexp.threads import single_thread_blas
-
-
-@dataclass
-class ClosedLoopResult:
-    """Per-step records of one closed loop; arrays over steps k = 0..K (positions) or 0..K-1."""
-
-    t: np.ndarray  # (K + 1,) s
-    x: np.ndarray  # (K + 1, 3) m
-    u: np.ndarray  # (K,) m/s applied
-    v_true: np.ndarray  # (K, 3) true wind at the agent at t_k
-    v_pred: np.ndarray  # (K, 3) estimated wind at the agent at t_k
-    field_rmse: np.ndarray  # (K,) m/s, estimated vs true horizontal wind field
-    solve_time: np.ndarray  # (K,) s
-    success: np.ndarray  # (K,) bool
-    in_domain: np.ndarray  # (K + 1,) bool
-    a_hat: np.ndarray  # (K, r)
-    a_true: np.ndarray  # (K, r)
-    target: np.ndarray  # (2,) m
-    radius: float  # m
-    u_max: float
-    wall_time_s: float = 0.0
-    rom_blowups: int = 0
-    plans: list = field(default_factory=list)
-    vertical_advection: bool = False  # the true w moved the agent (scenario.advect_vertical)
-    cost_weights: dict = field(default_factory=dict)  # the planner's w_p, w_u, length_scale_km (J_cl)
-    out_of_domain: dict = field(default_factory=dict)  # fractions of time past each face (romexp.sim.domain)
-    frame: dict = field(default_factory=dict)  # t0, lat0, lon0 of the data (romexp.sim.trajectory.frame_of)
-    jit_compile_s: float = 0.0  # numba compiling / loading kernels during the loop (romexp.kernels.jit_clock)
-
-    def to_dataset(self) -> xr.Dataset:
-        """The CF trajectory of ``trajectory.nc`` (``romexp.sim.trajectory``)."""
-        from romexp.sim.trajectory import trajectory_dataset
-
-        return trajectory_dataset(self)
 
 
 def anchoring(model: FlowModel, test: xr.Dataset):

@@ -27,7 +27,7 @@ import numpy as np
 import xarray as xr
 
 from romexp.conventions import HOUR, KM, STRATO_KM_PER_DEGREE
-from romexp.planners.pressure_dp import field_point
+from romexp.kernels.field import field_point
 from romexp.sim.sun import PressureRates, solar_elevation_deg, unix_seconds
 
 KM_PER_DEG = STRATO_KM_PER_DEGREE  # the strato set's degree (its grid is 50 km in these units)

@@ -22,7 +22,7 @@ import xarray as xr
 from romexp.data.era5_geometry import R_EARTH
 
 if TYPE_CHECKING:
-    from romexp.sim.loop import ClosedLoopResult
+    from romexp.sim.result import ClosedLoopResult
 
 NOMINAL_T0 = "2000-01-01T00:00:00"
 

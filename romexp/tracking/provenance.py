@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import functools
 import getpass
-import json
 import os
 import platform
 import subprocess
 import sys
 from importlib import metadata
 from pathlib import Path
+
+from romexp.kernels import kernel_tag
 
 KEY_PACKAGES = (
     "romexp",
@@ -75,14 +76,6 @@ def version_tags() -> dict[str, str]:
 def _version_tags() -> tuple[tuple[str, str], ...]:  # once per process, like _distributions
     versions = package_versions()
     return tuple((f"romexp.version.{p}", versions[p]) for p in KEY_PACKAGES if p in versions)
-
-
-def kernel_tag() -> str:
-    """The kernel path as one string: ``romexp.kernels.info()`` as JSON, e.g.
-    ``{"kernels": "numba", "numba": "0.68.1"}`` (or ``"python"`` with the reason)."""
-    from romexp import kernels
-
-    return json.dumps(kernels.info(), sort_keys=True, default=str)
 
 
 @functools.lru_cache(maxsize=1)

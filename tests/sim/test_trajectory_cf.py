@@ -10,7 +10,7 @@ import xarray as xr
 
 from romexp.data.era5_geometry import project
 from romexp.sim.loop import ClosedLoopResult
-from romexp.sim.trajectory import to_latlon
+from romexp.sim.trajectory import to_latlon, trajectory_dataset
 
 
 def _result(frame):
@@ -52,7 +52,7 @@ def test_geographic_trajectory_opens_with_times_and_lat_lon_and_plots(tmp_path):
 
     r = _result({"t0": "2024-01-31T00:00:00", "lat0": 49.0, "lon0": -81.0})
     path = tmp_path / "trajectory.nc"
-    r.to_dataset().to_netcdf(path)
+    trajectory_dataset(r).to_netcdf(path)
     with xr.open_dataset(path) as ds:
         assert ds.attrs["Conventions"].startswith("CF-") and ds.attrs["featureType"] == "trajectory"
         assert ds["trajectory"].attrs["cf_role"] == "trajectory_id"
@@ -103,7 +103,7 @@ def test_the_built_in_wind_has_no_lat_lon_and_a_nominal_time():
     frame = frame_of(xr.Dataset(attrs={"t0": "navier_stokes simulation start + 504 h"}))
     assert frame == {"t0": None, "t0_description": "navier_stokes simulation start + 504 h"}
     assert frame_of(xr.Dataset(attrs={"t0": "2024-01-31T00:00:00", "lat0": 49.0, "lon0": -81.0}))["lat0"] == 49.0
-    ds = _result(frame).to_dataset()
+    ds = trajectory_dataset(_result(frame))
     assert "lat" not in ds and "lon" not in ds
     assert ds["time"].attrs["units"] == "seconds since 2000-01-01 00:00:00" and "+ 504 h" in ds["time"].attrs["comment"]
     decoded = xr.decode_cf(ds)
