@@ -51,6 +51,26 @@ def sweep(tmp: Path, tag: str, n: int, hours: float, launcher: list[str]) -> dic
     return {"wall_s": wall, "loop_s": float(np.mean([m["runtime_s"] for m in ms]))}
 
 
+def children(tmp: Path) -> dict[str, dict[str, int]]:
+    """{parent run name: {status: number of its child runs}} in the sweeps' MLflow store."""
+    import sqlite3
+
+    (db,) = list(tmp.rglob("mlflow.db"))
+    con = sqlite3.connect(db)
+    try:
+        rows = con.execute(
+            "SELECT p.name, c.status FROM runs c JOIN tags t ON t.run_uuid = c.run_uuid "
+            "AND t.key = 'mlflow.parentRunId' JOIN runs p ON p.run_uuid = t.value"
+        ).fetchall()
+    finally:
+        con.close()
+    out: dict[str, dict[str, int]] = {}
+    for parent, status in rows:
+        out.setdefault(parent, {}).setdefault(status, 0)
+        out[parent][status] += 1
+    return out
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--jobs", type=int, default=8)
@@ -72,6 +92,7 @@ def main(argv=None) -> None:
         sweep(tmp, "warm", 1, a.hours, [])  # data cache, fit cache, numba cache, store
         res = {"basic (1 process)": sweep(tmp, "basic", a.jobs, a.hours, [])}
         res[f"submitit_slurm ({a.parallel} at a time)"] = sweep(tmp, "slurm", a.jobs, a.hours, slurm)
+        kids = children(tmp)
     base = next(iter(res.values()))["wall_s"]
     print(f"sweep of {a.jobs} jobs ({a.hours:g}-h scenario, SQP 6 h), wall s:")
     for name, r in res.items():
@@ -79,6 +100,9 @@ def main(argv=None) -> None:
             f"  {name:<28} {r['wall_s']:7.1f} s  {60 * a.jobs / r['wall_s']:5.1f} jobs/min  "
             f"x{base / r['wall_s']:.2f}  (closed loop {r['loop_s']:.1f} s per job)"
         )
+    print("child runs per sweep parent, by status:")
+    for parent, states in kids.items():
+        print(f"  {parent}: {states}")
 
 
 if __name__ == "__main__":
