@@ -351,7 +351,7 @@ class MLflowTracker:
         self, metrics: Mapping[str, float], series: Mapping[str, np.ndarray], tags: Mapping[str, str] | None = None
     ) -> None:
         """A job's results in as few store calls as MLflow's batch limits allow: the tags, the
-        final metrics and the per-step series (``series.<name>``, step = sampling index) in
+        final metrics and the per-step series (``series/<name>``, step = sampling index) in
         ``log_batch`` calls of at most ``series_batch`` metrics (one call for a short job)."""
         if not self.enabled:
             return
@@ -360,7 +360,7 @@ class MLflowTracker:
         ts = int(time.time() * 1000)
         items = [Metric(k, float(v), ts, 0) for k, v in metrics.items() if np.isfinite(float(v))]
         items += [
-            Metric(f"series.{k}", float(v), ts, int(i))
+            Metric(f"{SERIES_PREFIX}{k}", float(v), ts, int(i))
             for k, vals in series.items()
             for i, v in enumerate(np.asarray(vals, float))
             if np.isfinite(v)
