@@ -110,10 +110,16 @@ STRATO = Path(__file__).resolve().parents[3] / "shared" / "data" / "strato"
 
 
 def _children(pid: int) -> list[int]:
-    try:
-        kids = [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
-    except OSError:
-        return []
+    """Every descendant of pid, from each process's parent id in /proc/<k>/stat (the per-task
+    `children` file is missing on kernels built without CONFIG_PROC_CHILDREN and in some sandboxes)."""
+    parent: dict[int, int] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue  # the process ended while we looked
+        parent[int(stat.parent.name)] = int(fields[1])
+    kids = [k for k, p in parent.items() if p == pid]
     return kids + [g for k in kids for g in _children(k)]
 
 
@@ -131,13 +137,14 @@ def test_sigterm_stops_the_workers_and_keeps_what_finished(tmp_path):
         [*cmd, "--out", str(out), "--agents", "romexp", "--workers", "2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    logs = tmp_path / "r.logs"
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (logs.is_dir() and len(list(logs.glob("*.log"))) == 2):
+    while time.monotonic() < deadline and proc.poll() is None and len(_children(proc.pid)) < 2:
         time.sleep(0.5)
-    time.sleep(3.0)  # both episodes are flying (one takes tens of seconds)
+    time.sleep(5.0)  # both workers are in their episode (one takes tens of seconds)
+    if proc.poll() is not None:
+        pytest.fail(f"romexp-ble ended before the signal (exit {proc.returncode}): {proc.communicate()[1]}")
     kids = _children(proc.pid)
-    assert len(kids) >= 2 and proc.poll() is None
+    assert len(kids) >= 2, f"romexp-ble has {len(kids)} worker processes; expected 2"
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
