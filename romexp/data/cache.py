@@ -9,17 +9,17 @@ a key that is the SHA-256 of
   their resolved paths, in the source's order; an edited or replaced file misses),
 - the source's resolved config (the ``data`` group, canonical JSON) and its class (with the
   class's source file when it lives outside romexp),
-- romexp's version and a digest of its Python sources (``romexp.rom.cache.code_digest``).
+- romexp's version and a digest of its Python sources (``romexp.filecache.code_digest``).
 
 Beside the data, an entry holds the digest of the training span's content
-(``romexp.rom.cache.dataset_digest``), so the fit cache's key of a hit costs no second pass over
+(``romexp.filecache.dataset_digest``), so the fit cache's key of a hit costs no second pass over
 the arrays. Only sources that name their input files cache (``cache_inputs`` returns a list of
 paths: ``ERA5Source``, ``StratoSource``); the built-in Navier-Stokes source keeps its own cache of
 generated data, and a source without ``cache_inputs`` (or returning None) is loaded as before.
 
 The directory is config ``data_cache.dir`` (``${paths.cache_dir}/data``, beside ``fits``); files
 are written atomically and checked like the fit cache's (magic header, SHA-256 of the payload,
-``romexp.rom.cache.write_atomic``); a miss holds an exclusive ``flock`` on ``<key>.lock`` while it
+``romexp.filecache.write_atomic``); a miss holds an exclusive ``flock`` on ``<key>.lock`` while it
 loads, so jobs that start together read the files once. An unusable file (truncated, corrupted,
 another pickle) is reported by a ``DataCacheWarning``, loaded anew and replaced; a cache directory
 that cannot be written is reported once and the data are used without storing them.
@@ -39,6 +39,16 @@ from pathlib import Path
 from typing import Any
 
 from romexp.data.contract import FlowData
+from romexp.filecache import (
+    cache_path,
+    canon,
+    class_source_digest,
+    code_digest,
+    dataset_digest,
+    exclusive,
+    read_checked,
+    write_atomic,
+)
 
 MAGIC_KIND = "romexp-data-cache-1"
 FILE_BLOCK = 8 << 20
@@ -98,26 +108,18 @@ def _copy(data: FlowData) -> FlowData:
 
 def data_cache_key(source: Any, data_cfg: Mapping[str, Any], inputs: list[Path]) -> str:
     """The key of ``source``'s data: its input files' content, its config, its class and romexp's code."""
-    from romexp.rom.cache import _canon, class_source_digest, code_digest
-
     cls = type(source)
     h = hashlib.sha256(MAGIC_KIND.encode())
     h.update(b"class:" + f"{cls.__module__}.{cls.__qualname__}:{class_source_digest(cls)}".encode())
-    h.update(b"config:" + _canon(dict(data_cfg)).encode())
+    h.update(b"config:" + canon(dict(data_cfg)).encode())
     h.update(b"code:" + code_digest().encode())
     for p in inputs:
         h.update(b"file:" + str(Path(p).resolve()).encode() + b"\0" + file_digest(p).encode())
     return h.hexdigest()
 
 
-def cache_path(cache_dir: str | os.PathLike, key: str) -> Path:
-    return Path(cache_dir) / key[:2] / f"{key}.pkl"
-
-
 def _read(path: Path) -> tuple[tuple[FlowData, str] | None, str]:
     """((data, train digest), '') from a valid entry; (None, why) when missing or unusable."""
-    from romexp.rom.cache import read_checked
-
     if not path.is_file():
         return None, ""
     try:
@@ -159,8 +161,6 @@ def load_cached(
 
 def _load_and_store(source: Any, key: str, path: Path | None, why: str, t0: float) -> tuple[FlowData, DataCacheInfo]:
     """A miss: the source's data, stored under ``path`` (None: not writable, not stored)."""
-    from romexp.rom.cache import dataset_digest, write_atomic
-
     if why:
         warnings.warn(
             f"data cache: {path} is unusable ({why}); loading the data files and replacing it", DataCacheWarning, 3
@@ -183,11 +183,9 @@ def _load_and_store(source: Any, key: str, path: Path | None, why: str, t0: floa
 def _lock_or_none(lock_path: Path) -> Iterator[bool]:
     """The fit cache's exclusive lock on ``lock_path``; False (after a warning) when the cache
     directory cannot be created or written."""
-    from romexp.rom.cache import _exclusive
-
     stack = contextlib.ExitStack()
     try:
-        stack.enter_context(_exclusive(lock_path))
+        stack.enter_context(exclusive(lock_path))
     except OSError as exc:
         warnings.warn(
             f"data cache: cannot use {lock_path.parent.parent} ({exc}); the data are not cached", DataCacheWarning, 4

@@ -17,7 +17,7 @@ from helpers.cli import store_template, tiny_cache  # noqa: F401  (fixtures)
 from helpers.era5_files import write_era5
 from romexp.data import cache as dc
 from romexp.data.strato import StratoSource
-from romexp.rom.cache import dataset_digest
+from romexp.filecache import dataset_digest
 
 DATES = ("2024-01-01", "2024-01-04", "2024-01-07")
 
@@ -136,7 +136,7 @@ def test_a_damaged_file_is_reported_loaded_anew_and_replaced(tmp_path):
     dc._MEMO.clear()
     _, hit = dc.load_cached(_source(folder), _cfg(folder), cache)
     assert hit.hit  # the replacement is valid
-    from romexp.rom.cache import write_atomic
+    from romexp.filecache import write_atomic
 
     write_atomic(info.path, pickle.dumps({"something": "else"}))  # a valid file of another kind
     dc._MEMO.clear()
