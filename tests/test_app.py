@@ -49,10 +49,31 @@ def test_every_option_composes_and_builds(group, option):
 
 
 def test_every_model_estimator_planner_combination_builds():
-    combos = list(itertools.product(options("flow_model"), options("estimator"), options("planner")))
+    """Every flow model x estimator x planner builds. Each option is composed once and the
+    combinations are made by swapping the three groups' nodes into the base config: valid because
+    an option of these groups changes nothing outside its own group (checked here), and 300
+    compositions would cost minutes."""
+    from omegaconf import OmegaConf
+
+    groups = ("flow_model", "estimator", "planner")
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        base = compose("config", overrides=[], return_hydra_config=False)
+        nodes = {g: {o: compose("config", overrides=[f"{g}={o}"]) for o in options(g)} for g in groups}
+    plain = OmegaConf.to_container(base)
+    assert isinstance(plain, dict)
+    for g, by_option in nodes.items():
+        for o, cfg in by_option.items():
+            mine = OmegaConf.to_container(cfg)
+            assert isinstance(mine, dict)
+            rest = [k for k in plain.keys() | mine.keys() if k != g and plain.get(k) != mine.get(k)]
+            assert rest == [], f"{g}={o} also changes {rest}: combine it by composition instead"
+    combos = list(itertools.product(*(nodes[g] for g in groups)))
     assert len(combos) >= 5 * 4 * 2
-    for fm, est, pl in combos:
-        build(compose_cfg([f"flow_model={fm}", f"estimator={est}", f"planner={pl}"]))
+    for combo in combos:
+        cfg = base.copy()
+        for g, o in zip(groups, combo):
+            cfg[g] = nodes[g][o][g]
+        build(cfg)
 
 
 def test_experiment_presets_compose():

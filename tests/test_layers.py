@@ -11,7 +11,8 @@ from helpers.imports import ROOT, cycles, graph
 
 # lower layers first; a module may import its own layer or lower ones (most specific prefix wins)
 LAYERS = [
-    # romexp.paths, .console, .presets: leaves (no romexp import) used from the data layer upwards
+    # romexp.paths, .console, .presets: leaves (no romexp import) used from the data layer upwards;
+    # romexp.filecache: the data and fit caches' shared parts (it reads romexp.kernels' tag only)
     (
         "romexp.conventions",
         "romexp.errors",
@@ -21,6 +22,7 @@ LAYERS = [
         "romexp.paths",
         "romexp.console",
         "romexp.presets",
+        "romexp.filecache",
     ),
     ("romexp.data", "romexp.configcheck", "romexp.sim.actuator"),
     ("romexp.interfaces", "romexp.rom"),

@@ -177,6 +177,7 @@ def test_file_digests_follow_the_file(tmp_path):
 # -- through the romexp command ------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_second_run_hits_the_data_cache_with_identical_metrics(tmp_path, tiny_cache, store_template):
     from helpers.cli import all_runs, is_timing, run_romexp, seed_store
 

@@ -246,6 +246,7 @@ def test_sweep_mean_and_sem_over_seeds(tmp_path):
     assert len(_panels(fig2)[0].containers) == 2 and fig2.legends
 
 
+@pytest.mark.slow
 def test_figures_for_run_writes_all_with_fixed_names(run, tmp_path):
     res = run["res"]
     skill = pd.DataFrame(

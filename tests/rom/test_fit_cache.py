@@ -141,6 +141,7 @@ def test_concurrent_jobs_fit_once(tmp_path):
 # -- through the romexp command ------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_second_run_hits_with_identical_metrics_and_a_changed_key_misses(tmp_path, tiny_cache, store_template):
     from helpers.cli import FAST, all_runs, is_timing, run_romexp, seed_store
 
@@ -163,6 +164,7 @@ def test_second_run_hits_with_identical_metrics_and_a_changed_key_misses(tmp_pat
     assert [t[1:] for t in tags] == [("miss", 0.0), ("hit", 1.0), ("miss", 0.0)]
 
 
+@pytest.mark.slow
 def test_fit_cache_off_fits_every_time(tmp_path, tiny_cache):
     from helpers.cli import FAST, run_romexp
 

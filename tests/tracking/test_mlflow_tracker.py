@@ -14,6 +14,7 @@ def test_flatten_shortens_long_values_visibly():
     assert len(flat["long"]) == MAX_PARAM_LEN and flat["long"].endswith("...[2000 chars]")
 
 
+@pytest.mark.slow
 def test_run_logged_to_sqlite_and_failed_status(tmp_path):
     from mlflow.tracking import MlflowClient
 

@@ -29,6 +29,7 @@ def _compose(overrides, hydra=False):
         return compose("config", overrides=overrides, return_hydra_config=hydra)
 
 
+@pytest.mark.slow
 def test_strato_matrix_preset_is_navigations_matrix():
     cfg = _compose(["+benchmark=strato_matrix"], hydra=True)
     params = cfg.hydra.sweeper.params
@@ -53,6 +54,7 @@ def _fake_metrics(rng, cfg_i, ep):
     return {m: float(rng.normal(1 + 0.1 * cfg_i, 0.3) + 0.01 * ep) for m in METRICS} | {"n_steps": 282}
 
 
+@pytest.mark.slow
 def test_report_paired_prints_navigations_tables_to_the_digit(tmp_path, capsys):
     from mlflow.entities import Metric, Param
     from mlflow.tracking import MlflowClient
@@ -120,6 +122,7 @@ def test_mean_sem_and_paired_differences_by_hand():
 # -- resume: a sweep's job whose config already FINISHED is skipped -------------------------
 
 
+@pytest.mark.slow
 def test_resumed_sweep_skips_finished_jobs_and_reruns_killed_ones(tmp_path, tiny_cache, store_template):
     from helpers.cli import FAST, all_runs, client, run_romexp, seed_store, split_runs
 
