@@ -13,10 +13,12 @@ STAMP  := $(VENV)/.installed-stamp
 ARGS   ?=
 
 LOCK   ?= requirements.lock
+RAY_LOCK  := ray-requirements.lock
+RAY_STAMP := $(VENV)/.ray-stamp
 LOCK_VENV  ?= $(VENV)/.lock-venv
 LOCK_EXTRA ?=
 
-.PHONY: setup run test test-fast test-cluster lint docs check-install bench ui ui-check clean lock ble ble-setup test-ble
+.PHONY: setup run test test-fast test-cluster ray lint docs check-install bench ui ui-check clean lock ble ble-setup test-ble
 
 # (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
@@ -28,7 +30,8 @@ $(STAMP): pyproject.toml $(LOCK)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r $(LOCK)
 	$(BIN)/python -m pip install --quiet --no-deps -e .
-	@$(BIN)/python -m pip check || { echo "$(LOCK) does not satisfy pyproject.toml: run 'make lock'"; exit 1; }
+	@out=$$($(BIN)/python -m pip check 2>&1 | grep -v -e '^hydra-ray-launcher ' -e '^No broken requirements'); \
+	  test -z "$$out" || { echo "$$out"; echo "$(LOCK) does not satisfy pyproject.toml: run 'make lock'"; exit 1; }
 	@touch $(STAMP)
 
 # Regenerate requirements.lock: a fresh venv gets romexp with its test extra (the newest versions
@@ -49,8 +52,16 @@ setup: $(STAMP)
 run: $(STAMP)
 	$(BIN)/romexp $(ARGS)
 
-test: $(STAMP) lint docs check-install
+test: $(STAMP) $(RAY_STAMP) lint docs check-install
 	$(BIN)/python -m pytest -q $(ARGS)
+
+# Ray (hydra/launcher=ray, tests/cluster/test_ray.py): the pins of $(RAY_LOCK) on top of the project's
+# environment, --no-deps (the file says why); pip check above ignores hydra-ray-launcher's stale metadata
+$(RAY_STAMP): $(STAMP) $(RAY_LOCK)
+	$(BIN)/python -m pip install --quiet --no-deps -r $(RAY_LOCK)
+	@touch $(RAY_STAMP)
+
+ray: $(RAY_STAMP)
 
 # the inner loop: no test marked slow (every cli test, which launches romexp in a subprocess, is slow)
 test-fast: $(STAMP)

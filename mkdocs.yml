@@ -20,6 +20,7 @@ nav:
   - Agent API: agent.md
   - Balloon Learning Environment: ble.md
   - Sweeps and MLflow: sweeps-mlflow.md
+  - Scaling out: cluster.md
   - Benchmarks and reproducibility: benchmarks.md
   - Paths: paths.md
   - Outputs: outputs.md

@@ -1,13 +1,19 @@
-"""Sweep throughput: one process (basic launcher) against SLURM jobs (submitit_slurm), same sweep.
+"""Sweep throughput: one process (basic launcher) against SLURM jobs (submitit_slurm) or a local
+Ray cluster (hydra-ray-launcher), same sweep.
 
     eval "$(tests/cluster/slurm_local.sh start /tmp/romexp-slurm)"      # a SLURM cluster on this machine
     .venv/bin/python benchmarks/cluster_throughput.py [--jobs 8] [--parallel 2] [--hours 12]
+    .venv/bin/python benchmarks/cluster_throughput.py --engine ray      # needs ray (make ray)
 
 Runs ``romexp -m seed=0,...,N-1`` on the default data (``scenario.duration_h=--hours``, the SQP at a
-6-h horizon, tracking into a temporary SQLite store, a warm fit cache) with the basic launcher (the
+6-h horizon; or ``--experiment strato_48h``, the strato matrix's job, with $ROMEXP_STRATO_DIR),
+tracking into a temporary SQLite store, a warm fit cache) with the basic launcher (the
 jobs one after the other in one process) and with ``hydra/launcher=submitit_slurm`` (``--parallel``
-jobs at a time, one CPU each, every job its own process), and prints both wall times, the jobs per
-minute and the ratio, beside the mean closed-loop time of a job. Needs $SLURM_CONF (the cluster above).
+jobs at a time, one CPU each, every job its own process) or ``hydra/launcher=ray`` on a Ray cluster
+of this machine (a head node on 127.0.0.1 with ``--parallel`` CPUs, started and stopped here; Ray
+keeps its worker processes from job to job; a sweep of one job per CPU warms them first, as a
+long-lived cluster's are), and prints both wall times, the jobs per minute and
+the ratio, beside the mean closed-loop time of a job. SLURM needs $SLURM_CONF (the cluster above).
 Timings are printed, never asserted (a shared, noisy machine).
 """
 
@@ -26,15 +32,16 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 ROMEXP = str(Path(sys.executable).parent / "romexp")
+RAY = str(Path(sys.executable).parent / "ray")
 
 
-def sweep(tmp: Path, tag: str, n: int, hours: float, launcher: list[str]) -> dict:
+def sweep(tmp: Path, tag: str, n: int, hours: float, launcher: list[str], job: list[str]) -> dict:
     out = tmp / tag
     cmd = [
         ROMEXP,
         "-m",
         f"scenario.duration_h={hours:g}",
-        "planner.horizon_h=6",
+        *job,
         f"seed={','.join(map(str, range(n)))}",
         f"tracking.root={tmp}",
         f"fit_cache.dir={tmp}/fits",
@@ -71,14 +78,50 @@ def children(tmp: Path) -> dict[str, dict[str, int]]:
     return out
 
 
+def ray_cluster(tmp: Path, cpus: int) -> tuple[list[str], dict[str, str]]:
+    """Start a Ray head node on 127.0.0.1 (its own auth token, port and temp dir under ``tmp``);
+    the launcher's overrides and the environment that reaches it."""
+    import secrets
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    token = tmp / "ray-token"
+    token.write_text(secrets.token_hex(32))
+    env = dict(os.environ, RAY_AUTH_TOKEN_PATH=str(token))
+    cmd = [RAY, "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}", f"--num-cpus={cpus}"]
+    cmd += ["--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={tmp / 'ray'}"]
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    os.environ["RAY_AUTH_TOKEN_PATH"] = str(token)  # the sweeps' processes connect with it
+    launcher = [
+        "hydra/launcher=ray",
+        f"+hydra.launcher.ray.init.address=127.0.0.1:{port}",
+        "+hydra.launcher.ray.init.object_store_memory=null",  # the plugin's default is refused by a running cluster
+        "+hydra.launcher.ray.remote.num_cpus=1",
+    ]
+    return launcher, env
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--jobs", type=int, default=8)
     ap.add_argument("--parallel", type=int, default=2)
     ap.add_argument("--hours", type=float, default=12.0)
+    ap.add_argument("--engine", choices=("slurm", "ray"), default="slurm")
+    ap.add_argument(
+        "--experiment",
+        default=None,
+        help="a preset for the jobs (e.g. strato_48h, the strato matrix's job) instead of the default "
+        "experiment with the SQP at 6 h",
+    )
     a = ap.parse_args(argv)
-    if not os.environ.get("SLURM_CONF"):
+    job = [f"+experiment={a.experiment}"] if a.experiment else ["planner.horizon_h=6"]
+    what = f"+experiment={a.experiment}" if a.experiment else "SQP 6 h"
+    if a.engine == "slurm" and not os.environ.get("SLURM_CONF"):
         raise SystemExit('set SLURM_CONF: eval "$(tests/cluster/slurm_local.sh start /tmp/romexp-slurm)"')
+    if a.engine == "ray" and not Path(RAY).is_file():
+        raise SystemExit(f"{RAY} not found: install Ray into this environment (make ray)")
     slurm = [
         "hydra/launcher=submitit_slurm",
         "hydra.launcher.partition=local",
@@ -89,12 +132,21 @@ def main(argv=None) -> None:
     ]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        sweep(tmp, "warm", 1, a.hours, [])  # data cache, fit cache, numba cache, store
-        res = {"basic (1 process)": sweep(tmp, "basic", a.jobs, a.hours, [])}
-        res[f"submitit_slurm ({a.parallel} at a time)"] = sweep(tmp, "slurm", a.jobs, a.hours, slurm)
+        sweep(tmp, "warm", 1, a.hours, [], job)  # data cache, fit cache, numba cache, store
+        res = {"basic (1 process)": sweep(tmp, "basic", a.jobs, a.hours, [], job)}
+        if a.engine == "ray":
+            launcher, env = ray_cluster(tmp, a.parallel)
+            try:
+                # a long-lived cluster's workers have imported romexp already: one job per CPU first
+                sweep(tmp, "ray-warm", a.parallel, a.hours, launcher, job)
+                res[f"ray ({a.parallel} CPUs)"] = sweep(tmp, "ray", a.jobs, a.hours, launcher, job)
+            finally:
+                subprocess.run([RAY, "stop", "--force"], capture_output=True, env=env)
+        else:
+            res[f"submitit_slurm ({a.parallel} at a time)"] = sweep(tmp, "slurm", a.jobs, a.hours, slurm, job)
         kids = children(tmp)
     base = next(iter(res.values()))["wall_s"]
-    print(f"sweep of {a.jobs} jobs ({a.hours:g}-h scenario, SQP 6 h), wall s:")
+    print(f"sweep of {a.jobs} jobs ({a.hours:g}-h scenario, {what}), wall s:")
     for name, r in res.items():
         print(
             f"  {name:<28} {r['wall_s']:7.1f} s  {60 * a.jobs / r['wall_s']:5.1f} jobs/min  "

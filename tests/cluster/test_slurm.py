@@ -13,28 +13,20 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import socket
 import subprocess
 import sys
-import time
-import urllib.request
 from pathlib import Path
 
 import pytest
 
 from helpers.cli import FAST, romexp_env, tiny_cache  # noqa: F401  (a fixture)
+from helpers.cluster import free_port, mlflow_server  # noqa: F401  (a fixture)
 
 HERE = Path(__file__).resolve().parent
 pytestmark = pytest.mark.skipif(
     os.environ.get("ROMEXP_CLUSTER_TESTS") != "1" or shutil.which("slurmctld", path="/usr/sbin:/usr/bin") is None,
     reason="cluster test: make test-cluster (ROMEXP_CLUSTER_TESTS=1) with slurm-wlm and munge installed",
 )
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
@@ -48,47 +40,6 @@ def slurm(tmp_path_factory):
         yield d / "slurm.conf"
     finally:
         subprocess.run([script, "stop", str(d)], capture_output=True, timeout=60)
-
-
-@pytest.fixture(scope="module")
-def mlflow_server(tmp_path_factory):
-    d = tmp_path_factory.mktemp("mlflow_server")
-    port = free_port()
-    log = open(d / "server.log", "w")  # noqa: SIM115  (the server's output while it runs; closed below)
-    proc = subprocess.Popen(
-        [
-            str(Path(sys.executable).parent / "mlflow"),
-            "server",
-            "--backend-store-uri",
-            f"sqlite:///{d / 'mlflow.db'}",
-            "--artifacts-destination",
-            str(d / "artifacts"),
-            "--host",
-            "127.0.0.1",
-            "--port",
-            str(port),
-            "--workers",
-            "1",
-        ],
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
-    url = f"http://127.0.0.1:{port}"
-    try:
-        for _ in range(300):
-            try:
-                if urllib.request.urlopen(url + "/health", timeout=2).status == 200:
-                    break
-            except OSError:
-                time.sleep(0.2)
-        else:
-            pytest.fail("mlflow server did not start: " + (d / "server.log").read_text()[-2000:])
-        yield url
-    finally:
-        proc.terminate()
-        proc.wait(30)
-        log.close()
 
 
 def test_sweep_on_slurm_logs_children_under_one_parent_on_a_tracking_server(slurm, mlflow_server, tmp_path, tiny_cache):
