@@ -90,3 +90,21 @@ def test_a_missing_strato_directory_names_data_dir(home, tmp_path):
     want = f"romexp: data.dir: {home / '.local' / 'share' / 'romexp' / 'strato'} (data.dir) is not a directory"
     assert lines[0].startswith(want), lines[0]
     assert "set data.dir=/path/to/strato" in lines[0] and lines[1].startswith("hint: check data.dir")
+
+
+@pytest.mark.cli
+def test_the_compose_api_resolves_the_paths_without_romexp_app(home, tmp_path):
+    """A fresh interpreter that composes romexp's configs through Hydra's compose API (no import of
+    romexp.app, which registers the resolvers for the commands) still resolves ${romexp.data_dir:}:
+    the search path plugin registers them."""
+    code = (
+        "import sys; from hydra import compose, initialize_config_dir\n"
+        f"with initialize_config_dir(config_dir={str(CONF_DIR)!r}, version_base='1.3'):\n"
+        "    cfg = compose('config', overrides=['data=strato'])\n"
+        "assert 'romexp.app' not in sys.modules\n"
+        "print(cfg.paths.data_dir)\n"
+    )
+    env = romexp_env(tmp_path / "cache", ROMEXP_DATA_DIR=str(tmp_path / "data"))
+    r = subprocess.run([str(BIN / "python"), "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip() == str(tmp_path / "data")

@@ -7,6 +7,9 @@ API on that directory). It appends, after the package's configs, each directory 
 ``$ROMEXP_CONF_DIR`` and then ``conf/`` of the current working directory
 (``romexp.paths.user_conf_dirs``; docs/configuration.md), so a preset ``conf/experiment/foo.yaml``
 is the option ``experiment=foo`` and a component ``conf/planner/bar.yaml`` is ``planner=bar``.
+It also registers the configs' resolvers ``${romexp.cache_dir:}`` and ``${romexp.data_dir:}``
+(``romexp.paths.register_resolvers``), so a config composed through the compose API resolves
+without importing ``romexp.app`` first.
 """
 
 from __future__ import annotations
@@ -19,9 +22,10 @@ PROVIDER = "romexp-user-conf"
 
 class RomexpSearchPathPlugin(SearchPathPlugin):
     def manipulate_search_path(self, search_path: ConfigSearchPath) -> None:
-        from romexp.paths import is_romexp_search_path, user_conf_dirs
+        from romexp.paths import is_romexp_search_path, register_resolvers, user_conf_dirs
 
         if not is_romexp_search_path([e.path for e in search_path.get_path()]):
             return
+        register_resolvers()
         for d in user_conf_dirs():
             search_path.append(provider=PROVIDER, path=f"file://{d}")
