@@ -9,7 +9,6 @@ Needs Ray and hydra-ray-launcher in the environment (``make ray``); skipped with
 from __future__ import annotations
 
 import importlib.util
-import json
 import os
 import secrets
 import shutil
@@ -21,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from helpers.cli import FAST, romexp_env, tiny_cache  # noqa: F401  (a fixture)
-from helpers.cluster import free_port, mlflow_server  # noqa: F401  (a fixture)
+from helpers.cluster import check_sweep, free_port, mlflow_server  # noqa: F401  (a fixture)
 
 RAY = Path(sys.executable).parent / "ray"
 pytestmark = [
@@ -58,8 +57,6 @@ def ray_cluster():
 def test_sweep_on_ray_logs_children_under_one_parent_on_a_tracking_server(
     ray_cluster, mlflow_server, tmp_path, tiny_cache
 ):
-    from mlflow.tracking import MlflowClient
-
     address, ray_env = ray_cluster
     root = tmp_path / "root"
     root.mkdir()
@@ -81,26 +78,7 @@ def test_sweep_on_ray_logs_children_under_one_parent_on_a_tracking_server(
     r = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
 
-    client = MlflowClient(tracking_uri=mlflow_server)
-    exp = client.get_experiment_by_name("romexp")
-    runs = client.search_runs([exp.experiment_id], max_results=100)
-    parents = [x for x in runs if x.data.tags.get("romexp.kind") == "sweep"]
-    children = [x for x in runs if x.data.tags.get("romexp.kind") == "job"]
-    assert len(parents) == 1 and parents[0].info.status == "FINISHED"
-    parent = parents[0]
-    assert parent.data.params["sweep.launcher"].endswith("RayLauncher")
-    assert sorted(int(x.data.params["seed"]) for x in children) == seeds
-    assert all(x.info.status == "FINISHED" for x in children)
-    assert {x.data.tags["mlflow.parentRunId"] for x in children} == {parent.info.run_id}
+    children = check_sweep(mlflow_server, root / "multi", seeds, "RayLauncher")
     # the jobs ran in Ray's worker processes, not in the launching one, on both nodes' CPUs
     pids = {x.data.tags["romexp.pid"] for x in children}
     assert len(pids) >= 2
-    # the parent's summary from the children, as with any launcher
-    assert parent.data.metrics["jobs"] == len(seeds) and parent.data.metrics["jobs_failed"] == 0
-    names = {a.path for a in client.list_artifacts(parent.info.run_id)}
-    assert {"sweep_summary.md", "sweep_summary.csv", "sweep_runs.csv"} <= names
-    # one fit for the sweep: the other jobs loaded it (concurrent ones waited for the first)
-    hits = sorted(x.data.tags["romexp.fit_cache"] for x in children)
-    assert hits == ["hit"] * (len(seeds) - 1) + ["miss"]
-    for j in range(len(seeds)):
-        assert json.loads((root / "multi" / str(j) / "metrics.json").read_text())["n_steps"] > 0

@@ -10,7 +10,6 @@ Heavy and needs the Debian packages slurm-wlm and munge: run by ``make test-clus
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import subprocess
@@ -20,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from helpers.cli import FAST, romexp_env, tiny_cache  # noqa: F401  (a fixture)
-from helpers.cluster import free_port, mlflow_server  # noqa: F401  (a fixture)
+from helpers.cluster import check_sweep, free_port, mlflow_server  # noqa: F401  (a fixture)
 
 HERE = Path(__file__).resolve().parent
 pytestmark = pytest.mark.skipif(
@@ -43,8 +42,6 @@ def slurm(tmp_path_factory):
 
 
 def test_sweep_on_slurm_logs_children_under_one_parent_on_a_tracking_server(slurm, mlflow_server, tmp_path, tiny_cache):
-    from mlflow.tracking import MlflowClient
-
     root = tmp_path / "root"
     root.mkdir()
     seeds = [0, 1, 2, 3]
@@ -67,27 +64,8 @@ def test_sweep_on_slurm_logs_children_under_one_parent_on_a_tracking_server(slur
     r = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
 
-    client = MlflowClient(tracking_uri=mlflow_server)
-    exp = client.get_experiment_by_name("romexp")
-    runs = client.search_runs([exp.experiment_id], max_results=100)
-    parents = [x for x in runs if x.data.tags.get("romexp.kind") == "sweep"]
-    children = [x for x in runs if x.data.tags.get("romexp.kind") == "job"]
-    assert len(parents) == 1 and parents[0].info.status == "FINISHED"
-    parent = parents[0]
-    assert parent.data.params["sweep.launcher"].endswith("SlurmLauncher")
-    assert sorted(int(x.data.params["seed"]) for x in children) == seeds
-    assert all(x.info.status == "FINISHED" for x in children)
-    assert {x.data.tags["mlflow.parentRunId"] for x in children} == {parent.info.run_id}
+    children = check_sweep(mlflow_server, root / "multi", seeds, "SlurmLauncher")
     # each job in its own process, launched by SLURM (submitit's per-job folders hold the job ids)
     assert len({x.data.tags["romexp.pid"] for x in children}) == len(seeds)
     job_ids = {p.name.split("_")[0] for p in (root / "multi" / ".submitit").iterdir() if p.is_dir()}
     assert job_ids and all(j.isdigit() for j in job_ids)
-    # the parent's summary from the children, as with any launcher
-    assert parent.data.metrics["jobs"] == len(seeds) and parent.data.metrics["jobs_failed"] == 0
-    names = {a.path for a in client.list_artifacts(parent.info.run_id)}
-    assert {"sweep_summary.md", "sweep_summary.csv", "sweep_runs.csv"} <= names
-    # one fit for the sweep: the other jobs loaded it (concurrent ones waited for the first)
-    hits = sorted(x.data.tags["romexp.fit_cache"] for x in children)
-    assert hits == ["hit"] * (len(seeds) - 1) + ["miss"]
-    for j in range(len(seeds)):
-        assert json.loads((root / "multi" / str(j) / "metrics.json").read_text())["n_steps"] > 0

@@ -62,3 +62,34 @@ def mlflow_server(tmp_path_factory):
         proc.terminate()
         proc.wait(30)
         log.close()
+
+
+def check_sweep(url: str, sweep_dir: Path, seeds: list[int], launcher: str) -> list:
+    """Assert what a sweep over ``seeds`` through ``launcher`` (a class name's ending) left on the
+    tracking server at ``url``: one FINISHED parent with the sweep's summary, every job a FINISHED
+    child under it, one fit (the other jobs hit the cache), each job's metrics.json. The children."""
+    import json
+
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=url)
+    exp = client.get_experiment_by_name("romexp")
+    runs = client.search_runs([exp.experiment_id], max_results=100)
+    parents = [x for x in runs if x.data.tags.get("romexp.kind") == "sweep"]
+    children = [x for x in runs if x.data.tags.get("romexp.kind") == "job"]
+    assert len(parents) == 1 and parents[0].info.status == "FINISHED"
+    parent = parents[0]
+    assert parent.data.params["sweep.launcher"].endswith(launcher)
+    assert sorted(int(x.data.params["seed"]) for x in children) == seeds
+    assert all(x.info.status == "FINISHED" for x in children)
+    assert {x.data.tags["mlflow.parentRunId"] for x in children} == {parent.info.run_id}
+    # the parent's summary from the children, as with any launcher
+    assert parent.data.metrics["jobs"] == len(seeds) and parent.data.metrics["jobs_failed"] == 0
+    names = {a.path for a in client.list_artifacts(parent.info.run_id)}
+    assert {"sweep_summary.md", "sweep_summary.csv", "sweep_runs.csv"} <= names
+    # one fit for the sweep: the other jobs loaded it (concurrent ones waited for the first)
+    hits = sorted(x.data.tags["romexp.fit_cache"] for x in children)
+    assert hits == ["hit"] * (len(seeds) - 1) + ["miss"]
+    for j in range(len(seeds)):
+        assert json.loads((sweep_dir / str(j) / "metrics.json").read_text())["n_steps"] > 0
+    return children
