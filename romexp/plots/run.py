@@ -37,14 +37,21 @@ def snapshot_step(result, hour: float | None) -> int:
     return int(np.argmin(np.abs(t - target)))
 
 
+def has_energy(basis) -> bool:
+    """Whether ``basis`` (a ``ModalBasis``) has a mode with positive energy (its POD figure's content)."""
+    lam = basis.spectrum if basis.spectrum is not None else basis.energies
+    return bool(np.clip(np.asarray(lam, float), 0.0, None).sum() > 0)
+
+
 def figures_for_run(result, basis, truth, out_dir, skill_df=None, hour=None) -> list[Path]:
     """Write the per-run figures of a ``ClosedLoopResult`` into ``out_dir``; return their paths.
 
     Fields (predicted = ubar + Phi a_hat_k vs the truth at the step nearest ``hour``, default the
     middle of the run, clamped to its length), field RMSE over time (with the POD projection of
     the truth as the floor any estimator on this basis can reach), 3-D trajectory, performance
-    (wind direction at the agent's horizontal position as background), POD energy, and forecast
-    skill when ``skill_df`` is given. ``truth`` is the run's ``TrueWind``.
+    (wind direction at the agent's horizontal position as background), POD energy (when the basis
+    has any: not for a forecast-only flow model), and forecast skill when ``skill_df`` is given.
+    ``truth`` is the run's ``TrueWind``.
     """
     from romexp.sim.backends import horizontal_rmse
 
@@ -80,7 +87,8 @@ def figures_for_run(result, basis, truth, out_dir, skill_df=None, hour=None) -> 
             u_max=getattr(result, "u_max", None),
         )
     )
-    paths.append(plot_energy_spectrum(basis, out / FIGURE_FILES["pod_energy"]))
+    if has_energy(basis):  # a forecast-only flow model (flow_model=forecast) has no POD energy to plot
+        paths.append(plot_energy_spectrum(basis, out / FIGURE_FILES["pod_energy"]))
     if skill_df is not None:
         paths.append(plot_forecast_skill(skill_df, out / FIGURE_FILES["forecast_skill"]))
     return paths

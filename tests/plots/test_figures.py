@@ -268,3 +268,15 @@ def test_column_width_at_200_dpi(run, tmp_path, full_dpi):
     path = plot_field_rmse(res.t, res.field_rmse, tmp_path / "r.png")
     w, h = _png_size(path)
     assert 600 <= w <= 760 and h < w  # ~3.5 in at 200 dpi (tight box)
+
+
+def test_figures_for_run_without_pod_energy_skips_only_that_figure(run, tmp_path):
+    """A basis with no energy (a forecast-only flow model, flow_model=forecast) gets every figure
+    but the POD energy spectrum, which has nothing to show (it used to fail the run at its end)."""
+    import dataclasses
+
+    basis = dataclasses.replace(run["basis"], energies=np.zeros(run["basis"].n_modes), spectrum=None)
+    paths = figures_for_run(run["res"], basis, run["truth"], tmp_path / "figs")
+    names = [p.name for p in paths]
+    assert names == [n for k, n in FIGURE_FILES.items() if k not in ("pod_energy", "forecast_skill")]
+    assert all(_is_png(p) for p in paths)
