@@ -7,7 +7,8 @@ fit cache, ``romexp.rom.cache``): content digests, checked atomic files and an e
   a temporary name and moved into place (``os.replace``), read back with its checksum verified;
 - ``exclusive``: an exclusive ``flock`` (none where ``fcntl`` is missing).
 
-Standard library, numpy and xarray only: the caches of every layer build on it.
+Standard library, numpy and xarray, and from romexp only its version and ``romexp.kernels``' tag
+(both read lazily): the caches of every layer build on it.
 """
 
 from __future__ import annotations

@@ -181,7 +181,7 @@ def _load_and_store(source: Any, key: str, path: Path | None, why: str, t0: floa
 
 @contextlib.contextmanager
 def _lock_or_none(lock_path: Path) -> Iterator[bool]:
-    """The fit cache's exclusive lock on ``lock_path``; False (after a warning) when the cache
+    """An exclusive lock on ``lock_path`` (``romexp.filecache.exclusive``); False (after a warning) when the cache
     directory cannot be created or written."""
     stack = contextlib.ExitStack()
     try:
