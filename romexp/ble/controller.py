@@ -3,7 +3,8 @@
 ``NavigatorController(navigator)`` turns the worker's ``begin`` message (the episode's forecast
 grid, the station's place, the start time, the altitude floor) into ``navigator.reset`` and each
 ``act`` message (GPS position, pressure, time, and the drift measured over the previous step)
-into ``navigator.observe`` + ``navigator.act``. The measurement is assimilated where and when it
+into ``navigator.observe`` + ``navigator.act``. ``TruthNavigatorController`` is the ceiling: the same
+navigator planning on the episode's true wind instead of its forecast. The measurement is assimilated where and when it
 was taken (the start of the previous step), not at the balloon's new position. BLE's pressure
 floor: below 50,000 ft its safety layer forces up and below 50,500 ft a down command is turned
 into stay, so the navigator's band ends at the 50,500-ft pressure.
@@ -17,7 +18,9 @@ import time
 import numpy as np
 
 from romexp.agent.pressure import PressureNavigator, forecast_from_grid
-from romexp.conventions import KM
+from romexp.conventions import HOUR, KM
+from romexp.sim.pressure_balloon import ForecastPlusError
+from romexp.sim.wind_error import SimplexWindError
 
 
 class NavigatorController:
@@ -58,3 +61,31 @@ class NavigatorController:
             "nav_total_s": float(self.nav.reset_time_s_ + a.sum() / 1e3),
             "ceiling_pa": float(self.nav.ceiling),
         }
+
+
+class TruthNavigatorController(NavigatorController):
+    """The ceiling: the navigator, without correction, planning on the true wind (the episode's
+    forecast plus its forecast error ``errors[seed]``, BLE's draws for the seed) on the forecast's x, y
+    nodes, hourly, at ``pressures_pa``. It needs what no real balloon has: the error's draws, which
+    ``romexp-ble`` reads from a starts file (``worker.py --agent initial``), never from the episode."""
+
+    def __init__(self, navigator: PressureNavigator, errors: dict[int, SimplexWindError], pressures_pa):
+        navigator.correction = None
+        super().__init__(navigator)
+        self.errors = errors
+        self.pressures_pa = np.asarray(pressures_pa, float)
+
+    def begin(self, env: dict) -> None:
+        fc = env["forecast"]
+        ds = forecast_from_grid(fc["u"], fc["v"], fc["x_km"], fc["y_km"], fc["pressure_pa"], fc["time_h"])
+        hours = np.arange(0.0, float(np.max(fc["time_h"])) + 1e-9, 1.0)
+        ds = ds.interp(time=hours * HOUR)  # linear in time between the forecast's slices, as BLE reads it
+        g = ForecastPlusError(ds, self.errors[int(env["seed"])]).grid(ds, self.pressures_pa)
+        truth = {
+            **fc,
+            "pressure_pa": g.pressure.values.tolist(),
+            "time_h": (g.time.values / HOUR).tolist(),
+            "u": np.transpose(g.u.values, (3, 2, 1, 0)),
+            "v": np.transpose(g.v.values, (3, 2, 1, 0)),
+        }
+        super().begin({**env, "forecast": truth})

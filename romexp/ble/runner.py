@@ -42,7 +42,10 @@ from romexp.ble import stats
 WORKER = Path(__file__).resolve().with_name("worker.py")
 BLE_AGENTS = ("station_seeker", "perciatelli44", "random")  # BLE's own, run inside its worker
 FLOORS = ("stay", "greedy")  # romexp's floors (romexp.agent.simple), in either simulator
-OWN_AGENTS = ("truth",)  # --sim romexp only: the navigator planning in the true wind (the ceiling)
+# the truth ceiling's planning data with --truth continuous: the true wind every 250 Pa (BLE's error
+# varies on 590-970 Pa in most harmonics), on the forecast's 50-km, hourly nodes
+TRUTH_PRESSURES_PA = np.arange(5000.0, 14000.0 + 1.0, 250.0)
+OWN_AGENTS = ("truth",)  # the navigator planning in the true wind (the ceiling; in BLE from --starts' draws)
 DEFAULT_OVERRIDES = ["experiment=ble"]
 CHUNK = 5  # seeds per worker process (BLE's import costs ~10 s)
 
@@ -160,9 +163,10 @@ def _task(job: dict) -> list[dict]:
 def _own_task(job: dict) -> list[dict]:
     """Episodes in romexp's own simulator (``romexp.sim.pressure_balloon``) on the strato files."""
     from romexp.agent.simple import GreedyLevelController, StayController
-    from romexp.ble.controller import NavigatorController
+    from romexp.ble.controller import NavigatorController, TruthNavigatorController
     from romexp.sim import pressure_balloon as pb
     from romexp.sim.sun import PressureRates
+    from romexp.sim.wind_error import SimplexWindError
 
     rates = PressureRates()
     q = rates.ceiling_quantiles
@@ -182,6 +186,11 @@ def _own_task(job: dict) -> list[dict]:
             episode = {**episode, "lat_deg": init.get("lat_deg", episode["lat_deg"])}
             episode["lon_deg"] = init.get("lon_deg", episode["lon_deg"])
             limits = {k: init.get(k, v) for k, v in limits.items()}
+        truth = None
+        if job.get("truth", "grid") == "continuous":  # the forecast plus BLE's error at the exact point
+            noise = (init or {}).get("noise")
+            error = SimplexWindError.from_record(noise) if noise else SimplexWindError.random(rng)
+            truth = pb.ForecastPlusError(episode["forecast"], error)
         agent = job["agent"]
         ctrl: StayController | GreedyLevelController | NavigatorController
         if agent == "stay":
@@ -190,10 +199,14 @@ def _own_task(job: dict) -> list[dict]:
             ctrl = GreedyLevelController()
         else:
             nav = build_navigator(job["navigator"])
-            if agent == "truth":  # the navigator planning in the true wind: the ceiling
+            if agent == "truth" and truth is not None:  # the ceiling: planning in the true wind
+                ctrl = TruthNavigatorController(nav, {seed: truth.error}, TRUTH_PRESSURES_PA)
+            elif agent == "truth":  # ... which is the truth file's
                 nav.correction = None
                 episode = {**episode, "forecast": episode["truth"]}
-            ctrl = NavigatorController(nav)
+                ctrl = NavigatorController(nav)
+            else:
+                ctrl = NavigatorController(nav)
         r = pb.run_episode(
             ctrl,
             episode,
@@ -204,6 +217,7 @@ def _own_task(job: dict) -> list[dict]:
             noise_mps=job["noise_mps"],
             seed=seed,
             max_steps=job["max_steps"],
+            truth=truth,
             **limits,
         )
         r["initial"] = {"x_km": start[0], "y_km": start[1], "pressure_pa": start[2], "ceiling_pa": ceiling}
@@ -222,23 +236,24 @@ def _run_task(job: dict) -> list[dict]:
         "--max-steps",
         str(job["max_steps"]),
     ]
-    pipe = job["kind"] in ("romexp", *FLOORS)
+    pipe = job["kind"] in ("romexp", "truth", *FLOORS)
     cmd += ["--agent", "pipe" if pipe else job["agent"]]
     Path(job["log"]).parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1")
     controller: Any = None
     if pipe:
         from romexp.agent.simple import GreedyLevelController, StayController
-        from romexp.ble.controller import NavigatorController
+        from romexp.ble.controller import NavigatorController, TruthNavigatorController
+        from romexp.sim.wind_error import SimplexWindError
 
         kind = job["kind"]
-        controller = (
-            NavigatorController(build_navigator(job["navigator"]))
-            if kind == "romexp"
-            else StayController()
-            if kind == "stay"
-            else GreedyLevelController()
-        )
+        if kind == "truth":
+            errors = {int(s): SimplexWindError.from_record(job["starts"][str(s)]["noise"]) for s in job["seeds"]}
+            controller = TruthNavigatorController(build_navigator(job["navigator"]), errors, TRUTH_PRESSURES_PA)
+        elif kind == "romexp":
+            controller = NavigatorController(build_navigator(job["navigator"]))
+        else:
+            controller = StayController() if kind == "stay" else GreedyLevelController()
     results = []
     with open(job["log"], "a") as log:
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, env=env)
@@ -296,10 +311,12 @@ def _save(path: Path, data: dict) -> None:
 def run(args) -> dict:
     seeds = parse_seeds(args.seeds)
     agents = [a.strip() for a in args.agents.split(",") if a.strip()]
-    known = (*FLOORS, *(BLE_AGENTS if args.sim == "ble" else OWN_AGENTS))
+    known = (*FLOORS, *OWN_AGENTS, *(BLE_AGENTS if args.sim == "ble" else ()))
     bad = [a for a in agents if a != "romexp" and a not in known]
     if bad or not agents:
         raise BLERunError(f"--agents={args.agents!r}: with --sim {args.sim} choose from romexp, {', '.join(known)}")
+    if args.truth == "continuous" and args.sim != "romexp":
+        raise BLERunError("--truth continuous: only with --sim romexp (BLE's simulator has its own truth)")
     if args.workers < 1:
         raise BLERunError(f"--workers={args.workers}: must be >= 1")
     overrides = with_preset(args.overrides)
@@ -319,11 +336,20 @@ def run(args) -> dict:
                 f"--data={args.data!r}: no strato episode for seeds {missing[:5]}{'...' if len(missing) > 5 else ''} "
                 f"(it has {len(episodes)}: the files' episode_seed); make more with benchmarks/strato_episodes.py"
             )
-        for f in args.starts or []:
-            for ag in json.loads(Path(f).read_text()).get("agents", {}).values():
-                for sd, r in ag.get("results", {}).items():
-                    if "initial" in r and "date_time" in r["initial"]:
-                        starts.setdefault(sd, r["initial"])
+    for f in args.starts or []:
+        for ag in json.loads(Path(f).read_text()).get("agents", {}).values():
+            for sd, r in ag.get("results", {}).items():
+                ini = r.get("initial", {})
+                if "date_time" in ini and (sd not in starts or ("noise" in ini and "noise" not in starts[sd])):
+                    starts[sd] = ini
+    if "truth" in agents and args.sim == "ble":
+        lack = [s for s in seeds if "noise" not in starts.get(str(s), {})]
+        if lack:
+            raise BLERunError(
+                f"--agents truth: the ceiling needs each seed's forecast-error draws, and --starts has none for seeds "
+                f"{lack[:5]}{'...' if len(lack) > 5 else ''}; record them with `worker.py --agent initial` "
+                "(benchmarks/results/ble_runs/starts.json has seeds 1000-1049)"
+            )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     data = json.loads(out.read_text()) if out.is_file() and not args.fresh else {}
@@ -341,6 +367,7 @@ def run(args) -> dict:
             "sim": args.sim,
             "navigator": nav_cfg if agent in ("romexp", "truth") else None,
             "noise_mps": args.noise_mps,
+            **({"truth": "continuous"} if args.truth == "continuous" else {}),
         }
         if agent == "romexp":
             entry["overrides"] = overrides
@@ -366,6 +393,7 @@ def run(args) -> dict:
                     "episodes": {str(s): episodes[str(s)] for s in todo[i : i + size]} if episodes else {},
                     "starts": {str(s): starts[str(s)] for s in todo[i : i + size] if str(s) in starts},
                     "noise_mps": args.noise_mps,
+                    "truth": args.truth,
                     "max_steps": args.max_steps,
                     "log": str(out.with_suffix("")) + f".logs/{label}_{todo[i]}.log",
                 }
@@ -434,6 +462,13 @@ def main(argv=None) -> None:
     ap.add_argument("--data", default=None, help="--sim romexp: the strato folder (episodes by episode_seed)")
     ap.add_argument("--starts", nargs="*", help="--sim romexp: BLE result files whose initial states to start from")
     ap.add_argument("--noise-mps", type=float, default=0.0, help="--sim romexp: noise std of the measured drift")
+    ap.add_argument(
+        "--truth",
+        choices=["grid", "continuous"],
+        default="grid",
+        help="--sim romexp: the truth file read multilinearly, or the forecast plus BLE's error at the exact point "
+        "(the error's draws from --starts, else drawn from the seed)",
+    )
     ap.add_argument("--table", nargs="+", metavar="FILE", help="only print the table of saved results")
     a = ap.parse_args(argv)
     try:

@@ -53,6 +53,41 @@ def import_like_eval() -> None:
     from balloon_learning_environment.eval import eval_lib, suites  # noqa: F401
     from balloon_learning_environment.utils import run_helpers  # noqa: F401
 
+    record_noise_seeds()
+
+
+def record_noise_seeds() -> None:
+    """Keep each noise harmonic's OpenSimplex seed on it (``romexp_seed``) when BLE resets it: the
+    same ``jax.random.choice`` of the same key as BLE's ``NoisyWindHarmonic.reset`` (a pure function
+    of the key, so BLE's own draws are unchanged). With the offsets BLE keeps, these let romexp's own
+    simulator evaluate BLE's truth at any point (``romexp.sim.wind_error``)."""
+    import jax
+    from balloon_learning_environment.env import simplex_wind_noise as swn
+
+    if getattr(swn.NoisyWindHarmonic.reset, "romexp", False):
+        return
+    reset = swn.NoisyWindHarmonic.reset
+
+    def recording_reset(self, key) -> None:
+        reset(self, key)
+        self.romexp_seed = int(jax.random.choice(key, 1634753849))
+
+    recording_reset.romexp = True  # type: ignore[attr-defined]
+    swn.NoisyWindHarmonic.reset = recording_reset
+
+
+def noise_record(wind_field) -> dict:
+    """The episode's forecast error as ``romexp.sim.wind_error.SimplexWindError.from_record`` reads it:
+    per component, per harmonic [seed, x, y, pressure, time offsets]."""
+    nm = wind_field._noise_model
+    return {
+        c: [
+            [h.romexp_seed, *(float(getattr(h._offsets, a)) for a in ("x", "y", "pressure", "time"))]
+            for h in comp._harmonics
+        ]
+        for c, comp in (("u", nm.noise_u), ("v", nm.noise_v))
+    }
+
 
 def null_features():
     import gym
@@ -139,8 +174,9 @@ class BLEAgent:
         self.agent.end_episode(0.0, False)
 
 
-def initial_state(bs, atm) -> dict:
-    """Where, when and how an episode starts (the balloon's state after ``env.reset``)."""
+def initial_state(bs, atm, wind_field=None) -> dict:
+    """Where, when and how an episode starts (the balloon's state after ``env.reset``), and with
+    ``wind_field`` the draws of its forecast error (``noise_record``)."""
     from balloon_learning_environment.env.balloon import altitude_safety
 
     s = state_message(bs, 0, None, None)
@@ -150,6 +186,7 @@ def initial_state(bs, atm) -> dict:
         "lon_deg": bs.center_latlng.lng().degrees,
         "p_floor_pa": float(atm.at_height(altitude_safety.MIN_ALTITUDE).pressure),
         "p_low_pa": float(atm.at_height(altitude_safety.MIN_ALTITUDE + altitude_safety.BUFFER).pressure),
+        **({} if wind_field is None else {"noise": noise_record(wind_field)}),
     }
 
 
@@ -182,7 +219,7 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
         _recv(inp)
         ctrl_s += time.perf_counter() - t0
     state = state_message(bs, 0, None, None)
-    initial = initial_state(bs, atm)
+    initial = initial_state(bs, atm, sim.wind_field)
     within = steps = 0
     total_reward, info, done = 0.0, {}, False
     actions = [0, 0, 0]
@@ -354,7 +391,10 @@ def main(argv=None) -> None:
             sim = env.get_simulator_state()
             _send(
                 proto_out,
-                {"op": "result", "result": {"seed": s, "initial": initial_state(sim.balloon_state, sim.atmosphere)}},
+                {
+                    "op": "result",
+                    "result": {"seed": s, "initial": initial_state(sim.balloon_state, sim.atmosphere, sim.wind_field)},
+                },
             )
         return
     if a.dump:

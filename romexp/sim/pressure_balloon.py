@@ -1,16 +1,19 @@
 """romexp's own simulator of a three-action superpressure balloon, in BLE's terms.
 
-The same episode as BLE's (``romexp.ble.worker``), with romexp's parts: the true wind is the
-episode's truth file (the strato set: BLE's wind model and forecast error sampled hourly on a
-50-km grid and 10 pressure levels) read multilinearly in (t, p, y, x), so continuous in
-altitude; the balloon moves with the true wind at the start of each 3-min step (as BLE's); its
-pressure follows the command at the rates of ``romexp.sim.sun.PressureRates`` (by pressure and
-sun, BLE's measured medians) between its ceiling (drawn per episode from the measured ceilings,
-5.6-6.2 kPa) and the 50,500-ft pressure (below 50,000 ft a safety rule forces up, as BLE's);
-what the controller measures is the wind it drifted with over the previous step, exactly (or
-with ``noise_mps`` of Gaussian noise). Starts as BLE's: 200 km x Beta(1.2, 2) from the station
-in a uniform direction, the pressure uniform in [6.5 kPa, the 50,000-ft pressure], or a given
-start (e.g. the state BLE started the same seed in).
+The same episode as BLE's (``romexp.ble.worker``), with romexp's parts: the true wind is, by
+default, the episode's truth file (the strato set: BLE's wind model and forecast error sampled
+hourly on a 50-km grid and 10 pressure levels) read multilinearly in (t, p, y, x); or
+(``ForecastPlusError``, ``romexp-ble --truth continuous``) the forecast file read so plus BLE's
+simplex forecast error evaluated at the balloon's exact point (``romexp.sim.wind_error``), whose
+structure in pressure (spacings down to 66 Pa) the 1000-Pa levels of the files cannot hold. The
+balloon moves with the true wind at the start of each 3-min step (as BLE's); its pressure follows
+the command at the rates of ``romexp.sim.sun.PressureRates`` (by pressure and sun, BLE's measured
+medians) between its ceiling (drawn per episode from the measured ceilings, 5.6-6.2 kPa) and the
+50,500-ft pressure (below 50,000 ft a safety rule forces up, as BLE's); what the controller measures
+is the wind it drifted with over the previous step, exactly (or with ``noise_mps`` of Gaussian
+noise). Starts as BLE's: 200 km x Beta(1.2, 2) from the station in a uniform direction, the pressure
+uniform in [6.5 kPa, the 50,000-ft pressure], or a given start (e.g. the state BLE started the same
+seed in).
 
 Controllers follow the BLE worker's protocol (``begin(env)``, ``act(state) -> 0/1/2``), so the
 same ``romexp.ble.controller.NavigatorController`` flies in both simulators.
@@ -29,6 +32,7 @@ import xarray as xr
 from romexp.conventions import HOUR, KM, STRATO_KM_PER_DEGREE
 from romexp.kernels.field import field_point
 from romexp.sim.sun import PressureRates, solar_elevation_deg, unix_seconds
+from romexp.sim.wind_error import SimplexWindError
 
 KM_PER_DEG = STRATO_KM_PER_DEGREE  # the strato set's degree (its grid is 50 km in these units)
 STEP_S = 180.0
@@ -85,6 +89,33 @@ class FieldReader:
         return field_point(self.F, *self.axes, float(t), float(p), float(y), float(x))
 
 
+class ForecastPlusError:
+    """The true wind as BLE makes it: the forecast (read as ``FieldReader`` does, clamped at the grid's
+    faces as BLE clips) plus the forecast error at the exact point (not clamped, as BLE's noise)."""
+
+    def __init__(self, forecast: xr.Dataset, error: SimplexWindError):
+        self.forecast = FieldReader(forecast)
+        self.error = error
+
+    def __call__(self, x: float, y: float, p: float, t: float) -> np.ndarray:
+        return self.forecast(x, y, p, t) + self.error.at(x / KM, y / KM, p, t / HOUR)
+
+    def grid(self, forecast: xr.Dataset, pressures_pa: np.ndarray) -> xr.Dataset:
+        """The true wind on the forecast's x, y, time nodes and the given pressures: the data a planner
+        gets for the truth ceiling (read at the nodes, then multilinearly between them)."""
+        xs, ys, ts = (np.asarray(forecast[c].values, float) for c in ("x", "y", "time"))
+        ps = np.asarray(pressures_pa, float)
+        lo, hi = float(forecast.pressure.min()), float(forecast.pressure.max())
+        fc = forecast.interp(pressure=np.clip(ps, lo, hi)).assign_coords(pressure=ps)  # clamped, as FieldReader
+        fc = fc.transpose("time", "pressure", "y", "x")
+        err = self.error.grid(xs / KM, ys / KM, ps, ts / HOUR)
+        dims = ("time", "pressure", "y", "x")
+        coords = {"time": ts, "pressure": ps, "y": ys, "x": xs}
+        return xr.Dataset(
+            {"u": (dims, fc.u.values + err[..., 0]), "v": (dims, fc.v.values + err[..., 1])}, coords=coords
+        )
+
+
 def ble_like_start(rng: np.random.Generator, p_floor_pa: float = P_FLOOR_PA) -> tuple[float, float, float]:
     """(x km, y km, p Pa) drawn as BLE's arena does (module docstring)."""
     r = 200.0 * rng.beta(1.2, 2.0)
@@ -104,10 +135,12 @@ def run_episode(
     max_steps: int = MAX_STEPS,
     p_floor_pa: float = P_FLOOR_PA,
     p_low_pa: float = P_LOW_PA,
+    truth=None,
 ) -> dict:
-    """One episode of the controller in the episode's true wind; the BLE worker's result fields."""
+    """One episode of the controller in the episode's true wind (``truth(x m, y m, p Pa, t s)`` -> (u, v)
+    m/s; default the truth file read multilinearly); the BLE worker's result fields."""
     rates = rates if rates is not None else PressureRates()
-    truth = FieldReader(episode["truth"])
+    truth = truth if truth is not None else FieldReader(episode["truth"])
     fc = episode["forecast"]
     when = start_date_time or episode["start"]
     t_unix0 = float(unix_seconds(when))

@@ -15,6 +15,7 @@ from romexp.ble import stats
 from romexp.ble.runner import BLERunError, find_ble_python, main, navigator_config, parse_seeds
 
 ANCHORS = Path(__file__).resolve().parents[3] / "shared" / "ble" / "anchors-1000-1019.json"
+STRATO = Path(__file__).resolve().parents[3] / "shared" / "data" / "strato"
 
 
 def test_parse_seeds():
@@ -47,6 +48,51 @@ def test_bad_seed_range_and_agents_fail_before_any_episode(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["--seeds", "1000", "--out", str(tmp_path / "x.json"), "--agents", "romexp,dqn"])
     assert "--agents" in capsys.readouterr().err
+
+
+def test_continuous_truth_only_in_romexps_simulator(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["--seeds", "1000", "--out", str(tmp_path / "x.json"), "--agents", "stay", "--truth", "continuous"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["romexp-ble: --truth continuous: only with --sim romexp (BLE's simulator has its own truth)"]
+    assert not (tmp_path / "x.json").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not STRATO.is_dir(), reason="the shared strato set is not beside the repository")
+def test_continuous_truth_flies_bles_draws_from_the_starts_file(tmp_path):
+    """--truth continuous: the episode's truth is the forecast plus the error of the draws BLE recorded for
+    the seed at its start (the same episode as romexp.sim.pressure_balloon by hand), not the truth file's."""
+    from romexp.sim import pressure_balloon as pb
+    from romexp.sim.wind_error import SimplexWindError
+
+    starts = Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "ble_runs" / "starts.json"
+    common = ["--sim", "romexp", "--data", str(STRATO), "--starts", str(starts), "--seeds", "1001"]
+    common += ["--agents", "stay", "--max-steps", "200"]
+    main([*common, "--out", str(tmp_path / "c.json"), "--truth", "continuous"])
+    main([*common, "--out", str(tmp_path / "g.json")])
+    got = json.loads((tmp_path / "c.json").read_text())["agents"]["stay"]
+    grid = json.loads((tmp_path / "g.json").read_text())["agents"]["stay"]["results"]["1001"]
+    assert (
+        got["truth"] == "continuous" and "truth" not in json.loads((tmp_path / "g.json").read_text())["agents"]["stay"]
+    )
+    r = got["results"]["1001"]
+    init = json.loads(starts.read_text())["agents"]["ble_starts"]["results"]["1001"]["initial"]
+    ep = pb.strato_episode(STRATO, 1)
+    assert ep["seed"] == 1001
+    ep = {**ep, "lat_deg": init["lat_deg"], "lon_deg": init["lon_deg"]}
+    import datetime as dt
+
+    from romexp.agent.simple import StayController
+
+    truth = pb.ForecastPlusError(ep["forecast"], SimplexWindError.from_record(init["noise"]))
+    want = pb.run_episode(
+        StayController(), ep, (init["x_km"], init["y_km"], init["pressure_pa"]), r["initial"]["ceiling_pa"],
+        start_date_time=dt.datetime.fromisoformat(init["date_time"]), seed=1001, max_steps=200, truth=truth,
+        p_floor_pa=init["p_floor_pa"], p_low_pa=init["p_low_pa"],
+    )  # fmt: skip
+    assert r["final_dist_km"] == pytest.approx(want["final_dist_km"], rel=1e-12)
+    assert abs(r["final_dist_km"] - grid["final_dist_km"]) > 1.0  # the truth file's field is another one
 
 
 def test_navigator_presets():
@@ -104,9 +150,6 @@ def test_overrides_tweak_the_ble_preset_unless_they_name_one():
     assert with_preset(["+experiment=ble", "navigator.spread=1"]) == ["+experiment=ble", "navigator.spread=1"]
     raw = navigator_config(with_preset(["navigator.correction=null"]))
     assert raw["correction"] is None and raw["_target_"] == "romexp.agent.PressureNavigator"
-
-
-STRATO = Path(__file__).resolve().parents[3] / "shared" / "data" / "strato"
 
 
 def _children(pid: int) -> list[int]:
