@@ -1,13 +1,16 @@
 """Markdown tables of ``romexp-ble`` results: BLE and romexp's own simulator side by side.
 
     .venv/bin/python benchmarks/ble_tables.py --ble outputs/ble/preset.json outputs/ble/raw.json \
-        outputs/ble/baselines.json --own outputs/ble/own.json [--anchors ../shared/ble/anchors-1000-1019.json]
+        outputs/ble/baselines.json --own-continuous outputs/ble/own4.json --own outputs/ble/own.json \
+        [--anchors ../shared/ble/anchors-1000-1019.json]
 
 Per simulator: TWR50 mean +- SEM per agent over its seeds, the paired differences of the preset
 (``romexp``) against every other agent on the seeds both have, and the control time (per act
 p50/p95 and per episode). Then the agreement of the two simulators per agent on the seeds both
 ran: the paired difference own - BLE, and whether it is within two standard errors; and the
-value of estimation (romexp - raw) in each. ``--anchors``: BLE agents' per-seed TWR50 from the
+value of estimation (romexp - raw) in each, and their paired difference. ``--own-continuous``: the
+runs of romexp's simulator with the truth continuous in altitude (``--truth continuous``), ``--own``
+those on the truth files' grid. ``--anchors``: BLE agents' per-seed TWR50 from the
 shared harness (identical to ``romexp-ble``'s on every seed both ran; used where the runner has
 not run that seed).
 """
@@ -72,9 +75,9 @@ def agent_table(res: dict, title: str) -> list[str]:
     return [*lines, ""]
 
 
-def agreement(ble: dict, own: dict) -> list[str]:
+def agreement(ble: dict, own: dict, title: str = "The two simulators on the same seeds") -> list[str]:
     lines = [
-        "### The two simulators on the same seeds",
+        f"### {title}",
         "",
         "| agent | n | BLE TWR50 | romexp's simulator TWR50 | own − BLE (paired) ± SEM | within 2 SEM |",
         "|---|---|---|---|---|---|",
@@ -97,7 +100,20 @@ def agreement(ble: dict, own: dict) -> list[str]:
         if "romexp" in res and "raw" in res:
             common = set(res["romexp"]) & set(res["raw"]) & set(ble.get("romexp", {})) & set(own.get("romexp", {}))
             m, e, n = paired({s: res["romexp"][s] for s in common}, {s: res["raw"][s] for s in common})
-            lines.append(f"| {name} (seeds both simulators ran) | {n} | {m:+.3f} ± {e:.3f} | {m / e:.1f} |")
+            if n >= 2:
+                lines.append(f"| {name} (seeds both simulators ran) | {n} | {m:+.3f} ± {e:.3f} | {m / e:.1f} |")
+    if all(k in r for r in (ble, own) for k in ("romexp", "raw")):
+        common = sorted(set(ble["romexp"]) & set(ble["raw"]) & set(own["romexp"]) & set(own["raw"]), key=int)
+        if len(common) >= 2:
+            d = [
+                (own["romexp"][s]["twr50"] - own["raw"][s]["twr50"])
+                - (ble["romexp"][s]["twr50"] - ble["raw"][s]["twr50"])
+                for s in common
+            ]
+            m, e = mean_sem(d)
+            lines.append(
+                f"| romexp's simulator − BLE (paired per seed) | {len(d)} | {m:+.3f} ± {e:.3f} | {m / e:.1f} |"
+            )
     return [*lines, ""]
 
 
@@ -105,14 +121,20 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ble", nargs="+", required=True)
     ap.add_argument("--own", nargs="*", default=[])
+    ap.add_argument("--own-continuous", nargs="*", default=[], help="romexp's simulator with --truth continuous")
     ap.add_argument("--anchors", default=None)
     a = ap.parse_args(argv)
     ble = load(a.ble, a.anchors)
     out = agent_table(ble, "BLE 1.0.1's simulator")
+    if a.own_continuous:
+        own = load(a.own_continuous)
+        sim = "romexp's own simulator, the truth continuous in altitude (--sim romexp --truth continuous)"
+        out += agent_table(own, sim)
+        out += agreement(ble, own, "BLE and romexp's simulator (truth continuous) on the same seeds")
     if a.own:
         own = load(a.own)
-        out += agent_table(own, "romexp's own simulator (romexp-ble --sim romexp)")
-        out += agreement(ble, own)
+        out += agent_table(own, "romexp's own simulator, the truth files' grid (romexp-ble --sim romexp)")
+        out += agreement(ble, own, "BLE and romexp's simulator (truth files' grid) on the same seeds")
     print("\n".join(out))
 
 

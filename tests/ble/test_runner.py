@@ -197,3 +197,46 @@ def test_sigterm_stops_the_workers_and_keeps_what_finished(tmp_path):
     assert alive == []
     data = json.loads(out.read_text())
     assert all(not v.get("results") for v in data["agents"].values())  # nothing finished, nothing recorded
+
+
+@pytest.mark.skipif(not Path(BLE_PY).is_file(), reason="BLE's virtualenv: make test-ble (ROMEXP_BLE_PYTHON)")
+@pytest.mark.skipif(not STRATO.is_dir(), reason="the shared strato set is not beside the repository")
+def test_continuous_truth_is_the_wind_bles_balloon_measures():
+    """Along a BLE episode (seed 1001, climbing, sinking and staying in turns, 200 steps) the drift BLE's
+    balloon measures equals romexp's continuous truth (forecast + BLE's recorded error draws) at the
+    same place and time within the strato files' 0.01-m/s rounding; the truth files' grid does not."""
+    from romexp.sim import pressure_balloon as pb
+    from romexp.sim.wind_error import SimplexWindError
+
+    starts = Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "ble_runs" / "starts.json"
+    init = json.loads(starts.read_text())["agents"]["ble_starts"]["results"]["1001"]["initial"]
+    ep = pb.strato_episode(STRATO, 1)
+    truth = pb.ForecastPlusError(ep["forecast"], SimplexWindError.from_record(init["noise"]))
+    grid = pb.FieldReader(ep["truth"])
+    worker = Path(__file__).resolve().parents[2] / "romexp" / "ble" / "worker.py"
+    cmd = [BLE_PY, str(worker), "--agent", "pipe", "--seeds", "1001", "--max-steps", "200"]
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
+    proc = subprocess.Popen(
+        cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
+    )
+    assert proc.stdin is not None and proc.stdout is not None
+    rows, step = [], 0
+    for line in proc.stdout:
+        msg = json.loads(line)
+        if msg["op"] == "result":
+            break
+        reply: dict = {"ok": True, "stats": {}}
+        if msg["op"] == "act":
+            m = msg["state"]["measured"]
+            if m is not None:
+                at = (m["x_km"] * 1e3, m["y_km"] * 1e3, m["pressure_pa"], m["time_s"])
+                rows.append([m["u"], m["v"], *truth(*at), *grid(*at)])
+            step += 1
+            reply = {"action": (2, 0, 1)[(step // 20) % 3]}
+        proc.stdin.write(json.dumps(reply) + "\n")
+        proc.stdin.flush()
+    proc.wait(60)
+    a = np.array(rows)
+    assert len(a) == 199 and np.sqrt((a[:, :2] ** 2).mean()) > 1.0
+    assert np.abs(a[:, :2] - a[:, 2:4]).max() < 0.01
+    assert np.sqrt(((a[:, :2] - a[:, 4:6]) ** 2).mean()) > 0.3  # the grid's field between its levels is another
