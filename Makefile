@@ -18,7 +18,7 @@ RAY_STAMP := $(VENV)/.ray-stamp
 LOCK_VENV  ?= $(VENV)/.lock-venv
 LOCK_EXTRA ?=
 
-.PHONY: setup run test test-fast test-cluster ray lint docs check-install bench ui ui-check clean lock ble ble-setup test-ble
+.PHONY: setup run test test-fast test-cluster ray lint docs check-install bench ui ui-check clean lock ble ble-setup ble-own test-ble
 
 # (Re)create the project's virtualenv when pyproject.toml or the lock file changes: the pinned
 # versions of requirements.lock, then romexp itself (editable, no dependency resolution); pip check
@@ -151,6 +151,18 @@ ble-setup: $(STAMP) $(BLE_STAMP)
 
 ble: ble-setup
 	$(BIN)/romexp-ble --seeds $(BLE_SEEDS) --workers $(BLE_WORKERS) --out $(BLE_OUT) $(ARGS)
+
+# romexp's own simulator in BLE's terms, without BLE's virtualenv: each seed started where, when and
+# how BLE started it, its forecast error continuous in altitude from BLE's recorded draws
+# (benchmarks/results/ble_runs/starts.json, seeds 1000-1049), exact drift measurements, rates by
+# pressure x sun; STRATO_DIR holds the seeds' episodes (the strato set: 1000-1019)
+STRATO_DIR ?= $(or $(ROMEXP_STRATO_DIR),$(HOME)/.local/share/romexp/strato)
+BLE_OWN_SEEDS ?= 1000-1019
+BLE_OWN_OUT ?= outputs/ble/own_$(BLE_OWN_SEEDS).json
+ble-own: $(STAMP)
+	$(BIN)/romexp-ble --sim romexp --data $(STRATO_DIR) --starts benchmarks/results/ble_runs/starts.json \
+	  --truth continuous --seeds $(BLE_OWN_SEEDS) --agents romexp,stay,greedy --workers $(BLE_WORKERS) \
+	  --out $(BLE_OWN_OUT) $(ARGS)
 
 # BLE's tests of the bridge (they skip without BLE's virtualenv; this target builds it first)
 test-ble: ble-setup
