@@ -334,7 +334,8 @@ def run(args) -> dict:
         if missing:
             raise BLERunError(
                 f"--data={args.data!r}: no strato episode for seeds {missing[:5]}{'...' if len(missing) > 5 else ''} "
-                f"(it has {len(episodes)}: the files' episode_seed); make more with benchmarks/strato_episodes.py"
+                f"(it has {len(episodes)}: the files' episode_seed); BLE's own episodes of more seeds: "
+                "romexp/ble/worker.py --agent none --seeds S,T --dump FOLDER (docs/ble.md)"
             )
     for f in args.starts or []:
         for ag in json.loads(Path(f).read_text()).get("agents", {}).values():
