@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from romexp.ble.runner import parse_seeds
 from romexp.ble.stats import mean_sem, merge, paired
 
 NAMES = {
@@ -36,7 +37,7 @@ NAMES = {
 }
 
 
-def load(files, anchors=None) -> dict:
+def load(files, anchors=None, seeds=None) -> dict:
     data = merge([json.loads(Path(f).read_text()) for f in files])["agents"]
     out = {k: dict(v["results"]) for k, v in data.items() if v.get("results")}
     if anchors:
@@ -44,7 +45,10 @@ def load(files, anchors=None) -> dict:
             res = out.setdefault(agent, {})
             for s, twr in per_seed.items():
                 res.setdefault(s, {"twr50": twr, "source": "anchors"})
-    return out
+    if seeds is not None:
+        keep = {str(s) for s in seeds}
+        out = {k: {s: r for s, r in v.items() if s in keep} for k, v in out.items()}
+    return {k: v for k, v in out.items() if v}
 
 
 def agent_table(res: dict, title: str) -> list[str]:
@@ -123,16 +127,18 @@ def main(argv=None) -> None:
     ap.add_argument("--own", nargs="*", default=[])
     ap.add_argument("--own-continuous", nargs="*", default=[], help="romexp's simulator with --truth continuous")
     ap.add_argument("--anchors", default=None)
+    ap.add_argument("--seeds", default=None, help="only these seeds (A-B or a list, as romexp-ble's)")
     a = ap.parse_args(argv)
-    ble = load(a.ble, a.anchors)
+    seeds = parse_seeds(a.seeds) if a.seeds else None
+    ble = load(a.ble, a.anchors, seeds)
     out = agent_table(ble, "BLE 1.0.1's simulator")
     if a.own_continuous:
-        own = load(a.own_continuous)
+        own = load(a.own_continuous, seeds=seeds)
         sim = "romexp's own simulator, the truth continuous in altitude (--sim romexp --truth continuous)"
         out += agent_table(own, sim)
         out += agreement(ble, own, "BLE and romexp's simulator (truth continuous) on the same seeds")
     if a.own:
-        own = load(a.own)
+        own = load(a.own, seeds=seeds)
         out += agent_table(own, "romexp's own simulator, the truth files' grid (romexp-ble --sim romexp)")
         out += agreement(ble, own, "BLE and romexp's simulator (truth files' grid) on the same seeds")
     print("\n".join(out))
