@@ -14,19 +14,38 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
-import json
 import os
 import subprocess
 from pathlib import Path
 
 import numpy as np
 
-from romexp.ble.runner import find_ble_python, parse_seeds
+from romexp.ble.runner import converse, find_ble_python, parse_seeds
 from romexp.sim.sun import PressureRates, solar_elevation_deg, unix_seconds
 
 WORKER = Path(__file__).resolve().parents[1] / "romexp" / "ble" / "worker.py"
 SCHEDULE = (2, 1, 0, 1)  # up, stay, down, stay: 24 steps each
 BLOCK = 24
+
+
+class Schedule:
+    """A controller for ``romexp.ble.runner.converse``: the fixed schedule; keeps a row (seed, action,
+    p before, p after, sun elevation deg) per step."""
+
+    def __init__(self):
+        self.rows: list[list[float]] = []
+
+    def begin(self, env: dict) -> None:
+        self.where, self.prev = (env["lat_deg"], env["lon_deg"], env["seed"]), None
+
+    def act(self, s: dict) -> int:
+        if self.prev is not None:
+            when = unix_seconds(dt.datetime.fromisoformat(self.prev["date_time"]))
+            el = float(solar_elevation_deg(self.where[0], self.where[1], when))
+            self.rows.append([self.where[2], self.prev["a"], self.prev["pressure_pa"], s["pressure_pa"], el])
+        a = SCHEDULE[(s["step"] // BLOCK) % len(SCHEDULE)]
+        self.prev = {**s, "a": a}
+        return a
 
 
 def fly(python: str, seeds: list[int]) -> np.ndarray:
@@ -36,30 +55,10 @@ def fly(python: str, seeds: list[int]) -> np.ndarray:
     proc = subprocess.Popen(
         cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
     )
-    assert proc.stdin is not None and proc.stdout is not None
-    rows: list[list[float]] = []
-    prev: dict | None = None
-    where = (0.0, 0.0, 0)
-    for line in proc.stdout:
-        msg = json.loads(line)
-        if msg["op"] == "result":
-            continue
-        reply: dict = {"ok": True, "stats": {}}
-        if msg["op"] == "begin":
-            where, prev = (msg["env"]["lat_deg"], msg["env"]["lon_deg"], msg["env"]["seed"]), None
-        elif msg["op"] == "act":
-            s = msg["state"]
-            if prev is not None:
-                when = unix_seconds(dt.datetime.fromisoformat(prev["date_time"]))
-                el = float(solar_elevation_deg(where[0], where[1], when))
-                rows.append([where[2], prev["a"], prev["pressure_pa"], s["pressure_pa"], el])
-            a = SCHEDULE[(s["step"] // BLOCK) % len(SCHEDULE)]
-            prev = {**s, "a": a}
-            reply = {"action": a}
-        proc.stdin.write(json.dumps(reply) + "\n")
-        proc.stdin.flush()
+    ctrl = Schedule()
+    converse(proc, ctrl)
     proc.wait(60)
-    return np.array(rows)
+    return np.array(ctrl.rows)
 
 
 def report(rows: np.ndarray, p_max_pa: float = 11_300.0) -> str:

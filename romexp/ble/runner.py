@@ -225,6 +225,32 @@ def _own_task(job: dict) -> list[dict]:
     return out
 
 
+def converse(proc: subprocess.Popen, controller: Any) -> list[dict]:
+    """Answer a ``worker.py`` process's messages (its stdin/stdout pipes, text mode) with ``controller``
+    (``begin(env)``, ``act(state) -> 0/1/2``, optional ``stats()``) until it ends; returns its episodes'
+    results. ``controller`` None: a BLE agent's worker, which only sends results."""
+    assert proc.stdin is not None and proc.stdout is not None
+    results = []
+    for line in proc.stdout:
+        msg = json.loads(line)
+        op = msg["op"]
+        if op == "result":
+            results.append(msg["result"])
+            continue
+        assert controller is not None, f"unexpected message {op} from a BLE agent"
+        if op == "begin":
+            controller.begin(msg["env"])
+            reply: dict = {"ok": True}
+        elif op == "act":
+            reply = {"action": controller.act(msg["state"])}
+        else:  # end
+            stats_fn = getattr(controller, "stats", None)
+            reply = {"ok": True, "stats": stats_fn() if callable(stats_fn) else {}}
+        proc.stdin.write(json.dumps(reply) + "\n")
+        proc.stdin.flush()
+    return results
+
+
 def _run_task(job: dict) -> list[dict]:
     if job["sim"] == "romexp":
         return _own_task(job)
@@ -254,30 +280,13 @@ def _run_task(job: dict) -> list[dict]:
             controller = NavigatorController(build_navigator(job["navigator"]))
         else:
             controller = StayController() if kind == "stay" else GreedyLevelController()
-    results = []
+    results: list[dict] = []
     with open(job["log"], "a") as log:
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, env=env)
-        assert proc.stdin is not None and proc.stdout is not None
         try:
-            for line in proc.stdout:
-                msg = json.loads(line)
-                op = msg["op"]
-                if op == "result":
-                    results.append(msg["result"])
-                    continue
-                assert controller is not None, f"unexpected message {op} from a BLE agent"
-                if op == "begin":
-                    controller.begin(msg["env"])
-                    reply: dict = {"ok": True}
-                elif op == "act":
-                    reply = {"action": controller.act(msg["state"])}
-                else:  # end
-                    stats_fn = getattr(controller, "stats", None)
-                    reply = {"ok": True, "stats": stats_fn() if callable(stats_fn) else {}}
-                proc.stdin.write(json.dumps(reply) + "\n")
-                proc.stdin.flush()
+            results = converse(proc, controller)
         finally:
-            if proc.poll() is None:
+            if proc.poll() is None and proc.stdin is not None:
                 proc.stdin.close()
             rc = proc.wait()
     if rc != 0 or len(results) != len(job["seeds"]):

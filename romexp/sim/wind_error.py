@@ -74,7 +74,8 @@ class SimplexWindError:
     @classmethod
     def random(cls, rng: np.random.Generator) -> SimplexWindError:
         def draw() -> HarmonicDraw:
-            return HarmonicDraw(int(rng.integers(MAX_SEED)), tuple(float(o) for o in rng.uniform(-1.0, 1.0, 4)))  # type: ignore[arg-type]
+            seed, (ox, oy, op, ot) = int(rng.integers(MAX_SEED)), rng.uniform(-1.0, 1.0, 4)
+            return HarmonicDraw(seed, (float(ox), float(oy), float(op), float(ot)))
 
         return cls({c: [draw() for _ in U_HARMONICS] for c in "uv"})
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from romexp.ble import stats
-from romexp.ble.runner import BLERunError, find_ble_python, main, navigator_config, parse_seeds
+from romexp.ble.runner import BLERunError, converse, find_ble_python, main, navigator_config, parse_seeds
 
 ANCHORS = Path(__file__).resolve().parents[3] / "shared" / "ble" / "anchors-1000-1019.json"
 STRATO = Path(__file__).resolve().parents[3] / "shared" / "data" / "strato"
@@ -216,25 +216,23 @@ def test_continuous_truth_is_the_wind_bles_balloon_measures():
     worker = Path(__file__).resolve().parents[2] / "romexp" / "ble" / "worker.py"
     cmd = [BLE_PY, str(worker), "--agent", "pipe", "--seeds", "1001", "--max-steps", "200"]
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
-    proc = subprocess.Popen(
-        cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
-    )
-    assert proc.stdin is not None and proc.stdout is not None
-    rows, step = [], 0
-    for line in proc.stdout:
-        msg = json.loads(line)
-        if msg["op"] == "result":
-            break
-        reply: dict = {"ok": True, "stats": {}}
-        if msg["op"] == "act":
-            m = msg["state"]["measured"]
+    rows = []
+
+    class Recorder:  # up, down, stay in turns; the measured drift beside both truths at its place and time
+        def begin(self, env):
+            pass
+
+        def act(self, state):
+            m = state["measured"]
             if m is not None:
                 at = (m["x_km"] * 1e3, m["y_km"] * 1e3, m["pressure_pa"], m["time_s"])
                 rows.append([m["u"], m["v"], *truth(*at), *grid(*at)])
-            step += 1
-            reply = {"action": (2, 0, 1)[(step // 20) % 3]}
-        proc.stdin.write(json.dumps(reply) + "\n")
-        proc.stdin.flush()
+            return (2, 0, 1)[((state["step"] + 1) // 20) % 3]
+
+    proc = subprocess.Popen(
+        cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
+    )
+    assert len(converse(proc, Recorder())) == 1
     proc.wait(60)
     a = np.array(rows)
     assert len(a) == 199 and np.sqrt((a[:, :2] ** 2).mean()) > 1.0
