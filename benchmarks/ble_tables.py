@@ -28,7 +28,9 @@ from romexp.ble.stats import mean_sem, merge, paired
 
 NAMES = {
     "romexp": "romexp preset (experiment=ble: DP + GP correction)",
-    "raw": "the same navigator on the raw forecast",
+    "raw": "the same navigator on the raw forecast (DP, no estimation)",
+    "sqp": "SQP MPC on the raw forecast (experiment=ble_sqp, duty cycles)",
+    "sqp_truth": "the SQP planning in the true wind (its ceiling)",
     "truth": "the same navigator planning in the true wind (ceiling)",
     "station_seeker": "StationSeeker (BLE)",
     "perciatelli44": "Perciatelli44 (BLE's RL agent)",

@@ -60,6 +60,7 @@ class NavigatorController:
             "nav_act_p95_ms": float(np.percentile(a, 95)) if a.size else float("nan"),
             "nav_total_s": float(self.nav.reset_time_s_ + a.sum() / 1e3),
             "ceiling_pa": float(self.nav.ceiling),
+            **({"failed_plans": int(self.nav.n_failed_)} if hasattr(self.nav, "n_failed_") else {}),
         }
 
 

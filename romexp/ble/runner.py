@@ -372,6 +372,8 @@ def run(args) -> dict:
     jobs = []
     for agent in agents:
         label = args.label if agent == "romexp" else agent
+        if agent == "truth" and args.label != "romexp":  # another navigator's ceiling: its own label
+            label = f"{args.label}_truth"
         entry = {
             "kind": agent,
             "sim": args.sim,
@@ -464,7 +466,9 @@ def main(argv=None) -> None:
     ap.add_argument("--workers", type=int, default=1, help="parallel episodes (one BLE process each)")
     ap.add_argument("--out", help="results JSON (per-seed TWR50 and timing); reused when it exists")
     ap.add_argument("--agents", default="romexp,station_seeker,perciatelli44")
-    ap.add_argument("--label", default="romexp", help="the name of the navigator's rows in --out")
+    ap.add_argument(
+        "--label", default="romexp", help="the name of the navigator's rows in --out (its ceiling's: LABEL_truth)"
+    )
     ap.add_argument("--max-steps", type=int, default=960)
     ap.add_argument("--ble-python", default=None, help="BLE's interpreter (default .ble-venv/bin/python)")
     ap.add_argument("--fresh", action="store_true", help="rerun seeds already in --out")
