@@ -87,6 +87,11 @@ def build(cfg: DictConfig, groups: tuple[str, ...] = GROUPS) -> dict[str, Any]:
 
 def run_experiment(cfg: DictConfig, run_dir: str | Path, quiet: bool = False) -> dict[str, float]:
     t_job = time.perf_counter()  # job_time_s: from here to just before the metrics are logged (JOB_TIME_DOC)
+    if cfg.get("navigator") is not None:  # experiment=ble, ble_sqp: a navigator for another simulator
+        raise ConfigError(
+            "navigator: this preset configures a navigator for romexp-ble (docs/ble.md), not a closed-loop run; "
+            "run it as `romexp-ble --seeds 1000-1009 --out FILE.json <the same overrides>`"
+        )
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     parts = build(cfg)

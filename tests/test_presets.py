@@ -69,3 +69,14 @@ def test_typo_hint_can_be_pasted(tmp_path, typo):
         ok = _romexp(tmp_path, spelling, "--cfg", "job")
         assert ok.returncode == 0, ok.stderr
         assert "romexp.data.strato.StratoSource" in ok.stdout and "start_alt_km: 17.0" in ok.stdout
+
+
+@pytest.mark.parametrize("preset", ["ble", "ble_sqp"])
+def test_a_navigator_preset_is_refused_by_the_closed_loop_before_any_work(tmp_path, preset):
+    from romexp.experiment import ConfigError, run_experiment
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose("config", overrides=[f"experiment={preset}"])
+    with pytest.raises(ConfigError, match=r"^navigator: .*romexp-ble"):
+        run_experiment(cfg, tmp_path / "run")
+    assert not (tmp_path / "run").exists()

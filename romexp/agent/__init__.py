@@ -8,8 +8,10 @@ nav.actuator_limits(alt, "hPa/min"); nav.duty(cmd.u_mps, alt)           # rates;
 A three-action balloon steered by pressure (BLE, real superpressure balloons):
 nav = PressureNavigator(correction=ErrorGP()); nav.reset(forecast, lat, lon, start, duration_s, p_floor_pa)
 nav.observe(t_meas, (x, y, p), (u, v)); cmd = nav.act(t, (x, y, p))                 # cmd.action 0/1/2
+nav = DutyCycleNavigator(Navigator(...))    # a Navigator behind that interface: speeds as duty cycles
 """
 
+from romexp.agent.duty_cycle import DutyCommand, DutyCycleNavigator
 from romexp.agent.forecast import ForecastError, prepare_forecast
 from romexp.agent.navigator import ActuatorLimits, Command, Duty, Navigator, NavigatorError
 from romexp.agent.pressure import PressureCommand, PressureNavigator, PressureNavigatorError, forecast_from_grid
@@ -18,6 +20,8 @@ __all__ = [
     "ActuatorLimits",
     "Command",
     "Duty",
+    "DutyCommand",
+    "DutyCycleNavigator",
     "ForecastError",
     "Navigator",
     "NavigatorError",

@@ -1,6 +1,6 @@
 # @package _global_
 # romexp's SQP MPC (planner=sqp, the seed paper's) on the raw forecast, flown as a three-action
-# balloon (romexp.agent.duty_cycle.DutyCycleNavigator; docs/ble.md):
+# balloon (romexp.agent.DutyCycleNavigator; docs/ble.md):
 #   romexp-ble --seeds 1000-1049 --agents romexp --label sqp --out outputs/ble/sqp.json experiment=ble_sqp
 # romexp.agent.Navigator with the forecast alone (flow_model=forecast, fitted at each reset on the
 # episode's forecast: its grid only), no estimation (estimator=open_loop), the SQP over 6 h at
