@@ -132,6 +132,7 @@ class PressureNavigator:
         coarse: int = 3,
         coarse_time_min: float = 60.0,
         spread: int = 1,
+        pump_memory_h: float | None = None,
     ):
         self.rates = rates if rates is not None else PressureRates()
         if correction is not None and not all(callable(getattr(correction, m, None)) for m in ("add", "mean_grid")):
@@ -158,6 +159,7 @@ class PressureNavigator:
         self.radius = _positive("radius_km", radius_km) * KM
         self.eps = float(shaping)
         self.return_speed = _positive("return_speed_mps", return_speed_mps)
+        self.pump_memory = None if pump_memory_h is None else _positive("pump_memory_h", pump_memory_h) * HOUR
         if ceiling_init_pa is None:
             q = getattr(self.rates, "ceiling_quantiles", None)
             ceiling_init_pa = float(q[1]) if q is not None else self.p_top
@@ -222,6 +224,8 @@ class PressureNavigator:
             interp_matrix(self.fx, self.xg),
         )  # (T, K, ny, nx, 2)
         self.ceiling = self.ceiling_init
+        self._pump: tuple[float, float] = (0.0, 0.0)  # (log of the last measured pump ratio, its time s)
+        self.pump_ratio_ = float("nan")  # the last measured one (BLE: 0.6-2.7 x the table's median)
         S = int(np.ceil(self.duration / self.stage - 1e-9))
         self.ts = np.arange(S + 1) * self.stage
         self.V_T = terminal_value(self.xg, self.yg, self.n_levels, self.radius, self.return_speed)
@@ -260,8 +264,17 @@ class PressureNavigator:
     def sun_elevation_deg(self, t: float) -> float:
         return float(solar_elevation_deg(self.lat, self.lon, self.t_start_unix + t))
 
+    def pump_factor(self, t: float) -> float:
+        """The learned pump rate's factor on the table's at time t (s): 1 without ``pump_memory_h``
+        or a measurement; else the last measured ratio, relaxing to 1 (in log) with that time constant."""
+        if self.pump_memory is None:
+            return 1.0
+        log_ratio, t_obs = self._pump
+        return float(np.exp(log_ratio * np.exp(-max(0.0, float(t) - t_obs) / self.pump_memory)))
+
     def _rates(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        return self.rates.rates(self.pg, self.sun_elevation_deg(t))
+        up, down = self.rates.rates(self.pg, self.sun_elevation_deg(t))
+        return up, down * self.pump_factor(t)
 
     def _global_value(self, t: float) -> np.ndarray:
         f = np.clip(t / self.stage, 0.0, self.ts.size - 1.0)
@@ -365,6 +378,21 @@ class PressureNavigator:
         if a == UP and p > p0 - 2.0 and p < self.ceiling + 800.0:  # a vent that did not lower the pressure
             self.ceiling = max(p, self.pg[0])
 
+    def _learn_pump(self, p: float, t: float) -> None:
+        """After a pump step, the ratio of the pressure's rise rate to the table's at the step's pressure
+        and mid-step sun (steps ending near the floor are skipped: BLE's safety layer turns a pump
+        there into stay), clipped to [0.1, 10]."""
+        if self.pump_memory is None or self._prev is None:
+            return
+        p0, t0, a = self._prev
+        if a != DOWN or not t > t0 or p0 > self.p_floor - 300.0 or p > self.p_floor - 50.0:
+            return
+        _, down = self.rates.rates(np.array([p0]), self.sun_elevation_deg(0.5 * (t0 + t)))
+        if not down[0] > 0:
+            return
+        self.pump_ratio_ = float((p - p0) / (t - t0) / down[0])
+        self._pump = (float(np.log(np.clip(self.pump_ratio_, 0.1, 10.0))), float(t))
+
     def act(self, t: float, position, measured_wind=None) -> PressureCommand:
         """The action for the next step from the state at time t (s); ``measured_wind`` (u, v) at
         ``position`` now, or None (none yet, or given by ``observe``)."""
@@ -377,6 +405,7 @@ class PressureNavigator:
         if measured_wind is not None:
             self.observe(t, (x, y, p), measured_wind)
         self._learn_ceiling(p)
+        self._learn_pump(p, t)
         due = self.local_ is None or t - self.t_plan_ >= self.replan - 1e-6
         edge = False
         if not due:  # the balloon nears the window's edge: replan around it, if the window can move
@@ -419,6 +448,7 @@ class PressureNavigator:
             return cache[pm]
 
         up, down = self.rates.rates(np.array([p]), self.sun_elevation_deg(t + 0.5 * self.stage))
+        down = down * self.pump_factor(t)
         q = q_values(
             x, y, p, lambda pm: uv(pm)[0], lambda pm: uv(pm)[1], float(up[0]), float(down[0]), Vn,
             self.pg, *self.local_axes_, self.stage, self.radius, self.eps, p_ceil=self.ceiling,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import datetime as dt
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from romexp.agent.simple import StayController
 from romexp.ble.controller import NavigatorController
 from romexp.estimators.error_gp import ErrorGP
 from romexp.sim import pressure_balloon as pb
+from romexp.sim.sun import PressureRates
 
 
 def small_nav(correction=None) -> PressureNavigator:
@@ -113,3 +116,43 @@ def test_a_spread_replan_gives_the_plan_made_at_once():
     assert spread[0] == 12 and spread[1:].max() == 3 and spread.sum() == at_once.sum()  # 12 stages in 4 acts
     with pytest.raises(PressureNavigatorError, match=r"navigator\.spread=0"):
         PressureNavigator(spread=0)
+
+
+NIGHT = dt.datetime(2024, 1, 1, 0, tzinfo=dt.UTC)  # lat 0, lon 0: the sun below -5 deg until ~05:40 UTC
+
+
+def _fly_at_night(nav, rates, steps=100):
+    fc = world([5.0, 5.0, 5.0, 0.0, -8.0, -8.0, -8.0])  # home below 10 kPa: it pumps
+    ep = {"forecast": fc, "truth": fc, "start": NIGHT, "lat_deg": 0.0, "lon_deg": 0.0}
+    return pb.run_episode(
+        NavigatorController(nav), ep, (150.0, 0.0, 9500.0), 6000.0, rates=rates, max_steps=steps,
+        p_floor_pa=11900.0, p_low_pa=11800.0,
+    )  # fmt: skip
+
+
+def test_the_pump_rate_is_learned_in_flight():
+    """The balloon pumps twice as fast as the navigator's table: after a pump step the navigator
+    measures the ratio 2 (same pressure bin and night bin: exactly), and its factor relaxes to 1 in
+    log with pump_memory_h; with the table right the learning changes nothing."""
+    fast = PressureRates()
+    fast.down = fast.down * 2.0
+    nav = PressureNavigator(
+        half_width_km=300.0, window_km=150.0, n_levels=13, p_top_pa=6000.0, horizon_h=3.0, pump_memory_h=0.5
+    )
+    r = _fly_at_night(nav, fast)
+    assert r["actions_down_stay_up"][0] > 0
+    assert nav.pump_ratio_ == pytest.approx(2.0, rel=1e-9)
+    _, t_obs = nav._pump
+    assert nav.pump_factor(t_obs) == pytest.approx(2.0, rel=1e-9)
+    assert nav.pump_factor(t_obs + 1800.0) == pytest.approx(2.0 ** np.exp(-1.0), rel=1e-9)
+    assert nav.pump_factor(t_obs + 48 * 3600.0) == pytest.approx(1.0, abs=1e-9)
+    assert small_nav().pump_factor(0.0) == 1.0  # without pump_memory_h: the table
+    same = [
+        _fly_at_night(PressureNavigator(half_width_km=300.0, window_km=150.0, n_levels=13, p_top_pa=6000.0,
+                                        horizon_h=3.0, pump_memory_h=m), PressureRates())
+        for m in (None, 0.5)
+    ]  # fmt: skip
+    assert same[0]["actions_down_stay_up"] == same[1]["actions_down_stay_up"] and same[0]["twr50"] == same[1]["twr50"]
+    assert same[0]["final_dist_km"] == pytest.approx(same[1]["final_dist_km"], abs=1e-9)
+    with pytest.raises(PressureNavigatorError, match=r"navigator\.pump_memory_h=0"):
+        PressureNavigator(pump_memory_h=0)
