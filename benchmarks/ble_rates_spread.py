@@ -5,7 +5,8 @@ through ``romexp/ble/worker.py``'s pipe and records every 3-min step's pressure 
 the change at "stay" (romexp's simulator holds the pressure exactly) and, for up and down, the
 ratio of BLE's rate to ``romexp.sim.sun.PressureRates`` (BLE's medians by pressure x sun, what both
 the navigator and romexp's simulator use) at the step's pressure and sun elevation, overall and per
-seed. Seeds 1050 and above (not those of the tables); needs BLE's venv (``make ble-setup``):
+seed, and how well one pump step's ratio predicts a later one (the navigator's
+``pump_memory_h``). Seeds 1050 and above (not those of the tables); needs BLE's venv (``make ble-setup``):
 
     .venv/bin/python benchmarks/ble_rates_spread.py --seeds 1050-1069 [--ble-python .ble-venv/bin/python]
 """
@@ -85,7 +86,27 @@ def report(rows: np.ndarray, p_max_pa: float = 11_300.0) -> str:
             f"{name}: {m.sum()} steps, BLE rate / romexp's model p10 {q[0]:.2f}  p25 {q[1]:.2f}  median {q[2]:.2f}  "
             f"p75 {q[3]:.2f}  p90 {q[4]:.2f}; per-seed medians {min(per):.2f}-{max(per):.2f}"
         )
+        if a == 0:
+            out.append(persistence(seed[m], np.flatnonzero(m), r))
     return "\n".join(out)
+
+
+def persistence(seed: np.ndarray, step: np.ndarray, ratio: np.ndarray, gaps_h=(0.05, 0.5, 1.0)) -> str:
+    """How well a pump step's measured ratio predicts a later one of the same seed (median |log ratio
+    difference| at about each gap, +-25 %), against the table's (|log ratio|): what sets
+    ``PressureNavigator(pump_memory_h=)``. Ratios clipped at 0.05 (a blocked pump)."""
+    lr = np.log(np.clip(ratio, 0.05, None))
+    parts = [f"the table's {np.median(np.abs(lr)):.3f}"]
+    for g in gaps_h:
+        n = g * 3600.0 / 180.0
+        d = []
+        for s in np.unique(seed):
+            k = np.flatnonzero(seed == s)
+            for i in k:
+                j = k[(step[k] > step[i] + 0.75 * n) & (step[k] <= step[i] + 1.25 * n)]
+                d.extend(lr[j] - lr[i])
+        parts.append(f"{g:g} h later {np.median(np.abs(d)):.3f}" if d else f"{g:g} h later -")
+    return "  pump ratio predicted by a measured one, median |log difference|: " + ", ".join(parts)
 
 
 def main(argv=None) -> None:

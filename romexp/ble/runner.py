@@ -186,6 +186,7 @@ def _own_task(job: dict) -> list[dict]:
             episode = {**episode, "lat_deg": init.get("lat_deg", episode["lat_deg"])}
             episode["lon_deg"] = init.get("lon_deg", episode["lon_deg"])
             limits = {k: init.get(k, v) for k, v in limits.items()}
+            ceiling = float(init.get("ble_ceiling_pa", ceiling))  # BLE's balloon's, when measured
         truth = None
         if job.get("truth", "grid") == "continuous":  # the forecast plus BLE's error at the exact point
             noise = (init or {}).get("noise")
@@ -346,12 +347,18 @@ def run(args) -> dict:
                 f"(it has {len(episodes)}: the files' episode_seed); BLE's own episodes of more seeds: "
                 "romexp/ble/worker.py --agent none --seeds S,T --dump FOLDER (docs/ble.md)"
             )
+    ceilings: dict[str, float] = {}  # BLE's balloon's measured ceiling per seed (benchmarks/ble_ceilings.py)
     for f in args.starts or []:
         for ag in json.loads(Path(f).read_text()).get("agents", {}).values():
             for sd, r in ag.get("results", {}).items():
                 ini = r.get("initial", {})
                 if "date_time" in ini and (sd not in starts or ("noise" in ini and "noise" not in starts[sd])):
                     starts[sd] = ini
+                if "ble_ceiling_pa" in ini:
+                    ceilings[sd] = float(ini["ble_ceiling_pa"])
+    for sd, c in ceilings.items():
+        if sd in starts:
+            starts[sd] = {**starts[sd], "ble_ceiling_pa": c}
     if "truth" in agents and args.sim == "ble":
         lack = [s for s in seeds if "noise" not in starts.get(str(s), {})]
         if lack:
@@ -380,6 +387,7 @@ def run(args) -> dict:
             "navigator": nav_cfg if agent in ("romexp", "truth") else None,
             "noise_mps": args.noise_mps,
             **({"truth": "continuous"} if args.truth == "continuous" else {}),
+            **({"ceilings": "ble"} if args.sim == "romexp" and ceilings else {}),
         }
         if agent == "romexp":
             entry["overrides"] = overrides
@@ -474,7 +482,12 @@ def main(argv=None) -> None:
     ap.add_argument("--fresh", action="store_true", help="rerun seeds already in --out")
     ap.add_argument("--sim", choices=["ble", "romexp"], default="ble", help="BLE's simulator or romexp's own")
     ap.add_argument("--data", default=None, help="--sim romexp: the strato folder (episodes by episode_seed)")
-    ap.add_argument("--starts", nargs="*", help="--sim romexp: BLE result files whose initial states to start from")
+    ap.add_argument(
+        "--starts",
+        nargs="*",
+        help="--sim romexp: BLE result files whose initial states to start from (and benchmarks/ble_ceilings.py's "
+        "file: BLE's balloon ceilings)",
+    )
     ap.add_argument("--noise-mps", type=float, default=0.0, help="--sim romexp: noise std of the measured drift")
     ap.add_argument(
         "--truth",

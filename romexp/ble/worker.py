@@ -225,6 +225,8 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
     actions = [0, 0, 0]
     reward = 0.0
     p_lo = p_hi = float(bs.pressure)
+    soc_min = float(bs.battery_soc)
+    paused = downs_paused = downs_flat = 0  # BLE's power safety layer's pause; pump commands that did not pump
     while steps < max_steps:
         t0 = time.perf_counter()
         if pipe is None:
@@ -256,6 +258,11 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
         within += units.relative_distance(bs.x, bs.y) <= env.radius
         steps += 1
         p_lo, p_hi = min(p_lo, float(bs.pressure)), max(p_hi, float(bs.pressure))
+        soc_min = min(soc_min, float(bs.battery_soc))
+        is_paused = bool(getattr(getattr(bs, "power_safety_layer", None), "navigation_is_paused", False))
+        paused += is_paused
+        downs_paused += is_paused and action == 0
+        downs_flat += action == 0 and float(bs.pressure) - p0 < 1.0
         state = state_message(bs, steps, action, measured)
         if done:
             break
@@ -277,6 +284,10 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
         "initial": initial,
         "p_min_pa": p_lo,
         "p_max_pa": p_hi,
+        "battery_soc_min": soc_min,
+        "paused_steps": paused,  # steps in which BLE's power safety layer paused navigation (no pumping)
+        "downs_paused": downs_paused,  # down commands made while it was paused (flown as stay)
+        "downs_without_rise": downs_flat,  # down commands after which the pressure rose by < 1 Pa
     }
     if pipe is None:
         agent.end()

@@ -95,6 +95,25 @@ def test_continuous_truth_flies_bles_draws_from_the_starts_file(tmp_path):
     assert abs(r["final_dist_km"] - grid["final_dist_km"]) > 1.0  # the truth file's field is another one
 
 
+@pytest.mark.skipif(not STRATO.is_dir(), reason="the shared strato set is not beside the repository")
+def test_bles_measured_ceiling_from_a_starts_file_replaces_the_drawn_one(tmp_path):
+    """benchmarks/ble_ceilings.py's file among --starts gives each seed BLE's balloon's ceiling (it is
+    merged into the seed's start); without it the ceiling is drawn from the seed."""
+    starts = Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "ble_runs" / "starts.json"
+    ceil = tmp_path / "ceilings.json"
+    rec = {"1001": {"seed": 1001, "initial": {"ble_ceiling_pa": 7321.0}}}
+    ceil.write_text(json.dumps({"agents": {"ceiling": {"kind": "always_up", "results": rec}}}))
+    common = ["--sim", "romexp", "--data", str(STRATO), "--seeds", "1001", "--agents", "greedy", "--max-steps", "120"]
+    main([*common, "--starts", str(starts), str(ceil), "--out", str(tmp_path / "c.json")])
+    main([*common, "--starts", str(starts), "--out", str(tmp_path / "d.json")])
+    got = json.loads((tmp_path / "c.json").read_text())["agents"]["greedy"]
+    drawn = json.loads((tmp_path / "d.json").read_text())["agents"]["greedy"]
+    assert got["ceilings"] == "ble" and "ceilings" not in drawn
+    r = got["results"]["1001"]
+    assert r["initial"]["ceiling_pa"] == 7321.0  # the value run_episode flew with
+    assert drawn["results"]["1001"]["initial"]["ceiling_pa"] != 7321.0
+
+
 def test_navigator_presets():
     cfg = navigator_config(["experiment=ble"])
     assert cfg["_target_"] == "romexp.agent.PressureNavigator"
