@@ -219,6 +219,7 @@ def _own_task(job: dict) -> list[dict]:
             seed=seed,
             max_steps=job["max_steps"],
             truth=truth,
+            pump_spread=pb.PumpSpread() if job.get("pump_spread") else None,
             **limits,
         )
         r["initial"] = {"x_km": start[0], "y_km": start[1], "pressure_pa": start[2], "ceiling_pa": ceiling}
@@ -327,6 +328,8 @@ def run(args) -> dict:
         raise BLERunError(f"--agents={args.agents!r}: with --sim {args.sim} choose from romexp, {', '.join(known)}")
     if args.truth == "continuous" and args.sim != "romexp":
         raise BLERunError("--truth continuous: only with --sim romexp (BLE's simulator has its own truth)")
+    if args.pump_spread and args.sim != "romexp":
+        raise BLERunError("--pump-spread: only with --sim romexp (BLE's simulator has its own pump)")
     if args.workers < 1:
         raise BLERunError(f"--workers={args.workers}: must be >= 1")
     overrides = with_preset(args.overrides)
@@ -388,6 +391,7 @@ def run(args) -> dict:
             "noise_mps": args.noise_mps,
             **({"truth": "continuous"} if args.truth == "continuous" else {}),
             **({"ceilings": "ble"} if args.sim == "romexp" and ceilings else {}),
+            **({"pump_spread": "ble"} if args.pump_spread else {}),
         }
         if agent == "romexp":
             entry["overrides"] = overrides
@@ -414,6 +418,7 @@ def run(args) -> dict:
                     "starts": {str(s): starts[str(s)] for s in todo[i : i + size] if str(s) in starts},
                     "noise_mps": args.noise_mps,
                     "truth": args.truth,
+                    "pump_spread": bool(args.pump_spread),
                     "max_steps": args.max_steps,
                     "log": str(out.with_suffix("")) + f".logs/{label}_{todo[i]}.log",
                 }
@@ -495,6 +500,11 @@ def main(argv=None) -> None:
         default="grid",
         help="--sim romexp: the truth file read multilinearly, or the forecast plus BLE's error at the exact point "
         "(the error's draws from --starts, else drawn from the seed)",
+    )
+    ap.add_argument(
+        "--pump-spread",
+        action="store_true",
+        help="--sim romexp: the pump rate varies per episode and step as BLE's (pressure_balloon.PumpSpread)",
     )
     ap.add_argument("--table", nargs="+", metavar="FILE", help="only print the table of saved results")
     a = ap.parse_args(argv)

@@ -15,6 +15,12 @@ noise). Starts as BLE's: 200 km x Beta(1.2, 2) from the station in a uniform dir
 uniform in [6.5 kPa, the 50,000-ft pressure], or a given start (e.g. the state BLE started the same
 seed in).
 
+``PumpSpread`` (``romexp-ble --pump-spread``): BLE's pump does not run at its median rate; its ratio
+to the table is 0.6-2.7 (p10-p90), set by the ballonet's back-pressure, which the table cannot know
+(``benchmarks/ble_rates_spread.py``). The option multiplies the pump rate by exp(b + w_k): b per
+episode ~ N(0, sigma_episode^2), w an Ornstein-Uhlenbeck process in steps (stationary std
+sigma_step, time constant tau_h), drawn from the seed; the controller's table stays the median.
+
 Controllers follow the BLE worker's protocol (``begin(env)``, ``act(state) -> 0/1/2``), so the
 same ``romexp.ble.controller.NavigatorController`` flies in both simulators.
 """
@@ -39,6 +45,30 @@ STEP_S = 180.0
 MAX_STEPS = 960
 P_FLOOR_PA = 11_500.0  # about 50,000 ft in the standard atmosphere
 P_LOW_PA = 11_100.0  # about 50,500 ft
+
+
+class PumpSpread:
+    """The pump rate's factor on the table per step, exp(b + w_k) (module docstring). Defaults: BLE seeds
+    1050-1059 (per-seed median log ratio std 0.31; within a seed robust std 0.21, heavy-tailed; a
+    step's ratio predicts one 30 min later to 9 %, 1 h later to 18 %)."""
+
+    def __init__(self, sigma_episode: float = 0.3, sigma_step: float = 0.25, tau_h: float = 1.0):
+        for key, v in (("sigma_episode", sigma_episode), ("sigma_step", sigma_step), ("tau_h", tau_h)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+                raise ValueError(f"pump_spread.{key}={v!r}: must be a non-negative number")
+        if not tau_h > 0:
+            raise ValueError(f"pump_spread.tau_h={tau_h!r}: must be a positive number (h)")
+        self.sigma_episode, self.sigma_step, self.tau = float(sigma_episode), float(sigma_step), float(tau_h) * HOUR
+
+    def factors(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """(n,) factors of n successive steps of STEP_S."""
+        phi = math.exp(-STEP_S / self.tau)
+        z = rng.standard_normal(n + 1)
+        w = np.empty(n)
+        w[0] = self.sigma_step * z[1]
+        for k in range(1, n):
+            w[k] = phi * w[k - 1] + self.sigma_step * math.sqrt(1.0 - phi * phi) * z[k + 1]
+        return np.exp(self.sigma_episode * z[0] + w)
 
 
 def strato_episode(folder: str | Path, k: int) -> dict:
@@ -136,15 +166,20 @@ def run_episode(
     p_floor_pa: float = P_FLOOR_PA,
     p_low_pa: float = P_LOW_PA,
     truth=None,
+    pump_spread: PumpSpread | None = None,
 ) -> dict:
     """One episode of the controller in the episode's true wind (``truth(x m, y m, p Pa, t s)`` -> (u, v)
-    m/s; default the truth file read multilinearly); the BLE worker's result fields."""
+    m/s; default the truth file read multilinearly); the BLE worker's result fields. ``pump_spread``:
+    the pump's factor per step (its own stream of the seed, so the rest of the episode is unchanged)."""
     rates = rates if rates is not None else PressureRates()
     truth = truth if truth is not None else FieldReader(episode["truth"])
     fc = episode["forecast"]
     when = start_date_time or episode["start"]
     t_unix0 = float(unix_seconds(when))
     rng = np.random.default_rng(seed)
+    pump = (
+        np.ones(max_steps) if pump_spread is None else pump_spread.factors(np.random.default_rng([seed, 1]), max_steps)
+    )
     env = {
         "seed": seed,
         "max_steps": max_steps,
@@ -171,6 +206,7 @@ def run_episode(
     x, y, p = (float(start[0]) * KM, float(start[1]) * KM, float(start[2]))
     t, within, measured, act_ms = 0.0, 0, None, []
     actions = [0, 0, 0]
+    p_lo = p_hi = p
     for step in range(max_steps):
         state = {
             "step": step,
@@ -192,7 +228,7 @@ def run_episode(
         w = truth(x, y, p, t)
         el = float(solar_elevation_deg(episode["lat_deg"], episode["lon_deg"], t_unix0 + t))
         up, down = (float(r[0]) for r in rates.rates(np.array([p]), el))
-        p_new = p + down * STEP_S if a == 0 else max(p - up * STEP_S, min(p, ceiling_pa)) if a == 2 else p
+        p_new = p + down * pump[step] * STEP_S if a == 0 else max(p - up * STEP_S, min(p, ceiling_pa)) if a == 2 else p
         meas_w = w + (rng.normal(0.0, noise_mps, 2) if noise_mps > 0 else 0.0)
         measured = {
             "u": float(meas_w[0]),
@@ -203,6 +239,7 @@ def run_episode(
             "time_s": t,
         }
         x, y, p, t = x + w[0] * STEP_S, y + w[1] * STEP_S, p_new, t + STEP_S
+        p_lo, p_hi = min(p_lo, p), max(p_hi, p)
         within += math.hypot(x, y) <= 50.0 * KM
     ctrl += sum(act_ms) / 1e3
     result = {
@@ -211,6 +248,9 @@ def run_episode(
         "steps": max_steps,
         "final_dist_km": math.hypot(x, y) / KM,
         "actions_down_stay_up": actions,
+        "p_min_pa": p_lo,
+        "p_max_pa": p_hi,
+        "final_pressure_pa": p,
         "controller_s": ctrl,
         "act_p50_ms": float(np.percentile(act_ms, 50)),
         "act_p95_ms": float(np.percentile(act_ms, 95)),

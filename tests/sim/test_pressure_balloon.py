@@ -116,3 +116,37 @@ def test_strato_episode_grid_and_padding():
     assert ep["seed"] == 1000
     with pytest.raises(ValueError, match="episode 99"):
         pb.strato_episode(STRATO, 99)
+
+
+def test_pump_spread_statistics_and_its_effect_on_the_pressure():
+    """PumpSpread: log factors = b + OU; b's std across episodes, the OU's stationary std and lag
+    correlation phi^k (phi = exp(-180 s / tau)); in the simulator the pump moves the pressure by the
+    table's rate times the factor, step by step, and the spread's own stream leaves the rest alone."""
+    spread = pb.PumpSpread(sigma_episode=0.3, sigma_step=0.25, tau_h=1.0)
+    rng = np.random.default_rng(0)
+    b = np.log(np.stack([pb.PumpSpread(0.3, 0.0).factors(rng, 50) for _ in range(4000)]))
+    assert np.ptp(b, axis=1).max() == 0.0 and np.std(b[:, 0]) == pytest.approx(0.3, rel=0.05)
+    w = np.log(np.stack([pb.PumpSpread(0.0, 0.25, 1.0).factors(rng, 200) for _ in range(4000)]))
+    assert np.std(w) == pytest.approx(0.25, rel=0.03)  # stationary from the first step
+    lag = 20  # 1 h = tau: correlation exp(-1)
+    c = np.mean(w[:, :-lag] * w[:, lag:]) / np.mean(w * w)
+    assert c == pytest.approx(np.exp(-180.0 * lag / 3600.0), abs=0.03)
+    both = np.log(np.stack([spread.factors(rng, 1) for _ in range(4000)]))
+    assert np.std(both) == pytest.approx(np.hypot(0.3, 0.25), rel=0.05)
+    with pytest.raises(ValueError, match=r"pump_spread\.tau_h=0"):
+        pb.PumpSpread(tau_h=0)
+    # in the simulator, always down from 8 kPa: each step moves p by rate(p, sun) x factor_k x 180 s
+    rates = PressureRates()
+    ds = uniform()
+    ep = episode(ds)
+    n = 12
+    r0 = pb.run_episode(Always(0), ep, (0.0, 0.0, 8000.0), 6000.0, rates=rates, max_steps=n, seed=3)
+    r1 = pb.run_episode(Always(0), ep, (0.0, 0.0, 8000.0), 6000.0, rates=rates, max_steps=n, seed=3, pump_spread=spread)
+    f = spread.factors(np.random.default_rng([3, 1]), n)
+    p, t0 = 8000.0, unix_seconds(START)
+    for k in range(n):
+        el = float(solar_elevation_deg(10.0, 20.0, t0 + k * 180.0))
+        p += rates.rates(np.array([p]), el)[1][0] * f[k] * 180.0
+    assert r1["final_pressure_pa"] == pytest.approx(p, rel=1e-12) and r1["p_max_pa"] == r1["final_pressure_pa"]
+    assert r0["final_pressure_pa"] != pytest.approx(p, rel=1e-3)  # without the spread: the table's rate
+    assert r0["final_dist_km"] == pytest.approx(r1["final_dist_km"], rel=1e-12)  # a uniform wind: same drift
