@@ -226,7 +226,7 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
     reward = 0.0
     p_lo = p_hi = float(bs.pressure)
     soc_min = float(bs.battery_soc)
-    paused = downs_paused = downs_flat = 0  # BLE's power safety layer's pause; pump commands that did not pump
+    paused = downs_paused = downs_flat = env_paused = 0  # safety layers' pauses (power, envelope); pumps that did not
     while steps < max_steps:
         t0 = time.perf_counter()
         if pipe is None:
@@ -261,6 +261,7 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
         soc_min = min(soc_min, float(bs.battery_soc))
         is_paused = bool(getattr(getattr(bs, "power_safety_layer", None), "navigation_is_paused", False))
         paused += is_paused
+        env_paused += bool(getattr(getattr(bs, "envelope_safety_layer", None), "navigation_is_paused", False))
         downs_paused += is_paused and action == 0
         downs_flat += action == 0 and float(bs.pressure) - p0 < 1.0
         state = state_message(bs, steps, action, measured)
@@ -288,6 +289,7 @@ def run_episode(env, seed: int, agent, pipe, max_steps: int) -> dict:
         "paused_steps": paused,  # steps in which BLE's power safety layer paused navigation (no pumping)
         "downs_paused": downs_paused,  # down commands made while it was paused (flown as stay)
         "downs_without_rise": downs_flat,  # down commands after which the pressure rose by < 1 Pa
+        "envelope_paused_steps": env_paused,  # steps its envelope safety layer allowed no pumping (superpressure)
     }
     if pipe is None:
         agent.end()
