@@ -7,6 +7,8 @@ A run composes one of each role:
 - ``Estimator`` (romexp.estimators): ``reset(model, a0, P0, dt)`` then ``step(obs) -> a_hat``.
 - ``Planner`` (romexp.planners): ``setup(context)`` once per run, then
   ``plan(x0, t, coeffs) -> PlanResult`` at every sampling instant.
+- ``ThreeActionNavigator`` (romexp.agent): a navigator for a down/stay/up balloon steered by
+  pressure (``PressureNavigator``, ``DutyCycleNavigator``), as ``romexp-ble`` drives it.
 Units are SI (``romexp.conventions``).
 
 Forecast-anchored flow models (``romexp.rom.anchored``) set ``anchored = True``: their basis
@@ -28,6 +30,8 @@ from romexp.conventions import HOUR
 from romexp.errors import ScenarioError
 
 if TYPE_CHECKING:
+    import datetime as dt
+
     import xarray as xr
 
     from romexp.data.contract import FlowData
@@ -185,3 +189,23 @@ def planner_steps(planner, dt: float, dt_key: str = "scenario.dt_min") -> int:
     else the same rule on its ``horizon_h``. ``dt_key`` names dt in the error (``dt_s`` for the agent)."""
     own = getattr(planner, "horizon_steps", None)
     return int(own(dt, dt_key)) if callable(own) else horizon_steps(planner.horizon_h, dt, dt_key)
+
+
+class ThreeActionNavigator(Protocol):
+    """A navigator for a three-action balloon (0 down, 1 stay, 2 up), positions (x m, y m, p Pa) from
+    the station, t in s since the episode's start (``romexp.agent.pressure``)."""
+
+    correction: Any  # the forecast correction (None: the raw forecast); a ceiling run sets it to None
+    ceiling: float  # the least pressure it assumes reachable (Pa)
+    reset_time_s_: float
+    n_replans_: int
+
+    def reset(
+        self, forecast: xr.Dataset, lat_deg: float, lon_deg: float, start: dt.datetime, duration_s: float,
+        p_floor_pa: float,
+    ) -> Any: ...  # fmt: skip
+
+    def observe(self, t: float, position, wind) -> None: ...
+
+    def act(self, t: float, position, measured_wind=None) -> Any:
+        """The decision for the next step; its ``action`` is 0, 1 or 2."""

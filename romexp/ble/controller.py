@@ -17,16 +17,18 @@ import time
 
 import numpy as np
 
-from romexp.agent.pressure import PressureNavigator, forecast_from_grid
+from romexp.agent.pressure import forecast_from_grid
 from romexp.conventions import HOUR, KM
+from romexp.interfaces import ThreeActionNavigator
 from romexp.sim.pressure_balloon import ForecastPlusError
 from romexp.sim.wind_error import SimplexWindError
 
 
 class NavigatorController:
-    """Drives a ``PressureNavigator`` from the BLE worker's messages (module docstring)."""
+    """Drives a ``ThreeActionNavigator`` (``PressureNavigator``, ``DutyCycleNavigator``) from the BLE
+    worker's messages (module docstring)."""
 
-    def __init__(self, navigator: PressureNavigator):
+    def __init__(self, navigator: ThreeActionNavigator):
         self.nav = navigator
 
     def begin(self, env: dict) -> None:
@@ -70,7 +72,7 @@ class TruthNavigatorController(NavigatorController):
     nodes, hourly, at ``pressures_pa``. It needs what no real balloon has: the error's draws, which
     ``romexp-ble`` reads from a starts file (``worker.py --agent initial``), never from the episode."""
 
-    def __init__(self, navigator: PressureNavigator, errors: dict[int, SimplexWindError], pressures_pa):
+    def __init__(self, navigator: ThreeActionNavigator, errors: dict[int, SimplexWindError], pressures_pa):
         navigator.correction = None
         super().__init__(navigator)
         self.errors = errors

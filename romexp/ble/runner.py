@@ -202,11 +202,10 @@ def _own_task(job: dict) -> list[dict]:
             nav = build_navigator(job["navigator"])
             if agent == "truth" and truth is not None:  # the ceiling: planning in the true wind
                 ctrl = TruthNavigatorController(nav, {seed: truth.error}, TRUTH_PRESSURES_PA)
-            elif agent == "truth":  # ... which is the truth file's
-                nav.correction = None
-                episode = {**episode, "forecast": episode["truth"]}
-                ctrl = NavigatorController(nav)
             else:
+                if agent == "truth":  # ... which is the truth file's
+                    nav.correction = None
+                    episode = {**episode, "forecast": episode["truth"]}
                 ctrl = NavigatorController(nav)
         r = pb.run_episode(
             ctrl,

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
+from scipy.signal import lfilter
 
 from romexp.conventions import HOUR, KM, STRATO_KM_PER_DEGREE
 from romexp.kernels.field import field_point
@@ -64,10 +65,9 @@ class PumpSpread:
         """(n,) factors of n successive steps of STEP_S."""
         phi = math.exp(-STEP_S / self.tau)
         z = rng.standard_normal(n + 1)
-        w = np.empty(n)
-        w[0] = self.sigma_step * z[1]
-        for k in range(1, n):
-            w[k] = phi * w[k - 1] + self.sigma_step * math.sqrt(1.0 - phi * phi) * z[k + 1]
+        e = self.sigma_step * math.sqrt(1.0 - phi * phi) * z[1:]
+        e[:1] = self.sigma_step * z[1:2]  # a stationary start
+        w = lfilter([1.0], [1.0, -phi], e)  # the AR(1) w_k = phi w_{k-1} + e_k
         return np.exp(self.sigma_episode * z[0] + w)
 
 
